@@ -1,0 +1,1 @@
+"""Coupling: monolithic reference, modal tables, spectra, co-simulation master, CLI."""

@@ -1,0 +1,1 @@
+"""Rotor platform: speed profiles, unbalance forces, platform inertia, and its FMU."""

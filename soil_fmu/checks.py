@@ -1,0 +1,125 @@
+"""Physical plausibility checks of an impedance table (any source, any units).
+
+* **dissipation**: the soil takes energy, ``Im K >= 0`` for zz and the dissipation matrix
+  ``(K - K^H) / 2i`` of the horizontal-rocking block positive semidefinite for
+  ``Omega > 0`` (tolerance ``tol`` relative to the block's largest ``|K|``);
+* **static limit**: at the lowest frequency the real parts of zz, hh, rr are positive
+  and the real 2x2 block is positive definite (a stable foundation); the ratio
+  ``Im/Re`` there is reported (about twice the hysteretic damping for BEM data);
+* **smoothness**: a jump between neighbouring frequencies larger than ``jump_factor``
+  times the median jump of that component is a warning (digitizing errors, solver
+  artefacts, a resonance undersampled by the grid).
+
+The result lists errors (physically impossible data) and warnings (suspicious data).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .tables import ImpedanceTable
+
+
+@dataclass
+class CheckReport:
+    source: str
+    errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    info: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors
+
+    def lines(self) -> list[str]:
+        out = [f"checks of {self.source}: " + ("ok" if self.ok else "FAILED")]
+        out += [f"  error: {m}" for m in self.errors]
+        out += [f"  warning: {m}" for m in self.warnings]
+        out += [f"  info: {m}" for m in self.info]
+        return out
+
+
+def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float = 12.0,
+                max_warnings: int = 8) -> CheckReport:
+    """Dissipation, static-limit and smoothness checks (see module docstring)."""
+    rep = CheckReport(table.source)
+    f = table.frequency
+    unit = "a0" if table.dimensionless else "rad/s"
+    c = table.components
+    pos = f > 0
+    # --- dissipation
+    if "zz" in c:
+        scale = np.abs(c["zz"]).max()
+        bad = pos & (c["zz"].imag < -tol * scale)
+        if np.any(bad):
+            j = int(np.argmin(np.where(bad, c["zz"].imag, np.inf)))
+            rep.errors.append(
+                f"zz: Im K < 0 (energy generation) at {int(bad.sum())} frequencies, worst "
+                f"{c['zz'][j].imag:.4g} at {unit} = {f[j]:.4g}")
+    if "hh" in c and "rr" in c:
+        K = np.zeros((len(f), 2, 2), complex)
+        K[:, 0, 0], K[:, 1, 1] = c["hh"], c["rr"]
+        K[:, 0, 1], K[:, 1, 0] = c["rh"], c["hr"]
+        # dimensionless entries carry different powers of d: compare in a balanced scaling
+        s = np.sqrt(np.abs(K[:, 0, 0]).max() / np.abs(K[:, 1, 1]).max())
+        Kb = K.copy()
+        Kb[:, 1, 1] *= s * s
+        Kb[:, 0, 1] *= s
+        Kb[:, 1, 0] *= s
+        G = (Kb - np.conj(np.swapaxes(Kb, 1, 2))) / 2j
+        lam = np.linalg.eigvalsh(G)[:, 0]
+        scale = np.abs(Kb).max()
+        bad = pos & (lam < -tol * scale)
+        if np.any(bad):
+            j = int(np.argmin(np.where(bad, lam, np.inf)))
+            rep.errors.append(
+                f"horizontal-rocking block: dissipation matrix (K - K^H)/2i not positive "
+                f"semidefinite at {int(bad.sum())} frequencies, worst at {unit} = {f[j]:.4g} "
+                f"(min eigenvalue {lam[j] / scale:.3e} of max|K|)")
+    elif "hh" in c:
+        bad = pos & (c["hh"].imag < -tol * np.abs(c["hh"]).max())
+        if np.any(bad):
+            rep.errors.append(f"hh: Im K < 0 at {int(bad.sum())} frequencies")
+    # --- static limit
+    j0 = int(np.argmin(f))
+    for name in ("zz", "hh", "rr"):
+        if name in c:
+            v = c[name][j0]
+            if v.real <= 0:
+                rep.errors.append(
+                    f"{name}: static limit Re K = {v.real:.4g} at {unit} = {f[j0]:.4g} is not "
+                    "positive (an unsupported foundation)")
+            else:
+                rep.info.append(f"{name}: lowest-frequency Im/Re = {v.imag / v.real:.3f} "
+                                f"at {unit} = {f[j0]:.4g}")
+    if "hh" in c and "rr" in c:
+        K0 = np.array([[c["hh"][j0].real, c["rh"][j0].real],
+                       [c["hr"][j0].real, c["rr"][j0].real]])
+        if np.linalg.det(0.5 * (K0 + K0.T)) <= 0 and K0[0, 0] > 0:
+            rep.errors.append("horizontal-rocking block: static real part not positive definite "
+                              f"(det {np.linalg.det(K0):.4g}) at {unit} = {f[j0]:.4g}")
+    # --- smoothness
+    nwarn = 0
+    if len(f) >= 5:
+        for name in [k for k in ("zz", "hh", "hr", "rh", "rr") if k in c]:
+            v = c[name]
+            d = np.abs(np.diff(v))
+            med = np.median(d)
+            if med <= 0:
+                continue
+            for j in np.flatnonzero(d > jump_factor * med):
+                if nwarn < max_warnings:
+                    rep.warnings.append(
+                        f"{name}: jump of {d[j]:.4g} between {unit} = {f[j]:.4g} and "
+                        f"{f[j + 1]:.4g} ({d[j] / med:.0f} times the median step)")
+                nwarn += 1
+    if "hr" in c and "rh" in c and not np.array_equal(c["hr"], c["rh"]):
+        rel = np.abs(c["hr"] - c["rh"]) / np.maximum(np.abs(0.5 * (c["hr"] + c["rh"])), 1e-300)
+        rep.info.append(f"hr and rh differ: median {np.median(rel) * 100:.1f} %, max "
+                        f"{rel.max() * 100:.1f} % (a reciprocal soil has hr = rh; the fit "
+                        "symmetrizes by default)")
+    if nwarn > max_warnings:
+        rep.warnings.append(f"... {nwarn - max_warnings} more jumps")
+    return rep

@@ -1,0 +1,198 @@
+"""Wolf's cone models of a rigid disc (radius r0) on the surface of a soil.
+
+J.P. Wolf, *Foundation Vibration Analysis Using Simple Physical Models*, Prentice Hall
+1994; Meek & Wolf, J. Geotech. Eng. 118 (1992) 667-685 and 686-703.
+
+Homogeneous half-space (shear modulus G, Poisson's ratio nu, density rho):
+
+=========== ================= ========================== ============== ================
+motion      static K          cone aspect z0/r0          wave speed c   dashpot C
+=========== ================= ========================== ============== ================
+horizontal  8 G r0 / (2 - nu) pi/8 (2 - nu)              cs             rho cs A0
+vertical    4 G r0 / (1 - nu) pi/4 (1 - nu) (c/cs)^2     cp or 2 cs     rho c A0
+rocking     8 G r0^3/(3(1-nu)) 9 pi/32 (1 - nu) (c/cs)^2 cp or 2 cs     rho c I0
+torsion     16 G r0^3 / 3     9 pi / 32                  cs             rho cs J0
+=========== ================= ========================== ============== ================
+
+with ``A0 = pi r0^2``, ``I0 = pi r0^4 / 4``, ``J0 = pi r0^4 / 2``.  For
+``1/3 < nu <= 1/2`` the dilatational cones use ``c = 2 cs`` and a trapped mass
+``dM = 2.4 (nu - 1/3) rho A0 r0`` (vertical) or mass moment ``dM = 1.2 (nu - 1/3) rho
+I0 r0`` (rocking) moving with the disc (Wolf's incompressible-range correction).
+
+Dynamic stiffness, exactly rational in ``s = i Omega`` (``T = z0 / c``):
+
+* translational cone: ``S(s) = K + s C  (- s^2 dM)``            (order M = 0);
+* rotational cone:    ``S(s) = K (1 + s T + s^2 T^2 / 3) / (1 + s T)  (- s^2 dM)``
+  ``= 2K/3 + s K T/3 + (K/3) / (1 + s T)``                      (order M = 1).
+
+The trapped mass is an inertia (``s^2`` term), not part of the ``D0 + s D1 +``
+strictly-proper soil model: add it to the platform mass (``trapped_mass`` returns it).
+
+Layer of depth H on rigid rock (reflected waves in the unfolded cone, Wolf 1994 ch. 5):
+the displacement of the disc is the half-space flexibility times
+
+    1 + 2 sum_(j>=1) (-1)^j e(2 j H, Omega),
+
+where ``-1`` is the reflection coefficient of the fixed rock, the factor 2 the doubling
+at the free surface, and ``e(z, Omega)`` the ratio of the cone's outgoing wave at depth
+``z`` to its value at the disc: ``z0 / (z0 + z) exp(-i Omega z / c)`` for translational
+cones and ``(z0/(z0+z))^3 (1 + i Omega (z0+z)/c) / (1 + i Omega z0/c) exp(-i Omega z/c)``
+for rotational cones (the exact outgoing solutions of the cones' wave equations).  The
+series is summed to ``terms`` echoes with averaging of the last partial sums; it gives
+the layer's resonances and a radiation damping that almost vanishes below the cut-off
+frequency ``Omega = pi c / (2 H)``.
+
+Hysteretic material damping ``zeta``: the stiffness is multiplied by ``1 + 2 i zeta``
+(correspondence principle applied to G as in Wolf's book).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .tables import ImpedanceTable
+
+MOTIONS = ("horizontal", "vertical", "rocking", "torsion")
+#: component name of each motion in the CSV contract (torsion has none)
+COMPONENT_OF = {"horizontal": "hh", "vertical": "zz", "rocking": "rr"}
+
+
+class ConeError(ValueError):
+    """Bad cone parameters."""
+
+
+@dataclass(frozen=True)
+class Cone:
+    """Cone of one motion: static stiffness K, dashpot C, apex height z0, speed c, dM."""
+
+    motion: str
+    K: float
+    C: float
+    z0: float
+    c: float
+    trapped_mass: float
+    rotational: bool
+
+    @property
+    def T(self) -> float:
+        return self.z0 / self.c
+
+    def stiffness(self, omega, zeta: float = 0.0) -> np.ndarray:
+        """Half-space dynamic stiffness at circular frequencies ``omega`` [rad/s]."""
+        s = 1j * np.asarray(omega, dtype=float)
+        if self.rotational:
+            S = self.K * (1 + s * self.T + (s * self.T) ** 2 / 3) / (1 + s * self.T)
+        else:
+            S = self.K + s * self.C
+        return (S + (s ** 2) * self.trapped_mass) * (1 + 2j * zeta)
+
+    def echo(self, z, omega) -> np.ndarray:
+        """Outgoing cone wave at depth z relative to its value at the disc."""
+        k = np.asarray(omega, dtype=float) / self.c
+        zp = self.z0 + z
+        if self.rotational:
+            return (self.z0 / zp) ** 3 * (1 + 1j * k * zp) / (1 + 1j * k * self.z0) * np.exp(
+                -1j * k * z)
+        return (self.z0 / zp) * np.exp(-1j * k * z)
+
+    def layer_stiffness(self, omega, depth: float, zeta: float = 0.0,
+                        terms: int = 4000) -> np.ndarray:
+        """Dynamic stiffness of the disc on a layer of ``depth`` H on rigid rock."""
+        omega = np.asarray(omega, dtype=float)
+        # material damping: complex wave speed c* = c sqrt(1 + 2 i zeta) attenuates echoes
+        cstar = self.c * np.sqrt(1 + 2j * zeta)
+        j = np.arange(1, terms + 1)
+        z = 2.0 * j * depth
+        k = omega[:, None] / cstar
+        zp = self.z0 + z[None, :]
+        if self.rotational:
+            e = (self.z0 / zp) ** 3 * (1 + 1j * k * zp) / (1 + 1j * k * self.z0)
+        else:
+            e = self.z0 / zp
+        terms_ = ((-1.0) ** j)[None, :] * e * np.exp(-1j * k * z[None, :])
+        partial = np.cumsum(terms_, axis=1)
+        # the alternating series converges slowly at low frequency: average the last two
+        # partial sums (first Euler/Cesaro step), accurate to O(1/terms^2)
+        series = 0.5 * (partial[:, -1] + partial[:, -2])
+        flex = (1.0 + 2.0 * series) / self.stiffness(omega, zeta)
+        return 1.0 / flex
+
+
+def _validate(G, nu, rho, r0):
+    for name, v in (("G", G), ("rho", rho), ("r0", r0)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ConeError(f"{name} = {v!r} must be a positive number")
+    if not (isinstance(nu, (int, float)) and 0.0 < nu < 0.5):
+        raise ConeError(f"Poisson's ratio nu = {nu!r} must lie in (0, 0.5)")
+
+
+def cone(motion: str, G: float, nu: float, rho: float, r0: float) -> Cone:
+    """The cone of ``motion`` (horizontal, vertical, rocking, torsion) for a disc r0 [m]."""
+    _validate(G, nu, rho, r0)
+    cs = math.sqrt(G / rho)
+    cp = cs * math.sqrt(2 * (1 - nu) / (1 - 2 * nu))
+    A0, I0, J0 = math.pi * r0 ** 2, math.pi * r0 ** 4 / 4, math.pi * r0 ** 4 / 2
+    incompressible = nu > 1.0 / 3.0
+    cdil = 2 * cs if incompressible else cp
+    if motion == "horizontal":
+        z0 = math.pi / 8 * (2 - nu) * r0
+        return Cone(motion, 8 * G * r0 / (2 - nu), rho * cs * A0, z0, cs, 0.0, False)
+    if motion == "vertical":
+        z0 = math.pi / 4 * (1 - nu) * (cdil / cs) ** 2 * r0
+        dM = 2.4 * (nu - 1 / 3) * rho * A0 * r0 if incompressible else 0.0
+        return Cone(motion, 4 * G * r0 / (1 - nu), rho * cdil * A0, z0, cdil, dM, False)
+    if motion == "rocking":
+        z0 = 9 * math.pi / 32 * (1 - nu) * (cdil / cs) ** 2 * r0
+        dM = 1.2 * (nu - 1 / 3) * rho * I0 * r0 if incompressible else 0.0
+        return Cone(motion, 8 * G * r0 ** 3 / (3 * (1 - nu)), rho * cdil * I0, z0, cdil, dM, True)
+    if motion == "torsion":
+        z0 = 9 * math.pi / 32 * r0
+        return Cone(motion, 16 * G * r0 ** 3 / 3, rho * cs * J0, z0, cs, 0.0, True)
+    raise ConeError(f"unknown motion {motion!r}; choose from {', '.join(MOTIONS)}")
+
+
+def cone_table(G: float, nu: float, rho: float, r0: float, omega=None, *, depth=None,
+               zeta: float = 0.0, dimensionless: bool = False, include_trapped_mass=True,
+               motions=("vertical", "horizontal", "rocking")) -> ImpedanceTable:
+    """Impedance table (zz, hh, rr; hr = 0) of a disc on a half-space or on a layer.
+
+    ``omega`` defaults to 100 points with ``0 < a0 = Omega r0 / cs <= 2``.  With
+    ``dimensionless=True`` the table is ``K / (G r0^n)`` against ``a0 = Omega r0 / cs``
+    (note: normalized by G and r0, the cone literature's convention; the CSV header says
+    so).  A layer needs ``depth`` H > 0 [m].
+    """
+    _validate(G, nu, rho, r0)
+    if depth is not None and not (math.isfinite(depth) and depth > 0):
+        raise ConeError(f"layer depth H = {depth!r} m must be positive")
+    if not (0.0 <= zeta < 0.5):
+        raise ConeError(f"material damping zeta = {zeta!r} must be in [0, 0.5)")
+    cs = math.sqrt(G / rho)
+    if omega is None:
+        omega = np.linspace(0.02, 2.0, 100) * cs / r0
+    omega = np.asarray(omega, dtype=float)
+    comps = {}
+    for m in motions:
+        c = cone(m, G, nu, rho, r0)
+        if not include_trapped_mass:
+            c = Cone(c.motion, c.K, c.C, c.z0, c.c, 0.0, c.rotational)
+        S = c.stiffness(omega, zeta) if depth is None else c.layer_stiffness(omega, depth, zeta)
+        comps[COMPONENT_OF[m]] = S
+    if "hh" in comps and "rr" in comps:
+        comps["hr"] = np.zeros(len(omega), complex)
+        comps["rh"] = np.zeros(len(omega), complex)
+    where = "half-space" if depth is None else f"layer H = {depth:g} m on rigid rock"
+    comments = [f" Wolf cone model, rigid disc r0 = {r0:g} m on a {where}",
+                f" G = {G:g} Pa, nu = {nu:g}, rho = {rho:g} kg/m3, cs = {cs:g} m/s, "
+                f"material damping zeta = {zeta:g}"]
+    if nu > 1 / 3 and include_trapped_mass:
+        comments.append(" nu > 1/3: trapped mass included (an s^2 inertia term)")
+    if dimensionless:
+        n = {"zz": 1, "hh": 1, "rr": 3, "hr": 2, "rh": 2}
+        comps = {k: v / (G * r0 ** n[k]) for k, v in comps.items()}
+        comments.append(" dimensionless: K / (G r0^n), a0 = Omega r0 / cs "
+                        "(use Es = G, d = r0 to convert)")
+        return ImpedanceTable(omega * r0 / cs, "a0", comps, comments, source="cone")
+    return ImpedanceTable(omega, "omega", comps, comments, source="cone")

@@ -1,0 +1,93 @@
+"""Built-in impedance datasets.
+
+Two BEM-FEM tables of the paper's pile groups (3x3 group, rows at x = +-s raked 10
+degrees, s/d = 5, L/d = 15, Ep/Es = 1000), computed with MultiFEBE 2.0.1 (see
+``data/README.md`` for the method and its limits), plus tables generated on demand by
+the built-in sources (Wolf cone models, pile-group generator).  Each dataset carries the
+dimensional conversion it is meant for (Es, d, cs): the paper's soft soil, Es = 2.5 MPa,
+d = 2 m, cs = 400 m/s (a0 = 1 is Omega = 200 rad/s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+
+from .tables import ImpedanceTable, TableError, read_table
+
+#: the paper's soft-soil conversion (section 2)
+PAPER_ES = 2.5e6  # Pa
+PAPER_D = 2.0  # m
+PAPER_CS = 400.0  # m/s
+
+
+@dataclass(frozen=True)
+class Dataset:
+    name: str
+    description: str
+    loader: Callable[[], ImpedanceTable]
+    es: float = PAPER_ES
+    diameter: float = PAPER_D
+    cs: float = PAPER_CS
+    paper_order: dict | None = None  # the paper's orders per block, if it is a paper case
+
+    def load(self) -> ImpedanceTable:
+        return self.loader()
+
+    @property
+    def conversion(self) -> dict:
+        return {"es": self.es, "diameter": self.diameter, "cs": self.cs}
+
+
+def _packaged(filename: str, name: str) -> Callable[[], ImpedanceTable]:
+    def load() -> ImpedanceTable:
+        ref = resources.files("soil_fmu") / "data" / filename
+        table = read_table(f"builtin:{name}", text=ref.read_text())
+        return table
+
+    return load
+
+
+_REGISTRY: dict[str, Dataset] = {}
+
+
+def register(ds: Dataset) -> None:
+    _REGISTRY[ds.name] = ds
+
+
+register(Dataset(
+    "halfspace",
+    "BEM-FEM, 3x3 pile group raked 10 deg, floating piles in a homogeneous half-space "
+    "(paper case 1)",
+    _packaged("halfspace_3x3_theta10.csv", "halfspace"),
+    paper_order={"w": 8, "u": 7},
+))
+register(Dataset(
+    "stratum",
+    "BEM-FEM, 3x3 pile group raked 10 deg, end-bearing piles in a stratum H/d = 15 on "
+    "rigid bedrock (paper case 2)",
+    _packaged("stratum_3x3_theta10.csv", "stratum"),
+    paper_order={"w": 7, "u": 7},
+))
+
+#: the two cases of the paper's study, the defaults of ``cosim run``
+PAPER_CASES = ("halfspace", "stratum")
+
+
+def names() -> list[str]:
+    return list(_REGISTRY)
+
+
+def get(name: str) -> Dataset:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise TableError(
+            f"unknown dataset {name!r}; built-in datasets: {', '.join(_REGISTRY)} "
+            "(list them with 'cosim datasets')"
+        ) from None
+
+
+def all_datasets() -> list[Dataset]:
+    return list(_REGISTRY.values())

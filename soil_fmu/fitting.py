@@ -1,0 +1,267 @@
+"""From an impedance table to a stable soil model: the chain of DESIGN.md section 2.
+
+    table (a0 or SI)  -> SI (Es, d, cs, zeta)  -> symmetrize hr/rh  -> scale (L)
+      -> per decoupled block (vertical w; horizontal-rocking u, phiL):
+           method "pade": Q^-1 P least squares (the paper), realization, deflation of
+                          unstable modes (recorded), passivity check;
+           method "vf":   vector fitting with common stable poles, passivity check and
+                          enforcement by residue perturbation;
+      -> block-diagonal SoilModel with metadata (errors, deflation, passivity).
+
+Errors are reported like the paper's section 2 in dimensionless terms: the scaled
+entries (all N/m) divided by ``Es d`` when the table came with Es and d, otherwise in N/m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .deflation import DeflationError, deflate
+from .model import SoilModel
+from .pade import FitError, fit_pade, minimum_samples
+from .passivity import check_passivity, enforce_passivity
+from .tables import ImpedanceTable
+from .vectfit import fit_vector
+
+METHODS = ("pade", "vf")
+#: the paper's orders: M = 7, except M = 8 for the vertical half-space case (section 7)
+PAPER_ORDER = 7
+
+ENTRY_NAMES = {("w", "w"): "zz", ("u", "u"): "hh", ("u", "phiL"): "u_phiL",
+               ("phiL", "u"): "phiL_u", ("phiL", "phiL"): "phiL_phiL"}
+
+
+@dataclass
+class FitOptions:
+    method: str = "pade"
+    order: int | dict = PAPER_ORDER  # int for all blocks, or {"w": M, "u": M}
+    scaling_length: float = 5.0
+    symmetrize: bool = True
+    deflate: bool = True
+    enforce_passivity: bool = True
+    allow_unstable: bool = False
+    refit_after_deflation: bool = False
+    vf_iterations: int = 40
+
+    def order_for(self, dofs) -> int:
+        if isinstance(self.order, dict):
+            for d in dofs:
+                if d in self.order:
+                    return int(self.order[d])
+            raise FitError(f"no order given for block {dofs} in {self.order}")
+        return int(self.order)
+
+
+@dataclass
+class BlockFit:
+    dofs: list[str]
+    method: str
+    order: int
+    omega: np.ndarray
+    K_data: np.ndarray
+    model: SoilModel
+    errors: dict
+    errors_before_deflation: dict | None = None
+    errors_after_deflation: dict | None = None  # before the optional refit
+    deflated: list = field(default_factory=list)  # [(original, shifted), ...]
+    passivity: dict | None = None
+    passivity_before: dict | None = None
+    notes: list[str] = field(default_factory=list)
+    condition: float | None = None
+
+
+@dataclass
+class FitResult:
+    model: SoilModel
+    blocks: list[BlockFit]
+    error_unit: tuple[float, str]
+    table: ImpedanceTable
+    options: FitOptions
+
+
+def component_errors(K_data: np.ndarray, K_model: np.ndarray, dofs, unit: float) -> dict:
+    """Per entry: max absolute and discrete L2 error of real and imaginary part.
+
+    ``eps_abs = max_j |e_j|``, ``eps_L2 = sqrt(sum_j e_j^2)`` (the paper's measures, in the
+    dimensionless unit ``K / unit``) and the relative RMS error
+    ``sqrt(sum |K_model - K_data|^2 / sum |K_data|^2)`` (for an entry that is zero in
+    the data, relative to the mean square of the block's entries).
+    """
+    out = {}
+    block_ms = float(np.mean(np.sum(np.abs(K_data) ** 2, axis=0)))  # mean over entries
+    for i, a in enumerate(dofs):
+        for j, b in enumerate(dofs):
+            name = ENTRY_NAMES[(a, b)]
+            e = (K_model[:, i, j] - K_data[:, i, j]) / unit
+            d = K_data[:, i, j]
+            denom = float(np.sum(np.abs(d) ** 2))
+            if denom <= 1e-20 * block_ms:  # an entry that is zero: relative to the block
+                denom = block_ms
+            out[name] = {
+                "re_max_abs": float(np.abs(e.real).max()),
+                "re_l2": float(np.sqrt(np.sum(e.real ** 2))),
+                "im_max_abs": float(np.abs(e.imag).max()),
+                "im_l2": float(np.sqrt(np.sum(e.imag ** 2))),
+                "rel_rms": float(np.sqrt(np.sum(np.abs(e * unit) ** 2) / denom)),
+            }
+    return out
+
+
+def refit_output(model: SoilModel, omega, K) -> SoilModel:
+    """Least-squares refit of ``C, D0, D1`` with ``A, B`` fixed.
+
+    ``K(i Omega_j) = D0 + i Omega_j D1 + C X_j``, ``X_j = (i Omega_j I - A)^-1 B``, is
+    linear in the unknowns; each row of K is a separate real least-squares problem.
+    """
+    omega = np.asarray(omega, dtype=float)
+    nf, n, _ = K.shape
+    N = model.n_states
+    s = 1j * omega
+    X = np.linalg.solve(s[:, None, None] * np.eye(N)[None] - model.A[None],
+                        np.broadcast_to(model.B, (nf, N, n)))  # (nf, N, n)
+    design = np.zeros((nf, n, N + 2 * n), complex)
+    design[:, :, :N] = np.transpose(X, (0, 2, 1))
+    for j in range(n):
+        design[:, j, N + j] = 1.0
+        design[:, j, N + n + j] = s
+    D = design.reshape(nf * n, -1)
+    Dr = np.vstack([D.real, D.imag])
+    cn = np.linalg.norm(Dr, axis=0)
+    cn[cn == 0] = 1.0
+    C, D0, D1 = np.zeros((n, N)), np.zeros((n, n)), np.zeros((n, n))
+    for i in range(n):
+        y = K[:, i, :].reshape(-1)
+        c = np.linalg.lstsq(Dr / cn, np.concatenate([y.real, y.imag]), rcond=None)[0] / cn
+        C[i], D0[i], D1[i] = c[:N], c[N:N + n], c[N + n:]
+    return SoilModel(model.A, model.B, C, D0, D1, model.dofs, model.scaling_length,
+                     metadata=dict(model.metadata))
+
+
+def split_blocks(dofs) -> list[list[str]]:
+    """Decoupled blocks of eq. (6)/(10): vertical alone, horizontal with rocking."""
+    blocks = []
+    if "w" in dofs:
+        blocks.append(["w"])
+    hr = [d for d in ("u", "phiL") if d in dofs]
+    if hr:
+        blocks.append(hr)
+    return blocks
+
+
+def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
+    M = opts.order_for(dofs)
+    if M < 0:
+        raise FitError(f"order M = {M} for block {dofs} must be >= 0")
+    L = opts.scaling_length
+    if opts.method == "pade":
+        fit = fit_pade(omega, Kb, M)
+        model = fit.to_model(dofs, L)
+        errs = component_errors(Kb, model.frequency_response(omega), dofs, unit)
+        blk = BlockFit(dofs, "pade", M, omega, Kb, model, errs, condition=fit.condition)
+        if fit.rank_deficiency:
+            blk.notes.append(f"least-squares problem rank deficient by {fit.rank_deficiency} "
+                             "(order higher than the data support); minimum-norm solution")
+        if not model.is_stable() and opts.deflate:
+            try:
+                res = deflate(model.A)
+            except DeflationError as exc:
+                if not opts.allow_unstable:
+                    raise FitError(f"block {dofs}, order {M}: {exc}") from None
+                blk.notes.append(f"deflation failed, model kept UNSTABLE: {exc}")
+            else:
+                blk.errors_before_deflation = errs
+                model = SoilModel(res.A, model.B, model.C, model.D0, model.D1, dofs, L)
+                blk.model = model
+                blk.deflated = list(zip(res.original, res.shifted))
+                blk.errors = component_errors(Kb, model.frequency_response(omega), dofs, unit)
+                if opts.refit_after_deflation:
+                    model = refit_output(model, omega, Kb)
+                    blk.model = model
+                    blk.errors_after_deflation = blk.errors
+                    blk.errors = component_errors(Kb, model.frequency_response(omega), dofs,
+                                                  unit)
+                    blk.notes.append("C, D0, D1 refitted by least squares after deflation "
+                                     "(A, hence poles and eigenvectors, kept)")
+        if not model.is_stable() and not opts.allow_unstable:
+            bad = [p for p in model.poles() if p.real >= 0]
+            raise FitError(
+                f"block {dofs}: the order-{M} Q^-1 P fit has {len(bad)} unstable mode(s) "
+                f"(max Re {max(p.real for p in bad):.4g} 1/s) and deflation is off; enable "
+                "deflation, change --order, use --method vf, or pass --allow-unstable")
+        blk.passivity = check_passivity(model, omega).to_dict() if model.is_stable() else None
+        return blk
+    if opts.method == "vf":
+        vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations)
+        rep = check_passivity(vf, omega)
+        before = rep.to_dict()
+        notes = []
+        if not rep.passive and opts.enforce_passivity:
+            vf, rep = enforce_passivity(vf, omega, Kb)
+            notes.append("passivity enforced by residue perturbation"
+                         + ("" if rep.passive else " (NOT fully achieved)"))
+        model = vf.to_model(dofs, L)
+        errs = component_errors(Kb, model.frequency_response(omega), dofs, unit)
+        blk = BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
+                       passivity_before=before, notes=notes)
+        return blk
+    raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
+
+
+def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=None,
+              diameter=None, cs=None, hysteretic_damping: float = 0.0) -> FitResult:
+    """Fit every block of ``table`` and combine them into one :class:`SoilModel`."""
+    opts = options or FitOptions()
+    if opts.method not in METHODS:
+        raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
+    si = table.to_si(es, diameter, cs, hysteretic_damping)
+    if opts.symmetrize:
+        si = si.symmetrized()
+    dofs, K = si.scaled_matrix(opts.scaling_length)
+    omega = si.frequency
+    if es is not None and diameter is not None:
+        unit = (float(es) * float(diameter), "Es d")
+    else:
+        unit = (1.0, "N/m")
+    blocks = []
+    for bd in split_blocks(dofs):
+        M = opts.order_for(bd)
+        need = minimum_samples(M) if opts.method == "pade" else (M + 3) // 2 + 1
+        if len(omega) < need:
+            raise FitError(
+                f"{table.source}: {len(omega)} frequencies are fewer than the {need} the "
+                f"{opts.method} fit of order {M} needs; lower --order")
+        idx = [dofs.index(d) for d in bd]
+        Kb = K[:, idx][:, :, idx]
+        blocks.append(_fit_block(omega, Kb, bd, opts, unit[0]))
+    meta = {
+        "method": opts.method,
+        "source": table.source,
+        "source_comments": table.comments,
+        "conversion": {"Es_Pa": es, "d_m": diameter, "cs_m_s": cs,
+                       "hysteretic_damping": hysteretic_damping},
+        "symmetrized": opts.symmetrize,
+        "error_unit": unit[1],
+        "blocks": [_block_meta(b) for b in blocks],
+    }
+    model = SoilModel.combine([b.model for b in blocks], metadata=meta)
+    return FitResult(model, blocks, unit, table, opts)
+
+
+def _block_meta(b: BlockFit) -> dict:
+    return {
+        "dofs": b.dofs,
+        "method": b.method,
+        "order": b.order,
+        "states": b.model.n_states,
+        "errors": b.errors,
+        "errors_before_deflation": b.errors_before_deflation,
+        "errors_after_deflation_before_refit": b.errors_after_deflation,
+        "deflated_eigenvalues": [{"original": o, "shifted": s} for o, s in b.deflated],
+        "passivity": b.passivity,
+        "passivity_before_enforcement": b.passivity_before,
+        "max_real_pole": b.model.max_real_pole(),
+        "ls_condition": b.condition,
+        "notes": b.notes,
+    }

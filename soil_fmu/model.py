@@ -1,0 +1,300 @@
+"""The realized soil impedance: ``K(s) = D0 + s D1 + C (s I - A)^-1 B``.
+
+Time domain (scaled SI units, DESIGN.md section 4): internal states ``x`` [m s] and
+
+    x' = A x + B q,        f = D0 q + D1 q' + C x,
+
+with ``q`` the generalized displacements ``[w, u, phiL]`` (subset) in m and ``f`` the
+force the platform applies to the soil, in N (``f_phiL = M_y / L``).  ``D0`` [N/m],
+``D1`` [N s/m], ``C`` [N/m per state], ``B`` [1/s per m], ``A`` [1/s].
+
+The paper's descriptor form (eq. 5, 22) with ``z = [q; x]`` is ``Ad z' - Bd z = [f; 0]``,
+
+    Ad = [[D1, 0], [0, I]],     Bd = [[-D0, -C], [B, A]],
+
+whose Schur complement on ``q`` gives back ``K(s)`` exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .tables import DOF_ORDER
+
+
+class ModelError(ValueError):
+    """A soil model that is malformed, inconsistent or unstable."""
+
+
+@dataclass
+class SoilModel:
+    """State-space soil impedance in the JSON contract (see module docstring).
+
+    ``blocks`` lists decoupled groups ``{"dofs": [...], "states": [start, stop]}`` (for
+    example the vertical and the horizontal-rocking block); ``metadata`` carries the
+    fit's provenance (method, order, errors, deflated eigenvalues, passivity margin).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D0: np.ndarray
+    D1: np.ndarray
+    dofs: list[str]
+    scaling_length: float = 5.0
+    blocks: list[dict] = field(default_factory=list)
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.A = np.atleast_2d(np.asarray(self.A, dtype=float))
+        n = len(self.dofs)
+        nx = self.A.shape[0] if self.A.size else 0
+        self.A = self.A.reshape(nx, nx)
+        self.B = np.asarray(self.B, dtype=float).reshape(nx, n)
+        self.C = np.asarray(self.C, dtype=float).reshape(n, nx)
+        self.D0 = np.asarray(self.D0, dtype=float).reshape(n, n)
+        self.D1 = np.asarray(self.D1, dtype=float).reshape(n, n)
+        self.dofs = list(self.dofs)
+        if not self.blocks:
+            self.blocks = [{"dofs": list(self.dofs), "states": [0, nx]}]
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_dofs(self) -> int:
+        return len(self.dofs)
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of A [1/s] (the soil's own modes, platform held fixed)."""
+        if self.n_states == 0:
+            return np.zeros(0, dtype=complex)
+        return np.linalg.eigvals(self.A)
+
+    def max_real_pole(self) -> float:
+        p = self.poles()
+        return float(p.real.max()) if p.size else -math.inf
+
+    def is_stable(self) -> bool:
+        return self.max_real_pole() < 0.0
+
+    def __call__(self, s) -> np.ndarray:
+        """K(s) for complex ``s`` (scalar or array), shape ``(*s.shape, n, n)``."""
+        s = np.asarray(s, dtype=complex)
+        flat = s.reshape(-1)
+        n, nx = self.n_dofs, self.n_states
+        out = self.D0[None] + flat[:, None, None] * self.D1[None]
+        if nx:
+            lhs = flat[:, None, None] * np.eye(nx)[None] - self.A[None]
+            rhs = np.broadcast_to(self.B, (len(flat), nx, n))
+            out = out + self.C[None] @ np.linalg.solve(lhs, rhs)
+        return out.reshape(s.shape + (n, n))
+
+    def frequency_response(self, omega) -> np.ndarray:
+        """K(i Omega), shape ``(nf, n, n)``."""
+        return self(1j * np.asarray(omega, dtype=float))
+
+    def static_stiffness(self) -> np.ndarray:
+        """K(0) = D0 - C A^-1 B."""
+        return self(np.array(0.0)).real
+
+    def descriptor(self) -> tuple[np.ndarray, np.ndarray]:
+        """The paper's form ``Ad z' - Bd z = [f; 0]``, ``z = [q; x]`` (eq. 5, 22)."""
+        n, nx = self.n_dofs, self.n_states
+        Ad = np.zeros((n + nx, n + nx))
+        Bd = np.zeros((n + nx, n + nx))
+        Ad[:n, :n] = self.D1
+        Ad[n:, n:] = np.eye(nx)
+        Bd[:n, :n] = -self.D0
+        Bd[:n, n:] = -self.C
+        Bd[n:, :n] = self.B
+        Bd[n:, n:] = self.A
+        return Ad, Bd
+
+    def dof_index(self, dof: str) -> int:
+        return self.dofs.index(dof)
+
+    # ------------------------------------------------------------------ structure
+    def submodel(self, dofs) -> SoilModel:
+        """The model restricted to ``dofs``, which must be a union of whole blocks."""
+        dofs = [d for d in DOF_ORDER if d in dofs]
+        if dofs == self.dofs:
+            return self
+        chosen = [b for b in self.blocks if set(b["dofs"]) & set(dofs)]
+        got = sorted({d for b in chosen for d in b["dofs"]}, key=DOF_ORDER.index)
+        if got != dofs:
+            raise ModelError(
+                f"DOFs {dofs} cut through a coupled block of the soil model (blocks: "
+                f"{[b['dofs'] for b in self.blocks]}); take whole blocks"
+            )
+        iq = [self.dofs.index(d) for d in dofs]
+        ix = [i for b in chosen for i in range(b["states"][0], b["states"][1])]
+        blocks, start = [], 0
+        for b in chosen:
+            size = b["states"][1] - b["states"][0]
+            blocks.append({"dofs": list(b["dofs"]), "states": [start, start + size]})
+            start += size
+        return SoilModel(
+            self.A[np.ix_(ix, ix)], self.B[np.ix_(ix, iq)], self.C[np.ix_(iq, ix)],
+            self.D0[np.ix_(iq, iq)], self.D1[np.ix_(iq, iq)], dofs, self.scaling_length,
+            blocks, dict(self.metadata),
+        )
+
+    @staticmethod
+    def combine(models: list[SoilModel], metadata: dict | None = None) -> SoilModel:
+        """Block-diagonal union of models with disjoint DOFs (e.g. vertical + rocking)."""
+        models = sorted(models, key=lambda m: DOF_ORDER.index(m.dofs[0]))
+        dofs = [d for m in models for d in m.dofs]
+        if len(set(dofs)) != len(dofs):
+            raise ModelError(f"models to combine share DOFs: {dofs}")
+        Ls = {m.scaling_length for m in models}
+        if len(Ls) != 1:
+            raise ModelError(f"models to combine have different scaling lengths {sorted(Ls)}")
+        n, nx = len(dofs), sum(m.n_states for m in models)
+        A, B, C = np.zeros((nx, nx)), np.zeros((nx, n)), np.zeros((n, nx))
+        D0, D1 = np.zeros((n, n)), np.zeros((n, n))
+        blocks, iq, ix = [], 0, 0
+        for m in models:
+            a, b = m.n_dofs, m.n_states
+            A[ix:ix + b, ix:ix + b] = m.A
+            B[ix:ix + b, iq:iq + a] = m.B
+            C[iq:iq + a, ix:ix + b] = m.C
+            D0[iq:iq + a, iq:iq + a] = m.D0
+            D1[iq:iq + a, iq:iq + a] = m.D1
+            for blk in m.blocks:
+                blocks.append({"dofs": list(blk["dofs"]),
+                               "states": [ix + blk["states"][0], ix + blk["states"][1]]})
+            iq += a
+            ix += b
+        return SoilModel(A, B, C, D0, D1, dofs, Ls.pop(), blocks, metadata or {})
+
+    # ------------------------------------------------------------------ JSON
+    def to_dict(self) -> dict:
+        return {
+            "format": "ssi-cosim soil model 1",
+            "dofs": list(self.dofs),
+            "scaling_length": float(self.scaling_length),
+            "units": {"q": "m", "f": "N", "A": "1/s", "B": "1/s", "C": "N/m",
+                      "D0": "N/m", "D1": "N s/m"},
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "D0": self.D0.tolist(),
+            "D1": self.D1.tolist(),
+            "blocks": self.blocks,
+            "metadata": _jsonable(self.metadata),
+        }
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        text = json.dumps(self.to_dict(), indent=1)
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "<model>", allow_unstable: bool = False):
+        """Build and validate a model from the JSON contract (clear errors, no NaN)."""
+        if not isinstance(data, dict):
+            raise ModelError(f"{source}: expected a JSON object with A, B, C, D0, D1, dofs")
+        missing = [k for k in ("dofs", "A", "B", "C", "D0", "D1") if k not in data]
+        if missing:
+            raise ModelError(f"{source}: missing field(s) {missing} of the soil-model contract")
+        dofs = data["dofs"]
+        if (not isinstance(dofs, list) or not dofs or any(d not in DOF_ORDER for d in dofs)
+                or [d for d in DOF_ORDER if d in dofs] != dofs):
+            raise ModelError(
+                f"{source}: 'dofs' = {dofs!r} must be a non-empty subset of {list(DOF_ORDER)} "
+                "in that order"
+            )
+        n = len(dofs)
+        arrays = {}
+        for key in ("A", "B", "C", "D0", "D1"):
+            try:
+                arr = np.array(data[key], dtype=float)
+            except (TypeError, ValueError):
+                raise ModelError(f"{source}: '{key}' is not a numeric (nested) list") from None
+            if arr.size and not np.all(np.isfinite(arr)):
+                raise ModelError(f"{source}: '{key}' contains NaN or infinite entries")
+            arrays[key] = arr
+        nx = arrays["A"].shape[0] if arrays["A"].size else 0
+        expect = {"A": (nx, nx), "B": (nx, n), "C": (n, nx), "D0": (n, n), "D1": (n, n)}
+        for key, shape in expect.items():
+            arr = arrays[key]
+            if arr.size == 0 and 0 in shape:
+                arrays[key] = np.zeros(shape)
+                continue
+            if arr.shape != shape:
+                raise ModelError(
+                    f"{source}: '{key}' has shape {arr.shape}, expected {shape} for "
+                    f"{n} DOF(s) and {nx} internal state(s)"
+                )
+        L = data.get("scaling_length", 5.0)
+        if not (isinstance(L, (int, float)) and math.isfinite(L) and L > 0):
+            raise ModelError(f"{source}: scaling_length = {L!r} must be a positive number (m)")
+        model = cls(arrays["A"], arrays["B"], arrays["C"], arrays["D0"], arrays["D1"], dofs,
+                    float(L), data.get("blocks") or [], data.get("metadata") or {})
+        _check_blocks(model, source)
+        if not allow_unstable and not model.is_stable():
+            bad = [p for p in model.poles() if p.real >= 0]
+            raise ModelError(
+                f"{source}: the soil model is unstable: {len(bad)} eigenvalue(s) of A with "
+                f"non-negative real part (largest {max(p.real for p in bad):.4g} 1/s). Refit "
+                "(cosim fit --method vf is stable by construction) or deflate it; pass "
+                "allow_unstable / --allow-unstable only if you know why."
+            )
+        return model
+
+    @classmethod
+    def from_json(cls, path: str | Path, allow_unstable: bool = False) -> SoilModel:
+        path = str(path)
+        try:
+            text = Path(path).read_text()
+        except FileNotFoundError:
+            raise ModelError(f"{path}: soil model file not found") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ModelError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        return cls.from_dict(data, source=path, allow_unstable=allow_unstable)
+
+
+def _check_blocks(model: SoilModel, source: str) -> None:
+    seen_dofs, covered = [], 0
+    for b in model.blocks:
+        try:
+            d, (s0, s1) = list(b["dofs"]), b["states"]
+        except (KeyError, TypeError, ValueError):
+            raise ModelError(f"{source}: malformed 'blocks' entry {b!r}") from None
+        if s0 != covered or s1 < s0:
+            raise ModelError(f"{source}: 'blocks' state ranges must be contiguous: {b!r}")
+        covered = s1
+        seen_dofs += d
+    if sorted(seen_dofs) != sorted(model.dofs) or covered != model.n_states:
+        raise ModelError(f"{source}: 'blocks' do not cover dofs {model.dofs} and "
+                         f"{model.n_states} states exactly")
+
+
+def _jsonable(obj):
+    """Metadata to plain JSON types (complex -> [re, im], arrays -> lists)."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [float(obj.real), float(obj.imag)]
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    return obj

@@ -1,0 +1,216 @@
+"""Passivity of a soil impedance: the soil must not create energy.
+
+For harmonic motion ``q = Re(q^ e^{i Omega t})`` the mean power the platform feeds into
+the soil is ``(Omega / 2) q^H G(Omega) q^`` with the dissipation matrix
+
+    G(Omega) = (K(i Omega) - K(i Omega)^H) / (2 i)      (Hermitian, N/m).
+
+A passive soil has ``G(Omega) >= 0`` (positive semidefinite) for every ``Omega > 0``.
+For the model ``K(s) = D0 + s D1 + C (sI - A)^-1 B`` the high-frequency limit is
+``G ~ Omega sym(D1)``, so ``sym(D1) >= 0`` is necessary.
+
+:func:`check_passivity` evaluates the smallest eigenvalue of ``G`` on a dense
+logarithmic grid from ``omega_min / 100`` to ``100 omega_max`` (plus the data grid) and
+reports the margin ``min lambda_min(G) / max |K|`` and the frequency bands where it is
+negative.  :func:`enforce_passivity` perturbs the residues and ``D1`` of a vector fit
+(poles kept) by the smallest weighted change of the response on the data grid that makes
+``G`` non-negative at the violating frequencies (linearized constraints, iterated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+from .vectfit import VectorFit, _is_real
+
+
+@dataclass
+class PassivityReport:
+    passive: bool
+    margin: float  # min over the grid of lambda_min(G) / max|K| (negative: violation)
+    worst_omega: float  # rad/s where lambda_min(G) is smallest
+    d1_min_eig: float  # smallest eigenvalue of sym(D1), N s/m
+    violations: list  # [(omega_lo, omega_hi), ...] rad/s where G has a negative eigenvalue
+    grid: tuple  # (omega_lo, omega_hi, points)
+
+    def summary(self) -> str:
+        if self.passive:
+            return (f"passive on {self.grid[0]:.3g}..{self.grid[1]:.3g} rad/s "
+                    f"(margin {self.margin:.3e}, sym(D1) min eig {self.d1_min_eig:.4g} N s/m)")
+        bands = ", ".join(f"{a:.4g}-{b:.4g}" for a, b in self.violations[:6])
+        more = "" if len(self.violations) <= 6 else f" (+{len(self.violations) - 6} more)"
+        return (f"NOT passive: dissipation matrix negative at {bands}{more} rad/s; "
+                f"worst at {self.worst_omega:.4g} rad/s, margin {self.margin:.3e}; "
+                f"sym(D1) min eig {self.d1_min_eig:.4g} N s/m")
+
+    def to_dict(self) -> dict:
+        return {"passive": self.passive, "margin": self.margin,
+                "worst_omega": self.worst_omega, "d1_min_eig": self.d1_min_eig,
+                "violations_rad_s": [list(v) for v in self.violations],
+                "grid_rad_s": list(self.grid)}
+
+
+def dissipation_eigenvalues(K: np.ndarray) -> np.ndarray:
+    """Eigenvalues of ``(K - K^H) / 2i`` for K of shape (nf, n, n), ascending, (nf, n)."""
+    G = (K - np.conj(np.swapaxes(K, 1, 2))) / 2j
+    return np.linalg.eigvalsh(G)
+
+
+def passivity_grid(omega_data, points: int = 4000) -> np.ndarray:
+    omega_data = np.asarray(omega_data, dtype=float)
+    pos = omega_data[omega_data > 0]
+    lo = pos.min() / 100.0
+    hi = pos.max() * 100.0
+    return np.unique(np.concatenate([np.geomspace(lo, hi, points), pos]))
+
+
+def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 4000,
+                    tol: float = 0.0) -> PassivityReport:
+    """Passivity of a model (anything with ``frequency_response`` and ``D1``)."""
+    grid = passivity_grid(omega_data, points)
+    if callable(getattr(model_or_response, "frequency_response", None)):
+        K = model_or_response.frequency_response(grid)
+        D1 = model_or_response.D1
+    else:
+        K = model_or_response(grid)
+    lam = dissipation_eigenvalues(K)[:, 0]
+    kmax = float(np.abs(K).max())
+    rel = lam / kmax
+    neg = rel < -tol
+    bands = []
+    if np.any(neg):
+        idx = np.flatnonzero(neg)
+        start = idx[0]
+        for a, b in zip(idx[:-1], idx[1:]):
+            if b != a + 1:
+                bands.append((float(grid[start]), float(grid[a])))
+                start = b
+        bands.append((float(grid[start]), float(grid[idx[-1]])))
+    d1 = float(np.linalg.eigvalsh(0.5 * (D1 + D1.T))[0]) if D1 is not None else float("nan")
+    passive = not bands and (D1 is None or d1 >= -tol * kmax)
+    k = int(np.argmin(rel))
+    return PassivityReport(bool(passive), float(rel[k]), float(grid[k]), d1, bands,
+                           (float(grid[0]), float(grid[-1]), int(len(grid))))
+
+
+def _param_vector(fit: VectorFit):
+    """Real parameters (residue entries and D1 entries) and a function to rebuild."""
+    n = fit.n
+    parts = []
+    for a, R in zip(fit.poles, fit.residues):
+        parts.append(R.real.ravel())
+        if not _is_real(a):
+            parts.append(R.imag.ravel())
+    parts.append(fit.D1.ravel())
+    x0 = np.concatenate(parts)
+
+    def rebuild(x):
+        res = np.zeros_like(fit.residues)
+        i = 0
+        for k, a in enumerate(fit.poles):
+            re = x[i:i + n * n].reshape(n, n)
+            i += n * n
+            im = np.zeros((n, n))
+            if not _is_real(a):
+                im = x[i:i + n * n].reshape(n, n)
+                i += n * n
+            res[k] = re + 1j * im
+        D1 = x[i:i + n * n].reshape(n, n)
+        return VectorFit(fit.poles.copy(), res, fit.D0.copy(), D1, fit.iterations,
+                         list(fit.history))
+
+    return x0, rebuild
+
+
+def _response_matrix(fit: VectorFit, omega, rebuild, x0):
+    """Linear map from parameter change to change of K on ``omega`` (real-stacked)."""
+    base = rebuild(x0).evaluate(omega)
+    cols = []
+    for i in range(len(x0)):
+        e = np.zeros_like(x0)
+        e[i] = 1.0
+        cols.append((rebuild(x0 + e).evaluate(omega) - base).ravel())
+    return np.stack(cols, axis=1)  # complex (nf*n*n, npar)
+
+
+def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
+                      margin: float = 1e-6) -> tuple[VectorFit, PassivityReport]:
+    """Smallest weighted residue/D1 perturbation that makes the vector fit passive.
+
+    Minimizes ``sum |Delta K(i Omega_j)|^2 / rms_e^2`` over the data, subject to
+    ``v^T Delta G(Omega_k) v >= -lambda_min(Omega_k) + margin * max|K|`` at the local
+    minima of the violation (``v`` its eigenvector), iterated until the model is passive.
+    Poles, hence stability, are unchanged.
+    """
+    x0, rebuild = _param_vector(fit)
+    omega_data = np.asarray(omega_data, dtype=float)
+    rms = np.sqrt(np.mean(np.abs(K_data) ** 2, axis=0))
+    rms[rms == 0] = 1.0
+    Wd = (1.0 / rms).ravel()
+    Jd = _response_matrix(fit, omega_data, rebuild, x0) * np.tile(Wd, len(omega_data))[:, None]
+    H = np.real(Jd.conj().T @ Jd)
+    x = x0.copy()
+    report = check_passivity(rebuild(x), omega_data)
+    constraints_omega: list[float] = []
+    for _ in range(max_iter):
+        if report.passive:
+            break
+        current = rebuild(x)
+        grid = passivity_grid(omega_data)
+        Kg = current.evaluate(grid)
+        lam = dissipation_eigenvalues(Kg)[:, 0]
+        kmax = float(np.abs(Kg).max())
+        # local minima of lambda_min below the margin
+        target = margin * kmax
+        idx = [i for i in range(len(grid))
+               if lam[i] < target and (i == 0 or lam[i] <= lam[i - 1])
+               and (i == len(grid) - 1 or lam[i] <= lam[i + 1])]
+        constraints_omega = sorted(set(constraints_omega) | {float(grid[i]) for i in idx})
+        om_c = np.array(constraints_omega)
+        Jc = _response_matrix(fit, om_c, rebuild, x)
+        Kc = current.evaluate(om_c)
+        n = fit.n
+        A_rows, b_rows = [], []
+        for k in range(len(om_c)):
+            G = (Kc[k] - Kc[k].conj().T) / 2j
+            w, V = np.linalg.eigh(G)
+            for j in range(n):
+                if w[j] < target:
+                    v = V[:, j]
+                    # d(v^H G v)/dx = Im( v^H dK v )... G = (K - K^H)/2i, v^H G v = Im(v^H K v)
+                    dK = Jc[k * n * n:(k + 1) * n * n].reshape(n, n, -1)
+                    grad = np.imag(np.einsum("i,ijp,j->p", v.conj(), dK, v))
+                    A_rows.append(grad)
+                    b_rows.append(target - w[j])
+        # D1 symmetric part must stay >= 0 (high-frequency limit)
+        D1s = 0.5 * (current.D1 + current.D1.T)
+        w1, V1 = np.linalg.eigh(D1s)
+        npar = len(x)
+        for j in range(n):
+            if w1[j] < 0:
+                grad = np.zeros(npar)
+                v = V1[:, j]
+                grad[npar - n * n:] = np.outer(v, v).ravel()
+                A_rows.append(grad)
+                b_rows.append(-w1[j] + 1e-12 * abs(D1s).max())
+        if not A_rows:
+            break
+        Acon = np.array(A_rows)
+        bcon = np.array(b_rows)
+        scale = np.sqrt(np.diag(H)).clip(min=1e-300)
+        Hs = H / np.outer(scale, scale)
+
+        def obj(y, Hs=Hs):
+            return 0.5 * y @ Hs @ y, Hs @ y
+
+        cons = {"type": "ineq", "fun": lambda y, A=Acon / scale, b=bcon: A @ y - b,
+                "jac": lambda y, A=Acon / scale: A}
+        res = optimize.minimize(obj, np.zeros(npar), jac=True, constraints=[cons],
+                                method="SLSQP", options={"maxiter": 500, "ftol": 1e-14})
+        x = x + res.x / scale
+        report = check_passivity(rebuild(x), omega_data)
+    return rebuild(x), report
+

@@ -1,0 +1,276 @@
+"""Vector fitting with common poles, stable by construction.
+
+Model (same asymptotic form as the paper's ``Q^-1 P``, degree M+1 over degree M)::
+
+    K(s) = D0 + s D1 + sum_k R_k / (s - a_k),
+
+with real ``n x n`` matrices ``D0, D1``, poles ``a_k`` common to every entry (real, or
+complex-conjugate pairs with conjugate residues) and ``Re a_k < 0``.
+
+Pole relocation is the relaxed vector fitting of Gustavsen (IEEE Trans. Power Delivery
+21 (2006) 1587-1592) in its fast, QR-compressed form (Deschrijver et al., IEEE MWCL 18
+(2008) 383-385): with the weighting function ``sigma(s) = sum_k c~_k / (s - a_k) + d~``
+the linear problem
+
+    (sum_k c_k^(e) / (s - a_k) + d^(e) + s h^(e)) - F_e(s) sigma(s) ~ 0    for every entry e
+
+plus the relaxation ``Re sum_j sigma(s_j) = nf`` is solved, and the zeros of ``sigma``
+(eigenvalues of ``Lambda - b c~^T / d~``) become the new poles; unstable ones are flipped
+``a -> -conj(a)``.  With the poles fixed, residues, ``D0`` and ``D1`` follow from a linear
+least-squares problem.  Frequencies are scaled by ``omega_ref`` (largest data frequency)
+and stiffness by ``k_ref`` so that the problem is well conditioned; each entry is weighted
+by the inverse of its RMS magnitude (relative accuracy per entry).
+
+The state-space realization has ``n`` states per pole (``B`` = identity blocks): ``n M``
+states for M poles, the same count as the paper's ``Q^-1 P`` of order M.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import SoilModel
+
+
+@dataclass
+class VectorFit:
+    """Pole-residue model.  ``poles`` holds real poles and one member (Im > 0) of each pair."""
+
+    poles: np.ndarray  # complex (np_,)
+    residues: np.ndarray  # complex (np_, n, n)
+    D0: np.ndarray
+    D1: np.ndarray
+    iterations: int = 0
+    history: list = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return self.D0.shape[0]
+
+    @property
+    def order(self) -> int:
+        """Number of poles counting conjugates (= states per DOF)."""
+        return int(sum(1 if _is_real(p) else 2 for p in self.poles))
+
+    def evaluate(self, omega) -> np.ndarray:
+        s = 1j * np.asarray(omega, dtype=float)
+        out = self.D0[None] + s[:, None, None] * self.D1[None]
+        for a, R in zip(self.poles, self.residues):
+            out = out + R[None] / (s[:, None, None] - a)
+            if not _is_real(a):
+                out = out + R.conj()[None] / (s[:, None, None] - np.conj(a))
+        return out
+
+    frequency_response = evaluate
+
+    def to_model(self, dofs, scaling_length: float, metadata: dict | None = None) -> SoilModel:
+        n = self.n
+        blocks_A, blocks_B, blocks_C = [], [], []
+        I = np.eye(n)
+        for a, R in zip(self.poles, self.residues):
+            if _is_real(a):
+                blocks_A.append(a.real * I)
+                blocks_B.append(I)
+                blocks_C.append(R.real)
+            else:
+                al, be = a.real, a.imag
+                blocks_A.append(np.block([[al * I, be * I], [-be * I, al * I]]))
+                blocks_B.append(np.vstack([2 * I, 0 * I]))
+                blocks_C.append(np.hstack([R.real, R.imag]))
+        N = sum(b.shape[0] for b in blocks_A)
+        A = np.zeros((N, N))
+        B = np.zeros((N, n))
+        C = np.zeros((n, N))
+        i = 0
+        for a_, b_, c_ in zip(blocks_A, blocks_B, blocks_C):
+            k = a_.shape[0]
+            # a scalar state scaling per pole block leaves A's block unchanged and balances
+            # the magnitudes of B and C
+            d = np.sqrt(np.linalg.norm(b_) / max(np.linalg.norm(c_), 1e-300))
+            A[i:i + k, i:i + k] = a_
+            B[i:i + k] = b_ / d
+            C[:, i:i + k] = c_ * d
+            i += k
+        return SoilModel(A, B, C, self.D0, self.D1, list(dofs), scaling_length,
+                         metadata=dict(metadata or {}))
+
+
+def _is_real(a, tol: float = 0.0) -> bool:
+    return np.imag(a) == 0.0 if tol == 0.0 else abs(np.imag(a)) <= tol * abs(a)
+
+
+def starting_poles(order: int, omega_max: float, omega_min: float = 0.0) -> np.ndarray:
+    """Gustavsen's start: complex pairs with imaginary parts spread linearly over the band
+    and real parts ``-Im / 100``; one real pole ``-omega_max`` when the order is odd."""
+    npairs = order // 2
+    lo = max(omega_min, omega_max / (10 * max(npairs, 1)))
+    beta = np.linspace(lo, omega_max, npairs) if npairs else np.zeros(0)
+    poles = list(-beta / 100 + 1j * beta)
+    if order % 2:
+        poles.insert(0, complex(-omega_max, 0.0))
+    return np.array(poles, dtype=complex)
+
+
+def _basis(s: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """Real-coefficient partial-fraction basis, (nf, N) complex."""
+    cols = []
+    for a in poles:
+        if _is_real(a):
+            cols.append(1.0 / (s - a))
+        else:
+            cols.append(1.0 / (s - a) + 1.0 / (s - np.conj(a)))
+            cols.append(1j / (s - a) - 1j / (s - np.conj(a)))
+    return np.stack(cols, axis=1) if cols else np.zeros((len(s), 0), complex)
+
+
+def _lambda_b(poles: np.ndarray):
+    """Real block-diagonal pole matrix and input vector of sigma's realization."""
+    N = sum(1 if _is_real(a) else 2 for a in poles)
+    Lam = np.zeros((N, N))
+    b = np.zeros(N)
+    i = 0
+    for a in poles:
+        if _is_real(a):
+            Lam[i, i] = a.real
+            b[i] = 1.0
+            i += 1
+        else:
+            Lam[i:i + 2, i:i + 2] = [[a.real, a.imag], [-a.imag, a.real]]
+            b[i] = 2.0
+            i += 2
+    return Lam, b
+
+
+def _sort_poles(lam: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Real poles, then pairs (one member, Im > 0), ordered by |Im|."""
+    out = []
+    for a in lam:
+        if abs(a.imag) <= tol * max(abs(a), 1e-300):
+            out.append(complex(a.real, 0.0))
+        elif a.imag > 0:
+            out.append(complex(a))
+    return np.array(sorted(out, key=lambda z: (z.imag != 0, abs(z.imag), z.real)), complex)
+
+
+def _relocate(s, F, poles):
+    """One relaxed-VF pole relocation, F: (nf, ne) complex (already weighted)."""
+    nf, ne = F.shape
+    Phi = _basis(s, poles)
+    N = Phi.shape[1]
+    rows_common = []
+    for e in range(ne):
+        left = np.hstack([Phi, np.ones((nf, 1)), s[:, None]])
+        right = -(F[:, e:e + 1] * np.hstack([Phi, np.ones((nf, 1))]))
+        Ae = np.vstack([np.hstack([left.real, right.real]), np.hstack([left.imag, right.imag])])
+        # the s column is purely imaginary and the constant purely real: fine for QR
+        _, R = np.linalg.qr(Ae, mode="reduced")
+        k = N + 2
+        rows_common.append(R[k:k + N + 1, k:])
+    Acom = np.vstack(rows_common)
+    # relaxation: Re sum_j sigma(s_j) = nf, weighted like the data rows
+    scale = np.linalg.norm(Acom) / (nf * np.sqrt(ne)) if Acom.size else 1.0
+    relax = np.concatenate([np.sum(Phi.real, axis=0), [nf]]) * scale
+    Afull = np.vstack([Acom, relax[None, :]])
+    bfull = np.zeros(Afull.shape[0])
+    bfull[-1] = nf * scale
+    colnorm = np.linalg.norm(Afull, axis=0)
+    colnorm[colnorm == 0] = 1.0
+    x = np.linalg.lstsq(Afull / colnorm, bfull, rcond=None)[0] / colnorm
+    ctil, dtil = x[:N], x[N]
+    if abs(dtil) < 1e-8 or abs(dtil) > 1e8:
+        # non-relaxed fallback: fix d~ and solve for c~
+        dtil = 1e-8 * np.sign(dtil) if abs(dtil) < 1e-8 else 1e8 * np.sign(dtil)
+        dtil = dtil if dtil != 0 else 1.0
+        ctil = np.linalg.lstsq(Acom[:, :N], -Acom[:, N] * dtil, rcond=None)[0]
+    Lam, b = _lambda_b(poles)
+    zeros = np.linalg.eigvals(Lam - np.outer(b, ctil) / dtil)
+    zeros = np.where(zeros.real > 0, -zeros.real + 1j * zeros.imag, zeros)  # flip unstable
+    return _sort_poles(zeros)
+
+
+def _residues(s, F, poles, entries, n, symmetric):
+    """Linear LS for residues, D0 and D1 with fixed poles; returns matrices."""
+    nf, ne = F.shape
+    Phi = _basis(s, poles)
+    N = Phi.shape[1]
+    X = np.hstack([Phi, np.ones((nf, 1)), s[:, None]])
+    Xr = np.vstack([X.real, X.imag])
+    colnorm = np.linalg.norm(Xr, axis=0)
+    coef = np.zeros((N + 2, ne))
+    for e in range(ne):
+        fe = np.concatenate([F[:, e].real, F[:, e].imag])
+        coef[:, e] = np.linalg.lstsq(Xr / colnorm, fe, rcond=None)[0] / colnorm
+    residues = np.zeros((len(poles), n, n), complex)
+    D0 = np.zeros((n, n))
+    D1 = np.zeros((n, n))
+    for e, (i, j) in enumerate(entries):
+        c = coef[:, e]
+        targets = [(i, j)] + ([(j, i)] if symmetric and i != j else [])
+        for (a, b) in targets:
+            col = 0
+            for k, p in enumerate(poles):
+                if _is_real(p):
+                    residues[k, a, b] = c[col]
+                    col += 1
+                else:
+                    residues[k, a, b] = c[col] + 1j * c[col + 1]
+                    col += 2
+            D0[a, b] = c[N]
+            D1[a, b] = c[N + 1]
+    return residues, D0, D1
+
+
+def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
+               tol: float = 1e-10) -> VectorFit:
+    """Vector fit of ``K`` (nf, n, n) with ``order`` common poles (counting conjugates).
+
+    ``symmetric=None`` detects symmetry of the data (then only the upper triangle is fitted
+    and the model is exactly symmetric).
+    """
+    omega = np.asarray(omega, dtype=float)
+    K = np.asarray(K, dtype=complex)
+    if K.ndim == 1:
+        K = K[:, None, None]
+    nf, n, _ = K.shape
+    if symmetric is None:
+        symmetric = bool(np.allclose(K, np.swapaxes(K, 1, 2), rtol=1e-12, atol=0))
+    entries = [(i, j) for i in range(n) for j in range(n) if (j >= i or not symmetric)]
+    omega_ref = float(omega.max())
+    k_ref = float(np.max(np.abs(K[np.argmin(omega)])))
+    s = 1j * omega / omega_ref
+    F = np.stack([K[:, i, j] for (i, j) in entries], axis=1) / k_ref
+    W = 1.0 / np.maximum(np.sqrt(np.mean(np.abs(F) ** 2, axis=0)), 1e-300)
+    poles = starting_poles(order, 1.0, float(omega.min() / omega_ref))
+    history = []
+    best = None
+    it = 0
+    for it in range(1, iterations + 1 if order > 0 else 1):
+        new = _relocate(s, F * W[None, :], poles)
+        if len(new) == len(poles):
+            change = float(np.max(np.abs(np.sort_complex(new) - np.sort_complex(poles))))
+        else:
+            change = np.inf
+        poles = new
+        fitted = _residues(s, F, poles, entries, n, symmetric)
+        err = _weighted_error(s, F, W, poles, fitted, entries)
+        history.append({"iteration": it, "pole_change": change, "weighted_rms": err})
+        if best is None or err < best[0]:
+            best = (err, poles, fitted)
+        if change < tol:
+            break
+    if best is None:  # order 0: D0 + s D1 only
+        best = (0.0, poles, _residues(s, F, poles, entries, n, symmetric))
+    # non-smooth data make the poles wander instead of converging: keep the best iterate
+    _, poles, (residues, D0, D1) = best
+    return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
+                     D1 * k_ref / omega_ref, it, history)
+
+
+def _weighted_error(s, F, W, poles, fitted, entries) -> float:
+    residues, D0, D1 = fitted
+    probe = VectorFit(poles, residues, D0, D1)
+    Km = probe.evaluate(s.imag)
+    Fm = np.stack([Km[:, i, j] for (i, j) in entries], axis=1)
+    return float(np.sqrt(np.mean(np.abs((Fm - F) * W[None, :]) ** 2)))

@@ -1,0 +1,263 @@
+"""Rational fits: exact recovery, realizations, deflation, passivity, cones, BEM data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import network_model, network_response
+
+from soil_fmu import datasets
+from soil_fmu.cones import cone, cone_table
+from soil_fmu.deflation import DeflationError, deflate
+from soil_fmu.fitting import FitOptions, fit_table
+from soil_fmu.model import SoilModel
+from soil_fmu.pade import FitError, fit_pade
+from soil_fmu.passivity import check_passivity, enforce_passivity
+from soil_fmu.vectfit import fit_vector
+
+
+def rel_err(a, b):
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+def test_network_model_matches_its_schur_complement(omega_grid):
+    model, Kt, Ct, m = network_model(2, 3, seed=4)
+    direct = network_response(Kt, Ct, m, 2, 1j * omega_grid)
+    assert rel_err(model.frequency_response(omega_grid), direct) < 1e-12
+
+
+@pytest.mark.parametrize("n_dofs,n_masses,order", [(1, 2, 4), (2, 3, 3)])
+def test_pade_recovers_rational_network_to_roundoff(omega_grid, n_dofs, n_masses, order):
+    model, Kt, Ct, m = network_model(n_dofs, n_masses, seed=1)
+    K = model.frequency_response(omega_grid)
+    fit = fit_pade(omega_grid, K, order)
+    assert fit.rank_deficiency == 0
+    # the polynomials, the contract realization and the descriptor form all agree
+    assert rel_err(fit.evaluate(omega_grid), K) < 1e-10
+    realized = fit.to_model(model.dofs, 5.0)
+    assert realized.n_states == order * n_dofs
+    assert rel_err(realized.frequency_response(omega_grid), K) < 1e-10
+    # beyond the data (0.1 .. 2x the band), the exact rational function is recovered too
+    wide = np.geomspace(0.05, 400.0, 200)
+    assert rel_err(realized.frequency_response(wide), model.frequency_response(wide)) < 1e-8
+    assert np.allclose(np.sort_complex(realized.poles()), np.sort_complex(model.poles()),
+                       rtol=1e-7)
+
+
+def test_descriptor_form_reproduces_K(omega_grid):
+    model, *_ = network_model(2, 2, seed=3)
+    fit = fit_pade(omega_grid, model.frequency_response(omega_grid), 2)
+    realized = fit.to_model(model.dofs, 5.0)
+    Ad, Bd = realized.descriptor()
+    n = realized.n_dofs
+    for w in (0.7, 33.0, 180.0, 1500.0):
+        s = 1j * w
+        Z = s * Ad - Bd
+        # (s Ad - Bd) [q; x] = [f; 0]  ->  f = (Z_qq - Z_qx Z_xx^-1 Z_xq) q
+        Kd = Z[:n, :n] - Z[:n, n:] @ np.linalg.solve(Z[n:, n:], Z[n:, :n])
+        mu = s / fit.omega_ref
+        Qs = np.polynomial.polynomial.polyval(mu, fit.Q_scaled)
+        Ps = np.polynomial.polynomial.polyval(mu, fit.P_scaled)
+        Kp = fit.k_ref * np.linalg.solve(Qs, Ps)
+        assert rel_err(Kd, Kp) < 1e-11
+
+
+@pytest.mark.parametrize("n_dofs,n_masses", [(1, 3), (2, 3)])
+def test_vector_fit_recovers_network_and_is_stable(omega_grid, n_dofs, n_masses):
+    model, *_ = network_model(n_dofs, n_masses, seed=2)
+    K = model.frequency_response(omega_grid)
+    vf = fit_vector(omega_grid, K, 2 * n_masses)
+    realized = vf.to_model(model.dofs, 5.0)
+    assert realized.n_states == 2 * n_masses * n_dofs
+    assert rel_err(realized.frequency_response(omega_grid), K) < 1e-9
+    assert realized.is_stable()
+    # reciprocal data give an exactly symmetric model
+    Kr = realized.frequency_response(omega_grid)
+    assert np.array_equal(Kr, np.swapaxes(Kr, 1, 2)) or n_dofs == 1
+
+
+def test_higher_order_than_needed_stays_stable_and_accurate(omega_grid):
+    model, *_ = network_model(2, 2, seed=5)
+    K = model.frequency_response(omega_grid)
+    wide = np.geomspace(0.05, 1000.0, 300)
+    # vector fitting: extra poles stay stable, the fit stays exact
+    vf = fit_vector(omega_grid, K, 8).to_model(model.dofs, 5.0)
+    assert vf.is_stable()
+    assert rel_err(vf.frequency_response(omega_grid), K) < 1e-8
+    assert rel_err(vf.frequency_response(wide), model.frequency_response(wide)) < 1e-6
+    # the paper's fit: over-order makes spurious pole-zero pairs (some unstable); deflation
+    # moves them and, because they cancel, K is unchanged
+    table = _table_from_matrix(omega_grid, K)
+    res = fit_table(table, FitOptions(method="pade", order={"u": 5}))
+    blk = res.blocks[0]
+    assert blk.model.is_stable()
+    assert max(e["rel_rms"] for e in blk.errors.values()) < 1e-6
+    res_vf = fit_table(table, FitOptions(method="vf", order={"u": 6}))
+    assert res_vf.model.is_stable()
+    assert max(e["rel_rms"] for e in res_vf.blocks[0].errors.values()) < 1e-8
+
+
+def _table_from_matrix(omega, K):
+    from soil_fmu.tables import ImpedanceTable
+
+    comps = {"hh": K[:, 0, 0], "rh": K[:, 0, 1] * 5.0, "hr": K[:, 1, 0] * 5.0,
+             "rr": K[:, 1, 1] * 25.0}
+    return ImpedanceTable(np.asarray(omega, float), "omega", comps, source="network")
+
+
+# ---------------------------------------------------------------- Wolf cones (exact)
+@pytest.mark.parametrize("method", ["pade", "vf"])
+def test_cone_models_are_recovered_exactly(method):
+    G, nu, rho, r0 = 8e7, 0.3, 1900.0, 1.5
+    table = cone_table(G, nu, rho, r0)  # nu <= 1/3: no trapped mass, exactly rational
+    # translational cones are K + s C (M = 0), the rotational cone has one pole (M = 1)
+    res = fit_table(table, FitOptions(method=method, order={"w": 0, "u": 1}),
+                    es=None, diameter=None, cs=None)
+    for blk in res.blocks:
+        assert blk.model.is_stable()
+        worst = max(e["rel_rms"] for e in blk.errors.values() if not np.isnan(e["rel_rms"]))
+        assert worst < 1e-10, (blk.dofs, worst)
+    rock = cone("rocking", G, nu, rho, r0)
+    poles = res.blocks[1].model.poles()
+    # the rocking cone's pole is -c / z0 (rocking scaled by L^2 does not move it)
+    assert np.min(np.abs(poles - (-1.0 / rock.T))) < 1e-8 * (1 / rock.T)
+
+
+def test_cone_static_and_dashpot_limits():
+    G, nu, rho, r0 = 5e7, 0.25, 1800.0, 2.0
+    cs = np.sqrt(G / rho)
+    cp = cs * np.sqrt(2 * (1 - nu) / (1 - 2 * nu))
+    A0, I0, J0 = np.pi * r0 ** 2, np.pi * r0 ** 4 / 4, np.pi * r0 ** 4 / 2
+    expect_static = {"vertical": 4 * G * r0 / (1 - nu), "horizontal": 8 * G * r0 / (2 - nu),
+                     "rocking": 8 * G * r0 ** 3 / (3 * (1 - nu)), "torsion": 16 * G * r0 ** 3 / 3}
+    expect_dashpot = {"vertical": rho * cp * A0, "horizontal": rho * cs * A0,
+                      "rocking": rho * cp * I0, "torsion": rho * cs * J0}
+    for motion in expect_static:
+        c = cone(motion, G, nu, rho, r0)
+        assert c.stiffness(np.array([1e-9]))[0].real == pytest.approx(expect_static[motion],
+                                                                         rel=1e-12)
+        big = 1e6 * cs / r0
+        assert (c.stiffness(np.array([big]))[0].imag / big) == pytest.approx(
+            expect_dashpot[motion], rel=1e-5)
+
+
+# ---------------------------------------------------------------- deflation
+def test_deflation_keeps_eigenvectors_and_mirrors_unstable_eigenvalues():
+    rng = np.random.default_rng(7)
+    lam = np.array([-3.0, 2.0, -1 + 5j, -1 - 5j, 0.5 + 8j, 0.5 - 8j])
+    X = rng.normal(size=(6, 6))
+    J = np.zeros((6, 6))
+    J[0, 0], J[1, 1] = -3.0, 2.0
+    J[2:4, 2:4] = [[-1, 5], [-5, -1]]
+    J[4:6, 4:6] = [[0.5, 8], [-8, 0.5]]
+    A = X @ J @ np.linalg.inv(X)
+    res = deflate(A)
+    assert res.A.dtype == float
+    got = np.sort_complex(np.linalg.eigvals(res.A))
+    want = np.sort_complex(np.where(lam.real > 0, -lam.real + 1j * lam.imag, lam))
+    assert np.allclose(got, want, atol=1e-9)
+    assert len(res.original) == 3
+    # right eigenvectors are kept: A' X = X J'
+    Jn = J.copy()
+    Jn[1, 1] = -2.0
+    Jn[4:6, 4:6] = [[-0.5, 8], [-8, -0.5]]
+    assert np.allclose(res.A @ X, X @ Jn, atol=1e-9)
+
+
+def test_deflation_of_defective_unstable_eigenvalue_fails_clearly():
+    A = np.array([[1.0, 1.0], [0.0, 1.0]])  # Jordan block at +1
+    with pytest.raises(DeflationError, match="deflation failed"):
+        deflate(A)
+
+
+def test_unstable_model_is_refused_without_deflation(omega_grid):
+    model, *_ = network_model(2, 2, seed=5)
+    table = _table_from_matrix(omega_grid, model.frequency_response(omega_grid))
+    res = fit_table(table, FitOptions(method="pade", order={"u": 5}))
+    assert res.blocks[0].deflated, "this over-order fit has spurious unstable modes"
+    with pytest.raises(FitError, match="unstable"):
+        fit_table(table, FitOptions(method="pade", order={"u": 5}, deflate=False))
+    unstable = fit_table(table, FitOptions(method="pade", order={"u": 5}, deflate=False,
+                                           allow_unstable=True))
+    assert not unstable.model.is_stable()
+
+
+# ---------------------------------------------------------------- passivity
+def test_passivity_of_a_network_and_of_negative_damping(omega_grid):
+    model, *_ = network_model(2, 2, seed=8)
+    assert check_passivity(model, omega_grid).passive
+    bad = SoilModel(model.A, model.B, model.C, model.D0, model.D1 - 3 * np.abs(model.D1).max(),
+                    model.dofs)
+    rep = check_passivity(bad, omega_grid)
+    assert not rep.passive and rep.violations and rep.d1_min_eig < 0
+
+
+def test_passivity_enforcement_makes_vector_fit_passive():
+    # stratum data at low order: the plain vector fit violates passivity
+    ds = datasets.get("stratum")
+    si = ds.load().symmetrized().to_si(**ds.conversion)
+    dofs, K = si.scaled_matrix(5.0)
+    Kb = K[:, 1:, 1:]
+    vf = fit_vector(si.frequency, Kb, 9)
+    before = check_passivity(vf, si.frequency)
+    assert not before.passive
+    fixed, after = enforce_passivity(vf, si.frequency, Kb)
+    assert after.passive
+    # poles unchanged, the fit changes little
+    assert np.array_equal(fixed.poles, vf.poles)
+    e0 = np.abs(vf.evaluate(si.frequency) - Kb).max()
+    e1 = np.abs(fixed.evaluate(si.frequency) - Kb).max()
+    assert e1 < 1.5 * e0
+
+
+# ---------------------------------------------------------------- BEM data
+@pytest.mark.parametrize("name", datasets.PAPER_CASES)
+@pytest.mark.parametrize("method", ["pade", "vf"])
+def test_bem_tables_fit_stable_and_reasonably_accurate(name, method):
+    ds = datasets.get(name)
+    opts = FitOptions(method=method, order=ds.paper_order, refit_after_deflation=True)
+    res = fit_table(ds.load(), opts, **ds.conversion)
+    assert res.model.is_stable()
+    for blk in res.blocks:
+        # diagonal entries within some percent RMS (the noisy coupling terms are worse)
+        for entry in ("zz", "hh", "phiL_phiL"):
+            if entry in blk.errors:
+                assert blk.errors[entry]["rel_rms"] < 0.12, (name, method, entry)
+    if method == "vf":
+        assert all(b.passivity["passive"] for b in res.blocks)
+
+
+def test_paper_section7_deflation_failure_is_reproduced():
+    """The paper: vertical half-space, M = 7 deflation fails, M = 8 works (section 7).
+
+    With the BEM table here the order-7 fit has two unstable modes whose deflation wrecks
+    the fit (relative RMS error > 100 %), while at M = 8 the deflated model stays within
+    a few percent; refitting C, D0, D1 after deflation repairs M = 7.
+    """
+    ds = datasets.get("halfspace")
+    table = ds.load()
+    r7 = fit_table(table, FitOptions(method="pade", order={"w": 7, "u": 7}), **ds.conversion)
+    r8 = fit_table(table, FitOptions(method="pade", order={"w": 8, "u": 7}), **ds.conversion)
+    e7 = r7.blocks[0].errors["zz"]["rel_rms"]
+    e8 = r8.blocks[0].errors["zz"]["rel_rms"]
+    assert r7.blocks[0].deflated and r8.blocks[0].deflated
+    assert r7.blocks[0].errors_before_deflation["zz"]["rel_rms"] < 0.01
+    assert e7 > 1.0 and e8 < 0.05
+    r7r = fit_table(table, FitOptions(method="pade", order={"w": 7, "u": 7},
+                                      refit_after_deflation=True), **ds.conversion)
+    assert r7r.blocks[0].errors["zz"]["rel_rms"] < 0.02
+
+
+def test_m12_is_well_conditioned_on_layered_data():
+    ds = datasets.get("stratum")
+    si = ds.load().symmetrized().to_si(**ds.conversion)
+    _, K = si.scaled_matrix(5.0)
+    fit = fit_pade(si.frequency, K[:, 1:, 1:], 12)
+    assert fit.condition < 1e6
+    assert fit.rank_deficiency == 0
+
+
+def test_too_few_samples_for_the_order():
+    om = np.linspace(1, 10, 5)
+    with pytest.raises(FitError, match="too few"):
+        fit_pade(om, np.ones(5, complex), 7)

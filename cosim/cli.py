@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from rotor_fmu.platform import PlatformError
+from rotor_fmu.speed import ProfileError
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
 from soil_fmu.deflation import DeflationError
@@ -14,9 +16,12 @@ from soil_fmu.model import ModelError
 from soil_fmu.pade import FitError
 from soil_fmu.tables import TableError, read_table
 
+from .monolithic import SimulationError
+
 #: errors that are the user's input, reported in one line without a traceback
 USER_ERRORS: list[type[BaseException]] = [TableError, ModelError, FitError, DeflationError,
-                                          FileNotFoundError]
+                                          FileNotFoundError, ProfileError, PlatformError,
+                                          SimulationError]
 
 
 def resolve_table(spec: str):
@@ -149,6 +154,177 @@ def cmd_dataset(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- simulate
+def _add_platform_args(p):
+    g = p.add_argument_group("rotor platform (defaults: the paper's data, section 4)")
+    g.add_argument("--m-r", type=float, default=6000.0, help="rotor mass m_r [kg]")
+    g.add_argument("--j-r", type=float, default=196000.0,
+                   help="rotor mass moment of inertia about the base J_r [kg m^2]")
+    g.add_argument("--e-r", type=float, default=5.0 / 6.0 * 1e-3,
+                   help="rotor eccentricity e_r [m]")
+    g.add_argument("--h-r", type=float, default=5.0, help="rotor axis height h_r [m]")
+    g.add_argument("--m-f", type=float, default=18000.0, help="foundation mass m_f [kg]")
+    g.add_argument("--j-f", type=float, default=59960.0,
+                   help="foundation mass moment of inertia about the base J_f [kg m^2]")
+    g.add_argument("--h-f", type=float, default=0.4, help="slab thickness h_f [m]")
+    g = p.add_argument_group("speed profile (default: the paper's run-up, eq. 21)")
+    g.add_argument("--profile", choices=["run-up", "coast-down", "constant", "table"],
+                   default="run-up", help="run-up: beta0 until t_E then constant; coast-down: "
+                   "omega0 until t_hold then -beta0 to rest; constant: omega0; table: "
+                   "--speed-table")
+    g.add_argument("--beta0", type=float, default=1.0, help="angular acceleration [rad/s^2]")
+    g.add_argument("--t-e", type=float, default=180.0, help="end of the run-up t_E [s]")
+    g.add_argument("--t-end", type=float, default=None,
+                   help="end of the run t_F [s] (default 250 for run-up)")
+    g.add_argument("--omega0", type=float, default=180.0,
+                   help="initial speed for coast-down / constant [rad/s]")
+    g.add_argument("--t-hold", type=float, default=20.0,
+                   help="coast-down: time at omega0 before braking [s]")
+    g.add_argument("--speed-table", metavar="FILE.csv", default=None,
+                   help="CSV with columns t [s], omega [rad/s] for --profile table")
+
+
+def platform_from_args(args, L: float):
+    from rotor_fmu.platform import Platform
+
+    return Platform(m_r=args.m_r, J_r=args.j_r, e_r=args.e_r, h_r=args.h_r, m_f=args.m_f,
+                    J_f=args.j_f, h_f=args.h_f, L=L)
+
+
+def profile_from_args(args):
+    from rotor_fmu import speed
+
+    if args.profile == "run-up":
+        return speed.run_up(args.beta0, args.t_e, args.t_end if args.t_end is not None else 250.0)
+    if args.profile == "coast-down":
+        return speed.coast_down(args.omega0, args.beta0, args.t_hold, args.t_end)
+    if args.profile == "constant":
+        return speed.constant(args.omega0, args.t_end if args.t_end is not None else 10.0)
+    if not args.speed_table:
+        raise speed.ProfileError("--profile table needs --speed-table FILE.csv")
+    return speed.from_table(args.speed_table, args.t_end)
+
+
+def _add_simulate(sub):
+    p = sub.add_parser(
+        "simulate", help="run-up of the rotor platform on a soil model",
+        description="Simulate the rigid rotor platform on the soil model MODEL.json under the "
+        "unbalanced rotor's speed profile and write the results CSV (t, w, u, phiL, v_w, v_u, "
+        "v_phiL, soil and rotor forces, omega_r, psi). --mode monolithic integrates the "
+        "coupled linear system exactly (modal decomposition, Hermite forcing).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--soil", metavar="MODEL.json", required=True, help="soil model")
+    p.add_argument("--mode", choices=["monolithic"], default="monolithic")
+    p.add_argument("--step", type=float, default=1e-3, help="time step h [s]")
+    p.add_argument("--output-step", type=float, default=None,
+                   help="interval of the rows written [s], a multiple of the step "
+                   "(default: the step)")
+    p.add_argument("--deflate-coupled", action="store_true",
+                   help="shift unstable eigenvalues of the coupled system (the paper's "
+                   "deflation) instead of refusing to run")
+    p.add_argument("--allow-unstable-soil", action="store_true",
+                   help="accept a soil model with unstable poles (for experiments)")
+    p.add_argument("-o", "--output", metavar="RESULT.csv", required=True)
+    _add_platform_args(p)
+    p.set_defaults(func=cmd_simulate)
+
+
+def cmd_simulate(args) -> int:
+    from soil_fmu.model import SoilModel
+
+    from .monolithic import simulate_monolithic
+    from .results import ResultWriter
+
+    model = SoilModel.from_json(args.soil, allow_unstable=args.allow_unstable_soil)
+    platform = platform_from_args(args, model.scaling_length)
+    profile = profile_from_args(args)
+    with ResultWriter(args.output, model.dofs) as writer:
+        res = simulate_monolithic(model, platform, profile, args.step,
+                                  output_step=args.output_step,
+                                  deflate_coupled=args.deflate_coupled, writer=writer,
+                                  progress=True)
+    print(f"{profile.describe()}; step {args.step:g} s; wrote {args.output} ({len(res.t)} rows)")
+    for d in res.dofs:
+        print(f"  peak |{d}| = {res.peaks[d]:.4e} m at t = {res.peak_times[d]:.3f} s "
+              f"(omega_r = {float(profile.speed(res.peak_times[d])):.2f} rad/s)")
+    if res.meta["deflated_coupled"]:
+        print(f"  deflated {len(res.meta['deflated_coupled'])} coupled eigenvalue(s)")
+    return 0
+
+
+# ---------------------------------------------------------------------------- modal
+def _add_modal(sub):
+    p = sub.add_parser(
+        "modal", help="modal table of the coupled system (like the paper's Tables 1-4)",
+        description="Eigenvalues alpha + i beta, |lambda|, damping nu = -alpha/|lambda| and the "
+        "significant left-eigenvector components (>= 10 %% of the largest, 1-based, decreasing; "
+        "states [w, v_z, z...] vertical, [v_x, omega_y L, u, phiL, z...] horizontal-rocking) of "
+        "the platform on MODEL.json.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("model", metavar="MODEL.json")
+    p.add_argument("--csv", metavar="FILE.csv", default=None, help="write the rows as CSV")
+    p.add_argument("--markdown", metavar="FILE.md", default=None, help="write Markdown tables")
+    p.add_argument("--deflate-coupled", action="store_true",
+                   help="shift unstable coupled eigenvalues (marked with *)")
+    _add_platform_args(p)
+    p.set_defaults(func=cmd_modal)
+
+
+def cmd_modal(args) -> int:
+    from soil_fmu.model import SoilModel
+
+    from .modal import modal_tables, write_tables_csv
+
+    model = SoilModel.from_json(args.model)
+    platform = platform_from_args(args, model.scaling_length)
+    tables = modal_tables(model, platform, args.deflate_coupled)
+    text = "\n\n".join(t.markdown() for t in tables)
+    print(text)
+    if args.csv:
+        write_tables_csv(tables, args.csv)
+        print(f"\nwrote {args.csv}")
+    if args.markdown:
+        Path(args.markdown).write_text(text + "\n")
+        print(f"wrote {args.markdown}")
+    unstable = [r for t in tables for r in t.rows if r.alpha >= 0]
+    if unstable:
+        print(f"WARNING: {len(unstable)} coupled eigenvalue(s) with Re >= 0: the platform on "
+              "this soil model is unstable", file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------------------- run
+def _add_run(sub):
+    p = sub.add_parser(
+        "run", help="the paper's study on the built-in data (the main job)",
+        description="Half-space against stratum on bedrock (the built-in BEM-FEM tables): fit "
+        "(the paper's Q^-1 P at its orders, and vector fitting), modal tables, monolithic run-up "
+        "of vertical and horizontal-rocking motion, spectra, steady state from the tables, "
+        "figures and one self-contained HTML report.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("-o", "--output", metavar="DIR", default="results", help="output folder")
+    p.add_argument("--step", type=float, default=1e-3, help="monolithic time step [s]")
+    p.add_argument("--output-step", type=float, default=5e-3,
+                   help="interval of the time-history rows written [s]")
+    p.set_defaults(func=cmd_run)
+
+
+def cmd_run(args) -> int:
+    import time
+
+    from .report import write_report
+    from .study import run_study
+
+    t0 = time.perf_counter()
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"cosim run: the paper's study, results in {out}/")
+    study = run_study(out, step=args.step, output_step=args.output_step)
+    page = write_report(study, out)
+    print(f"wrote {page} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 # ---------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -159,13 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_fit(sub)
     _add_datasets(sub)
-    for hook in EXTRA_COMMANDS:
-        hook(sub)
+    _add_simulate(sub)
+    _add_modal(sub)
+    _add_run(sub)
     return parser
-
-
-#: further sub-command registrations (filled by other modules of this package)
-EXTRA_COMMANDS: list = []
 
 
 def main(argv=None) -> int:

@@ -7,7 +7,12 @@ the soil is ``(Omega / 2) q^H G(Omega) q^`` with the dissipation matrix
 
 A passive soil has ``G(Omega) >= 0`` (positive semidefinite) for every ``Omega > 0``.
 For the model ``K(s) = D0 + s D1 + C (sI - A)^-1 B`` the high-frequency limit is
-``G ~ Omega sym(D1)``, so ``sym(D1) >= 0`` is necessary.
+``G ~ Omega sym(D1)``, so ``sym(D1) >= 0`` is necessary.  The static stiffness must be
+positive semidefinite too, ``sym K(0) >= 0``: ``K(s)/s`` (force per velocity) has a pole at
+``s = 0`` with residue ``K(0)``, and a passive (positive-real) ``K(s)/s`` needs it
+``>= 0``.  A fit can be dissipative at every ``Omega > 0`` and still have ``K(0) < 0``
+(a slow pole with a large negative residue, typically produced by hysteretic data whose
+``Im K`` does not vanish at low frequency); coupled to a mass it is statically unstable.
 
 :func:`check_passivity` evaluates the smallest eigenvalue of ``G`` on a dense
 logarithmic grid from ``omega_min / 100`` to ``100 omega_max`` (plus the data grid) and
@@ -33,22 +38,25 @@ class PassivityReport:
     margin: float  # min over the grid of lambda_min(G) / max|K| (negative: violation)
     worst_omega: float  # rad/s where lambda_min(G) is smallest
     d1_min_eig: float  # smallest eigenvalue of sym(D1), N s/m
+    static_min_eig: float  # smallest eigenvalue of sym K(0), N/m
     violations: list  # [(omega_lo, omega_hi), ...] rad/s where G has a negative eigenvalue
     grid: tuple  # (omega_lo, omega_hi, points)
 
     def summary(self) -> str:
+        tail = (f"sym(D1) min eig {self.d1_min_eig:.4g} N s/m, sym K(0) min eig "
+                f"{self.static_min_eig:.4g} N/m")
         if self.passive:
             return (f"passive on {self.grid[0]:.3g}..{self.grid[1]:.3g} rad/s "
-                    f"(margin {self.margin:.3e}, sym(D1) min eig {self.d1_min_eig:.4g} N s/m)")
-        bands = ", ".join(f"{a:.4g}-{b:.4g}" for a, b in self.violations[:6])
+                    f"(margin {self.margin:.3e}; {tail})")
+        bands = ", ".join(f"{a:.4g}-{b:.4g}" for a, b in self.violations[:6]) or "none"
         more = "" if len(self.violations) <= 6 else f" (+{len(self.violations) - 6} more)"
         return (f"NOT passive: dissipation matrix negative at {bands}{more} rad/s; "
-                f"worst at {self.worst_omega:.4g} rad/s, margin {self.margin:.3e}; "
-                f"sym(D1) min eig {self.d1_min_eig:.4g} N s/m")
+                f"worst at {self.worst_omega:.4g} rad/s, margin {self.margin:.3e}; {tail}")
 
     def to_dict(self) -> dict:
         return {"passive": self.passive, "margin": self.margin,
                 "worst_omega": self.worst_omega, "d1_min_eig": self.d1_min_eig,
+                "static_min_eig": self.static_min_eig,
                 "violations_rad_s": [list(v) for v in self.violations],
                 "grid_rad_s": list(self.grid)}
 
@@ -73,9 +81,11 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
     grid = passivity_grid(omega_data, points)
     if callable(getattr(model_or_response, "frequency_response", None)):
         K = model_or_response.frequency_response(grid)
+        K0 = model_or_response.frequency_response(np.array([0.0]))[0].real
         D1 = model_or_response.D1
     else:
         K = model_or_response(grid)
+        K0 = model_or_response(np.array([0.0]))[0].real
     lam = dissipation_eigenvalues(K)[:, 0]
     kmax = float(np.abs(K).max())
     rel = lam / kmax
@@ -90,9 +100,10 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
                 start = b
         bands.append((float(grid[start]), float(grid[idx[-1]])))
     d1 = float(np.linalg.eigvalsh(0.5 * (D1 + D1.T))[0]) if D1 is not None else float("nan")
-    passive = not bands and (D1 is None or d1 >= -tol * kmax)
+    k0 = float(np.linalg.eigvalsh(0.5 * (K0 + K0.T))[0])
+    passive = (not bands and (D1 is None or d1 >= -tol * kmax) and k0 >= -tol * kmax)
     k = int(np.argmin(rel))
-    return PassivityReport(bool(passive), float(rel[k]), float(grid[k]), d1, bands,
+    return PassivityReport(bool(passive), float(rel[k]), float(grid[k]), d1, k0, bands,
                            (float(grid[0]), float(grid[-1]), int(len(grid))))
 
 
@@ -105,6 +116,7 @@ def _param_vector(fit: VectorFit):
         if not _is_real(a):
             parts.append(R.imag.ravel())
     parts.append(fit.D1.ravel())
+    parts.append(fit.D0.ravel())
     x0 = np.concatenate(parts)
 
     def rebuild(x):
@@ -119,8 +131,8 @@ def _param_vector(fit: VectorFit):
                 i += n * n
             res[k] = re + 1j * im
         D1 = x[i:i + n * n].reshape(n, n)
-        return VectorFit(fit.poles.copy(), res, fit.D0.copy(), D1, fit.iterations,
-                         list(fit.history))
+        D0 = x[i + n * n:i + 2 * n * n].reshape(n, n)
+        return VectorFit(fit.poles.copy(), res, D0, D1, fit.iterations, list(fit.history))
 
     return x0, rebuild
 
@@ -193,9 +205,18 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
             if w1[j] < 0:
                 grad = np.zeros(npar)
                 v = V1[:, j]
-                grad[npar - n * n:] = np.outer(v, v).ravel()
+                grad[npar - 2 * n * n:npar - n * n] = np.outer(v, v).ravel()
                 A_rows.append(grad)
                 b_rows.append(-w1[j] + 1e-12 * abs(D1s).max())
+        # static stiffness sym K(0) >= margin (K(s)/s positive real at s = 0)
+        K0 = current.evaluate(np.array([0.0]))[0].real
+        w0, V0 = np.linalg.eigh(0.5 * (K0 + K0.T))
+        J0 = _response_matrix(fit, np.array([0.0]), rebuild, x).real.reshape(n, n, -1)
+        for j in range(n):
+            if w0[j] < target:
+                v = V0[:, j]
+                A_rows.append(np.einsum("i,ijp,j->p", v, J0, v))
+                b_rows.append(target - w0[j])
         if not A_rows:
             break
         Acon = np.array(A_rows)

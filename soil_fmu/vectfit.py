@@ -222,12 +222,41 @@ def _residues(s, F, poles, entries, n, symmetric):
     return residues, D0, D1
 
 
+def looks_hysteretic(omega, K) -> bool:
+    """True if ``Im K`` at the lowest frequency is far above a causal model's.
+
+    A causal (rational) impedance has ``Im K ~ c Omega`` at low frequency, so
+    ``Im K(Omega_1) / Im K(Omega_2) ~ Omega_1 / Omega_2`` for the two lowest frequencies;
+    hysteretic damping keeps ``Im K / Re K`` constant instead.  Flags a diagonal entry whose
+    ratio exceeds three times the causal one.
+    """
+    order = np.argsort(omega)
+    if len(order) < 2:
+        return False
+    j1, j2 = order[0], order[1]
+    if omega[j1] <= 0:
+        return False
+    for i in range(K.shape[1]):
+        im1, im2 = K[j1, i, i].imag, K[j2, i, i].imag
+        if im2 > 0 and im1 > 1e-3 * abs(K[j1, i, i]) and im1 / im2 > 3 * omega[j1] / omega[j2]:
+            return True
+    return False
+
+
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
-               tol: float = 1e-10) -> VectorFit:
+               tol: float = 1e-10, static_point: bool = True) -> VectorFit:
     """Vector fit of ``K`` (nf, n, n) with ``order`` common poles (counting conjugates).
 
     ``symmetric=None`` detects symmetry of the data (then only the upper triangle is fitted
     and the model is exactly symmetric).
+
+    ``static_point``: when the table reaches the quasi-static range (lowest frequency below
+    1 % of the highest), has no ``Omega = 0`` row and looks hysteretic there (see
+    :func:`looks_hysteretic`), the causal static limit ``K(0) = Re K(Omega_min)`` is added
+    as a data point.  Hysteretic tables keep
+    ``Im K / Re K`` constant down to the lowest frequency, which no causal model can do;
+    without the static point the fit buys that last imaginary part with a very slow pole
+    whose residue wrecks ``K(0)`` (negative static stiffness: the platform sinks).
     """
     omega = np.asarray(omega, dtype=float)
     K = np.asarray(K, dtype=complex)
@@ -236,6 +265,12 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     nf, n, _ = K.shape
     if symmetric is None:
         symmetric = bool(np.allclose(K, np.swapaxes(K, 1, 2), rtol=1e-12, atol=0))
+    j0 = int(np.argmin(omega))
+    if (static_point and 0.0 < omega[j0] <= 0.01 * omega.max()
+            and looks_hysteretic(omega, K)):
+        omega = np.concatenate([[0.0], omega])
+        K = np.concatenate([K[j0:j0 + 1].real.astype(complex), K])
+        nf += 1
     entries = [(i, j) for i in range(n) for j in range(n) if (j >= i or not symmetric)]
     omega_ref = float(omega.max())
     k_ref = float(np.max(np.abs(K[np.argmin(omega)])))

@@ -1,0 +1,159 @@
+"""Modal tables of the coupled platform-soil system, like the paper's Tables 1-4.
+
+For each decoupled block (vertical; horizontal-rocking) the pencil of the paper's
+descriptor form ``E z' = Abar z + f`` (:func:`cosim.coupled.paper_descriptor`) gives the
+eigenvalues ``lambda_j = alpha_j + i beta_j`` [1/s], ``|lambda_j|``, the damping ratio
+``nu_j = -alpha_j / |lambda_j|`` (eq. 16), and the left eigenvectors ``y_j``
+(``y_j^H Abar = lambda_j y_j^H E``), whose components measure the modal content
+``y_j^T f`` of the excitation (eq. 13, 18).  The *significant* components are those with
+``|y_jk| >= 10 %`` of the largest, listed in decreasing order as 1-based state indices
+(state order: vertical ``[w, v_z, z_1..z_M]``, horizontal-rocking
+``[v_x, omega_y L, u, phiL, z_1..z_2M]``).  Eigenvalues shifted by a deflation of the
+coupled system are marked (the paper's asterisk).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import linalg
+
+from rotor_fmu.platform import Platform
+from soil_fmu.deflation import deflate
+from soil_fmu.fitting import split_blocks
+from soil_fmu.model import SoilModel
+
+from .coupled import paper_descriptor
+
+
+@dataclass
+class ModalRow:
+    index: int  # 1-based, after sorting by |lambda|
+    eigenvalue: complex
+    significant: list[int]
+    deflated: bool = False
+    original: complex | None = None
+
+    @property
+    def alpha(self) -> float:
+        return float(self.eigenvalue.real)
+
+    @property
+    def beta(self) -> float:
+        return float(self.eigenvalue.imag)
+
+    @property
+    def abs_lambda(self) -> float:
+        return float(abs(self.eigenvalue))
+
+    @property
+    def nu(self) -> float:
+        return -self.alpha / self.abs_lambda if self.abs_lambda > 0 else float("nan")
+
+
+@dataclass
+class ModalTable:
+    dofs: list[str]
+    rows: list[ModalRow]
+    labels: list[str]
+    soil_deflated: list = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return "vertical" if self.dofs == ["w"] else "horizontal-rocking"
+
+    def stable(self) -> bool:
+        return all(r.alpha < 0 for r in self.rows)
+
+    def rows_in_band(self, lo: float, hi: float) -> list[ModalRow]:
+        """Rows with ``lo <= beta <= hi`` (upper members of pairs and real ones excluded)."""
+        return [r for r in self.rows if lo <= r.beta <= hi]
+
+    # ------------------------------------------------------------------ output
+    def markdown(self) -> str:
+        """Rows grouped in conjugate pairs, like the paper (``j, j+1``, ``+-beta``)."""
+        lines = [f"**{self.name}** (states: {', '.join(self.labels[:2 * len(self.dofs)])}, "
+                 f"z1..z{len(self.labels) - 2 * len(self.dofs)})", "",
+                 "| j | alpha_j = Re | beta_j = Im | abs(lambda_j) | nu_j | significant y_j |",
+                 "|---|---:|---:|---:|---:|---|"]
+        i = 0
+        rows = self.rows
+        while i < len(rows):
+            r = rows[i]
+            star = "*" if r.deflated else ""
+            sig = "; ".join(str(k) for k in r.significant)
+            if r.beta != 0 and i + 1 < len(rows) and abs(rows[i + 1].eigenvalue - np.conj(
+                    r.eigenvalue)) <= 1e-9 * max(1.0, r.abs_lambda):
+                lines.append(f"| {r.index}, {rows[i + 1].index} | {star}{r.alpha:.7f} | "
+                             f"±{abs(r.beta):.7f} | {r.abs_lambda:.7f} | {r.nu:.4f} | {sig} |")
+                i += 2
+            else:
+                lines.append(f"| {r.index} | {star}{r.alpha:.7f} | {r.beta:.7f} | "
+                             f"{r.abs_lambda:.7f} | {r.nu:.4f} | {sig} |")
+                i += 1
+        notes = [r for r in self.rows if r.deflated]
+        if notes:
+            lines.append("")
+            lines.append("\\* shifted by deflation of the coupled system; original: " + ", ".join(
+                f"{r.original.real:.5g}{r.original.imag:+.5g}i" for r in notes))
+        if self.soil_deflated:
+            lines.append("")
+            lines.append("soil-model poles moved by deflation when fitting: " + ", ".join(
+                f"{complex(o).real:.5g}{complex(o).imag:+.5g}i" for o, _ in self.soil_deflated))
+        return "\n".join(lines)
+
+
+def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = False,
+                threshold: float = 0.1) -> ModalTable:
+    """Modal table of one block (``model`` must be one decoupled block)."""
+    E, Ab, _, labels = paper_descriptor(model, platform)
+    lam, vl, vr = linalg.eig(Ab, E, left=True, right=True)
+    original = lam.copy()
+    shifted = np.zeros(len(lam), bool)
+    if deflate_coupled and np.any(lam.real >= 0):
+        # deflate E^-1 Abar: eigenvectors (hence y_j) are kept, eigenvalues mirrored
+        res = deflate(np.linalg.solve(E, Ab))
+        for o, s in zip(res.original, res.shifted):
+            k = int(np.argmin(np.abs(lam - o)))
+            lam[k] = s
+            shifted[k] = True
+    order = sorted(range(len(lam)), key=lambda k: (round(abs(lam[k]), 9), -lam[k].imag))
+    rows = []
+    for i, k in enumerate(order, start=1):
+        y = np.abs(vl[:, k])
+        big = y.max()
+        sig = [int(j) + 1 for j in np.argsort(-y) if y[j] >= threshold * big]
+        rows.append(ModalRow(i, complex(lam[k]), sig, bool(shifted[k]),
+                             complex(original[k]) if shifted[k] else None))
+    return ModalTable(list(model.dofs), rows, labels)
+
+
+def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = False):
+    """One table per decoupled block of the model."""
+    tables = []
+    blocks_meta = (model.metadata or {}).get("blocks", [])
+    for dofs in split_blocks(model.dofs):
+        sub = model.submodel(dofs)
+        t = modal_table(sub, platform, deflate_coupled)
+        for bm in blocks_meta:
+            if bm.get("dofs") == dofs:
+                t.soil_deflated = [(complex(*d["original"]) if isinstance(d["original"], list)
+                                    else complex(d["original"]), None)
+                                   for d in bm.get("deflated_eigenvalues", [])]
+        tables.append(t)
+    return tables
+
+
+def write_tables_csv(tables: list[ModalTable], path) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["block", "j", "alpha", "beta", "abs_lambda", "nu", "significant",
+                    "deflated"])
+        for t in tables:
+            for r in t.rows:
+                w.writerow([t.name, r.index, f"{r.alpha:.10g}", f"{r.beta:.10g}",
+                            f"{r.abs_lambda:.10g}", f"{r.nu:.6g}",
+                            ";".join(str(k) for k in r.significant),
+                            "yes" if r.deflated else ""])

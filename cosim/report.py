@@ -1,0 +1,268 @@
+"""Figures, CSV/JSON and a self-contained HTML report of the study (:mod:`cosim.study`)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import platform as _platform
+from pathlib import Path
+
+import numpy as np
+
+from soil_fmu.fitreport import format_report, plot_fit
+
+from .modal import write_tables_csv
+from .spectra import amplitude_spectrum, envelope
+from .study import METHOD_LABELS, PAPER_NOTES, PAPER_PEAKS, StudyResult
+
+DOF_LABEL = {"w": "w [m]", "u": "u [m]", "phiL": "phi L [m]"}
+COLORS = {"pade": "tab:blue", "vf": "tab:red", "cosim": "tab:green"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_histories(study: StudyResult, case: str, path: Path) -> None:
+    plt = _plt()
+    res = study.cases[case]
+    dofs = res.steady_dofs
+    fig, axes = plt.subplots(len(dofs), 1, figsize=(10, 2.6 * len(dofs)), sharex=True)
+    for ax, d in zip(np.atleast_1d(axes), dofs):
+        for method, cm in res.methods.items():
+            r = cm.run
+            ax.plot(r.t, r.column(d), lw=0.4, color=COLORS.get(method), alpha=0.8,
+                    label=f"{METHOD_LABELS.get(method, method)} (peak {r.peaks[d]:.3g} m)")
+        ax.set_ylabel(DOF_LABEL[d])
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{case}: run-up {study.profile.describe()}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_spectra(study: StudyResult, case: str, path: Path) -> None:
+    plt = _plt()
+    res = study.cases[case]
+    dofs = res.steady_dofs
+    fig, axes = plt.subplots(1, len(dofs), figsize=(4.2 * len(dofs), 3.4))
+    for ax, d in zip(np.atleast_1d(axes), dofs):
+        for method, cm in res.methods.items():
+            f, a = amplitude_spectrum(cm.run.t, cm.run.column(d))
+            m = (f > 0) & (f <= 40)
+            ax.semilogy(f[m], a[m], lw=0.7, color=COLORS.get(method), label=method)
+        ax.set(xlabel="f [Hz]", ylabel=f"amplitude of {DOF_LABEL[d]}", title=d)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{case}: amplitude spectra of the run-up (semi-log, like Figs. 8-13)",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_envelope(study: StudyResult, case: str, path: Path) -> None:
+    plt = _plt()
+    res = study.cases[case]
+    dofs = res.steady_dofs
+    wmax = study.profile.max_speed()
+    fig, axes = plt.subplots(1, len(dofs), figsize=(4.4 * len(dofs), 3.6))
+    for i, (ax, d) in enumerate(zip(np.atleast_1d(axes), dofs)):
+        m = res.steady_omega <= wmax * 1.05
+        ax.plot(res.steady_omega[m], res.steady_amp[m, i], "k-", lw=1.4,
+                label="steady state from the table")
+        md = res.steady_omega_data <= wmax * 1.05
+        ax.plot(res.steady_omega_data[md], res.steady_amp_data[md, i], "ko", ms=3)
+        for method, cm in res.methods.items():
+            r = cm.run
+            tm, om, env = envelope(r.t, r.column(d), r.omega_r, window=0.5)
+            rising = np.concatenate([[True], np.diff(om) > 1e-9])
+            ax.plot(om[rising], env[rising], color=COLORS.get(method), lw=1.0,
+                    label=f"run-up envelope, {method}")
+            ax.plot(res.steady_omega[m], cm.steady_model[m, i], "--", color=COLORS.get(method),
+                    lw=0.8, label=f"steady state, {method} model")
+        ax.set(xlabel="rotor speed omega_r [rad/s]", ylabel=f"|{d}| [m]", title=d)
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.legend(fontsize=6.5)
+    fig.suptitle(f"{case}: run-up envelope against the steady-state response", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_compare(study: StudyResult, path: Path, method: str = "vf") -> None:
+    plt = _plt()
+    cases = list(study.cases)
+    dofs = study.cases[cases[0]].steady_dofs
+    fig, axes = plt.subplots(1, len(dofs), figsize=(4.4 * len(dofs), 3.6))
+    styles = {"halfspace": "tab:purple", "stratum": "tab:orange"}
+    for ax, d in zip(np.atleast_1d(axes), dofs):
+        for case in cases:
+            cm = study.cases[case].methods.get(method)
+            if cm is None:
+                continue
+            r = cm.run
+            tm, om, env = envelope(r.t, r.column(d), r.omega_r, window=0.5)
+            ax.plot(tm, env, color=styles.get(case), lw=1.0,
+                    label=f"{case} (peak {r.peaks[d]:.2e} m)")
+        ax.set(xlabel="t [s]", ylabel=f"envelope of |{d}| [m]", title=d)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"half-space against stratum on bedrock ({METHOD_LABELS.get(method)})",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode()
+    return f'<img src="data:image/png;base64,{data}" alt="{html.escape(path.name)}">'
+
+
+def summary_dict(study: StudyResult) -> dict:
+    wmax = study.profile.max_speed()
+    out = {"profile": study.profile.describe(), "step_s": study.step,
+           "output_step_s": study.output_step, "wall_time_s": study.seconds,
+           "platform": {k: getattr(study.platform, k) for k in
+                        ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f", "L")},
+           "cases": {}}
+    for case, res in study.cases.items():
+        c = {"description": res.description, "paper_peaks_m": PAPER_PEAKS.get(case),
+             "steady_state_from_table_peaks_m": res.steady_peaks(wmax), "methods": {}}
+        for method, cm in res.methods.items():
+            r = cm.run
+            c["methods"][method] = {
+                "label": METHOD_LABELS.get(method, method),
+                "peaks_m": r.peaks,
+                "peak_times_s": r.peak_times,
+                "peak_speeds_rad_s": {d: float(study.profile.speed(t))
+                                      for d, t in r.peak_times.items()},
+                "fit_blocks": cm.fit.model.metadata["blocks"],
+                "modal": [{"block": t.name, "rows": [
+                    {"j": row.index, "alpha": row.alpha, "beta": row.beta,
+                     "abs_lambda": row.abs_lambda, "nu": row.nu,
+                     "significant": row.significant, "deflated": row.deflated}
+                    for row in t.rows]} for t in cm.tables],
+                "seconds": cm.seconds,
+                "cosim": cm.cosim or None,
+            }
+        out["cases"][case] = c
+    return out
+
+
+def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | None = None
+                 ) -> Path:
+    """Write figures, models, modal CSVs, summary.json and report.html into ``outdir``."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    figs = {}
+    for case, res in study.cases.items():
+        for method, cm in res.methods.items():
+            cm.fit.model.to_json(outdir / f"{case}_{method}_model.json")
+            write_tables_csv(cm.tables, outdir / f"{case}_{method}_modal.csv")
+            p = outdir / f"fit_{case}_{method}.png"
+            plot_fit(cm.fit, p, title=f"{case}: {METHOD_LABELS.get(method)} (data lines, "
+                     "model dots)")
+            figs[(case, method, "fit")] = p
+        for kind, fn in (("histories", figure_histories), ("spectra", figure_spectra),
+                         ("envelope", figure_envelope)):
+            p = outdir / f"{kind}_{case}.png"
+            fn(study, case, p)
+            figs[(case, kind)] = p
+    compare = outdir / "compare_halfspace_stratum.png"
+    if len(study.cases) > 1:
+        figure_compare(study, compare)
+    summary = summary_dict(study)
+    (outdir / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+
+    h = []
+    h.append("<!doctype html><html><head><meta charset='utf-8'><title>Rotor platform on pile "
+             "groups: run-up study</title><style>body{font-family:sans-serif;max-width:1250px;"
+             "margin:auto;padding:1em;color:#222}table{border-collapse:collapse;margin:.5em 0}"
+             "td,th{border:1px solid #bbb;padding:3px 7px;font-size:13px;text-align:right}"
+             "th{background:#eee}td.l{text-align:left}img{max-width:100%}pre{background:#f6f6f6;"
+             "padding:.6em;font-size:12px;overflow-x:auto}h2{border-bottom:2px solid #ccc}"
+             "</style></head><body>")
+    h.append("<h1>Rotor platform on pile groups running through resonance</h1>")
+    h.append(f"<p>Cazzani &amp; Ruge (2013) study on the built-in BEM-FEM tables: "
+             f"{html.escape(study.profile.describe())}; monolithic reference, exact modal "
+             f"integration, step {study.step:g} s; wall time {study.seconds:.1f} s.</p>")
+    # summary table
+    h.append("<h2>Peaks during the run-up</h2><table><tr><th>case</th><th>source</th>"
+             "<th>w [m]</th><th>u [m]</th><th>phi L [m]</th><th class=l>where</th></tr>")
+    for case, c in summary["cases"].items():
+        pp = c["paper_peaks_m"] or {}
+        h.append(f"<tr><td class=l>{case}</td><td class=l>paper (run-up)</td>"
+                 + "".join(f"<td>{pp.get(d, float('nan')):.2e}</td>" for d in ("w", "u", "phiL"))
+                 + f"<td class=l>{html.escape(PAPER_NOTES.get(case, ''))}</td></tr>")
+        sp = c["steady_state_from_table_peaks_m"]
+        h.append(f"<tr><td class=l>{case}</td><td class=l>steady state from the table</td>"
+                 + "".join(f"<td>{sp.get(d, float('nan')):.2e}</td>" for d in ("w", "u", "phiL"))
+                 + "<td class=l>no fit, no transient</td></tr>")
+        for m in c["methods"].values():
+            where = ", ".join(f"{d} at {m['peak_speeds_rad_s'][d]:.1f} rad/s"
+                              for d in m["peaks_m"])
+            h.append(f"<tr><td class=l>{case}</td><td class=l>run-up, "
+                     f"{html.escape(m['label'])}</td>"
+                     + "".join(f"<td>{m['peaks_m'].get(d, float('nan')):.2e}</td>"
+                               for d in ("w", "u", "phiL"))
+                     + f"<td class=l>{where}</td></tr>")
+    h.append("</table>")
+    if len(study.cases) > 1:
+        h.append("<h2>Half-space against stratum on bedrock</h2>" + _img(compare))
+    for extra in extra_sections or []:
+        h.append(extra)
+    for case, res in study.cases.items():
+        h.append(f"<h2>{case}: {html.escape(res.description)}</h2>")
+        h.append("<h3>Run-up and steady state</h3>" + _img(figs[(case, "envelope")]))
+        h.append(_img(figs[(case, "histories")]))
+        h.append(_img(figs[(case, "spectra")]))
+        for method, cm in res.methods.items():
+            h.append(f"<h3>{html.escape(METHOD_LABELS.get(method, method))}</h3>")
+            h.append("<pre>" + html.escape(format_report(cm.fit)) + "</pre>")
+            h.append(_img(figs[(case, method, "fit")]))
+            for t in cm.tables:
+                h.append(_markdown_table_html(t.markdown()))
+    h.append("<h2>Files</h2><p>Models (<code>*_model.json</code>), modal tables "
+             "(<code>*_modal.csv</code>), time histories (<code>*_monolithic.csv</code>, "
+             f"output step {study.output_step:g} s) and <code>summary.json</code> in this "
+             f"folder. Python {_platform.python_version()}.</p></body></html>")
+    page = outdir / "report.html"
+    page.write_text("\n".join(h))
+    return page
+
+
+def _markdown_table_html(md: str) -> str:
+    """The modal table's markdown as HTML (header line, pipe rows, trailing notes)."""
+    out = []
+    in_table = False
+    for line in md.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= set("-:"):
+                continue
+            tag = "th" if not in_table else "td"
+            if not in_table:
+                out.append("<table>")
+                in_table = True
+            out.append("<tr>" + "".join(f"<{tag}>{html.escape(c)}</{tag}>" for c in cells)
+                       + "</tr>")
+        else:
+            if in_table:
+                out.append("</table>")
+                in_table = False
+            if line.strip():
+                out.append(f"<p>{html.escape(line.strip('*'))}</p>")
+    if in_table:
+        out.append("</table>")
+    return "\n".join(out)

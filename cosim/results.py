@@ -1,0 +1,97 @@
+"""Time histories of a run and the results CSV contract (DESIGN.md section 4).
+
+Columns: ``t, w, u, phiL, v_w, v_u, v_phiL`` (the DOFs simulated, SI: s, m, m/s), then
+the soil force ``f_w, f_u, f_phiL`` [N] (force the platform applies to the soil), the
+rotor force ``fr_w, fr_u, fr_phiL`` [N], ``omega_r`` [rad/s] and ``psi`` [rad]; one row
+per output step.  :class:`ResultWriter` appends rows as they are produced, so a run that
+is stopped keeps what it had.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+DOF_ORDER = ("w", "u", "phiL")
+
+
+def result_columns(dofs) -> list[str]:
+    dofs = [d for d in DOF_ORDER if d in dofs]
+    return (["t"] + dofs + [f"v_{d}" for d in dofs] + [f"f_{d}" for d in dofs]
+            + [f"fr_{d}" for d in dofs] + ["omega_r", "psi"])
+
+
+@dataclass
+class RunResult:
+    """Time histories on the output grid plus peaks taken on the full-resolution grid."""
+
+    dofs: list[str]
+    t: np.ndarray
+    q: np.ndarray  # (nt, n) m
+    v: np.ndarray  # (nt, n) m/s
+    f_soil: np.ndarray  # (nt, n) N
+    f_rotor: np.ndarray  # (nt, n) N
+    omega_r: np.ndarray
+    psi: np.ndarray
+    peaks: dict  # dof -> max |q| over every step [m]
+    peak_times: dict  # dof -> time of the peak [s]
+    step: float
+    meta: dict = field(default_factory=dict)
+
+    def column(self, name: str) -> np.ndarray:
+        for prefix, arr in (("v_", self.v), ("fr_", self.f_rotor), ("f_", self.f_soil)):
+            if name.startswith(prefix) and name[len(prefix):] in self.dofs:
+                return arr[:, self.dofs.index(name[len(prefix):])]
+        if name in self.dofs:
+            return self.q[:, self.dofs.index(name)]
+        if name == "t":
+            return self.t
+        if name == "omega_r":
+            return self.omega_r
+        if name == "psi":
+            return self.psi
+        raise KeyError(name)
+
+    def to_csv(self, path) -> None:
+        with ResultWriter(path, self.dofs) as w:
+            w.write(self.t, self.q, self.v, self.f_soil, self.f_rotor, self.omega_r, self.psi)
+
+
+class ResultWriter:
+    """Append rows to a results CSV as a run produces them (flushed per call)."""
+
+    def __init__(self, path, dofs):
+        self.path = Path(path)
+        self.dofs = [d for d in DOF_ORDER if d in dofs]
+        self._fh = None
+
+    def __enter__(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path, "w", newline="")
+        self._csv = csv.writer(self._fh)
+        self._csv.writerow(result_columns(self.dofs))
+        self._fh.flush()
+        return self
+
+    def write(self, t, q, v, f_soil, f_rotor, omega_r, psi) -> None:
+        block = np.column_stack([t, q, v, f_soil, f_rotor, omega_r, psi])
+        self._fh.write("\n".join(",".join(f"{x:.10g}" for x in row) for row in block))
+        if len(block):
+            self._fh.write("\n")
+        self._fh.flush()
+
+    def __exit__(self, *exc):
+        if self._fh:
+            self._fh.close()
+        return False
+
+
+def read_results(path) -> dict[str, np.ndarray]:
+    """Read a results CSV into a dict of columns."""
+    with open(path) as fh:
+        header = fh.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, i] for i, name in enumerate(header)}

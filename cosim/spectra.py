@@ -1,0 +1,97 @@
+"""Spectra of time histories and the steady-state unbalance response.
+
+* :func:`amplitude_spectrum`: one-sided amplitude spectrum ``2 |X_k| / N`` of a sampled
+  history (the paper plots it on a logarithmic axis, Figs. 8-13).
+* :func:`steady_state_from_table`: harmonic response of the platform at constant rotor
+  speed ``Omega`` computed straight from the impedance table (no fit)::
+
+      q^ = (K(Omega) - Omega^2 J)^-1 F^(Omega),   F^_u = m_r e_r Omega^2, F^_w = i m_r e_r Omega^2,
+
+  with ``K`` interpolated between the table's frequencies by cubic splines of its real and
+  imaginary parts (selectively scaled, symmetrized as the fit is).
+* :func:`steady_state_from_model`: the same with the fitted model's ``K(i Omega)``.
+* :func:`envelope`: running maximum of ``|q(t)|`` in windows, against the instantaneous
+  rotor speed, to compare the run-up with the steady state (delay and reduction of the
+  peak during a passage through resonance, Markert & Seidler 2001).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from rotor_fmu.platform import Platform
+from soil_fmu.model import SoilModel
+from soil_fmu.tables import ImpedanceTable
+
+
+def amplitude_spectrum(t: np.ndarray, x: np.ndarray):
+    """``(f [Hz], amplitude)`` of a uniformly sampled signal (mean removed)."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    X = np.fft.rfft(x - x.mean())
+    f = np.fft.rfftfreq(len(x), dt)
+    amp = 2.0 * np.abs(X) / len(x)
+    return f, amp
+
+
+def _steady(Kfun, platform: Platform, omega, dofs):
+    J = platform.mass_matrix(dofs)
+    F = platform.harmonic_force(omega, dofs)
+    K = Kfun(omega)
+    Z = K - (omega ** 2)[:, None, None] * J[None]
+    q = np.linalg.solve(Z, F[:, :, None])[:, :, 0]
+    return np.abs(q)
+
+
+def scaled_table_matrix(table_si: ImpedanceTable, scaling_length: float, symmetrize=True):
+    t = table_si.symmetrized() if symmetrize else table_si
+    return t.scaled_matrix(scaling_length)
+
+
+def steady_state_from_table(table_si: ImpedanceTable, platform: Platform, omega=None, *,
+                            symmetrize: bool = True):
+    """Steady-state amplitudes (m) per DOF at rotor speeds ``omega`` [rad/s].
+
+    Returns ``(omega, dofs, amplitudes (len(omega), n), omega_data, amplitudes_at_data)``;
+    ``omega`` defaults to 2000 points over the table's range.
+    """
+    dofs, K = scaled_table_matrix(table_si, platform.L, symmetrize)
+    om = table_si.frequency
+    if omega is None:
+        omega = np.linspace(max(om.min(), 1e-6), om.max(), 2000)
+    omega = np.asarray(omega, dtype=float)
+    spl_re = CubicSpline(om, K.real, axis=0)
+    spl_im = CubicSpline(om, K.imag, axis=0)
+
+    def Kfun(w):
+        return spl_re(w) + 1j * spl_im(w)
+
+    amp = _steady(Kfun, platform, omega, dofs)
+    amp_data = _steady(lambda w: K, platform, om, dofs)
+    return omega, dofs, amp, om, amp_data
+
+
+def steady_state_from_model(model: SoilModel, platform: Platform, omega) -> np.ndarray:
+    """Steady-state amplitudes with the fitted model's K(i Omega), (len(omega), n)."""
+    return _steady(model.frequency_response, platform, np.asarray(omega, float), model.dofs)
+
+
+def envelope(t, q, omega_r, window: float = 0.5):
+    """Maximum of ``|q|`` in consecutive windows of ``window`` seconds.
+
+    Returns ``(t_mid, omega_mid, env)``; ``q`` may be (nt,) or (nt, n).
+    """
+    t = np.asarray(t, dtype=float)
+    q = np.abs(np.asarray(q, dtype=float))
+    dt = float(np.median(np.diff(t)))
+    m = max(1, int(round(window / dt)))
+    nwin = len(t) // m
+    if nwin == 0:
+        return t[:1], np.asarray(omega_r)[:1], q[:1]
+    qs = q[:nwin * m].reshape((nwin, m) + q.shape[1:])
+    env = qs.max(axis=1)
+    tm = t[:nwin * m].reshape(nwin, m).mean(axis=1)
+    om = np.asarray(omega_r)[:nwin * m].reshape(nwin, m).mean(axis=1)
+    return tm, om, env

@@ -1,0 +1,125 @@
+"""The paper's study: half-space against stratum on bedrock, fit, modes, run-up.
+
+For each built-in paper case (:data:`soil_fmu.datasets.PAPER_CASES`) and each fit method
+(the paper's ``Q^-1 P`` at the paper's orders, deflated and refitted; vector fitting at
+the same orders), :func:`run_study` fits the table, builds the modal tables of the coupled
+system, runs the monolithic run-up of eq. (21) and computes the steady-state response
+straight from the table.  :mod:`cosim.report` turns the result into figures, CSV/JSON and
+one self-contained HTML page.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rotor_fmu.platform import Platform
+from rotor_fmu.speed import SpeedProfile, run_up
+from soil_fmu import datasets
+from soil_fmu.fitreport import format_report
+from soil_fmu.fitting import FitOptions, FitResult, fit_table
+
+from .modal import ModalTable, modal_tables
+from .monolithic import simulate_monolithic
+from .results import ResultWriter, RunResult
+from .spectra import steady_state_from_model, steady_state_from_table
+
+#: DESIGN.md section 6: the paper's run-up peaks [m] and where they occur
+PAPER_PEAKS = {
+    "halfspace": {"w": 4.0e-4, "u": 3.6e-4, "phiL": 4.5e-5},
+    "stratum": {"w": 1.0e-4, "u": 4.6e-4, "phiL": 2.3e-5},
+}
+PAPER_NOTES = {
+    "halfspace": "w: resonance near 163 rad/s (nu 8.7 %, M = 8); u: near 151 rad/s (nu 13 %)",
+    "stratum": "w: no resonance; u: near 152 and 164 rad/s",
+}
+METHOD_LABELS = {
+    "pade": "Q^-1 P (paper), deflated + C/D refit",
+    "vf": "vector fitting, passive",
+}
+
+
+@dataclass
+class CaseMethod:
+    case: str
+    method: str
+    fit: FitResult
+    tables: list[ModalTable]
+    run: RunResult
+    steady_model: np.ndarray
+    seconds: dict
+    cosim: dict = field(default_factory=dict)  # filled by the co-simulation part
+
+
+@dataclass
+class CaseResult:
+    case: str
+    description: str
+    table_si: object
+    steady_omega: np.ndarray
+    steady_dofs: list[str]
+    steady_amp: np.ndarray
+    steady_omega_data: np.ndarray
+    steady_amp_data: np.ndarray
+    methods: dict[str, CaseMethod]
+
+    def steady_peaks(self, omega_max: float) -> dict:
+        m = self.steady_omega <= omega_max + 1e-9
+        return {d: float(self.steady_amp[m, i].max()) for i, d in enumerate(self.steady_dofs)}
+
+
+@dataclass
+class StudyResult:
+    cases: dict[str, CaseResult]
+    platform: Platform
+    profile: SpeedProfile
+    step: float
+    output_step: float
+    seconds: float
+
+
+def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: float = 5e-3,
+              methods=("pade", "vf"), cases=datasets.PAPER_CASES, platform: Platform | None =
+              None, profile: SpeedProfile | None = None, log=print) -> StudyResult:
+    """Fit, modal tables and monolithic run-up for every case and method."""
+    t_start = time.perf_counter()
+    platform = platform or Platform()
+    profile = profile or run_up()
+    out = {}
+    for case in cases:
+        ds = datasets.get(case)
+        table = ds.load()
+        si = table.to_si(**ds.conversion)
+        om, dofs, amp, om_d, amp_d = steady_state_from_table(si, platform)
+        res = CaseResult(case, ds.description, si, om, dofs, amp, om_d, amp_d, {})
+        for method in methods:
+            t0 = time.perf_counter()
+            opts = FitOptions(method=method, order=ds.paper_order, scaling_length=platform.L,
+                              refit_after_deflation=(method == "pade"))
+            fit = fit_table(table, opts, **ds.conversion)
+            t1 = time.perf_counter()
+            tables = modal_tables(fit.model, platform)
+            t2 = time.perf_counter()
+            writer = None
+            if outdir is not None:
+                writer = ResultWriter(Path(outdir) / f"{case}_{method}_monolithic.csv",
+                                      fit.model.dofs)
+            run = simulate_monolithic(fit.model, platform, profile, step,
+                                      output_step=output_step, writer=writer)
+            t3 = time.perf_counter()
+            steady = steady_state_from_model(fit.model, platform, om)
+            res.methods[method] = CaseMethod(case, method, fit, tables, run, steady,
+                                             {"fit": t1 - t0, "modal": t2 - t1,
+                                              "monolithic": t3 - t2})
+            log(f"  {case:<10} {method:<5} fit {t1 - t0:5.2f} s, run-up {t3 - t2:5.2f} s: "
+                + ", ".join(f"{d} {run.peaks[d]:.3e} m" for d in run.dofs))
+        out[case] = res
+    return StudyResult(out, platform, profile, step, output_step,
+                       time.perf_counter() - t_start)
+
+
+def fit_report_text(cm: CaseMethod) -> str:
+    return format_report(cm.fit)

@@ -1,0 +1,139 @@
+"""Rigid rotor platform: inertia (eq. 23-24) and unbalance forces (eq. 19-20).
+
+Generalized DOFs (selectively scaled, eq. 10): ``w`` vertical, ``u`` horizontal [m] and
+``phiL = phi L`` rocking about y times the scaling length L [m]; forces ``f_w, f_u`` [N]
+and ``f_phiL = M_y / L`` [N].
+
+Inertia, referred to the foundation base (eq. 23-24)::
+
+    J = [[m_t, S_t / L], [S_t / L, J_t / L^2]]   on (u, phiL),    m_t   on w,
+    m_t = m_r + m_f,   S_t = m_r h_r + m_f h_f / 2,   J_t = J_r + J_f.
+
+Unbalance of mass ``m_r`` at eccentricity ``e_r``, rotor axis at height ``h_r`` above the
+base (eq. 19-20), with speed ``omega_r``, acceleration ``beta_r`` and angle ``psi``::
+
+    f_u    = m_r e_r (beta_r sin psi + omega_r^2 cos psi),
+    f_w    = m_r e_r (beta_r cos psi - omega_r^2 sin psi),
+    f_phiL = f_u h_r / L.
+
+Their time derivatives (``beta_r`` piecewise constant) are used for a cubic Hermite
+representation of the forcing between time steps::
+
+    d f_u / dt = m_r e_r (3 beta_r omega_r cos psi - omega_r^3 sin psi),
+    d f_w / dt = m_r e_r (-3 beta_r omega_r sin psi - omega_r^3 cos psi).
+
+The equation of motion of the platform on the soil is ``J q'' + f_soil = f_rotor``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .speed import SpeedProfile
+
+DOF_ORDER = ("w", "u", "phiL")
+
+
+class PlatformError(ValueError):
+    """Bad platform parameters."""
+
+
+@dataclass(frozen=True)
+class Platform:
+    """Rotor and foundation data; defaults are the paper's (section 4)."""
+
+    m_r: float = 6000.0  # rotor mass [kg]
+    J_r: float = 196000.0  # rotor mass moment of inertia about the base [kg m^2]
+    e_r: float = 5.0 / 6.0 * 1e-3  # rotor eccentricity [m]
+    h_r: float = 5.0  # height of the rotor axis above the base [m]
+    m_f: float = 18000.0  # foundation mass [kg]
+    J_f: float = 59960.0  # foundation mass moment of inertia about the base [kg m^2]
+    h_f: float = 0.4  # slab thickness [m]
+    L: float = 5.0  # scaling length [m]
+
+    def __post_init__(self):
+        for name, v in asdict(self).items():
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise PlatformError(f"platform parameter {name} = {v!r} must be a finite number")
+        for name in ("m_r", "m_f", "J_r", "J_f", "L"):
+            if getattr(self, name) <= 0:
+                raise PlatformError(f"platform parameter {name} = {getattr(self, name)!r} "
+                                    "must be positive")
+        for name in ("e_r", "h_f", "h_r"):
+            if getattr(self, name) < 0:
+                raise PlatformError(f"platform parameter {name} = {getattr(self, name)!r} "
+                                    "must not be negative")
+
+    @property
+    def m_t(self) -> float:
+        return self.m_r + self.m_f
+
+    @property
+    def S_t(self) -> float:
+        return self.m_r * self.h_r + self.m_f * self.h_f / 2
+
+    @property
+    def J_t(self) -> float:
+        return self.J_r + self.J_f
+
+    def mass_matrix(self, dofs=DOF_ORDER) -> np.ndarray:
+        """Inertia matrix on ``dofs`` (subset of w, u, phiL), kg."""
+        dofs = list(dofs)
+        full = np.zeros((3, 3))
+        L = self.L
+        full[0, 0] = self.m_t
+        full[1, 1] = self.m_t
+        full[1, 2] = full[2, 1] = self.S_t / L
+        full[2, 2] = self.J_t / L ** 2
+        idx = [DOF_ORDER.index(d) for d in dofs]
+        J = full[np.ix_(idx, idx)]
+        if np.linalg.eigvalsh(J)[0] <= 0:
+            raise PlatformError(
+                f"the platform inertia on {dofs} is not positive definite (J_t = {self.J_t:g} "
+                f"kg m^2 is too small for S_t = {self.S_t:g} kg m); check J_r and J_f, which are "
+                "referred to the foundation base")
+        return J
+
+    def forces_and_rates(self, t, profile: SpeedProfile, dofs=DOF_ORDER, left: bool = False):
+        """Unbalance forces [N] and their time derivatives [N/s] on ``dofs`` at ``t``.
+
+        Both of shape (len(t), len(dofs)).  ``left=True`` takes the left limit of the
+        acceleration at breakpoints of the speed profile (where ``beta_r`` jumps).
+        """
+        t = np.asarray(t, dtype=float)
+        k, tau = profile.segment(t, left)
+        w, b, psi = profile.at_segment(k, tau)
+        me = self.m_r * self.e_r
+        s, c = np.sin(psi), np.cos(psi)
+        w2 = w * w
+        fu = me * (b * s + w2 * c)
+        fw = me * (b * c - w2 * s)
+        dfu = me * (3 * b * w * c - w2 * w * s)
+        dfw = me * (-3 * b * w * s - w2 * w * c)
+        r = self.h_r / self.L
+        cols = {"w": (fw, dfw), "u": (fu, dfu), "phiL": (fu * r, dfu * r)}
+        F = np.stack([cols[d][0] for d in dofs], axis=-1)
+        dF = np.stack([cols[d][1] for d in dofs], axis=-1)
+        return F, dF
+
+    def forces(self, t, profile: SpeedProfile, dofs=DOF_ORDER) -> np.ndarray:
+        """Unbalance forces on ``dofs`` at times ``t``, shape (len(t), len(dofs)), N."""
+        return self.forces_and_rates(t, profile, dofs)[0]
+
+    def force_rates(self, t, profile: SpeedProfile, dofs=DOF_ORDER) -> np.ndarray:
+        """Time derivatives of :meth:`forces`, N/s."""
+        return self.forces_and_rates(t, profile, dofs)[1]
+
+    def harmonic_force(self, omega, dofs=DOF_ORDER) -> np.ndarray:
+        """Complex amplitude of the steady unbalance force at constant speed ``omega``.
+
+        ``f = Re(F^ e^{i psi})``: ``F^_u = m_r e_r Omega^2``, ``F^_w = i m_r e_r Omega^2``
+        (since ``-sin psi = Re(i e^{i psi})``), ``F^_phiL = F^_u h_r / L``.
+        """
+        omega = np.asarray(omega, dtype=float)
+        a = self.m_r * self.e_r * omega ** 2
+        cols = {"w": 1j * a, "u": a + 0j, "phiL": a * self.h_r / self.L + 0j}
+        return np.stack([cols[d] for d in dofs], axis=-1)

@@ -1,0 +1,235 @@
+"""Rotor platform, monolithic reference, modal tables, steady state, energy balance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from cosim.coupled import build_coupled
+from cosim.modal import modal_tables
+from cosim.monolithic import SimulationError, simulate_monolithic
+from cosim.spectra import steady_state_from_model, steady_state_from_table
+from rotor_fmu.platform import Platform, PlatformError
+from rotor_fmu.speed import ProfileError, coast_down, constant, run_up
+from soil_fmu import datasets
+from soil_fmu.fitting import FitOptions, fit_table
+from soil_fmu.model import ModelError, SoilModel
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    out = {}
+    for case in datasets.PAPER_CASES:
+        ds = datasets.get(case)
+        out[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                              **ds.conversion)
+    return out
+
+
+def spring_dashpot(k, c, dof="w"):
+    return SoilModel(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[k]], [[c]], [dof])
+
+
+# ---------------------------------------------------------------- rotor core
+def test_run_up_profile_eq21():
+    p = run_up(1.0, 180.0, 250.0)
+    t = np.array([0.0, 90.0, 180.0, 200.0])
+    assert np.allclose(p.speed(t), [0, 90, 180, 180])
+    assert np.allclose(p.angle(t), [0, 90 ** 2 / 2, 180 ** 2 / 2, 180 * (200 - 90)])
+    assert np.allclose(p.beta(t), [1, 1, 0, 0])
+    assert p.beta(np.array([180.0]), left=True)[0] == 1.0
+    # psi is the integral of omega
+    tt = np.linspace(0, 250, 200001)
+    w = p.speed(tt)
+    psi_num = np.concatenate([[0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(tt))])
+    assert np.allclose(psi_num, p.angle(tt), rtol=1e-6, atol=1e-4)
+
+
+def test_coast_down_profile():
+    p = coast_down(180.0, 2.0, 10.0)
+    assert p.speed(np.array([5.0]))[0] == 180.0
+    assert p.speed(np.array([10.0 + 90.0]))[0] == 0.0
+    assert p.speed(np.array([55.0]))[0] == pytest.approx(90.0)
+
+
+def test_unbalance_forces_eq19_and_rates():
+    pl = Platform()
+    p = run_up(1.0, 180.0, 250.0)
+    t = np.linspace(1.0, 170.0, 7)
+    F, dF = pl.forces_and_rates(t, p)
+    w, b, psi = p.speed(t), p.beta(t), p.angle(t)
+    me = pl.m_r * pl.e_r
+    assert np.allclose(F[:, 1], me * (b * np.sin(psi) + w ** 2 * np.cos(psi)))
+    assert np.allclose(F[:, 0], me * (b * np.cos(psi) - w ** 2 * np.sin(psi)))
+    assert np.allclose(F[:, 2], F[:, 1] * pl.h_r / pl.L)
+    eps = 1e-6
+    num = (pl.forces(t + eps, p) - pl.forces(t - eps, p)) / (2 * eps)
+    assert np.allclose(dF, num, rtol=1e-6, atol=1e-3)
+
+
+def test_inertia_eq23_24():
+    pl = Platform()
+    J = pl.mass_matrix(["u", "phiL"])
+    assert J[0, 0] == 24000.0
+    assert J[0, 1] == pytest.approx((6000 * 5 + 18000 * 0.2) / 5)
+    assert J[1, 1] == pytest.approx((196000 + 59960) / 25)
+    assert pl.mass_matrix(["w"])[0, 0] == 24000.0
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"m_r": -1.0}, "m_r"), ({"J_f": 0.0}, "J_f"), ({"e_r": -1e-3}, "e_r"),
+    ({"L": float("nan")}, "finite"),
+])
+def test_bad_platform_parameters(kwargs, match):
+    with pytest.raises(PlatformError, match=match):
+        Platform(**kwargs)
+
+
+def test_bad_profile_and_step():
+    with pytest.raises(ProfileError, match="t_E"):
+        run_up(1.0, 300.0, 250.0)
+    with pytest.raises(ProfileError, match="beta0"):
+        run_up(-1.0)
+    model = spring_dashpot(1e8, 1e5)
+    for step, match in ((0.0, "positive"), (-1e-3, "positive"), (20.0, "longer than the run"),
+                        (0.3, "does not divide")):
+        with pytest.raises(SimulationError, match=match):
+            simulate_monolithic(model, Platform(), run_up(1.0, 5.0, 10.0), step)
+
+
+def test_scaling_length_mismatch_is_refused():
+    model = spring_dashpot(1e8, 1e5)
+    with pytest.raises(ModelError, match="scaling"):
+        build_coupled(model, Platform(L=4.0))
+
+
+# ---------------------------------------------------------------- closed forms
+def test_spring_dashpot_soil_matches_damped_oscillator_closed_form():
+    """m x'' + c x' + k x = F0 sin-type forcing at constant speed, from rest: exact."""
+    k, c = 2.0e8, 4.0e5
+    pl = Platform()
+    m = pl.m_t
+    Om = 120.0
+    prof = constant(Om, 2.0)
+    res = simulate_monolithic(spring_dashpot(k, c), pl, prof, 1e-4)
+    # forcing f_w = -m_r e_r Om^2 sin(Om t) = Im(F e^{i Om t}) with F = -m_r e_r Om^2
+    F0 = -pl.m_r * pl.e_r * Om ** 2
+    H = 1.0 / (k - m * Om ** 2 + 1j * c * Om)
+    t = res.t
+    xp = np.imag(F0 * H * np.exp(1j * Om * t))
+    vp = np.imag(1j * Om * F0 * H * np.exp(1j * Om * t))
+    # homogeneous part from x(0) = 0, v(0) = 0
+    wn, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
+    wd = wn * np.sqrt(1 - zeta ** 2)
+    x0, v0 = -xp[0], -vp[0]
+    env = np.exp(-zeta * wn * t)
+    xh = env * (x0 * np.cos(wd * t) + (v0 + zeta * wn * x0) / wd * np.sin(wd * t))
+    exact = xp + xh
+    assert np.abs(res.q[:, 0] - exact).max() < 1e-7 * np.abs(exact).max()
+    # steady amplitude at the end equals |F H|
+    assert np.abs(res.q[-2000:, 0]).max() == pytest.approx(abs(F0 * H), rel=1e-5)
+
+
+def test_monolithic_matches_solve_ivp(fitted):
+    model = fitted["halfspace"].model.submodel(["u", "phiL"])
+    pl = Platform()
+    prof = run_up(90.0, 2.0, 2.3)  # through the horizontal-rocking resonances in 2 s
+    res = simulate_monolithic(model, pl, prof, 1e-4)
+    sys = build_coupled(model, pl)
+
+    def rhs(t, z):
+        return sys.Ac @ z + sys.Bc @ pl.forces(np.array([t]), prof, model.dofs)[0]
+
+    sol = solve_ivp(rhs, (0.0, res.t[-1]), np.zeros(sys.n_states), method="DOP853",
+                    rtol=1e-11, atol=1e-16, t_eval=res.t)
+    q = sol.y[:sys.n].T
+    for i, d in enumerate(model.dofs):
+        ref = np.abs(q[:, i]).max()
+        assert abs(res.peaks[d] - ref) / ref < 1e-6, d
+        assert np.abs(res.q[:, i] - q[:, i]).max() < 1e-6 * ref, d
+
+
+@pytest.mark.parametrize("case", datasets.PAPER_CASES)
+def test_end_of_run_up_equals_steady_state_from_the_table(fitted, case):
+    """At constant 180 rad/s (transients decayed) the amplitude is the harmonic response."""
+    ds = datasets.get(case)
+    model = fitted[case].model
+    pl = Platform()
+    res = simulate_monolithic(model, pl, run_up(), 1e-3)
+    si = ds.load().to_si(**ds.conversion)
+    _, dofs, amp_table, _, _ = steady_state_from_table(si, pl, np.array([180.0]))
+    amp_model = steady_state_from_model(model, pl, np.array([180.0]))
+    last = res.t > 230.0
+    for i, d in enumerate(dofs):
+        run_amp = np.abs(res.column(d)[last]).max()
+        fit_err = abs(amp_model[0, i] - amp_table[0, i]) / amp_table[0, i]
+        assert fit_err < 0.05, (case, d, fit_err)
+        # the run reproduces its model's steady state (sampling of the peak: ~ (omega h)^2/8)
+        assert run_amp == pytest.approx(amp_model[0, i], rel=5e-3), (case, d)
+        assert abs(run_amp - amp_table[0, i]) / amp_table[0, i] < fit_err + 5e-3
+
+
+def test_energy_balance_over_the_run(fitted):
+    """Work of the rotor forces = platform kinetic energy + work done on the soil."""
+    model = fitted["stratum"].model
+    pl = Platform()
+    res = simulate_monolithic(model, pl, run_up(20.0, 8.0, 10.0), 2e-4)
+    J = pl.mass_matrix(model.dofs)
+    v = res.v
+    power_rotor = np.einsum("ti,ti->t", res.f_rotor, v)
+    power_soil = np.einsum("ti,ti->t", res.f_soil, v)
+    work_rotor = np.trapezoid(power_rotor, res.t)
+    work_soil = np.trapezoid(power_soil, res.t)
+    ke = 0.5 * v[-1] @ J @ v[-1]
+    assert work_rotor > 0 and work_soil > 0
+    assert abs(work_rotor - ke - work_soil) < 1e-4 * work_rotor
+
+
+# ---------------------------------------------------------------- modal tables
+def test_modal_table_of_spring_dashpot_is_the_oscillator():
+    k, c = 2.0e8, 4.0e5
+    pl = Platform()
+    (table,) = modal_tables(spring_dashpot(k, c), pl)
+    m = pl.m_t
+    wn, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
+    assert len(table.rows) == 2
+    for r in table.rows:
+        assert r.abs_lambda == pytest.approx(wn, rel=1e-12)
+        assert r.nu == pytest.approx(zeta, rel=1e-12)
+        assert abs(r.beta) == pytest.approx(wn * np.sqrt(1 - zeta ** 2), rel=1e-12)
+    assert table.labels == ["w", "v_z"]
+
+
+def test_modal_tables_of_the_paper_cases(fitted):
+    pl = Platform()
+    for fit in fitted.values():
+        tables = modal_tables(fit.model, pl)
+        assert [t.name for t in tables] == ["vertical", "horizontal-rocking"]
+        for t in tables:
+            n_states = len(t.labels)
+            assert len(t.rows) == n_states and t.stable()
+            # the coupled eigenvalues are those of the first-order system used to simulate
+            sub = fit.model.submodel(t.dofs)
+            ev = build_coupled(sub, pl).eigenvalues()
+            got = np.array([r.eigenvalue for r in t.rows])
+            dist = np.abs(got[:, None] - ev[None, :]).min(axis=1)
+            assert np.all(dist <= 1e-8 * np.abs(got)), dist.max()
+            for r in t.rows:
+                assert r.significant and all(1 <= k <= n_states for k in r.significant)
+        # the paper: a lightly damped mode in the rotor range for the half-space vertical
+    vert = modal_tables(fitted["halfspace"].model, pl)[0]
+    band = [r for r in vert.rows_in_band(140.0, 180.0) if r.nu < 0.2]
+    assert band, "a resonance of the vertical half-space motion below 180 rad/s"
+
+
+def test_unstable_coupled_system_is_refused_unless_deflated():
+    # negative damping makes the coupled oscillator unstable
+    model = spring_dashpot(2e8, -1e5)
+    pl = Platform()
+    with pytest.raises(SimulationError, match="unstable"):
+        simulate_monolithic(model, pl, run_up(1.0, 1.0, 2.0), 1e-3)
+    res = simulate_monolithic(model, pl, run_up(1.0, 1.0, 2.0), 1e-3, deflate_coupled=True)
+    assert len(res.meta["deflated_coupled"]) == 2
+    (t,) = modal_tables(model, pl, deflate_coupled=True)
+    assert all(r.deflated for r in t.rows) and t.stable()

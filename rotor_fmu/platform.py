@@ -37,6 +37,25 @@ from .speed import SpeedProfile
 DOF_ORDER = ("w", "u", "phiL")
 
 
+#: parameters of the platform FMU: name, default, unit, description
+PLATFORM_PARAMETERS = (
+    ("m_r", 6000.0, "kg", "rotor mass"),
+    ("J_r", 196000.0, "kg.m2", "rotor mass moment of inertia about the foundation base"),
+    ("e_r", 5.0 / 6.0 * 1e-3, "m", "rotor eccentricity"),
+    ("h_r", 5.0, "m", "height of the rotor axis above the foundation base"),
+    ("m_f", 18000.0, "kg", "foundation mass"),
+    ("J_f", 59960.0, "kg.m2", "foundation mass moment of inertia about its base"),
+    ("h_f", 0.4, "m", "thickness of the foundation slab"),
+    ("L", 5.0, "m", "scaling length of the rocking DOF phiL = phi L"),
+    ("beta0", 1.0, "rad/s2", "angular acceleration of run-up or coast-down"),
+    ("t_E", 180.0, "s", "end of the run-up (eq. 21)"),
+    ("omega0", 180.0, "rad/s", "speed of coast-down start or of constant operation"),
+    ("t_hold", 20.0, "s", "coast-down: time at omega0 before braking"),
+    ("max_substep", 1e-3, "s", "largest substep of the rotor-force integration"),
+)
+
+
+
 class PlatformError(ValueError):
     """Bad platform parameters."""
 

@@ -17,6 +17,7 @@ exactly (``psi(0) = 0``).  After the last breakpoint the speed stays constant.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,6 +56,15 @@ class SpeedProfile:
         dt = np.diff(t)
         psi = np.concatenate([[0.0], np.cumsum(w[:-1] * dt + 0.5 * beta * dt ** 2)])
         object.__setattr__(self, "_psi", psi)
+        object.__setattr__(self, "_tlist", t.tolist())
+
+    def scalar_state(self, t: float):
+        """``(omega, beta, psi)`` at one time ``t`` in plain floats (fast path)."""
+        k = max(0, bisect.bisect_right(self._tlist, t) - 1)
+        tau = t - self._tlist[k]
+        b = float(self._beta[k])
+        w0 = float(self.omega[k])
+        return w0 + b * tau, b, float(self._psi[k]) + w0 * tau + 0.5 * b * tau * tau
 
     def segment(self, t, left: bool = False):
         """Segment index and time since its start; ``left`` picks the segment ending at a

@@ -1,0 +1,238 @@
+"""Building the soil and rotor-platform FMUs with pythonfmu, and completing their XML.
+
+Each FMU is a pythonfmu slave script (``soil_fmu/fmu_resources/soil_slave.py``,
+``rotor_fmu/fmu_resources/rotor_slave.py``) plus a *bundle* package with the numpy-only
+physics it wraps (steppers, speed profiles, the LTI kernel), and its data (the soil model
+JSON, the platform's DOFs).  Two pythonfmu FMUs whose Python modules share a name clash in
+one process (the second runs the first one's code), so the slave module and its bundle
+get names derived from a hash of their sources: ``soilimpedance_<hash>`` and
+``soilimpedance_<hash>_lib``.  Equal names then mean equal code, and any number of soil
+FMUs (different models: the model is read from each instance's own resources) and
+platform FMUs run side by side.
+
+pythonfmu writes a modelDescription.xml without units, without ``InitialUnknowns`` and
+with outputs that depend on everything; :func:`complete_model_description` adds unit
+definitions and units, the output dependencies (the soil's forces depend directly on its
+inputs, the platform's outputs on none) and the initial unknowns, so that
+``fmpy.validate_fmu`` reports no problem.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import rotor_fmu
+import soil_fmu
+from soil_fmu.model import SoilModel
+
+ROTOR_DIR = Path(rotor_fmu.__file__).parent
+SOIL_DIR = Path(soil_fmu.__file__).parent
+
+# SI base-unit exponents (kg, m, s, rad) of the units the FMUs use
+UNITS = {
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "m/s3": {"m": 1, "s": -3}, "N": {"kg": 1, "m": 1, "s": -2},
+    "N/s": {"kg": 1, "m": 1, "s": -3}, "N/s2": {"kg": 1, "m": 1, "s": -4},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1}, "N/m2": {"kg": 1, "m": -1, "s": -2},
+    "N.s/m2": {"kg": 1, "m": -1, "s": -1}, "1/s": {"s": -1}, "s": {"s": 1}, "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+}
+DOF_ORDER = ("w", "u", "phiL")
+
+
+class FMUBuildError(RuntimeError):
+    """Building or completing an FMU failed."""
+
+
+# ---------------------------------------------------------------------------- units
+def soil_unit(name: str) -> str | None:
+    base = name.split("[")[0]
+    if base in DOF_ORDER:
+        return "m"
+    prefix = base.split("_")[0] if "_" in base else base
+    return {"v": "m/s", "a": "m/s2", "j": "m/s3", "f": "N", "m": "N", "dm": "N/s",
+            "pf0": "N", "pf1": "N/s", "pf2": "N/s2", "interface": "s", "D0": "N/m",
+            "D1": "N.s/m"}.get(prefix)
+
+
+def rotor_unit(name: str) -> str | None:
+    from rotor_fmu.platform import PLATFORM_PARAMETERS
+
+    units = {p[0]: p[2] for p in PLATFORM_PARAMETERS}
+    base = name.split("[")[0]
+    if base in units:
+        return units[base]
+    if base in DOF_ORDER:
+        return "m"
+    prefix = base.split("_")[0]
+    return {"v": "m/s", "f": "N", "df": "N/s", "pf0": "N", "pf1": "N/s", "pf2": "N/s2",
+            "fr": "N", "pv0": "m/s", "pv1": "m/s2", "pv2": "m/s3", "omega": "rad/s",
+            "psi": "rad", "K": "N/m", "C": "N.s/m"}.get(prefix)
+
+
+# ---------------------------------------------------------------------------- build
+def _digest(paths: list[Path]) -> str:
+    h = hashlib.sha256()
+    for p in paths:
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:10]
+
+
+def _build(template: Path, prefix: str, bundle: list[Path], resources: dict[str, str],
+           dest: Path, complete) -> Path:
+    """Build one FMU; ``complete(xml_root)`` finishes its modelDescription."""
+    from pythonfmu import FmuBuilder
+
+    digest = _digest([template, *bundle])
+    module = f"{prefix}_{digest}"
+    package = f"{module}_lib"
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="ssi_fmu_") as tmp:
+        tmp = Path(tmp)
+        src = tmp / "src"
+        src.mkdir()
+        script = src / f"{module}.py"
+        script.write_text(template.read_text().replace("__BUNDLE__", package))
+        pkg = tmp / package
+        pkg.mkdir()
+        (pkg / "__init__.py").write_text(f'"""Physics bundled into the FMU {prefix}."""\n')
+        for p in bundle:
+            shutil.copy2(p, pkg / p.name)
+        extra = [pkg]
+        for name, text in resources.items():
+            (tmp / name).write_text(text)
+            extra.append(tmp / name)
+        out = tmp / "out"
+        # pythonfmu imports the script while building: make the bundle importable
+        import sys
+
+        sys.path.insert(0, str(tmp))
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                built = FmuBuilder.build_FMU(script, dest=out, project_files=extra,
+                                             canGetAndSetFMUstate=True,
+                                             canSerializeFMUstate=True)
+        except Exception as exc:  # pythonfmu raises plain exceptions
+            raise FMUBuildError(f"pythonfmu could not build {dest.name}: {exc}") from exc
+        finally:
+            sys.path.remove(str(tmp))
+        _rewrite_model_description(Path(built), dest, complete)
+    return dest
+
+
+def _rewrite_model_description(src: Path, dest: Path, complete) -> None:
+    with zipfile.ZipFile(src) as zin:
+        items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
+    root = ET.fromstring(items["modelDescription.xml"])
+    complete(root)
+    ET.indent(root)
+    items["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    tmp = dest.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name, data in items.items():
+            zout.writestr(name, data)
+    tmp.replace(dest)
+
+
+def complete_model_description(root: ET.Element, unit_of, depends_on) -> None:
+    """Add units, unit definitions, output dependencies and initial unknowns.
+
+    ``unit_of(name)`` gives a variable's unit (or None); ``depends_on(name, inputs)`` the
+    names of the inputs an output depends on directly.
+    """
+    variables = root.find("ModelVariables")
+    svs = list(variables)
+    index = {sv.get("name"): k + 1 for k, sv in enumerate(svs)}  # 1-based
+    used = set()
+    for sv in svs:
+        unit = unit_of(sv.get("name"))
+        real = sv.find("Real")
+        if unit is not None and real is not None:
+            real.set("unit", unit)
+            used.add(unit)
+    # UnitDefinitions come before TypeDefinitions/LogCategories, right after CoSimulation
+    old = root.find("UnitDefinitions")
+    if old is not None:
+        root.remove(old)
+    units = ET.Element("UnitDefinitions")
+    for name in sorted(used):
+        u = ET.SubElement(units, "Unit", {"name": name})
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()})
+    children = list(root)
+    pos = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
+    root.insert(pos, units)
+    # model structure
+    inputs = [sv.get("name") for sv in svs if sv.get("causality") == "input"]
+    outputs = [sv.get("name") for sv in svs if sv.get("causality") == "output"]
+    calculated = [sv.get("name") for sv in svs if sv.get("causality") == "calculatedParameter"]
+    old = root.find("ModelStructure")
+    if old is not None:
+        root.remove(old)
+    ms = ET.SubElement(root, "ModelStructure")
+    outs = ET.SubElement(ms, "Outputs")
+    for name in outputs:
+        deps = [index[d] for d in depends_on(name, inputs)]
+        ET.SubElement(outs, "Unknown", {"index": str(index[name]),
+                                        "dependencies": " ".join(map(str, deps)),
+                                        "dependenciesKind": " ".join("dependent" for _ in deps)})
+    init = ET.SubElement(ms, "InitialUnknowns")
+    for name in sorted(outputs + calculated, key=lambda n: index[n]):
+        ET.SubElement(init, "Unknown", {"index": str(index[name])})
+
+
+def _soil_dependencies(name: str, inputs: list[str]) -> list[str]:
+    pos = [i for i in inputs if i in DOF_ORDER]
+    vel = [i for i in inputs if i.startswith("v_")]
+    prefix = name.split("_")[0]
+    return {"f": pos + vel, "m": [], "dm": pos, "pf0": pos, "pf1": pos, "pf2": pos}[prefix]
+
+
+def build_soil_fmu(model: SoilModel, dest) -> Path:
+    """``dest`` (``.../SoilImpedance.fmu``) from a soil model; returns the path."""
+    if not model.is_stable():
+        raise FMUBuildError("the soil model is unstable; an FMU of it would diverge")
+    template = SOIL_DIR / "fmu_resources" / "soil_slave.py"
+    bundle = [SOIL_DIR / "stepper.py", ROTOR_DIR / "lti.py"]
+
+    def complete(root):
+        complete_model_description(root, soil_unit, _soil_dependencies)
+
+    return _build(template, "soilimpedance", bundle, {"model.json": model.to_json()},
+                  Path(dest), complete)
+
+
+def build_rotor_fmu(dofs, dest, parameters: dict | None = None) -> Path:
+    """``dest`` (``.../RotorPlatform.fmu``) for the DOFs ``dofs``; ``parameters`` override
+    the start values (m_r, ..., L, profile, beta0, t_E, omega0, t_hold, max_substep)."""
+    dofs = [d for d in DOF_ORDER if d in dofs]
+    if not dofs:
+        raise FMUBuildError("the platform needs at least one DOF of w, u, phiL")
+    template = ROTOR_DIR / "fmu_resources" / "rotor_slave.py"
+    bundle = [ROTOR_DIR / "stepper.py", ROTOR_DIR / "lti.py", ROTOR_DIR / "speed.py",
+              ROTOR_DIR / "platform.py"]
+    cfg = {"dofs": dofs, **(parameters or {})}
+
+    def complete(root):
+        complete_model_description(root, rotor_unit, lambda name, inputs: [])
+
+    return _build(template, "rotorplatform", bundle, {"platform.json": json.dumps(cfg)},
+                  Path(dest), complete)
+
+
+def validate(path) -> list[str]:
+    """Problems ``fmpy.validate_fmu`` finds (empty list: valid)."""
+    from fmpy.validation import validate_fmu
+
+    return list(validate_fmu(str(path)))

@@ -1,0 +1,511 @@
+"""Co-simulation master: the soil FMU and the rotor-platform FMU coupled with fixed steps.
+
+Algorithms (``ALGORITHMS``), for a step ``h`` from ``t_n`` to ``t_(n+1)``:
+
+``ecp`` (default) -- energy-conserving projection coupling.  The soil FMU reports, at
+    ``t_n``, the L2 projection onto quadratics of its force over the coming step for the
+    motion held at ``q_n`` (``pf``) and the constant matrix ``SJ`` that adds the effect of
+    any velocity quadratic.  The platform FMU takes ``pf`` and ``SJ``, solves its step
+    implicitly with the soil force ``pf + SJ d`` where ``d`` is the projection of its own
+    velocity, and returns ``d`` (``pv``); the soil then steps with the motion
+    ``q_n + int Pi v``.  Both sides are integrated exactly; the force seen by the platform
+    and the velocity seen by the soil are projections on the same space, so the work
+    exchanged over every step is identical on both sides (zero interface energy residual)
+    and with a passive soil model the coupled scheme is stable for any step.  One doStep
+    per FMU per step, no rollback.  Error O(h^4): 1e-6 at h = 1 ms, 1e-3 at 5 ms (bench).
+``jacobi`` -- both FMUs step in parallel from the values at ``t_n``; the platform holds
+    the soil force (zero-order hold); the soil extrapolates the position with the velocity.
+``gauss-seidel`` -- the platform steps first with the held soil force, then the soil with
+    the platform's new state.
+``jacobi-extrapolated`` -- Jacobi with linear extrapolation of the soil force and of the
+    velocity (rates from the last two communication points).
+``splitting`` -- the soil's instantaneous stiffness and damping ``D0, D1`` (calculated
+    parameters of the soil FMU) are carried implicitly by the platform; only the memory
+    force ``C x`` is exchanged, extrapolated linearly with its exact rate ``dm``; the soil
+    follows the platform's motion by cubic Hermite interpolation.
+
+Jacobi and Gauss-Seidel with zero-order hold are what fmpy's ``simulate_ssp`` and libcosim
+do; with the stiff direct feedthrough of the soil they are stable only for very small
+steps (see :mod:`cosim.stability`).  Divergence (non-finite values, or an interface energy
+residual that exceeds half the work done by the rotor) stops the run with a message;
+what was written so far stays.
+
+The algorithms are written against two small interfaces (:class:`SoilSide`,
+:class:`PlatformSide`), implemented by the FMUs (:class:`FMUSoil`, :class:`FMUPlatform`)
+and by the numpy steppers (:class:`StepperSoil`, :class:`StepperPlatform`); the stability
+analysis runs the very same algorithm code on the latter.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rotor_fmu.lti import hermite_to_taylor
+
+ALGORITHMS = ("ecp", "jacobi", "gauss-seidel", "jacobi-extrapolated", "splitting")
+DEFAULT_ALGORITHM = "ecp"
+
+
+class CosimError(RuntimeError):
+    """A co-simulation that cannot run or that diverged."""
+
+
+# ---------------------------------------------------------------------------- sides
+class SoilSide:
+    """Inputs ``[q, v, a, j]`` (4n); outputs ``[f, m, dm, pf0, pf1, pf2]`` (6n)."""
+
+    n: int
+
+    def set_inputs(self, u) -> None: ...
+    def outputs(self) -> np.ndarray: ...
+    def do_step(self, h: float) -> None: ...
+
+
+class PlatformSide:
+    """Inputs ``[f, df]`` (coupling 0) or ``[pf0, pf1, pf2]`` (coupling 1); outputs
+    ``[q, v, fr, pv0, pv1, pv2, omega_r, psi]`` (6n + 2)."""
+
+    n: int
+
+    def set_force(self, u) -> None: ...
+    def set_projection(self, e) -> None: ...
+    def outputs(self) -> np.ndarray: ...
+    def do_step(self, h: float) -> None: ...
+
+
+def soil_port_names(dofs):
+    return ([d for d in dofs] + [f"v_{d}" for d in dofs] + [f"a_{d}" for d in dofs]
+            + [f"j_{d}" for d in dofs])
+
+
+class FMUSoil(SoilSide):
+    def __init__(self, slave, dofs):
+        self.slave, self.n = slave, len(dofs)
+        self._in = slave.port(soil_port_names(dofs))
+        self._out = slave.port([f"{p}_{d}" for p in ("f", "m", "dm", "pf0", "pf1", "pf2")
+                                for d in dofs])
+        self.set_inputs = self._in.set
+        self.outputs = self._out.get
+        self.do_step = slave.do_step
+
+
+class FMUPlatform(PlatformSide):
+    def __init__(self, slave, dofs):
+        self.slave, self.n = slave, len(dofs)
+        self._force = slave.port([f"{p}_{d}" for p in ("f", "df") for d in dofs])
+        self._proj = slave.port([f"{p}_{d}" for p in ("pf0", "pf1", "pf2") for d in dofs])
+        self._out = slave.port([f"{p}{d}" for p in ("", "v_", "fr_", "pv0_", "pv1_", "pv2_")
+                                for d in dofs] + ["omega_r", "psi"])
+        self.set_force = self._force.set
+        self.set_projection = self._proj.set
+        self.outputs = self._out.get
+        self.do_step = slave.do_step
+
+
+class StepperSoil(SoilSide):
+    """The soil FMU's semantics on :class:`soil_fmu.stepper.SoilStepper` (for analysis)."""
+
+    def __init__(self, stepper):
+        self.st, self.n = stepper, stepper.n
+        self.inp = np.zeros(4 * self.n)
+        self.eff = np.zeros(2 * self.n)
+
+    def set_inputs(self, u):
+        self.inp = np.array(u, dtype=float)
+        self.eff = self.inp[:2 * self.n].copy()
+
+    def outputs(self):
+        return self.st.outputs(self.eff)
+
+    def do_step(self, h):
+        self.eff = self.st.step(h, self.inp)
+
+    def get_state(self):
+        return np.concatenate([self.st.x, self.inp, self.eff])
+
+    def set_state(self, s):
+        nx, n = self.st.nx, self.n
+        self.st.x = s[:nx].copy()
+        self.inp = s[nx:nx + 4 * n].copy()
+        self.eff = s[nx + 4 * n:].copy()
+
+
+class StepperPlatform(PlatformSide):
+    """The platform FMU's semantics on :class:`rotor_fmu.stepper.PlatformStepper`."""
+
+    def __init__(self, stepper, coupling: int):
+        self.st, self.n, self.coupling = stepper, stepper.n, coupling
+        self.inp = np.zeros(5 * self.n)
+
+    def set_force(self, u):
+        self.inp[:2 * self.n] = u
+
+    def set_projection(self, e):
+        self.inp[2 * self.n:] = e
+
+    def outputs(self):
+        st = self.st
+        F = np.zeros(self.n) if st.platform.e_r == 0 else st.rotor_force(st.t)
+        w, _, psi = st.profile.scalar_state(st.t)
+        return np.concatenate([st.q, st.v, F, st.d, [w, psi]])
+
+    def do_step(self, h):
+        n = self.n
+        self.st.step(h, self.inp[:n], self.inp[n:2 * n], self.coupling, self.inp[2 * n:])
+
+    def get_state(self):
+        return np.concatenate([self.st.q, self.st.v, self.st.d, self.inp])
+
+    def set_state(self, s):
+        n = self.n
+        self.st.q, self.st.v = s[:n].copy(), s[n:2 * n].copy()
+        self.st.d = s[2 * n:5 * n].copy()
+        self.inp = s[5 * n:].copy()
+
+
+# ---------------------------------------------------------------------------- algorithms
+class Algorithm:
+    """One coupling algorithm.
+
+    ``step(soil, plat, qv, rec)`` advances both sides by h from the platform state
+    ``qv = [q_n, v_n]``, returns the platform outputs at ``t_(n+1)`` and writes into the
+    row ``rec`` (length ``5 n``): the soil force at ``t_n``, and for the interface-energy
+    bookkeeping the exchanged force the platform assumed at the start (``x0``) and end
+    (``xp1``) of the step and the velocities the soil assumed (``vs0``, ``vs1``).  The work
+    is then computed with the trapezoidal rule on what each side assumed (platform: its
+    force with its own velocities; soil: its own exchanged force, at the start and at the
+    next step's start, with its assumed velocities).
+    """
+
+    name = "base"
+    platform_coupling = 0  # the platform FMU's 'coupling' parameter
+    carries_feedthrough = False  # platform gets K_if = D0, C_if = D1
+    exchanged = 0  # block of the soil outputs that is exchanged: 0 force f, 1 memory C x
+    energy_exact = False  # the interface work is the same on both sides by construction
+
+    def __init__(self, n: int, h: float):
+        self.n, self.h = n, h
+
+    def step(self, soil: SoilSide, plat: PlatformSide, qv, rec) -> np.ndarray:
+        raise NotImplementedError
+
+
+class ECP(Algorithm):
+    name = "ecp"
+    platform_coupling = 1
+    energy_exact = True  # force and velocity are projections onto the same quadratics
+
+    def step(self, soil, plat, qv, rec):
+        n = self.n
+        y = soil.outputs()
+        plat.set_projection(y[3 * n:])
+        plat.do_step(self.h)
+        p = plat.outputs()
+        soil.set_inputs(np.concatenate([qv[:n], p[3 * n:6 * n]]))
+        soil.do_step(self.h)
+        rec[:n] = y[:n]
+        return p
+
+
+class Jacobi(Algorithm):
+    name = "jacobi"
+
+    def step(self, soil, plat, qv, rec):
+        n = self.n
+        soil.set_inputs(np.concatenate([qv, np.zeros(2 * n)]))
+        f = soil.outputs()[:n]
+        plat.set_force(np.concatenate([f, np.zeros(n)]))
+        soil.do_step(self.h)
+        plat.do_step(self.h)
+        # platform: f held; soil: v held (position extrapolated with v)
+        rec[:] = np.concatenate([f, f, f, qv[n:], qv[n:]])
+        return plat.outputs()
+
+
+class GaussSeidel(Algorithm):
+    name = "gauss-seidel"
+
+    def step(self, soil, plat, qv, rec):
+        n, h = self.n, self.h
+        soil.set_inputs(np.concatenate([qv, np.zeros(2 * n)]))
+        f = soil.outputs()[:n]
+        plat.set_force(np.concatenate([f, np.zeros(n)]))
+        plat.do_step(h)
+        p = plat.outputs()
+        q1, v1 = p[:n], p[n:2 * n]
+        # the soil follows the new state: the line through q1 with slope v1
+        soil.set_inputs(np.concatenate([q1 - h * v1, v1, np.zeros(2 * n)]))
+        soil.do_step(h)
+        rec[:] = np.concatenate([f, f, f, v1, v1])
+        return p
+
+
+class JacobiExtrapolated(Algorithm):
+    name = "jacobi-extrapolated"
+
+    def __init__(self, n, h):
+        super().__init__(n, h)
+        self.prev = None  # f and v at the previous communication point
+
+    def step(self, soil, plat, qv, rec):
+        n, h = self.n, self.h
+        v = qv[n:]
+        a = np.zeros(n) if self.prev is None else (v - self.prev[1]) / h
+        soil.set_inputs(np.concatenate([qv, a, np.zeros(n)]))
+        f = soil.outputs()[:n]
+        df = np.zeros(n) if self.prev is None else (f - self.prev[0]) / h
+        plat.set_force(np.concatenate([f, df]))
+        soil.do_step(h)
+        plat.do_step(h)
+        self.prev = (f, v)
+        rec[:] = np.concatenate([f, f, f + h * df, v, v + h * a])
+        return plat.outputs()
+
+
+class Splitting(Algorithm):
+    name = "splitting"
+    carries_feedthrough = True
+    exchanged = 1
+
+    def step(self, soil, plat, qv, rec):
+        n, h = self.n, self.h
+        y = soil.outputs()  # inputs already at (q_n, v_n): the Hermite end of the last step
+        f, m, dm = y[:n], y[n:2 * n], y[2 * n:3 * n]
+        plat.set_force(np.concatenate([m, dm]))
+        plat.do_step(h)
+        p = plat.outputs()
+        q1, v1 = p[:n], p[n:2 * n]
+        a, j = hermite_to_taylor(qv[:n], qv[n:], q1, v1, h)
+        soil.set_inputs(np.concatenate([qv, a, j]))
+        soil.do_step(h)  # effective inputs are now (q1, v1)
+        # memory part of the work; the spring-dashpot part is exact on the platform side
+        rec[:] = np.concatenate([f, m, m + h * dm, qv[n:], v1])
+        return p
+
+
+ALGORITHM_CLASSES = {c.name: c for c in (ECP, Jacobi, GaussSeidel, JacobiExtrapolated,
+                                         Splitting)}
+
+
+def make_algorithm(name: str, n: int, h: float) -> Algorithm:
+    try:
+        cls = ALGORITHM_CLASSES[name]
+    except KeyError:
+        raise CosimError(f"unknown algorithm {name!r}; choose one of {', '.join(ALGORITHMS)}"
+                         ) from None
+    return cls(n, h)
+
+
+# ---------------------------------------------------------------------------- run
+@dataclass
+class CosimResult:
+    run: object  # cosim.results.RunResult
+    algorithm: str
+    step: float
+    seconds: float
+    energy_residual: float  # J, sum of (platform work - soil work)
+    rotor_work: float  # J
+    residual_history: list = field(default_factory=list)  # (t, cumulative residual)
+    warnings: list = field(default_factory=list)
+
+
+def platform_parameters(platform, profile) -> dict:
+    """Start values of the platform FMU's parameters for a Platform and a profile."""
+    from rotor_fmu.speed import SpeedProfile
+
+    par = {k: getattr(platform, k) for k in ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f",
+                                             "L")}
+    if not isinstance(profile, SpeedProfile):
+        raise CosimError("profile must be a rotor_fmu.speed.SpeedProfile")
+    kind = getattr(profile, "kind", None) or _profile_kind(profile)
+    par.update(kind)
+    return par
+
+
+def _profile_kind(profile) -> dict:
+    """Map a speed profile onto the platform FMU's profile parameters."""
+    t, w = profile.t, profile.omega
+    if len(t) == 2 and w[0] == 0.0 and w[1] > 0:
+        return {"profile": 0, "beta0": w[1] / t[1], "t_E": t[1]}
+    if len(t) == 1:
+        return {"profile": 2, "omega0": float(w[0])}
+    if len(t) in (2, 3) and w[-1] == 0.0 and w[0] > 0:
+        t_hold = t[1] if len(t) == 3 else 0.0
+        return {"profile": 1, "omega0": float(w[0]), "beta0": w[0] / (t[-1] - t_hold),
+                "t_hold": t_hold}
+    raise CosimError("the platform FMU supports run-up, coast-down and constant-speed "
+                     f"profiles; '{profile.describe()}' is none of these")
+
+
+def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: float, *,
+                   algorithm: str = DEFAULT_ALGORITHM, output_step: float | None = None,
+                   writer=None, progress: bool = False, dofs=None,
+                   divergence_ratio: float = 0.5) -> CosimResult:
+    """Run the co-simulation of the two FMUs over ``profile.t_end`` with step ``step``."""
+    from .fmi import Slave
+    from .monolithic import check_step
+    from .results import RunResult
+
+    nsteps = check_step(step, profile.t_end)
+    every = 1 if output_step is None else round(output_step / step)
+    if every < 1 or abs(every * step - (output_step or step)) > 1e-9 * step:
+        raise CosimError(f"output step {output_step!r} s must be a positive multiple of the "
+                         f"step {step:g} s")
+    if algorithm not in ALGORITHMS:
+        raise CosimError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+    soil = Slave(soil_fmu, "soil")
+    plat = None
+    try:
+        plat = Slave(rotor_fmu, "platform")
+        sdofs = [d for d in ("w", "u", "phiL") if soil.has(d)]
+        pdofs = [d for d in ("w", "u", "phiL") if plat.has(d)]
+        if sdofs != pdofs:
+            raise CosimError(f"the soil FMU has DOFs {sdofs} but the platform FMU {pdofs}")
+        dofs = sdofs
+        n = len(dofs)
+        soil.initialize(0.0, {"interface_step": step})
+        D0 = soil.get([f"D0[{i + 1},{j + 1}]" for i in range(n) for j in range(n)]).reshape(n, n)
+        D1 = soil.get([f"D1[{i + 1},{j + 1}]" for i in range(n) for j in range(n)]).reshape(n, n)
+        SJ = soil.get([f"SJ[{i + 1},{j + 1}]" for i in range(3 * n)
+                       for j in range(3 * n)]).reshape(3 * n, 3 * n)
+        alg = make_algorithm(algorithm, n, step)
+        par = platform_parameters(platform, profile)
+        par["coupling"] = alg.platform_coupling
+        par["max_substep"] = min(1e-3, step)
+        if alg.carries_feedthrough:
+            par.update({f"K_if[{i + 1},{j + 1}]": D0[i, j] for i in range(n) for j in range(n)})
+            par.update({f"C_if[{i + 1},{j + 1}]": D1[i, j] for i in range(n) for j in range(n)})
+        if alg.platform_coupling == 1:
+            par.update({f"SJ[{i + 1},{j + 1}]": SJ[i, j] for i in range(3 * n)
+                        for j in range(3 * n)})
+        plat.initialize(0.0, par)
+        s_side, p_side = FMUSoil(soil, dofs), FMUPlatform(plat, dofs)
+        # the soil starts at the platform's state (at rest)
+        p0 = p_side.outputs()
+        s_side.set_inputs(np.concatenate([p0[:2 * n], np.zeros(2 * n)]))
+        return _loop(alg, s_side, p_side, n, dofs, nsteps, step, every, writer, progress,
+                     divergence_ratio, RunResult)
+    finally:
+        soil.close()
+        if plat is not None:
+            plat.close()
+
+
+def _loop(alg, soil, plat, n, dofs, nsteps, h, every, writer, progress, divergence_ratio,
+          RunResult, chunk: int = 1000):
+    """Step loop; bookkeeping (peaks, rotor work, energy residual, output rows, the
+    divergence check) is done with arrays once per chunk of steps."""
+    from .fmi import FMUError
+
+    npo = 6 * n + 2  # platform outputs
+    P = np.empty((chunk + 1, npo))  # platform outputs at t_n .. t_n+chunk
+    R = np.zeros((chunk, 5 * n))  # per step: f, x0, xp1, vs0, vs1
+    xi = alg.exchanged
+    out_t, out_q, out_v, out_f, out_fr, out_w, out_psi = ([] for _ in range(7))
+    peaks = np.zeros(n)
+    peak_t = np.zeros(n)
+    resid = rotor_work = 0.0
+    history, warnings = [], []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=nsteps, desc=f"co-simulation ({alg.name})", unit="step",
+                   unit_scale=True, leave=False, mininterval=0.5)
+    t0 = time.perf_counter()
+    p = plat.outputs()
+    stop_msg = None
+    k0 = 0
+    while k0 < nsteps and stop_msg is None:
+        m = min(chunk, nsteps - k0)
+        P[0] = p
+        try:
+            for i in range(m):
+                p = alg.step(soil, plat, p[:2 * n], R[i])
+                P[i + 1] = p
+        except FMUError as exc:  # an FMU refused a step: usually the run blew up
+            m = i
+            stop_msg = f"an FMU refused the step ({exc})"
+        y = soil.outputs()  # at the chunk's end: its force closes the energy balance
+        # ---- bookkeeping over steps k0 .. k0 + m - 1 (rows 0..m of P)
+        Pc = P[:m + 1]
+        v, fr = Pc[:, n:2 * n], Pc[:, 2 * n:3 * n]
+        rw = 0.5 * h * (np.einsum("ij,ij->i", fr[:-1], v[:-1]) + np.einsum("ij,ij->i", fr[1:],
+                                                                             v[1:]))
+        rotor_work += float(rw.sum())
+        if not alg.energy_exact and m:
+            Rc = R[:m]
+            x0, xp1, vs0, vs1 = (Rc[:, (b + 1) * n:(b + 2) * n] for b in range(4))
+            # the soil's own exchanged force at t_(n+1): the next row's x0, or the end value
+            x1 = np.vstack([x0[1:], y[xi * n:(xi + 1) * n][None]])
+            wp = 0.5 * h * (np.einsum("ij,ij->i", x0, v[:m]) + np.einsum("ij,ij->i", xp1,
+                                                                          v[1:m + 1]))
+            ws = 0.5 * h * (np.einsum("ij,ij->i", x0, vs0) + np.einsum("ij,ij->i", x1, vs1))
+            resid += float((wp - ws).sum())
+        absq = np.abs(Pc[1:, :n])
+        if m and np.all(np.isfinite(absq)):
+            imax = np.argmax(absq, axis=0)
+            for d in range(n):
+                if absq[imax[d], d] > peaks[d]:
+                    peaks[d] = absq[imax[d], d]
+                    peak_t[d] = (k0 + 1 + imax[d]) * h
+        elif m:
+            stop_msg = stop_msg or "non-finite platform state"
+        # output rows t_k0 .. t_(k0+m-1) (the end row of the run is added after the loop)
+        ks = np.arange(k0, k0 + m)
+        sel = np.flatnonzero(ks % every == 0)
+        if sel.size:
+            rows_t = ks[sel] * h
+            blocks = (rows_t, Pc[sel, :n], Pc[sel, n:2 * n], R[sel, :n], Pc[sel, 2 * n:3 * n],
+                      Pc[sel, -2], Pc[sel, -1])
+            for lst, b in zip((out_t, out_q, out_v, out_f, out_fr, out_w, out_psi), blocks):
+                lst.append(b.copy())
+            if writer is not None:
+                writer.write(*blocks)
+        k0 += m
+        history.append((k0 * h, resid))
+        if stop_msg is None and abs(resid) > max(1e-3, divergence_ratio * abs(rotor_work)):
+            stop_msg = (f"the interface energy residual {resid:.4g} J exceeds "
+                        f"{divergence_ratio:g} x the work of the rotor ({rotor_work:.4g} J)")
+        if bar is not None:
+            bar.update(m)
+    if bar is not None:
+        bar.close()
+    seconds = time.perf_counter() - t0
+    if stop_msg is not None:
+        tk = k0 * h
+        raise CosimDiverged(
+            f"co-simulation diverged at t = {tk:.4g} s (algorithm '{alg.name}', step "
+            f"h = {h:g} s): {stop_msg}. The results up to t = {tk:.4g} s are kept. Try "
+            "--algorithm ecp (stable for any step with a passive soil model) or a smaller "
+            "step; 'cosim stability' shows the spectral radius of each algorithm's one-step "
+            "map against h.", time=tk, residual=resid)
+    if nsteps % every == 0:  # the final communication point
+        end = (np.array([nsteps * h]), p[None, :n], p[None, n:2 * n], y[None, :n],
+               p[None, 2 * n:3 * n], p[-2:-1], p[-1:])
+        for lst, b in zip((out_t, out_q, out_v, out_f, out_fr, out_w, out_psi), end):
+            lst.append(b)
+        if writer is not None:
+            writer.write(*end)
+    if resid > 1e-3 * max(abs(rotor_work), 1e-12):
+        warnings.append(f"positive interface energy residual {resid:.4g} J "
+                        f"({resid / max(abs(rotor_work), 1e-300):.2%} of the rotor work): the "
+                        "coupling creates energy")
+    cat = np.concatenate
+    run = RunResult(list(dofs), cat(out_t), cat(out_q), cat(out_v), cat(out_f), cat(out_fr),
+                    cat(out_w), cat(out_psi), dict(zip(dofs, peaks.tolist())),
+                    dict(zip(dofs, peak_t.tolist())), h,
+                    {"method": f"co-simulation ({alg.name})", "step": h,
+                     "energy_residual_J": resid, "rotor_work_J": rotor_work})
+    return CosimResult(run, alg.name, h, seconds, resid, rotor_work, history, warnings)
+
+
+class CosimDiverged(CosimError):
+    def __init__(self, msg, time, residual):
+        super().__init__(msg)
+        self.time = time
+        self.residual = residual

@@ -1,0 +1,326 @@
+"""Rigid rotor-platform FMU (FMI 2.0 co-simulation, pythonfmu): a thin wrapper of
+PlatformStepper, built by ``cosim build-fmus`` for the DOFs listed in
+``resources/platform.json``; the stepper, the speed profiles and the numpy kernel travel
+in the package ``__BUNDLE__`` beside this module.
+
+Variables (q = w, u, phiL, the DOFs of the build):
+  parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f, L (the paper's data by default); profile
+           (0 run-up eq. 21, 1 coast-down, 2 constant speed), beta0, t_E, omega0, t_hold;
+           max_substep [s] of the rotor-force integration; coupling (0: soil force
+           f + df tau over the step, 1: energy-conserving projection, see stepper);
+           K_if[i,j], C_if[i,j] interface spring-dashpot carried by the platform;
+           SJ[r,c] the soil's interface matrix (coupling = 1)
+  inputs   f_q [N] force the platform applies to the soil (it feels -f), df_q [N/s] its
+           rate (coupling 0); pf0_q, pf1_q, pf2_q the soil's projected force (coupling 1)
+  outputs  q [m], v_q [m/s] (states: no direct feedthrough), omega_r [rad/s], psi [rad],
+           fr_q [N] the unbalance force; pv0_q, pv1_q, pv2_q the projected velocity over
+           the last step (coupling 1; the soil's input motion)
+
+Misuse is logged with status error and the step returns fmi2Discard (see the soil FMU).
+"""
+
+import json
+import math
+import os
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from __BUNDLE__.platform import PLATFORM_PARAMETERS, Platform, PlatformError
+from __BUNDLE__.speed import ProfileError, coast_down, constant, run_up
+from __BUNDLE__.stepper import PlatformStepper
+
+try:
+    from pythonfmu import DefaultExperiment
+except ImportError:  # older pythonfmu
+    DefaultExperiment = None
+
+DOF_ORDER = ("w", "u", "phiL")
+
+
+class RotorPlatform(Fmi2Slave):
+    author = "ssi-cosim"
+    description = ("Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced "
+                   "rotor running up; exact stepping")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        with open(os.path.join(self.resources, "platform.json")) as fh:
+            cfg = json.load(fh)
+        self.dofs = [d for d in DOF_ORDER if d in cfg["dofs"]]
+        n = self.n = len(self.dofs)
+        self.par = {name: float(cfg.get(name, default)) for name, default, _, _ in
+                    PLATFORM_PARAMETERS}
+        self.iparam = {"profile": int(cfg.get("profile", 0)), "coupling": 0}
+        self.K_if = np.zeros((n, n))
+        self.C_if = np.zeros((n, n))
+        self.SJ = np.zeros((3 * n, 3 * n))
+        self.inp = np.zeros(5 * n)  # f, df, pf0, pf1, pf2
+        self.stepper = None
+        self.initialized = False
+        self.problem = None
+        self.time = 0.0
+        self._out = None
+        if DefaultExperiment is not None:
+            self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
+                                                        step_size=1e-3)
+        self._kind = []  # per value reference: (kind, index)
+        self._in_cache = {}  # value references of a setReal call -> input positions
+        self._out_cache = {}  # value references of a getReal call -> output positions
+        for name, default, _unit, doc in PLATFORM_PARAMETERS:
+            self._var(Real(name, causality=Fmi2Causality.parameter,
+                           variability=Fmi2Variability.fixed, start=self.par[name],
+                           description=doc, getter=lambda: 0.0, setter=lambda v: None),
+                      ("par", name))
+        for mname, doc in (("K_if", "interface stiffness carried by the platform"),
+                           ("C_if", "interface damping carried by the platform")):
+            for i in range(n):
+                for j in range(n):
+                    self._var(Real(f"{mname}[{i + 1},{j + 1}]", causality=Fmi2Causality.parameter,
+                                   variability=Fmi2Variability.fixed, start=0.0,
+                                   description=f"{doc} (f_{self.dofs[i]}, {self.dofs[j]})",
+                                   getter=lambda: 0.0, setter=lambda v: None),
+                              (mname, i * n + j))
+        for r in range(3 * n):
+            for c in range(3 * n):
+                self._var(Real(f"SJ[{r + 1},{c + 1}]", causality=Fmi2Causality.parameter,
+                               variability=Fmi2Variability.fixed, start=0.0,
+                               description="interface matrix of the soil (coupling = 1)",
+                               getter=lambda: 0.0, setter=lambda v: None), ("SJ", r * 3 * n + c))
+        for k, (prefix, doc) in enumerate((("f", "force the platform applies to the soil"),
+                                           ("df", "rate of that force"),
+                                           ("pf0", "projected soil force, value"),
+                                           ("pf1", "projected soil force, rate"),
+                                           ("pf2", "projected soil force, second rate"))):
+            for i, d in enumerate(self.dofs):
+                self._var(Real(f"{prefix}_{d}", causality=Fmi2Causality.input,
+                               variability=Fmi2Variability.continuous, start=0.0,
+                               description=f"{doc}, {d}", getter=lambda: 0.0,
+                               setter=lambda v: None), ("in", k * n + i))
+        for k, (prefix, doc) in enumerate((("", "displacement"), ("v_", "velocity"),
+                                           ("fr_", "unbalance force"),
+                                           ("pv0_", "projected velocity of the last step, value"),
+                                           ("pv1_", "projected velocity of the last step, rate"),
+                                           ("pv2_", "projected velocity of the last step, "
+                                            "second rate"))):
+            for i, d in enumerate(self.dofs):
+                self._var(Real(f"{prefix}{d}", causality=Fmi2Causality.output,
+                               variability=Fmi2Variability.continuous,
+                               description=f"{doc} {d}", getter=lambda: 0.0), ("out", k * n + i))
+        self._var(Real("omega_r", causality=Fmi2Causality.output,
+                       variability=Fmi2Variability.continuous, description="rotor speed",
+                       getter=lambda: 0.0), ("rotor", 0))
+        self._var(Real("psi", causality=Fmi2Causality.output,
+                       variability=Fmi2Variability.continuous,
+                       description="rotor angle", getter=lambda: 0.0), ("rotor", 1))
+        for name, doc in (("profile", "speed profile: 0 run-up, 1 coast-down, 2 constant"),
+                          ("coupling", "soil-force representation: 0 f + df tau, 1 Hermite "
+                           "with the interface model")):
+            self._ivar(Integer(name, causality=Fmi2Causality.parameter,
+                               variability=Fmi2Variability.fixed, start=self.iparam[name],
+                               description=doc, getter=lambda: 0, setter=lambda v: None), name)
+        self._build()
+
+    def _var(self, var, kind):
+        self.register_variable(var, nested=False)
+        self._kind.append(kind)
+        n = self.n
+        self._in_index = [i if k == "in" else -1 for k, i in self._kind]
+        self._out_index = [i if k == "out" else (6 * n + i if k == "rotor" else -1)
+                           for k, i in self._kind]
+
+    def _ivar(self, var, name):
+        self._var(var, ("int", name))
+
+    # ------------------------------------------------------------------ model
+    def _build(self):
+        """Platform, profile and stepper from the parameters; misuse is reported."""
+        p = self.par
+        try:
+            platform = Platform(p["m_r"], p["J_r"], p["e_r"], p["h_r"], p["m_f"], p["J_f"],
+                                p["h_f"], p["L"])
+            prof_id = self.iparam["profile"]
+            if prof_id == 0:
+                profile = run_up(p["beta0"], p["t_E"], 1e12)
+            elif prof_id == 1:
+                profile = coast_down(p["omega0"], p["beta0"], p["t_hold"], 1e12)
+            elif prof_id == 2:
+                profile = constant(p["omega0"], 1e12)
+            else:
+                raise ProfileError(f"profile = {prof_id} must be 0, 1 or 2")
+            if self.iparam["coupling"] not in (0, 1):
+                raise ValueError(f"coupling = {self.iparam['coupling']} must be 0 or 1")
+            old = self.stepper
+            self.stepper = PlatformStepper(platform, profile, self.dofs, K_if=self.K_if,
+                                           C_if=self.C_if, SJ=self.SJ,
+                                           max_substep=p["max_substep"])
+            if old is not None:
+                st = self.stepper
+                st.q, st.v, st.t, st.d = old.q, old.v, old.t, old.d
+            self.problem = None
+            self._out = None
+        except (PlatformError, ProfileError, ValueError, np.linalg.LinAlgError) as exc:
+            self.problem = f"invalid parameters: {exc}"
+            self.log(self.problem, Fmi2Status.error)
+
+    def _outputs(self):
+        """``[q, v, fr, pv0, pv1, pv2, omega_r, psi]`` at the current time (cached)."""
+        if self._out is None:
+            st = self.stepper
+            if st is None:
+                self._out = np.zeros(6 * self.n + 2)
+            else:
+                t_end, F, _ = st.end_force
+                if t_end != self.time:
+                    F, _ = st.rotor_nodes(self.time, 0.0, 0)
+                w, _, psi = st.profile.scalar_state(self.time)
+                self._out = np.concatenate([st.q, st.v, F, st.d, [w, psi]])
+        return self._out
+
+    def get_real(self, vrs):
+        key = tuple(vrs)
+        idx = self._out_cache.get(key)
+        if idx is None:
+            idx = [self._out_index[vr] for vr in vrs]
+            idx = _as_slice(idx) if min(idx) >= 0 else False
+            self._out_cache[key] = idx
+        if idx is not False:  # fast path: outputs only
+            return self._outputs()[idx].tolist()
+        out = []
+        for vr in vrs:
+            kind, i = self._kind[vr]
+            if kind == "out":
+                out.append(float(self._outputs()[i]))
+            elif kind == "rotor":
+                out.append(float(self._outputs()[6 * self.n + i]))
+            elif kind == "in":
+                out.append(float(self.inp[i]))
+            elif kind == "par":
+                out.append(self.par[i])
+            elif kind == "K_if":
+                out.append(float(self.K_if.flat[i]))
+            elif kind == "C_if":
+                out.append(float(self.C_if.flat[i]))
+            elif kind == "SJ":
+                out.append(float(self.SJ.flat[i]))
+            else:
+                out.append(0.0)
+        return out
+
+    def get_integer(self, vrs):
+        return [int(self.iparam[self._kind[vr][1]]) for vr in vrs]
+
+
+    def set_integer(self, vrs, values):
+        for vr, val in zip(vrs, values):
+            self.iparam[self._kind[vr][1]] = int(val)
+        self._build()
+
+    def set_real(self, vrs, values):
+        key = tuple(vrs)
+        idx = self._in_cache.get(key)
+        if idx is None:
+            idx = [self._in_index[vr] for vr in vrs]
+            idx = _as_slice(idx) if min(idx) >= 0 else False
+            self._in_cache[key] = idx
+        if idx is not False and math.isfinite(sum(values)):  # fast path: finite inputs
+            self.inp[idx] = values
+            if self.problem and self.problem.startswith("non-finite"):
+                self.problem = None
+            return
+        rebuild = False
+        for vr, val in zip(vrs, values):
+            kind, i = self._kind[vr]
+            name = self.vars[vr].name
+            if not math.isfinite(val):
+                self.problem = (f"non-finite value {val!r} for '{name}' ignored; the next step "
+                                "is refused until it is set to a finite value")
+                self.log(self.problem, Fmi2Status.error)
+                continue
+            if kind == "in":
+                self.inp[i] = val
+                if self.problem and self.problem.startswith("non-finite"):
+                    self.problem = None
+            elif kind == "par":
+                self.par[i] = float(val)
+                rebuild = True
+            elif kind in ("K_if", "C_if", "SJ"):
+                getattr(self, kind).flat[i] = val
+                rebuild = True
+            else:
+                self.log(f"'{name}' is an output and cannot be set", Fmi2Status.warning)
+        if rebuild:
+            self._build()
+
+    # ------------------------------------------------------------------ life cycle
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+        self._out = None
+        if self.stepper is not None:
+            self.stepper.t = self.time
+
+    def exit_initialization_mode(self):
+        self.initialized = True
+
+    def do_step(self, current_time, step_size):
+        if not self.initialized:
+            self.log("doStep called before initialization (call enterInitializationMode and "
+                     "exitInitializationMode first)", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0):
+            self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
+            return False
+        if self.problem:
+            self.log(f"step refused: {self.problem}", Fmi2Status.error)
+            return False
+        n = self.n
+        st = self.stepper
+        st.t = current_time
+        st.step(step_size, self.inp[:n], self.inp[n:2 * n], self.iparam["coupling"],
+                self.inp[2 * n:])
+        self.time = current_time + step_size
+        self._out = None
+        if not math.isfinite(sum(st.q.tolist()) + sum(st.v.tolist())):
+            self.problem = "the platform state became non-finite (diverging coupling?)"
+            self.log(self.problem, Fmi2Status.error)
+            return False
+        return True
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        st = self.stepper
+        return {"q": st.q.tolist() if st else [], "v": st.v.tolist() if st else [],
+                "d": st.d.tolist() if st else [],
+                "inp": self.inp.tolist(), "time": self.time, "initialized": self.initialized,
+                "par": dict(self.par), "iparam": dict(self.iparam), "K_if": self.K_if.tolist(),
+                "C_if": self.C_if.tolist(), "SJ": self.SJ.tolist(), "problem": self.problem}
+
+    def _set_fmu_state(self, state):
+        changed = (state["par"] != self.par or state["iparam"] != self.iparam
+                   or state["K_if"] != self.K_if.tolist() or state["C_if"] != self.C_if.tolist()
+                   or state["SJ"] != self.SJ.tolist())
+        self.par = dict(state["par"])
+        self.iparam = dict(state["iparam"])
+        self.K_if = np.array(state["K_if"], dtype=float).reshape(self.n, self.n)
+        self.C_if = np.array(state["C_if"], dtype=float).reshape(self.n, self.n)
+        self.SJ = np.array(state["SJ"], dtype=float).reshape(3 * self.n, 3 * self.n)
+        if changed or self.stepper is None:
+            self._build()
+        self.inp = np.array(state["inp"], dtype=float)
+        self.time = state["time"]
+        self.initialized = state["initialized"]
+        self.problem = state["problem"]
+        self._out = None
+        if self.stepper is not None:
+            self.stepper.q = np.array(state["q"], dtype=float)
+            self.stepper.v = np.array(state["v"], dtype=float)
+            self.stepper.d = np.array(state["d"], dtype=float)
+            self.stepper.t = self.time
+
+
+def _as_slice(idx):
+    """A slice for consecutive indices (faster assignment), else the index list."""
+    if idx == list(range(idx[0], idx[0] + len(idx))):
+        return slice(idx[0], idx[0] + len(idx))
+    return idx

@@ -1,0 +1,187 @@
+"""Time stepping of the soil model for the soil FMU (numpy only, no scipy).
+
+The soil model ``x' = A x + B q``, ``f = D0 q + D1 q' + C x`` is advanced *exactly* over
+a communication step ``h`` for an input motion that is the cubic given by the inputs at
+the start of the step::
+
+    q(tau) = q + v tau + a tau^2 / 2 + j tau^3 / 6,     q'(tau) = v + a tau + j tau^2 / 2,
+
+(``a = j = 0`` by default: position extrapolated with the velocity, velocity held).  After
+a step the *effective* inputs are the cubic's end values, until new inputs are set.
+
+Outputs at a communication point (N, N/s, ...), for the effective ``q, v``:
+
+* ``f = D0 q + D1 v + C x``  the soil force (direct feedthrough);
+* ``m = C x``  the memory force and ``dm = C (A x + B q)`` its rate: the part of ``f``
+  that is not the instantaneous spring-dashpot ``D0 q + D1 v``;
+* the *projected force* ``e_free = (e0, e1, e2)``: the Taylor coefficients (value, rate,
+  second rate at the start) of the L2 projection onto quadratics, over the next step of
+  length ``h_if``, of the soil force for the motion that stays at ``q`` (``v = a = j = 0``),
+  and the constant interface matrix ``SJ`` with which the projected force for any
+  velocity cubic ``d = (v, a, j)`` is ``e = e_free + SJ d`` -- exactly.
+
+The projection outputs serve the energy-conserving coupling of :mod:`cosim.master`: the
+platform receives the projected force, the soil the projected velocity, and since the
+L2 projection is self-adjoint the power exchanged over each step is the same on both
+sides; with a passive soil the co-simulation is stable for any step.
+
+The moments ``int_0^h (h - tau)^k / k! f(tau) d tau`` (k = 0, 1, 2) come from the same
+matrix exponential as the state: repeated integrators of ``f`` are appended to the
+system (:func:`rotor_fmu.lti.moment_matrix` turns moments into projection coefficients).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+try:  # inside an FMU bundle the kernel is copied next to this module
+    from .lti import expm, moment_matrix, polynomial_input_maps
+except ImportError:  # in the project
+    from rotor_fmu.lti import expm, moment_matrix, polynomial_input_maps
+
+#: degree of the projection polynomials of force and velocity
+PROJECTION_DEGREE = 2
+
+
+class SoilStepperError(ValueError):
+    pass
+
+
+def load_model(path) -> dict:
+    """Read a soil-model JSON (the contract) into float arrays, with clear errors."""
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except FileNotFoundError:
+        raise SoilStepperError(f"soil model resource {path} not found") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SoilStepperError(f"soil model resource {path} is not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise SoilStepperError(f"soil model resource {path}: expected a JSON object")
+    for key in ("dofs", "A", "B", "C", "D0", "D1"):
+        if key not in data:
+            raise SoilStepperError(f"soil model resource {path}: missing field '{key}'")
+    dofs = list(data["dofs"])
+    n = len(dofs)
+    out = {"dofs": dofs, "scaling_length": float(data.get("scaling_length", 5.0))}
+    for key in ("A", "B", "C", "D0", "D1"):
+        arr = np.array(data[key], dtype=float)
+        if arr.size and not np.all(np.isfinite(arr)):
+            raise SoilStepperError(f"soil model resource {path}: '{key}' is not finite")
+        out[key] = arr
+    nx = out["A"].shape[0] if out["A"].size else 0
+    shapes = {"A": (nx, nx), "B": (nx, n), "C": (n, nx), "D0": (n, n), "D1": (n, n)}
+    for key, shape in shapes.items():
+        if out[key].size == 0:
+            out[key] = np.zeros(shape)
+        if out[key].shape != shape:
+            raise SoilStepperError(f"soil model resource {path}: '{key}' has shape "
+                                   f"{out[key].shape}, expected {shape}")
+    if nx and np.max(np.linalg.eigvals(out["A"]).real) >= 0:
+        raise SoilStepperError(f"soil model resource {path}: the model is unstable")
+    return out
+
+
+def force_moment_maps(A, B, C, D0, D1, h: float, degree: int = PROJECTION_DEGREE):
+    """Exact end state and force moments for the cubic input motion.
+
+    Returns ``(S, F)`` with ``x(h) = S @ [x; q; v; a; j]`` and
+    ``mu = F @ [x; q; v; a; j]``, ``mu_k = int_0^h (h - tau)^k / k! f(tau) d tau``.
+    """
+    n, nx = D0.shape[0], A.shape[0]
+    na = (degree + 1) * n  # force integrators
+    nu = 4 * n  # input chain q, v, a, j
+    N = nx + na + nu
+    M = np.zeros((N, N))
+    ia, iu = nx, nx + na
+    M[:nx, :nx] = A
+    M[:nx, iu:iu + n] = B
+    M[ia:ia + n, :nx] = C
+    M[ia:ia + n, iu:iu + n] = D0
+    M[ia:ia + n, iu + n:iu + 2 * n] = D1
+    for k in range(1, degree + 1):
+        M[ia + k * n:ia + (k + 1) * n, ia + (k - 1) * n:ia + k * n] = np.eye(n)
+    for k in range(3):
+        M[iu + k * n:iu + (k + 1) * n, iu + (k + 1) * n:iu + (k + 2) * n] = np.eye(n)
+    E = expm(M * h)
+    cols = np.r_[0:nx, iu:N]
+    return E[:nx][:, cols], E[ia:iu][:, cols]
+
+
+class SoilStepper:
+    """Exact stepper of the soil model with cubic input motion (see module docstring)."""
+
+    def __init__(self, A, B, C, D0, D1, interface_step: float = 1e-3):
+        self.A = np.asarray(A, float)
+        self.B = np.asarray(B, float)
+        self.C = np.asarray(C, float)
+        self.D0 = np.asarray(D0, float)
+        self.D1 = np.asarray(D1, float)
+        self.n = self.D0.shape[0]
+        self.nx = self.A.shape[0]
+        self.x = np.zeros(self.nx)
+        self._maps = {}
+        self.CA = self.C @ self.A
+        self.CB = self.C @ self.B
+        self.set_interface_step(interface_step)
+
+    # ------------------------------------------------------------------ discretization
+    def maps(self, h: float):
+        """Step matrices for step size ``h`` (cached):
+
+        ``S`` with ``x(h) = S @ [x; q; v; a; j]``, ``E`` with ``[q; v](h) = E @ [q; v; a; j]``.
+        """
+        key = float(h)
+        m = self._maps.get(key)
+        if m is None:
+            if len(self._maps) > 64:
+                self._maps.clear()
+            n = self.n
+            if self.nx:
+                Phi, G = polynomial_input_maps(self.A, self.B, h, 3)
+                S = np.hstack([Phi] + G)
+            else:
+                S = np.zeros((0, 4 * n))
+            I, Z = np.eye(n), np.zeros((n, n))
+            E = np.block([[I, h * I, h * h / 2 * I, h ** 3 / 6 * I],
+                          [Z, I, h * I, h * h / 2 * I]])
+            m = (np.ascontiguousarray(S), E)
+            self._maps[key] = m
+        return m
+
+    def set_interface_step(self, h: float) -> None:
+        """Projected-force outputs and interface matrix for the communication step ``h``."""
+        if not (math.isfinite(h) and h > 0):
+            raise SoilStepperError(f"interface step {h!r} s must be positive")
+        self.h_if = float(h)
+        n, nx = self.n, self.nx
+        _, F = force_moment_maps(self.A, self.B, self.C, self.D0, self.D1, h)
+        Hinv = np.kron(np.linalg.inv(moment_matrix(h, PROJECTION_DEGREE)), np.eye(n))
+        P = Hinv @ F  # projection coefficients e = P @ [x; q; v; a; j]
+        self.interface_jacobian = np.ascontiguousarray(P[:, nx + n:])  # d e / d (v, a, j)
+        # all outputs in one product: [f; m; dm; e_free] = O @ [x; q; v]
+        O = np.zeros((6 * n, nx + 2 * n))
+        O[:n, :nx] = self.C
+        O[:n, nx:nx + n] = self.D0
+        O[:n, nx + n:] = self.D1
+        O[n:2 * n, :nx] = self.C
+        O[2 * n:3 * n, :nx] = self.CA
+        O[2 * n:3 * n, nx:nx + n] = self.CB
+        O[3 * n:, :nx + n] = P[:, :nx + n]
+        self.output_matrix = np.ascontiguousarray(O)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, h: float, u) -> np.ndarray:
+        """Advance the state by ``h`` for the inputs ``u = [q, v, a, j]``; returns the
+        effective ``[q, v]`` at the end of the step."""
+        S, E = self.maps(h)
+        if self.nx:
+            self.x = S @ np.concatenate([self.x, u])
+        return E @ u
+
+    def outputs(self, qv) -> np.ndarray:
+        """``[f, m, dm, e0, e1, e2]`` (each n values) for the effective ``[q, v]``."""
+        return self.output_matrix @ np.concatenate([self.x, qv])

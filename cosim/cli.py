@@ -16,12 +16,15 @@ from soil_fmu.model import ModelError
 from soil_fmu.pade import FitError
 from soil_fmu.tables import TableError, read_table
 
+from .fmi import FMUError
+from .fmubuild import FMUBuildError
+from .master import ALGORITHMS, DEFAULT_ALGORITHM, CosimError
 from .monolithic import SimulationError
 
 #: errors that are the user's input, reported in one line without a traceback
 USER_ERRORS: list[type[BaseException]] = [TableError, ModelError, FitError, DeflationError,
                                           FileNotFoundError, ProfileError, PlatformError,
-                                          SimulationError]
+                                          SimulationError, CosimError, FMUError, FMUBuildError]
 
 
 def resolve_table(spec: str):
@@ -214,7 +217,15 @@ def _add_simulate(sub):
         "coupled linear system exactly (modal decomposition, Hermite forcing).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--soil", metavar="MODEL.json", required=True, help="soil model")
-    p.add_argument("--mode", choices=["monolithic"], default="monolithic")
+    p.add_argument("--mode", choices=["monolithic", "cosim"], default="monolithic",
+                   help="monolithic: exact reference; cosim: the soil FMU and the platform FMU "
+                   "coupled by the fmpy master with fixed steps")
+    p.add_argument("--algorithm", choices=list(ALGORITHMS), default=DEFAULT_ALGORITHM,
+                   help="co-simulation algorithm (--mode cosim); ecp is the energy-conserving "
+                   "projection coupling, stable for any step")
+    p.add_argument("--fmus", metavar="DIR", default=None,
+                   help="--mode cosim: use SoilImpedance.fmu and RotorPlatform.fmu from DIR "
+                   "(default: build them from MODEL.json into a temporary folder)")
     p.add_argument("--step", type=float, default=1e-3, help="time step h [s]")
     p.add_argument("--output-step", type=float, default=None,
                    help="interval of the rows written [s], a multiple of the step "
@@ -230,6 +241,8 @@ def _add_simulate(sub):
 
 
 def cmd_simulate(args) -> int:
+    import tempfile
+
     from soil_fmu.model import SoilModel
 
     from .monolithic import simulate_monolithic
@@ -238,16 +251,39 @@ def cmd_simulate(args) -> int:
     model = SoilModel.from_json(args.soil, allow_unstable=args.allow_unstable_soil)
     platform = platform_from_args(args, model.scaling_length)
     profile = profile_from_args(args)
-    with ResultWriter(args.output, model.dofs) as writer:
-        res = simulate_monolithic(model, platform, profile, args.step,
-                                  output_step=args.output_step,
-                                  deflate_coupled=args.deflate_coupled, writer=writer,
-                                  progress=True)
+    if args.mode == "monolithic":
+        with ResultWriter(args.output, model.dofs) as writer:
+            res = simulate_monolithic(model, platform, profile, args.step,
+                                      output_step=args.output_step,
+                                      deflate_coupled=args.deflate_coupled, writer=writer,
+                                      progress=True)
+    else:
+        from .fmubuild import build_rotor_fmu, build_soil_fmu
+        from .master import platform_parameters, simulate_cosim
+
+        with tempfile.TemporaryDirectory(prefix="cosim_fmus_") as tmp:
+            d = Path(args.fmus) if args.fmus else Path(tmp)
+            soil_path, rotor_path = d / "SoilImpedance.fmu", d / "RotorPlatform.fmu"
+            if not args.fmus:
+                build_soil_fmu(model, soil_path)
+                build_rotor_fmu(model.dofs, rotor_path,
+                                platform_parameters(platform, profile))
+            with ResultWriter(args.output, model.dofs) as writer:
+                cres = simulate_cosim(soil_path, rotor_path, platform, profile, args.step,
+                                      algorithm=args.algorithm, output_step=args.output_step,
+                                      writer=writer, progress=True)
+        res = cres.run
+        print(f"co-simulation '{cres.algorithm}', {cres.seconds:.2f} s wall time "
+              f"({cres.seconds / (profile.t_end / args.step) * 1e6:.1f} us per step); interface "
+              f"energy residual {cres.energy_residual:.4g} J (rotor work "
+              f"{cres.rotor_work:.4g} J)")
+        for w in cres.warnings:
+            print(f"WARNING: {w}", file=sys.stderr)
     print(f"{profile.describe()}; step {args.step:g} s; wrote {args.output} ({len(res.t)} rows)")
     for d in res.dofs:
         print(f"  peak |{d}| = {res.peaks[d]:.4e} m at t = {res.peak_times[d]:.3f} s "
               f"(omega_r = {float(profile.speed(res.peak_times[d])):.2f} rad/s)")
-    if res.meta["deflated_coupled"]:
+    if res.meta.get("deflated_coupled"):
         print(f"  deflated {len(res.meta['deflated_coupled'])} coupled eigenvalue(s)")
     return 0
 
@@ -290,6 +326,95 @@ def cmd_modal(args) -> int:
     if unstable:
         print(f"WARNING: {len(unstable)} coupled eigenvalue(s) with Re >= 0: the platform on "
               "this soil model is unstable", file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------------------- FMUs
+def _add_build_fmus(sub):
+    p = sub.add_parser(
+        "build-fmus", help="build the soil and rotor-platform FMUs and the SSP",
+        description="Write DIR/SoilImpedance.fmu (the soil model with its internal states, "
+        "from MODEL.json), DIR/RotorPlatform.fmu (the rigid rotor platform; the platform "
+        "options below become its parameters' start values) and DIR/system.ssp (SSP 1.0: both "
+        "FMUs, their connections and parameters). The FMUs are FMI 2.0 co-simulation FMUs "
+        "built with pythonfmu: the host must run them inside a Python 3 process that has "
+        "numpy (fmpy and libcosim do).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--soil", metavar="MODEL.json", required=True)
+    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    _add_platform_args(p)
+    p.set_defaults(func=cmd_build_fmus)
+
+
+def cmd_build_fmus(args) -> int:
+    from soil_fmu.model import SoilModel
+
+    from .fmubuild import build_rotor_fmu, build_soil_fmu, validate
+    from .master import platform_parameters
+    from .ssp import write_ssp
+
+    model = SoilModel.from_json(args.soil)
+    platform = platform_from_args(args, model.scaling_length)
+    profile = profile_from_args(args)
+    par = platform_parameters(platform, profile)
+    out = Path(args.output)
+    soil = build_soil_fmu(model, out / "SoilImpedance.fmu")
+    rotor = build_rotor_fmu(model.dofs, out / "RotorPlatform.fmu", par)
+    ssp = write_ssp(out / "system.ssp", soil, rotor, model.dofs, par, profile.t_end)
+    for path in (soil, rotor):
+        problems = validate(path)
+        state = "valid" if not problems else "PROBLEMS: " + "; ".join(problems)
+        print(f"wrote {path} (fmpy.validate_fmu: {state})")
+    print(f"wrote {ssp}")
+    return 0
+
+
+def _add_stability(sub):
+    p = sub.add_parser(
+        "stability", help="spectral radius of each co-simulation algorithm against the step",
+        description="Build the linear one-step map of every co-simulation algorithm for the "
+        "platform on MODEL.json (no rotor forcing) and print its spectral radius over the "
+        "communication steps (rho < 1: stable).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("model", metavar="MODEL.json")
+    p.add_argument("--algorithms", nargs="+", choices=list(ALGORITHMS),
+                   default=list(ALGORITHMS))
+    p.add_argument("--h-min", type=float, default=1e-4, help="smallest step [s]")
+    p.add_argument("--h-max", type=float, default=2e-2, help="largest step [s]")
+    p.add_argument("--points", type=int, default=13, help="steps, log-spaced")
+    p.add_argument("--csv", metavar="FILE.csv", default=None)
+    p.add_argument("--plot", metavar="FIG.png", default=None)
+    _add_platform_args(p)
+    p.set_defaults(func=cmd_stability)
+
+
+def cmd_stability(args) -> int:
+    import numpy as np
+
+    from soil_fmu.model import SoilModel
+
+    from .stability import plot_stability, stability_map
+
+    if not (0 < args.h_min <= args.h_max) or args.points < 1:
+        raise SimulationError("need 0 < --h-min <= --h-max and --points >= 1")
+    model = SoilModel.from_json(args.model)
+    platform = platform_from_args(args, model.scaling_length)
+    steps = np.geomspace(args.h_min, args.h_max, args.points)
+    sm = stability_map(model, platform, args.algorithms, steps)
+    print(f"{'h [ms]':>9} " + " ".join(f"{a:>20}" for a in sm.algorithms))
+    for j, h in enumerate(steps):
+        print(f"{h * 1e3:9.4g} " + " ".join(f"{sm.rho[i, j]:20.6g}"
+                                            for i in range(len(sm.algorithms))))
+    for a in sm.algorithms:
+        lim = sm.limit(a)
+        print(f"{a}: stable up to h = {lim * 1e3:.4g} ms on this grid" if lim else
+              f"{a}: unstable already at h = {steps[0] * 1e3:.4g} ms")
+    if args.csv:
+        sm.to_csv(args.csv)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        plot_stability({Path(args.model).stem: sm}, args.plot)
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -337,6 +462,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_datasets(sub)
     _add_simulate(sub)
     _add_modal(sub)
+    _add_build_fmus(sub)
+    _add_stability(sub)
     _add_run(sub)
     return parser
 

@@ -60,11 +60,15 @@ class Slave:
 
     def __init__(self, fmu_path, instance_name: str = "instance", *, unzip_dir=None,
                  logging: bool = False):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE, fmi2FMUstate)
-        from fmpy import calloc, free
+        from fmpy import calloc, extract, free, read_model_description
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            fmi2FMUstate,
+        )
 
         self.path = Path(fmu_path)
         if not self.path.exists():

@@ -38,7 +38,9 @@ analysis runs the very same algorithm code on the latter.
 
 from __future__ import annotations
 
+import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -125,13 +127,14 @@ class StepperSoil(SoilSide):
         self.eff = self.st.step(h, self.inp)
 
     def get_state(self):
-        return np.concatenate([self.st.x, self.inp, self.eff])
+        """What carries over a step: the state x and the effective q, v (the inputs are
+        set anew by every algorithm before the soil steps)."""
+        return np.concatenate([self.st.x, self.eff])
 
     def set_state(self, s):
-        nx, n = self.st.nx, self.n
+        nx = self.st.nx
         self.st.x = s[:nx].copy()
-        self.inp = s[nx:nx + 4 * n].copy()
-        self.eff = s[nx + 4 * n:].copy()
+        self.eff = s[nx:].copy()
 
 
 class StepperPlatform(PlatformSide):
@@ -158,13 +161,12 @@ class StepperPlatform(PlatformSide):
         self.st.step(h, self.inp[:n], self.inp[n:2 * n], self.coupling, self.inp[2 * n:])
 
     def get_state(self):
-        return np.concatenate([self.st.q, self.st.v, self.st.d, self.inp])
+        """What carries over a step: q and v (inputs are set anew every step)."""
+        return np.concatenate([self.st.q, self.st.v])
 
     def set_state(self, s):
         n = self.n
         self.st.q, self.st.v = s[:n].copy(), s[n:2 * n].copy()
-        self.st.d = s[2 * n:5 * n].copy()
-        self.inp = s[5 * n:].copy()
 
 
 # ---------------------------------------------------------------------------- algorithms
@@ -387,29 +389,107 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
         # the soil starts at the platform's state (at rest)
         p0 = p_side.outputs()
         s_side.set_inputs(np.concatenate([p0[:2 * n], np.zeros(2 * n)]))
-        return _loop(alg, s_side, p_side, n, dofs, nsteps, step, every, writer, progress,
-                     divergence_ratio, RunResult)
+        with warnings.catch_warnings():
+            # a diverging run overflows inside the FMUs before they refuse a step; the
+            # master reports the divergence itself
+            warnings.filterwarnings("ignore", "(overflow|invalid value)", RuntimeWarning)
+            return _loop(alg, s_side, p_side, n, dofs, nsteps, step, every, writer, progress,
+                         divergence_ratio, RunResult)
     finally:
         soil.close()
         if plat is not None:
             plat.close()
 
 
+class _Books:
+    """Bookkeeping of a run, done with arrays once per chunk of steps: peaks, the work of
+    the rotor, the interface energy residual, the output rows and the divergence check."""
+
+    def __init__(self, alg, n, dofs, h, every, writer, divergence_ratio, max_displacement):
+        self.alg, self.n, self.dofs, self.h, self.every = alg, n, list(dofs), h, every
+        self.writer = writer
+        self.divergence_ratio, self.max_displacement = divergence_ratio, max_displacement
+        self.cols = [[] for _ in range(7)]  # t, q, v, f, fr, omega_r, psi
+        self.peaks = np.zeros(n)
+        self.peak_t = np.zeros(n)
+        self.resid = 0.0
+        self.rotor_work = 0.0
+        self.history = []
+
+    def _rows(self, blocks):
+        for lst, b in zip(self.cols, blocks):
+            lst.append(np.array(b, copy=True))
+        if self.writer is not None:
+            self.writer.write(*blocks)
+
+    def chunk(self, P, R, y, k0, m):
+        """Steps k0 .. k0 + m - 1: platform outputs P[0..m], step rows R[0..m-1], soil
+        outputs y at the end.  Returns a divergence message or None."""
+        n, h, xi = self.n, self.h, self.alg.exchanged
+        Pc = P[:m + 1]
+        v, fr = Pc[:, n:2 * n], Pc[:, 2 * n:3 * n]
+        self.rotor_work += float(0.5 * h * (np.einsum("ij,ij->i", fr[:-1], v[:-1])
+                                            + np.einsum("ij,ij->i", fr[1:], v[1:])).sum())
+        if m and not self.alg.energy_exact:
+            x0, xp1, vs0, vs1 = (R[:m, (b + 1) * n:(b + 2) * n] for b in range(4))
+            # the soil's own exchanged force at t_(n+1): the next row's x0, or the end value
+            x1 = np.vstack([x0[1:], y[xi * n:(xi + 1) * n][None]])
+            wp = np.einsum("ij,ij->i", x0, v[:m]) + np.einsum("ij,ij->i", xp1, v[1:m + 1])
+            ws = np.einsum("ij,ij->i", x0, vs0) + np.einsum("ij,ij->i", x1, vs1)
+            self.resid += float(0.5 * h * (wp - ws).sum())
+        absq = np.abs(Pc[1:, :n])
+        if m:
+            imax = np.argmax(absq, axis=0)
+            for d in range(n):
+                if absq[imax[d], d] > self.peaks[d]:
+                    self.peaks[d] = absq[imax[d], d]
+                    self.peak_t[d] = (k0 + 1 + imax[d]) * h
+        ks = np.arange(k0, k0 + m)
+        sel = np.flatnonzero(ks % self.every == 0)
+        if sel.size:  # output rows t_k0 .. t_(k0+m-1); the run's end row comes at the end
+            self._rows((ks[sel] * h, Pc[sel, :n], Pc[sel, n:2 * n], R[sel, :n],
+                        Pc[sel, 2 * n:3 * n], Pc[sel, -2], Pc[sel, -1]))
+        self.history.append(((k0 + m) * h, self.resid))
+        if not (np.all(np.isfinite(absq)) and math.isfinite(self.resid)
+                and math.isfinite(self.rotor_work)):
+            return "non-finite values in the coupled state"
+        if m and absq.max() > self.max_displacement:
+            return f"a displacement of {absq.max():.3g} m exceeds {self.max_displacement:g} m"
+        if abs(self.resid) > max(1e-3, self.divergence_ratio * abs(self.rotor_work)):
+            return (f"the interface energy residual {self.resid:.4g} J exceeds "
+                    f"{self.divergence_ratio:g} x the work of the rotor "
+                    f"({self.rotor_work:.4g} J)")
+        return None
+
+    def end_row(self, p, y, t):
+        n = self.n
+        self._rows(([t], p[None, :n], p[None, n:2 * n], y[None, :n], p[None, 2 * n:3 * n],
+                    p[-2:-1], p[-1:]))
+
+    def result(self, seconds, RunResult) -> CosimResult:
+        t, q, v, f, fr, w, psi = (np.concatenate(c) for c in self.cols)
+        warnings = []
+        if self.resid > 1e-3 * max(abs(self.rotor_work), 1e-12):
+            warnings.append(f"positive interface energy residual {self.resid:.4g} J "
+                            f"({self.resid / max(abs(self.rotor_work), 1e-300):.2%} of the "
+                            "rotor work): the coupling creates energy")
+        run = RunResult(self.dofs, t, q, v, f, fr, w, psi,
+                        dict(zip(self.dofs, self.peaks.tolist())),
+                        dict(zip(self.dofs, self.peak_t.tolist())), self.h,
+                        {"method": f"co-simulation ({self.alg.name})", "step": self.h,
+                         "energy_residual_J": self.resid, "rotor_work_J": self.rotor_work})
+        return CosimResult(run, self.alg.name, self.h, seconds, self.resid, self.rotor_work,
+                           self.history, warnings)
+
+
 def _loop(alg, soil, plat, n, dofs, nsteps, h, every, writer, progress, divergence_ratio,
-          RunResult, chunk: int = 1000):
-    """Step loop; bookkeeping (peaks, rotor work, energy residual, output rows, the
-    divergence check) is done with arrays once per chunk of steps."""
+          RunResult, chunk: int = 250, max_displacement: float = 10.0):
+    """The step loop: ``alg.step`` per step, bookkeeping per chunk (:class:`_Books`)."""
     from .fmi import FMUError
 
-    npo = 6 * n + 2  # platform outputs
-    P = np.empty((chunk + 1, npo))  # platform outputs at t_n .. t_n+chunk
+    books = _Books(alg, n, dofs, h, every, writer, divergence_ratio, max_displacement)
+    P = np.empty((chunk + 1, 6 * n + 2))  # platform outputs at t_k0 .. t_k0+chunk
     R = np.zeros((chunk, 5 * n))  # per step: f, x0, xp1, vs0, vs1
-    xi = alg.exchanged
-    out_t, out_q, out_v, out_f, out_fr, out_w, out_psi = ([] for _ in range(7))
-    peaks = np.zeros(n)
-    peak_t = np.zeros(n)
-    resid = rotor_work = 0.0
-    history, warnings = [], []
     bar = None
     if progress:
         from tqdm import tqdm
@@ -420,61 +500,27 @@ def _loop(alg, soil, plat, n, dofs, nsteps, h, every, writer, progress, divergen
     p = plat.outputs()
     stop_msg = None
     k0 = 0
-    while k0 < nsteps and stop_msg is None:
-        m = min(chunk, nsteps - k0)
-        P[0] = p
-        try:
-            for i in range(m):
-                p = alg.step(soil, plat, p[:2 * n], R[i])
-                P[i + 1] = p
-        except FMUError as exc:  # an FMU refused a step: usually the run blew up
-            m = i
-            stop_msg = f"an FMU refused the step ({exc})"
-        y = soil.outputs()  # at the chunk's end: its force closes the energy balance
-        # ---- bookkeeping over steps k0 .. k0 + m - 1 (rows 0..m of P)
-        Pc = P[:m + 1]
-        v, fr = Pc[:, n:2 * n], Pc[:, 2 * n:3 * n]
-        rw = 0.5 * h * (np.einsum("ij,ij->i", fr[:-1], v[:-1]) + np.einsum("ij,ij->i", fr[1:],
-                                                                             v[1:]))
-        rotor_work += float(rw.sum())
-        if not alg.energy_exact and m:
-            Rc = R[:m]
-            x0, xp1, vs0, vs1 = (Rc[:, (b + 1) * n:(b + 2) * n] for b in range(4))
-            # the soil's own exchanged force at t_(n+1): the next row's x0, or the end value
-            x1 = np.vstack([x0[1:], y[xi * n:(xi + 1) * n][None]])
-            wp = 0.5 * h * (np.einsum("ij,ij->i", x0, v[:m]) + np.einsum("ij,ij->i", xp1,
-                                                                          v[1:m + 1]))
-            ws = 0.5 * h * (np.einsum("ij,ij->i", x0, vs0) + np.einsum("ij,ij->i", x1, vs1))
-            resid += float((wp - ws).sum())
-        absq = np.abs(Pc[1:, :n])
-        if m and np.all(np.isfinite(absq)):
-            imax = np.argmax(absq, axis=0)
-            for d in range(n):
-                if absq[imax[d], d] > peaks[d]:
-                    peaks[d] = absq[imax[d], d]
-                    peak_t[d] = (k0 + 1 + imax[d]) * h
-        elif m:
-            stop_msg = stop_msg or "non-finite platform state"
-        # output rows t_k0 .. t_(k0+m-1) (the end row of the run is added after the loop)
-        ks = np.arange(k0, k0 + m)
-        sel = np.flatnonzero(ks % every == 0)
-        if sel.size:
-            rows_t = ks[sel] * h
-            blocks = (rows_t, Pc[sel, :n], Pc[sel, n:2 * n], R[sel, :n], Pc[sel, 2 * n:3 * n],
-                      Pc[sel, -2], Pc[sel, -1])
-            for lst, b in zip((out_t, out_q, out_v, out_f, out_fr, out_w, out_psi), blocks):
-                lst.append(b.copy())
-            if writer is not None:
-                writer.write(*blocks)
-        k0 += m
-        history.append((k0 * h, resid))
-        if stop_msg is None and abs(resid) > max(1e-3, divergence_ratio * abs(rotor_work)):
-            stop_msg = (f"the interface energy residual {resid:.4g} J exceeds "
-                        f"{divergence_ratio:g} x the work of the rotor ({rotor_work:.4g} J)")
+    try:
+        while k0 < nsteps and stop_msg is None:
+            m = min(chunk, nsteps - k0)
+            P[0] = p
+            i = 0
+            try:
+                for i in range(m):
+                    p = alg.step(soil, plat, p[:2 * n], R[i])
+                    P[i + 1] = p
+            except FMUError as exc:  # an FMU refused a step: usually the run blew up
+                m, p = i, P[i]
+                stop_msg = f"an FMU refused the step ({exc})"
+            y = soil.outputs()  # at the chunk's end: its force closes the energy balance
+            with np.errstate(all="ignore"):  # a diverging run is reported, not warned about
+                stop_msg = books.chunk(P, R, y, k0, m) or stop_msg
+            k0 += m
+            if bar is not None:
+                bar.update(m)
+    finally:
         if bar is not None:
-            bar.update(m)
-    if bar is not None:
-        bar.close()
+            bar.close()
     seconds = time.perf_counter() - t0
     if stop_msg is not None:
         tk = k0 * h
@@ -483,25 +529,10 @@ def _loop(alg, soil, plat, n, dofs, nsteps, h, every, writer, progress, divergen
             f"h = {h:g} s): {stop_msg}. The results up to t = {tk:.4g} s are kept. Try "
             "--algorithm ecp (stable for any step with a passive soil model) or a smaller "
             "step; 'cosim stability' shows the spectral radius of each algorithm's one-step "
-            "map against h.", time=tk, residual=resid)
-    if nsteps % every == 0:  # the final communication point
-        end = (np.array([nsteps * h]), p[None, :n], p[None, n:2 * n], y[None, :n],
-               p[None, 2 * n:3 * n], p[-2:-1], p[-1:])
-        for lst, b in zip((out_t, out_q, out_v, out_f, out_fr, out_w, out_psi), end):
-            lst.append(b)
-        if writer is not None:
-            writer.write(*end)
-    if resid > 1e-3 * max(abs(rotor_work), 1e-12):
-        warnings.append(f"positive interface energy residual {resid:.4g} J "
-                        f"({resid / max(abs(rotor_work), 1e-300):.2%} of the rotor work): the "
-                        "coupling creates energy")
-    cat = np.concatenate
-    run = RunResult(list(dofs), cat(out_t), cat(out_q), cat(out_v), cat(out_f), cat(out_fr),
-                    cat(out_w), cat(out_psi), dict(zip(dofs, peaks.tolist())),
-                    dict(zip(dofs, peak_t.tolist())), h,
-                    {"method": f"co-simulation ({alg.name})", "step": h,
-                     "energy_residual_J": resid, "rotor_work_J": rotor_work})
-    return CosimResult(run, alg.name, h, seconds, resid, rotor_work, history, warnings)
+            "map against h.", time=tk, residual=books.resid)
+    if nsteps % every == 0:
+        books.end_row(p, y, nsteps * h)
+    return books.result(seconds, RunResult)
 
 
 class CosimDiverged(CosimError):

@@ -24,12 +24,11 @@ import math
 import os
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
-from pythonfmu.enums import Fmi2Status
-
 from __BUNDLE__.platform import PLATFORM_PARAMETERS, Platform, PlatformError
 from __BUNDLE__.speed import ProfileError, coast_down, constant, run_up
 from __BUNDLE__.stepper import PlatformStepper
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 try:
     from pythonfmu import DefaultExperiment
@@ -68,7 +67,7 @@ class RotorPlatform(Fmi2Slave):
         self._kind = []  # per value reference: (kind, index)
         self._in_cache = {}  # value references of a setReal call -> input positions
         self._out_cache = {}  # value references of a getReal call -> output positions
-        for name, default, _unit, doc in PLATFORM_PARAMETERS:
+        for name, _default, _unit, doc in PLATFORM_PARAMETERS:
             self._var(Real(name, causality=Fmi2Causality.parameter,
                            variability=Fmi2Variability.fixed, start=self.par[name],
                            description=doc, getter=lambda: 0.0, setter=lambda v: None),

@@ -23,10 +23,9 @@ import math
 import os
 
 import numpy as np
+from __BUNDLE__.stepper import SoilStepper, load_model
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
-
-from __BUNDLE__.stepper import SoilStepper, load_model
 
 try:
     from pythonfmu import DefaultExperiment
@@ -62,8 +61,7 @@ class SoilImpedance(Fmi2Slave):
         self._kind = []  # per value reference: (kind, index)
         self._in_cache = {}  # value references of a setReal call -> input positions
         self._out_cache = {}  # value references of a getReal call -> output positions
-        units = {"q": "m", "v": "m/s", "a": "m/s2", "j": "m/s3"}
-        for k, (prefix, unit) in enumerate(units.items()):
+        for k, prefix in enumerate(("q", "v", "a", "j")):
             for i, d in enumerate(self.dofs):
                 name = d if prefix == "q" else f"{prefix}_{d}"
                 self._var(Real(name, causality=Fmi2Causality.input,

@@ -1,0 +1,99 @@
+"""System Structure and Parameterization (SSP 1.0) of the coupled platform and soil.
+
+``system.ssp`` is a zip archive with ``SystemStructure.ssd`` and the two FMUs under
+``resources/``.  The connections are the plain ones a generic importer can execute:
+
+    platform.q   -> soil.q,      platform.v_q -> soil.v_q,      soil.f_q -> platform.f_q
+
+(``q`` = the DOFs of the model), with the platform's parameters (the paper's data and the
+speed profile) bound as parameter values and the paper's run as default experiment.
+Generic masters (fmpy's ``simulate_ssp``, libcosim) couple these by Jacobi iteration with
+zero-order hold, which the stiff soil feedthrough makes stable only for small steps
+(about 0.2 ms for the paper's cases, see ``cosim stability``); our own master's default
+algorithm is stable at any step.
+"""
+
+from __future__ import annotations
+
+import shutil
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+
+
+def _connectors(parent, variables):
+    cons = ET.SubElement(parent, f"{{{SSD}}}Connectors")
+    for name, kind in variables:
+        c = ET.SubElement(cons, f"{{{SSD}}}Connector", {"name": name, "kind": kind})
+        ET.SubElement(c, f"{{{SSC}}}Real")
+
+
+def _parameters(parent, values: dict, name: str):
+    pb = ET.SubElement(ET.SubElement(parent, f"{{{SSD}}}ParameterBindings"),
+                       f"{{{SSD}}}ParameterBinding")
+    pv = ET.SubElement(pb, f"{{{SSD}}}ParameterValues")
+    ps = ET.SubElement(pv, f"{{{SSV}}}ParameterSet", {"version": "1.0", "name": name})
+    params = ET.SubElement(ps, f"{{{SSV}}}Parameters")
+    for key, val in values.items():
+        p = ET.SubElement(params, f"{{{SSV}}}Parameter", {"name": key})
+        if isinstance(val, int) and not isinstance(val, bool):
+            ET.SubElement(p, f"{{{SSV}}}Integer", {"value": str(val)})
+        else:
+            ET.SubElement(p, f"{{{SSV}}}Real", {"value": repr(float(val))})
+
+
+def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
+              stop_time: float = 250.0) -> Path:
+    """Write ``path`` (``system.ssp``) referencing copies of the two FMUs."""
+    ET.register_namespace("ssd", SSD)
+    ET.register_namespace("ssc", SSC)
+    ET.register_namespace("ssv", SSV)
+    root = ET.Element(f"{{{SSD}}}SystemStructureDescription",
+                      {"version": "1.0", "name": "RotorPlatformOnPileGroup"})
+    system = ET.SubElement(root, f"{{{SSD}}}System", {"name": "system"})
+    elements = ET.SubElement(system, f"{{{SSD}}}Elements")
+    soil = ET.SubElement(elements, f"{{{SSD}}}Component",
+                         {"name": "soil", "type": "application/x-fmu-sharedlibrary",
+                          "source": "resources/SoilImpedance.fmu"})
+    _connectors(soil, [(d, "input") for d in dofs] + [(f"v_{d}", "input") for d in dofs]
+                + [(f"f_{d}", "output") for d in dofs])
+    plat = ET.SubElement(elements, f"{{{SSD}}}Component",
+                         {"name": "platform", "type": "application/x-fmu-sharedlibrary",
+                          "source": "resources/RotorPlatform.fmu"})
+    _connectors(plat, [(f"f_{d}", "input") for d in dofs] + [(d, "output") for d in dofs]
+                + [(f"v_{d}", "output") for d in dofs])
+    _parameters(plat, platform_parameters, "platform")
+    conns = ET.SubElement(system, f"{{{SSD}}}Connections")
+    for d in dofs:
+        for name in (d, f"v_{d}"):
+            ET.SubElement(conns, f"{{{SSD}}}Connection",
+                          {"startElement": "platform", "startConnector": name,
+                           "endElement": "soil", "endConnector": name})
+        ET.SubElement(conns, f"{{{SSD}}}Connection",
+                      {"startElement": "soil", "startConnector": f"f_{d}",
+                       "endElement": "platform", "endConnector": f"f_{d}"})
+    ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
+                  {"startTime": "0.0", "stopTime": repr(float(stop_time))})
+    ET.indent(root)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd",
+                   ET.tostring(root, encoding="UTF-8", xml_declaration=True))
+        z.write(soil_fmu, "resources/SoilImpedance.fmu")
+        z.write(rotor_fmu, "resources/RotorPlatform.fmu")
+    return path
+
+
+def extract_ssp(path, dest) -> Path:
+    """Unpack an SSP (libcosim reads the unpacked directory)."""
+    dest = Path(dest)
+    if dest.exists():
+        shutil.rmtree(dest)
+    with zipfile.ZipFile(path) as z:
+        z.extractall(dest)
+    return dest

@@ -1,0 +1,121 @@
+"""Stability of the co-simulation algorithms: the spectral radius of the one-step map.
+
+Without rotor forcing, one communication step of any algorithm of :mod:`cosim.master`
+is a linear map ``s_(n+1) = T(h) s_n`` of everything the two FMUs and the algorithm carry
+(platform ``q, v`` and projected velocity, soil states ``x`` and held inputs, the
+algorithm's memory).  :func:`one_step_matrix` builds ``T(h)`` column by column by running
+the *same* algorithm code as the master on the numpy steppers the FMUs wrap
+(:class:`cosim.master.StepperSoil`, :class:`cosim.master.StepperPlatform`), so the
+analysis and the co-simulation cannot drift apart.  The co-simulation is stable iff the
+spectral radius ``rho(T) < 1`` (a coupled system without the rotor decays).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotor_fmu.platform import Platform
+from rotor_fmu.speed import constant
+from rotor_fmu.stepper import PlatformStepper
+from soil_fmu.model import SoilModel
+from soil_fmu.stepper import SoilStepper
+
+from .master import ALGORITHMS, JacobiExtrapolated, StepperPlatform, StepperSoil, make_algorithm
+
+
+def _sides(model: SoilModel, platform: Platform, algorithm: str, h: float):
+    alg = make_algorithm(algorithm, model.n_dofs, h)
+    st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h)
+    pl = Platform(**{**platform.__dict__, "e_r": 0.0})
+    kw = {}
+    if alg.carries_feedthrough:
+        kw = {"K_if": model.D0, "C_if": model.D1}
+    if alg.platform_coupling == 1:
+        kw["SJ"] = st.interface_jacobian
+    ps = PlatformStepper(pl, constant(0.0, 1e12), model.dofs, max_substep=min(1e-3, h), **kw)
+    return alg, StepperSoil(st), StepperPlatform(ps, alg.platform_coupling)
+
+
+def one_step_matrix(model: SoilModel, platform: Platform, algorithm: str, h: float):
+    """``T(h)`` of ``algorithm`` (no rotor forcing)."""
+    alg, soil, plat = _sides(model, platform, algorithm, h)
+    n = model.n_dofs
+    ns, npl = len(soil.get_state()), len(plat.get_state())
+    nm = 2 * n if isinstance(alg, JacobiExtrapolated) else 0
+    N = npl + ns + nm
+    T = np.zeros((N, N))
+    rec = np.zeros(5 * n)
+    for i in range(N):
+        e = np.zeros(N)
+        e[i] = 1.0
+        plat.set_state(e[:npl])
+        soil.set_state(e[npl:npl + ns])
+        if nm:
+            alg.prev = (e[npl + ns:npl + ns + n].copy(), e[npl + ns + n:].copy())
+        qv = plat.outputs()[:2 * n]
+        alg.step(soil, plat, qv, rec)
+        col = [plat.get_state(), soil.get_state()]
+        if nm:
+            col += [alg.prev[0], alg.prev[1]]
+        T[:, i] = np.concatenate(col)
+    return T
+
+
+def spectral_radius(model: SoilModel, platform: Platform, algorithm: str, h: float) -> float:
+    return float(np.abs(np.linalg.eigvals(one_step_matrix(model, platform, algorithm, h))).max())
+
+
+@dataclass
+class StabilityMap:
+    steps: np.ndarray
+    algorithms: list[str]
+    rho: np.ndarray  # (len(algorithms), len(steps))
+
+    def limit(self, algorithm: str) -> float | None:
+        """Largest step of the grid below which every step is stable (None: none stable)."""
+        r = self.rho[self.algorithms.index(algorithm)]
+        ok = r < 1.0
+        if not ok[0]:
+            return None
+        bad = np.flatnonzero(~ok)
+        return float(self.steps[-1] if not bad.size else self.steps[bad[0] - 1])
+
+    def to_csv(self, path) -> None:
+        with open(path, "w") as fh:
+            fh.write("h," + ",".join(self.algorithms) + "\n")
+            for j, h in enumerate(self.steps):
+                fh.write(f"{h:.6g}," + ",".join(f"{self.rho[i, j]:.8g}"
+                                                 for i in range(len(self.algorithms))) + "\n")
+
+
+def stability_map(model: SoilModel, platform: Platform, algorithms=ALGORITHMS,
+                  steps=None) -> StabilityMap:
+    """Spectral radius of each algorithm over the steps (default 0.1 ms .. 20 ms, log)."""
+    steps = np.geomspace(1e-4, 2e-2, 25) if steps is None else np.asarray(steps, float)
+    rho = np.array([[spectral_radius(model, platform, a, h) for h in steps]
+                    for a in algorithms])
+    return StabilityMap(steps, list(algorithms), rho)
+
+
+def plot_stability(maps: dict, path) -> None:
+    """One panel per case: rho(h) of every algorithm, log-log, with the line rho = 1."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.2 * len(maps), 3.8), squeeze=False)
+    for ax, (case, sm) in zip(axes[0], maps.items()):
+        for i, a in enumerate(sm.algorithms):
+            ax.loglog(sm.steps * 1e3, np.maximum(sm.rho[i], 1e-3), "o-", ms=3, label=a)
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set(xlabel="communication step h [ms]", ylabel="spectral radius of the step map",
+               title=case)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("co-simulation stability (rho < 1: stable)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -59,7 +59,7 @@ class Slave:
     """One instance of a co-simulation FMU."""
 
     def __init__(self, fmu_path, instance_name: str = "instance", *, unzip_dir=None,
-                 logging: bool = False):
+                 logging: bool = True):
         from fmpy import calloc, extract, free, read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,

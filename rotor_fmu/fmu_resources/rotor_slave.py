@@ -58,7 +58,7 @@ class RotorPlatform(Fmi2Slave):
         self.inp = np.zeros(5 * n)  # f, df, pf0, pf1, pf2
         self.stepper = None
         self.initialized = False
-        self.problem = None
+        self.problems = {}  # kind ('input', 'parameter', 'state') -> message; blocks stepping
         self.time = 0.0
         self._out = None
         if DefaultExperiment is not None:
@@ -157,11 +157,11 @@ class RotorPlatform(Fmi2Slave):
             if old is not None:
                 st = self.stepper
                 st.q, st.v, st.t, st.d = old.q, old.v, old.t, old.d
-            self.problem = None
+            self.problems.pop("parameter", None)
             self._out = None
         except (PlatformError, ProfileError, ValueError, np.linalg.LinAlgError) as exc:
-            self.problem = f"invalid parameters: {exc}"
-            self.log(self.problem, Fmi2Status.error)
+            self.problems["parameter"] = f"invalid parameters: {exc}"
+            self.log(self.problems["parameter"], Fmi2Status.error)
 
     def _outputs(self):
         """``[q, v, fr, pv0, pv1, pv2, omega_r, psi]`` at the current time (cached)."""
@@ -225,22 +225,23 @@ class RotorPlatform(Fmi2Slave):
             self._in_cache[key] = idx
         if idx is not False and math.isfinite(sum(values)):  # fast path: finite inputs
             self.inp[idx] = values
-            if self.problem and self.problem.startswith("non-finite"):
-                self.problem = None
+            if self.problems:
+                self.problems.pop("input", None)
             return
-        rebuild = False
+        rebuild = bad = touched = False
         for vr, val in zip(vrs, values):
             kind, i = self._kind[vr]
             name = self.vars[vr].name
             if not math.isfinite(val):
-                self.problem = (f"non-finite value {val!r} for '{name}' ignored; the next step "
-                                "is refused until it is set to a finite value")
-                self.log(self.problem, Fmi2Status.error)
+                self.problems["input"] = (f"non-finite value {val!r} for '{name}' ignored; the "
+                                          "next step is refused until it is set to a finite "
+                                          "value")
+                self.log(self.problems["input"], Fmi2Status.error)
+                bad = True
                 continue
             if kind == "in":
                 self.inp[i] = val
-                if self.problem and self.problem.startswith("non-finite"):
-                    self.problem = None
+                touched = True
             elif kind == "par":
                 self.par[i] = float(val)
                 rebuild = True
@@ -249,6 +250,8 @@ class RotorPlatform(Fmi2Slave):
                 rebuild = True
             else:
                 self.log(f"'{name}' is an output and cannot be set", Fmi2Status.warning)
+        if touched and not bad:
+            self.problems.pop("input", None)
         if rebuild:
             self._build()
 
@@ -270,8 +273,8 @@ class RotorPlatform(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0):
             self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
             return False
-        if self.problem:
-            self.log(f"step refused: {self.problem}", Fmi2Status.error)
+        if self.problems:
+            self.log("step refused: " + "; ".join(self.problems.values()), Fmi2Status.error)
             return False
         n = self.n
         st = self.stepper
@@ -281,8 +284,8 @@ class RotorPlatform(Fmi2Slave):
         self.time = current_time + step_size
         self._out = None
         if not math.isfinite(sum(st.q.tolist()) + sum(st.v.tolist())):
-            self.problem = "the platform state became non-finite (diverging coupling?)"
-            self.log(self.problem, Fmi2Status.error)
+            self.problems["state"] = "the platform state became non-finite (diverging coupling?)"
+            self.log(self.problems["state"], Fmi2Status.error)
             return False
         return True
 
@@ -293,7 +296,7 @@ class RotorPlatform(Fmi2Slave):
                 "d": st.d.tolist() if st else [],
                 "inp": self.inp.tolist(), "time": self.time, "initialized": self.initialized,
                 "par": dict(self.par), "iparam": dict(self.iparam), "K_if": self.K_if.tolist(),
-                "C_if": self.C_if.tolist(), "SJ": self.SJ.tolist(), "problem": self.problem}
+                "C_if": self.C_if.tolist(), "SJ": self.SJ.tolist(), "problems": dict(self.problems)}
 
     def _set_fmu_state(self, state):
         changed = (state["par"] != self.par or state["iparam"] != self.iparam
@@ -309,7 +312,7 @@ class RotorPlatform(Fmi2Slave):
         self.inp = np.array(state["inp"], dtype=float)
         self.time = state["time"]
         self.initialized = state["initialized"]
-        self.problem = state["problem"]
+        self.problems = dict(state["problems"])
         self._out = None
         if self.stepper is not None:
             self.stepper.q = np.array(state["q"], dtype=float)

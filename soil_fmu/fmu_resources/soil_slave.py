@@ -53,7 +53,7 @@ class SoilImpedance(Fmi2Slave):
         self.eff = np.zeros(2 * n)  # effective q, v at the current time
         self.time = 0.0
         self.initialized = False
-        self.problem = None  # message of a misuse that blocks stepping
+        self.problems = {}  # kind ('input', 'parameter', 'state') -> message; blocks stepping
         self._out = None
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
@@ -145,26 +145,28 @@ class SoilImpedance(Fmi2Slave):
             self._in_cache[key] = idx
         if idx is not False and math.isfinite(sum(values)):  # fast path: finite inputs
             self.inp[idx] = values
-            if self.problem and self.problem.startswith("non-finite"):
-                self.problem = None
+            if self.problems:
+                self.problems.pop("input", None)
             self.eff = self.inp[:2 * self.n].copy()
             self._out = None
             return
-        touched = False
+        touched = bad = False
         for vr, val in zip(vrs, values):
             kind, i = self._kind[vr]
             name = self.vars[vr].name
             if not math.isfinite(val):
-                self._misuse(f"non-finite value {val!r} for '{name}' ignored; the next step "
-                             "is refused until it is set to a finite value")
+                self._misuse("input", f"non-finite value {val!r} for '{name}' ignored; the "
+                             "next step is refused until it is set to a finite value")
+                bad = True
                 continue
             if kind == "in":
                 self.inp[i] = val
                 touched = True
             elif kind == "h_if":
                 if val <= 0:
-                    self._misuse(f"interface_step = {val!r} s must be positive")
+                    self._misuse("parameter", f"interface_step = {val!r} s must be positive")
                     continue
+                self.problems.pop("parameter", None)
                 self.interface_step = float(val)
                 self.stepper.set_interface_step(self.interface_step)
                 self._out = None
@@ -172,13 +174,13 @@ class SoilImpedance(Fmi2Slave):
                 self.log(f"'{name}' is not settable (calculated parameter or output)",
                          Fmi2Status.warning)
         if touched:
-            if self.problem and self.problem.startswith("non-finite"):
-                self.problem = None
+            if not bad:
+                self.problems.pop("input", None)
             self.eff = self.inp[:2 * self.n].copy()
             self._out = None
 
-    def _misuse(self, msg):
-        self.problem = msg
+    def _misuse(self, kind, msg):
+        self.problems[kind] = msg
         self.log(msg, Fmi2Status.error)
 
     # ------------------------------------------------------------------ life cycle
@@ -196,14 +198,14 @@ class SoilImpedance(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0):
             self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
             return False
-        if self.problem:
-            self.log(f"step refused: {self.problem}", Fmi2Status.error)
+        if self.problems:
+            self.log("step refused: " + "; ".join(self.problems.values()), Fmi2Status.error)
             return False
         self.eff = self.stepper.step(step_size, self.inp)
         self.time = current_time + step_size
         self._out = None
         if not math.isfinite(sum(self.eff.tolist())):
-            self._misuse("the soil state became non-finite")
+            self._misuse("state", "the soil state became non-finite")
             return False
         return True
 
@@ -211,7 +213,7 @@ class SoilImpedance(Fmi2Slave):
     def _get_fmu_state(self):
         return {"x": self.stepper.x.tolist(), "inp": self.inp.tolist(), "eff": self.eff.tolist(),
                 "time": self.time, "initialized": self.initialized,
-                "interface_step": self.interface_step, "problem": self.problem}
+                "interface_step": self.interface_step, "problems": dict(self.problems)}
 
     def _set_fmu_state(self, state):
         self.stepper.x = np.array(state["x"], dtype=float)
@@ -219,7 +221,7 @@ class SoilImpedance(Fmi2Slave):
         self.eff = np.array(state["eff"], dtype=float)
         self.time = state["time"]
         self.initialized = state["initialized"]
-        self.problem = state["problem"]
+        self.problems = dict(state["problems"])
         if state["interface_step"] != self.interface_step:
             self.interface_step = state["interface_step"]
             self.stepper.set_interface_step(self.interface_step)

@@ -1,0 +1,321 @@
+"""The soil and rotor-platform FMUs: validation, physics, state, instances, importers, misuse."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+from conftest import network_model
+from scipy import linalg
+from scipy.integrate import solve_ivp
+
+from cosim.fmi import FMUError, Slave
+from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, validate
+from cosim.master import platform_parameters
+from cosim.ssp import extract_ssp, write_ssp
+from rotor_fmu.lti import hermite_to_taylor
+from rotor_fmu.platform import Platform
+from rotor_fmu.speed import run_up
+from rotor_fmu.stepper import PlatformStepper
+from soil_fmu import datasets
+from soil_fmu.fitting import FitOptions, fit_table
+
+DOFS = ["w", "u", "phiL"]
+
+
+@pytest.fixture(scope="module")
+def models():
+    out = {}
+    for case in datasets.PAPER_CASES:
+        ds = datasets.get(case)
+        out[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                              **ds.conversion).model
+    return out
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory, models):
+    d = tmp_path_factory.mktemp("fmus")
+    soil = build_soil_fmu(models["stratum"], d / "SoilImpedance.fmu")
+    soil_hs = build_soil_fmu(models["halfspace"], d / "hs" / "SoilImpedance.fmu")
+    pl = Platform()
+    prof = run_up(9.0, 20.0, 20.0)
+    rotor = build_rotor_fmu(DOFS, d / "RotorPlatform.fmu", platform_parameters(pl, prof))
+    return {"soil": soil, "soil_hs": soil_hs, "rotor": rotor, "dir": d, "platform": pl,
+            "profile": prof}
+
+
+def soil_ports(s):
+    inp = s.port(DOFS + [f"{p}_{d}" for p in ("v", "a", "j") for d in DOFS])
+    out = s.port([f"f_{d}" for d in DOFS])
+    return inp, out
+
+
+# ---------------------------------------------------------------- model description
+def test_both_fmus_validate_without_problems(fmus):
+    assert validate(fmus["soil"]) == []
+    assert validate(fmus["rotor"]) == []
+
+
+def test_model_description_is_complete(fmus):
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmus["soil"]))
+    units = {u.name for u in md.unitDefinitions}
+    assert {"m", "m/s", "N", "N/m", "N.s/m"} <= units
+    var = {v.name: v for v in md.modelVariables}
+    assert var["f_u"].unit == "N" and var["w"].unit == "m" and var["D1[2,2]"].unit == "N.s/m"
+    deps = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
+    assert deps["f_u"] == {"w", "u", "phiL", "v_w", "v_u", "v_phiL"}
+    assert deps["m_u"] == set()
+    assert md.initialUnknowns and float(md.defaultExperiment.stepSize) == 1e-3
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    mr = read_model_description(str(fmus["rotor"]))
+    assert all(not o.dependencies for o in mr.outputs)  # the platform has no feedthrough
+    assert {v.name for v in mr.modelVariables if v.causality == "parameter"} >= {
+        "m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f", "L", "beta0", "t_E", "profile"}
+
+
+# ---------------------------------------------------------------- physics
+def test_soil_fmu_harmonic_response_equals_K(fmus, models):
+    """Driven by q = Re(Q e^{i W t}), the FMU's force equals the closed form, transient
+    included: Re(K(iW) Q e^{iWt}) - Re(C e^{At} x_ss(0)), x_ss = (iW - A)^-1 B Q."""
+    model = models["stratum"]
+    h = 1e-3
+    Q = np.array([1e-4, 2e-4, -5e-5])
+    for W in (40.0, 120.0, 180.0):
+        with Slave(fmus["soil"], "soil") as s:
+            s.initialize(0.0, {"interface_step": h})
+            inp, out = soil_ports(s)
+            N = 3000
+            t = np.arange(N + 1) * h
+            z = Q[None] * np.exp(1j * W * t[:, None])
+            q, v = z.real, (1j * W * z).real
+            F = np.zeros((N + 1, 3))
+            for k in range(N):
+                a, j = hermite_to_taylor(q[k], v[k], q[k + 1], v[k + 1], h)
+                inp.set(np.concatenate([q[k], v[k], a, j]))
+                F[k] = out.get()
+                s.do_step(h)
+            inp.set(np.concatenate([q[N], v[N], np.zeros(6)]))
+            F[N] = out.get()
+        K = model.frequency_response([W])[0]
+        xss0 = np.linalg.solve(1j * W * np.eye(model.n_states) - model.A, model.B @ Q)
+        transient = np.array([(model.C @ linalg.expm(model.A * tk) @ xss0).real for tk in t])
+        exact = (K @ Q)[None] * np.exp(1j * W * t[:, None])
+        exact = exact.real - transient
+        assert np.abs(F - exact).max() < 2e-5 * np.abs(exact).max(), W
+        # amplitude and phase over the last 0.5 s, transient removed
+        sel = t > 2.5
+        E = np.exp(1j * W * t[sel])
+        A = np.column_stack([E.real, -E.imag])
+        c = np.linalg.lstsq(A, F[sel] + transient[sel], rcond=None)[0]
+        measured = c[0] + 1j * c[1]
+        assert np.allclose(measured, K @ Q, rtol=2e-5, atol=2e-5 * np.abs(K @ Q).max())
+
+
+def test_rotor_fmu_driven_by_a_prescribed_force_equals_the_core(fmus):
+    """Soil force f(t) = f + df tau per step: the FMU equals PlatformStepper bit for bit and
+    solve_ivp of J q'' = f_rotor(t) - f(t) to 1e-8."""
+    pl, prof = fmus["platform"], fmus["profile"]
+    h, N = 2e-3, 1500
+    rng = np.random.default_rng(0)
+    f = rng.normal(scale=2e3, size=(N + 1, 3)).cumsum(axis=0)  # a rough force history
+    core = PlatformStepper(pl, prof, DOFS)
+    with Slave(fmus["rotor"], "platform") as p:
+        p.initialize(0.0)
+        fin = p.port([f"{a}_{d}" for a in ("f", "df") for d in DOFS])
+        out = p.port(DOFS + [f"v_{d}" for d in DOFS])
+        got = np.zeros((N + 1, 6))
+        ref = np.zeros((N + 1, 6))
+        for k in range(N):
+            df = (f[k + 1] - f[k]) / h
+            fin.set(np.concatenate([f[k], df]))
+            p.do_step(h)
+            got[k + 1] = out.get()
+            core.step(h, f[k], df)
+            ref[k + 1] = np.concatenate([core.q, core.v])
+    assert np.array_equal(got, ref)
+    J = pl.mass_matrix(DOFS)
+    t_nodes = np.arange(N + 1) * h
+
+    def rhs(t, z):
+        k = min(int(t / h), N - 1)
+        fk = f[k] + (f[k + 1] - f[k]) * (t - t_nodes[k]) / h
+        acc = np.linalg.solve(J, pl.forces(np.array([t]), prof, DOFS)[0] - fk)
+        return np.concatenate([z[3:], acc])
+
+    sol = solve_ivp(rhs, (0, N * h), np.zeros(6), t_eval=t_nodes, rtol=1e-10, atol=1e-14,
+                    max_step=h / 4)
+    assert np.abs(sol.y.T - got).max() < 1e-6 * np.abs(got).max()
+
+
+# ---------------------------------------------------------------- state and instances
+@pytest.mark.parametrize("which", ["soil", "rotor"])
+def test_state_rollback_is_bit_exact(fmus, which):
+    path = fmus[which]
+    with Slave(path, which) as s:
+        s.initialize(0.0)
+        if which == "soil":
+            inp, out = soil_ports(s)
+            drive = lambda k: inp.set(np.full(12, 1e-4 * np.sin(0.01 * k)))  # noqa: E731
+        else:
+            inp = s.port([f"f_{d}" for d in DOFS])
+            out = s.port(DOFS + [f"v_{d}" for d in DOFS])
+            drive = lambda k: inp.set(np.full(3, 1e3 * np.sin(0.01 * k)))  # noqa: E731
+        for k in range(200):
+            drive(k)
+            s.do_step(1e-3)
+        t = s.save()
+        first = []
+        for k in range(200, 400):
+            drive(k)
+            s.do_step(1e-3)
+            first.append(out.get())
+        s.restore(t)
+        second = []
+        for k in range(200, 400):
+            drive(k)
+            s.do_step(1e-3)
+            second.append(out.get())
+        assert np.array_equal(np.array(first), np.array(second))
+        # serialized state: JSON, exact as well
+        s.restore(t)
+        blob = s.serialize()
+        json.loads(blob.decode())
+        for k in range(200, 300):
+            drive(k)
+            s.do_step(1e-3)
+        s.deserialize(blob, t)
+        third = []
+        for k in range(200, 400):
+            drive(k)
+            s.do_step(1e-3)
+            third.append(out.get())
+        assert np.array_equal(np.array(first), np.array(third))
+
+
+def test_two_instances_and_two_models_are_independent(fmus):
+    """Two instances of one FMU and a second soil FMU (other model) in one process."""
+    def run(specs, N=300):
+        slaves = [Slave(p, n) for p, n, _ in specs]
+        for s in slaves:
+            s.initialize(0.0)
+        ports = [soil_ports(s) for s in slaves]
+        out = [[] for _ in slaves]
+        for k in range(N):
+            for i, (inp, o) in enumerate(ports):
+                inp.set(np.full(12, specs[i][2] * 1e-4 * np.sin(0.02 * k)))
+                out[i].append(o.get())
+                slaves[i].do_step(1e-3)
+        for s in slaves:
+            s.close()
+        return [np.array(x) for x in out]
+
+    a, b, c = run([(fmus["soil"], "a", 1.0), (fmus["soil"], "b", 2.0),
+                   (fmus["soil_hs"], "c", 1.0)])
+    (a_alone,) = run([(fmus["soil"], "a", 1.0)])
+    (c_alone,) = run([(fmus["soil_hs"], "c", 1.0)])
+    assert np.array_equal(a, a_alone)
+    assert np.array_equal(c, c_alone)
+    assert not np.allclose(a, c)  # a different model really runs
+    assert np.allclose(b, 2 * a)  # linear in the input, same model
+
+
+# ---------------------------------------------------------------- importers
+def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus):
+    """The SSP (plain Jacobi coupling at a stable step) in fmpy's simulate_ssp and in
+    libcosimpy, two independent FMI importers."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    pl, prof = fmus["platform"], fmus["profile"]
+    ssp = write_ssp(fmus["dir"] / "system.ssp", fmus["soil"], fmus["rotor"], DOFS,
+                    platform_parameters(pl, prof), stop_time=2.0)
+    h = 1e-4
+    res = simulate_ssp(str(ssp), stop_time=0.5, step_size=h)
+    t_f = res["time"]
+    u_fmpy = res["platform.u"]
+
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(str(extract_ssp(ssp, fmus["dir"] / "ssp")),
+                                      step_size=int(round(h * 1e9)))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    idx = ex.slave_index_from_instance_name("platform")
+    ref = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}["u"]
+    u_lc = []
+    for _ in range(len(t_f) - 1):
+        ex.step(1)
+        u_lc.append(obs.last_real_values(idx, [ref])[0])
+    u_lc = np.array(u_lc)
+    n = min(len(u_lc), len(u_fmpy) - 1)
+    scale = np.abs(u_fmpy).max()
+    assert scale > 0
+    # same Jacobi scheme in both importers: equal up to one step's lag in the outputs' time
+    # stamps and round-off
+    d0 = np.abs(u_lc[:n] - u_fmpy[1:n + 1]).max()
+    d1 = np.abs(u_lc[:n] - u_fmpy[:n]).max()
+    assert min(d0, d1) < 1e-6 * scale, (d0 / scale, d1 / scale)
+
+
+# ---------------------------------------------------------------- misuse
+def test_misuse_gets_an_error_status_with_a_message(fmus):
+    with Slave(fmus["soil"], "soil") as s:
+        with pytest.raises(FMUError, match="before initialization"):
+            s.do_step(1e-3)
+        s.initialize(0.0)
+        with pytest.raises(FMUError, match="must be positive"):
+            s.do_step(0.0)
+        with pytest.raises(FMUError, match="must be positive"):
+            s.do_step(-1e-3)
+        inp, out = soil_ports(s)
+        inp.set([float("nan")] + [0.0] * 11)
+        with pytest.raises(FMUError, match="non-finite"):
+            s.do_step(1e-3)
+        inp.set([0.0] * 12)  # a finite value clears it
+        s.do_step(1e-3)
+        assert np.all(np.isfinite(out.get()))
+    with Slave(fmus["rotor"], "platform") as p:
+        p.initialize(0.0, {"m_r": -5.0})
+        with pytest.raises(FMUError, match="m_r"):
+            p.do_step(1e-3)
+    with Slave(fmus["rotor"], "platform") as p:
+        p.initialize(0.0)
+        force = p.port(["f_w", "f_u", "f_phiL"])
+        force.set([1.0, float("inf"), 2.0])  # one bad value in a call with good ones
+        with pytest.raises(FMUError, match="non-finite"):
+            p.do_step(1e-3)
+        force.set([1.0, 0.0, 2.0])
+        p.do_step(1e-3)
+
+
+@pytest.mark.parametrize("content,match", [(None, "not found"), ("{broken", "not valid JSON"),
+                                           ('{"dofs": ["w"]}', "missing field")])
+def test_missing_or_malformed_resource_fails_instantiation(fmus, tmp_path, content, match):
+    d = tmp_path / "unzipped"
+    with zipfile.ZipFile(fmus["soil"]) as z:
+        z.extractall(d)
+    res = d / "resources" / "model.json"
+    if content is None:
+        res.unlink()
+    else:
+        res.write_text(content)
+    with pytest.raises(FMUError, match="instantiation failed") as exc:
+        Slave(fmus["soil"], "broken", unzip_dir=d)
+    assert match in str(exc.value)
+
+
+def test_build_refuses_an_unstable_model(tmp_path):
+    from cosim.fmubuild import FMUBuildError
+    from soil_fmu.model import SoilModel
+
+    model, *_ = network_model(1, 1)
+    bad = SoilModel(-model.A, model.B, model.C, model.D0, model.D1, model.dofs)
+    with pytest.raises(FMUBuildError, match="unstable"):
+        build_soil_fmu(bad, tmp_path / "x.fmu")

@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu
-from cosim.master import (CosimDiverged, FMUPlatform, FMUSoil, StepperPlatform, StepperSoil,
-                          make_algorithm, platform_parameters, simulate_cosim)
+from cosim.master import (
+    CosimDiverged,
+    FMUPlatform,
+    FMUSoil,
+    StepperPlatform,
+    StepperSoil,
+    make_algorithm,
+    platform_parameters,
+    simulate_cosim,
+)
 from cosim.monolithic import simulate_monolithic
 from cosim.results import ResultWriter, read_results
 from cosim.stability import spectral_radius, stability_map

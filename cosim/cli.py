@@ -11,9 +11,11 @@ from rotor_fmu.platform import PlatformError
 from rotor_fmu.speed import ProfileError
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
+from soil_fmu.cones import ConeError
 from soil_fmu.deflation import DeflationError
 from soil_fmu.model import ModelError
 from soil_fmu.pade import FitError
+from soil_fmu.pilegroup import PileGroupError
 from soil_fmu.tables import TableError, read_table
 
 from .fmi import FMUError
@@ -24,7 +26,8 @@ from .monolithic import SimulationError
 #: errors that are the user's input, reported in one line without a traceback
 USER_ERRORS: list[type[BaseException]] = [TableError, ModelError, FitError, DeflationError,
                                           FileNotFoundError, ProfileError, PlatformError,
-                                          SimulationError, CosimError, FMUError, FMUBuildError]
+                                          SimulationError, CosimError, FMUError, FMUBuildError,
+                                          ConeError, PileGroupError]
 
 
 def resolve_table(spec: str):
@@ -431,6 +434,8 @@ def _add_run(sub):
     p.add_argument("--step", type=float, default=1e-3, help="monolithic time step [s]")
     p.add_argument("--output-step", type=float, default=5e-3,
                    help="interval of the time-history rows written [s]")
+    p.add_argument("--no-cosim", action="store_true",
+                   help="skip the FMUs and their co-simulation")
     p.set_defaults(func=cmd_run)
 
 
@@ -444,10 +449,114 @@ def cmd_run(args) -> int:
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     print(f"cosim run: the paper's study, results in {out}/")
-    study = run_study(out, step=args.step, output_step=args.output_step)
+    study = run_study(out, step=args.step, output_step=args.output_step,
+                      cosim=None if args.no_cosim else "vf")
     page = write_report(study, out)
     print(f"wrote {page} ({time.perf_counter() - t0:.1f} s)")
     return 0
+
+
+# ---------------------------------------------------------------------------- impedance
+def _add_impedance(sub):
+    p = sub.add_parser("impedance", help="impedance tables from built-in physical models",
+                       description="Generate impedance tables (CSV contract) with Wolf's cone "
+                       "models or the pile-group generator.")
+    kinds = p.add_subparsers(dest="kind", metavar="KIND")
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    c = kinds.add_parser("cone", formatter_class=fmt, help="rigid disc: Wolf's cone models",
+                         description="Rigid circular disc on a homogeneous half-space or on a "
+                         "layer over rigid rock (cones with wave reflections): zz, hh, rr "
+                         "(hr = 0), SI (omega, N/m, N m) or dimensionless (K/(G r0^n) against "
+                         "a0 = Omega r0/cs).")
+    c.add_argument("--G", type=float, default=5.0e7, help="shear modulus G [Pa]")
+    c.add_argument("--nu", type=float, default=0.33, help="Poisson's ratio [-]")
+    c.add_argument("--rho", type=float, default=1900.0, help="density [kg/m3]")
+    c.add_argument("--r0", type=float, default=5.0, help="disc radius [m]")
+    c.add_argument("--layer-depth", type=float, default=None,
+                   help="depth H [m] of a layer on rigid rock (default: half-space)")
+    c.add_argument("--zeta", type=float, default=0.05, help="hysteretic damping ratio [-]")
+    c.add_argument("--no-trapped-mass", action="store_true",
+                   help="nu > 1/3: leave out the trapped mass (it is an s^2 inertia; add it "
+                   "to the platform instead)")
+    c.add_argument("--dimensionless", action="store_true", help="write K/(G r0^n) vs a0")
+    c.add_argument("--a0-max", type=float, default=2.0, help="largest a0 = Omega r0/cs [-]")
+    c.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
+    c.add_argument("-o", "--output", metavar="FILE.csv", required=True)
+    c.add_argument("--plot", metavar="FIG.png", default=None)
+    c.set_defaults(func=cmd_impedance_cone)
+    g = kinds.add_parser("pile-group", formatter_class=fmt,
+                         help="pile group: BDWF single piles + interaction factors",
+                         description="n x m pile group under a rigid cap without cap-soil "
+                         "contact, in a half-space (floating piles) or a stratum on rigid rock "
+                         "(end-bearing piles): single piles as beams on a dynamic Winkler "
+                         "foundation, pile-to-pile interaction by wave interaction factors "
+                         "(see soil_fmu/pilegroup.py). Output K/(Es d^n) against a0 = Omega d/Vs.")
+    g.add_argument("--rows", type=int, default=3, help="piles along x (load direction)")
+    g.add_argument("--cols", type=int, default=3, help="piles along y")
+    g.add_argument("--s-over-d", type=float, default=5.0, help="spacing / diameter [-]")
+    g.add_argument("--L-over-d", type=float, default=15.0, help="pile length / diameter [-]")
+    g.add_argument("--Ep-over-Es", type=float, default=1000.0, help="pile / soil modulus [-]")
+    g.add_argument("--nu", type=float, default=0.4, help="soil Poisson's ratio [-]")
+    g.add_argument("--rho-ratio", type=float, default=0.7, help="rho_s / rho_p [-]")
+    g.add_argument("--zeta", type=float, default=0.05, help="soil hysteretic damping [-]")
+    g.add_argument("--pile-damping", type=float, default=0.01, help="pile damping [-]")
+    g.add_argument("--rake", type=float, default=0.0,
+                   help="rake of the outer rows, outward [deg] (approximation: see docs)")
+    g.add_argument("--stratum", type=float, default=None, metavar="H_OVER_D",
+                   help="layer depth H/d on rigid rock, end-bearing piles (default: "
+                   "half-space, floating piles)")
+    g.add_argument("--a0-max", type=float, default=1.0, help="largest a0 [-]")
+    g.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
+    g.add_argument("-o", "--output", metavar="FILE.csv", required=True)
+    g.add_argument("--plot", metavar="FIG.png", default=None)
+    g.set_defaults(func=cmd_impedance_pile_group)
+    p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
+
+
+def _grid(a0_max, points):
+    import numpy as np
+
+    if not (a0_max > 0 and points >= 2):
+        raise TableError(f"need --a0-max > 0 and --points >= 2 (got {a0_max}, {points})")
+    return np.linspace(a0_max / points, a0_max, points)
+
+
+def _write_table(table, args, title):
+    from soil_fmu.checks import check_table
+    from soil_fmu.plots import plot_table
+
+    rep = check_table(table)
+    for line in rep.lines():
+        print(line)
+    table.to_csv(args.output)
+    print(f"wrote {args.output} ({len(table)} frequencies)")
+    if args.plot:
+        plot_table(table, args.plot, title=title)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_impedance_cone(args) -> int:
+    from soil_fmu.cones import cone_table
+
+    cs = (args.G / args.rho) ** 0.5 if args.G > 0 and args.rho > 0 else float("nan")
+    omega = _grid(args.a0_max, args.points) * cs / args.r0
+    table = cone_table(args.G, args.nu, args.rho, args.r0, omega, depth=args.layer_depth,
+                       zeta=args.zeta, dimensionless=args.dimensionless,
+                       include_trapped_mass=not args.no_trapped_mass)
+    return _write_table(table, args, "Wolf cone model")
+
+
+def cmd_impedance_pile_group(args) -> int:
+    from soil_fmu.pilegroup import PileGroup, pile_group_table
+
+    g = PileGroup(rows=args.rows, cols=args.cols, s_over_d=args.s_over_d,
+                  L_over_d=args.L_over_d, Ep_over_Es=args.Ep_over_Es, nu=args.nu,
+                  rho_s_over_rho_p=args.rho_ratio, zeta=args.zeta,
+                  pile_damping=args.pile_damping, rake_deg=args.rake,
+                  stratum_H_over_d=args.stratum)
+    table = pile_group_table(g, _grid(args.a0_max, args.points))
+    return _write_table(table, args, f"pile group {g.rows}x{g.cols}")
 
 
 # ---------------------------------------------------------------------------- main
@@ -460,6 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_fit(sub)
     _add_datasets(sub)
+    _add_impedance(sub)
     _add_simulate(sub)
     _add_modal(sub)
     _add_build_fmus(sub)

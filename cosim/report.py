@@ -124,6 +124,77 @@ def figure_compare(study: StudyResult, path: Path, method: str = "vf") -> None:
     plt.close(fig)
 
 
+def figure_cosim(study: StudyResult, path: Path) -> None:
+    """Co-simulation against the monolithic reference: overlay near the peak, and the
+    error over the whole run."""
+    plt = _plt()
+    cases = [c for c in study.cases if study.cases[c].methods[study.cosim_method].cosim]
+    dofs = study.cases[cases[0]].steady_dofs
+    fig, axes = plt.subplots(2 * len(cases), len(dofs), figsize=(4.4 * len(dofs),
+                                                                 5.0 * len(cases)),
+                             squeeze=False)
+    for ci, case in enumerate(cases):
+        cm = study.cases[case].methods[study.cosim_method]
+        ref, co = cm.run, cm.cosim["run"]
+        n = min(len(ref.t), len(co.t))
+        for j, d in enumerate(dofs):
+            ax = axes[2 * ci, j]
+            tp = ref.peak_times[d]
+            m = (ref.t[:n] > tp - 0.3) & (ref.t[:n] < tp + 0.3)
+            ax.plot(ref.t[:n][m], ref.column(d)[:n][m], "k-", lw=1.2, label="monolithic")
+            ax.plot(co.t[:n][m], co.column(d)[:n][m], "--", color=COLORS["cosim"], lw=1.2,
+                    label=f"co-simulation ({cm.cosim['algorithm']})")
+            ax.set(title=f"{case}: {d} near its peak", xlabel="t [s]", ylabel=DOF_LABEL[d])
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.legend(fontsize=7)
+            ax = axes[2 * ci + 1, j]
+            err = np.abs(co.column(d)[:n] - ref.column(d)[:n]) / ref.peaks[d]
+            ax.semilogy(ref.t[:n], np.maximum(err, 1e-16), color=COLORS["cosim"], lw=0.5)
+            ax.set(title=f"{case}: |{d}_cosim - {d}_mono| / peak", xlabel="t [s]")
+            ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _cosim_section(study: StudyResult, outdir: Path) -> str:
+    from .stability import plot_stability
+
+    if not study.cosim_method:
+        return ""
+    fig = outdir / "cosim_vs_monolithic.png"
+    figure_cosim(study, fig)
+    stab = outdir / "stability_map.png"
+    plot_stability(study.stability, stab)
+    h = [f"<h2>Co-simulation of the FMUs ({html.escape(METHOD_LABELS[study.cosim_method])} "
+         "soil models)</h2>",
+         "<p>The soil FMU and the rotor-platform FMU (under <code>fmus/</code>, with their SSP) "
+         "coupled by the fmpy master with fixed steps, default algorithm (energy-conserving "
+         "projection), against the monolithic reference at the same communication points.</p>",
+         "<table><tr><th>case</th><th>algorithm</th><th>h [ms]</th><th>peak w</th>"
+         "<th>peak u</th><th>peak phi L</th><th>rel. peak error w / u / phi L</th>"
+         "<th>max history error / peak</th><th>wall [s]</th><th>us/step</th>"
+         "<th>energy residual [J]</th></tr>"]
+    for case, res in study.cases.items():
+        c = res.methods[study.cosim_method].cosim
+        if not c:
+            continue
+        h.append(f"<tr><td class=l>{case}</td><td class=l>{c['algorithm']}</td>"
+                 f"<td>{c['step'] * 1e3:g}</td>"
+                 + "".join(f"<td>{c['peaks'][d]:.3e}</td>" for d in ("w", "u", "phiL"))
+                 + "<td>" + " / ".join(f"{c['peak_errors'][d]:.1e}" for d in ("w", "u", "phiL"))
+                 + "</td><td>" + " / ".join(f"{c['history_errors'][d]:.1e}"
+                                            for d in ("w", "u", "phiL"))
+                 + f"</td><td>{c['seconds']:.1f}</td><td>{c['us_per_step']:.1f}</td>"
+                 f"<td>{c['energy_residual_J']:.3g}</td></tr>")
+    h.append("</table>" + _img(fig))
+    h.append("<h3>Stability of the coupling algorithms</h3><p>Spectral radius of the one-step "
+             "map of each algorithm against the communication step (below 1: stable), from "
+             "the model matrices (<code>cosim stability</code>).</p>" + _img(stab))
+    return "\n".join(h)
+
+
 def _img(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     return f'<img src="data:image/png;base64,{data}" alt="{html.escape(path.name)}">'
@@ -154,7 +225,8 @@ def summary_dict(study: StudyResult) -> dict:
                      "significant": row.significant, "deflated": row.deflated}
                     for row in t.rows]} for t in cm.tables],
                 "seconds": cm.seconds,
-                "cosim": cm.cosim or None,
+                "cosim": ({k: v for k, v in cm.cosim.items() if k != "run"}
+                          if cm.cosim else None),
             }
         out["cases"][case] = c
     return out
@@ -220,6 +292,7 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
     h.append("</table>")
     if len(study.cases) > 1:
         h.append("<h2>Half-space against stratum on bedrock</h2>" + _img(compare))
+    h.append(_cosim_section(study, outdir))
     for extra in extra_sections or []:
         h.append(extra)
     for case, res in study.cases.items():
@@ -235,6 +308,7 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
                 h.append(_markdown_table_html(t.markdown()))
     h.append("<h2>Files</h2><p>Models (<code>*_model.json</code>), modal tables "
              "(<code>*_modal.csv</code>), time histories (<code>*_monolithic.csv</code>, "
+             "<code>*_cosim.csv</code>), the FMUs and SSPs (<code>fmus/</code>), "
              f"output step {study.output_step:g} s) and <code>summary.json</code> in this "
              f"folder. Python {_platform.python_version()}.</p></body></html>")
     page = outdir / "report.html"

@@ -26,6 +26,7 @@ from .modal import ModalTable, modal_tables
 from .monolithic import simulate_monolithic
 from .results import ResultWriter, RunResult
 from .spectra import steady_state_from_model, steady_state_from_table
+from .stability import stability_map
 
 #: DESIGN.md section 6: the paper's run-up peaks [m] and where they occur
 PAPER_PEAKS = {
@@ -79,12 +80,17 @@ class StudyResult:
     step: float
     output_step: float
     seconds: float
+    cosim_method: str | None = None  # which fit was co-simulated
+    stability: dict = field(default_factory=dict)  # case -> StabilityMap
 
 
 def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: float = 5e-3,
               methods=("pade", "vf"), cases=datasets.PAPER_CASES, platform: Platform | None =
-              None, profile: SpeedProfile | None = None, log=print) -> StudyResult:
-    """Fit, modal tables and monolithic run-up for every case and method."""
+              None, profile: SpeedProfile | None = None, cosim: str | None = "vf",
+              log=print) -> StudyResult:
+    """Fit, modal tables and monolithic run-up for every case and method; with ``cosim``
+    (a method name), also the FMUs of that fit, their co-simulation with the default
+    algorithm at the same step, and the stability map of every algorithm."""
     t_start = time.perf_counter()
     platform = platform or Platform()
     profile = profile or run_up()
@@ -117,8 +123,45 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
             log(f"  {case:<10} {method:<5} fit {t1 - t0:5.2f} s, run-up {t3 - t2:5.2f} s: "
                 + ", ".join(f"{d} {run.peaks[d]:.3e} m" for d in run.dofs))
         out[case] = res
-    return StudyResult(out, platform, profile, step, output_step,
-                       time.perf_counter() - t_start)
+    study = StudyResult(out, platform, profile, step, output_step, 0.0)
+    if cosim is not None and outdir is not None:
+        study.cosim_method = cosim
+        for case, res in out.items():
+            _cosimulate(res.methods[cosim], platform, profile, step, output_step,
+                        Path(outdir), log)
+            study.stability[case] = stability_map(res.methods[cosim].fit.model, platform)
+    study.seconds = time.perf_counter() - t_start
+    return study
+
+
+def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Path, log):
+    """FMUs of the fit under ``outdir/fmus/<case>/``, co-simulation, errors."""
+    from .fmubuild import build_rotor_fmu, build_soil_fmu
+    from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
+    from .ssp import write_ssp
+
+    model = cm.fit.model
+    d = outdir / "fmus" / cm.case
+    par = platform_parameters(platform, profile)
+    soil = build_soil_fmu(model, d / "SoilImpedance.fmu")
+    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par)
+    write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end)
+    with ResultWriter(outdir / f"{cm.case}_{cm.method}_cosim.csv", model.dofs) as w:
+        r = simulate_cosim(soil, rotor, platform, profile, step, output_step=output_step,
+                           writer=w)
+    ref = cm.run
+    errors = {d_: abs(r.run.peaks[d_] - ref.peaks[d_]) / ref.peaks[d_] for d_ in model.dofs}
+    n_out = min(len(r.run.t), len(ref.t))
+    hist = {d_: float(np.abs(r.run.column(d_)[:n_out] - ref.column(d_)[:n_out]).max()
+                      / ref.peaks[d_]) for d_ in model.dofs}
+    cm.cosim = {"algorithm": DEFAULT_ALGORITHM, "step": step, "run": r.run,
+                "peaks": r.run.peaks, "peak_errors": errors, "history_errors": hist,
+                "seconds": r.seconds, "us_per_step": r.seconds / round(profile.t_end / step)
+                * 1e6, "energy_residual_J": r.energy_residual, "rotor_work_J": r.rotor_work,
+                "fmus": str(d)}
+    log(f"  {cm.case:<10} co-simulation ({DEFAULT_ALGORITHM}, h = {step:g} s) "
+        f"{r.seconds:5.1f} s: peak errors " + ", ".join(f"{k} {v:.1e}" for k, v in
+                                                        errors.items()))
 
 
 def fit_report_text(cm: CaseMethod) -> str:

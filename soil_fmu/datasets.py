@@ -71,6 +71,58 @@ register(Dataset(
     paper_order={"w": 7, "u": 7},
 ))
 
+#: a disc foundation for the cone examples: r0 = 5 m, G = 50 MPa, rho = 1900 kg/m3
+CONE_G, CONE_NU, CONE_RHO, CONE_R0, CONE_ZETA = 5.0e7, 0.33, 1900.0, 5.0, 0.05
+CONE_CS = (CONE_G / CONE_RHO) ** 0.5
+
+
+def _cone(depth):
+    def load() -> ImpedanceTable:
+        from .cones import cone_table
+
+        t = cone_table(CONE_G, CONE_NU, CONE_RHO, CONE_R0, depth=depth, zeta=CONE_ZETA,
+                       dimensionless=True)
+        t.source = "builtin:cone-" + ("halfspace" if depth is None else "layer")
+        return t
+
+    return load
+
+
+def _pile_group(stratum):
+    def load() -> ImpedanceTable:
+        from .pilegroup import PileGroup, pile_group_table
+
+        t = pile_group_table(PileGroup(rake_deg=10.0, stratum_H_over_d=stratum))
+        t.source = "builtin:pilegroup-" + ("halfspace" if stratum is None else "stratum")
+        return t
+
+    return load
+
+
+register(Dataset(
+    "pilegroup-halfspace",
+    "generator (BDWF + interaction factors), the paper's 3x3 group raked 10 deg, floating "
+    "piles in a half-space, 100 points 0 < a0 <= 1",
+    _pile_group(None),
+))
+register(Dataset(
+    "pilegroup-stratum",
+    "generator (BDWF + interaction factors), the same group end-bearing in a stratum "
+    "H/d = 15 on rigid rock",
+    _pile_group(15.0),
+))
+register(Dataset(
+    "cone-halfspace",
+    "Wolf cones, rigid disc r0 = 5 m on a half-space (G = 50 MPa, nu = 0.33, 5 % damping); "
+    "K/(G r0^n) against a0 = Omega r0/cs",
+    _cone(None), es=CONE_G, diameter=CONE_R0, cs=CONE_CS,
+))
+register(Dataset(
+    "cone-layer",
+    "Wolf cones with reflections, the same disc on a layer H = 20 m over rigid rock",
+    _cone(20.0), es=CONE_G, diameter=CONE_R0, cs=CONE_CS,
+))
+
 #: the two cases of the paper's study, the defaults of ``cosim run``
 PAPER_CASES = ("halfspace", "stratum")
 

@@ -111,6 +111,7 @@ def plot_stability(maps: dict, path) -> None:
         for i, a in enumerate(sm.algorithms):
             ax.loglog(sm.steps * 1e3, np.maximum(sm.rho[i], 1e-3), "o-", ms=3, label=a)
         ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_ylim(bottom=0.5 * min(1.0, float(sm.rho.min())))
         ax.set(xlabel="communication step h [ms]", ylabel="spectral radius of the step map",
                title=case)
         ax.grid(alpha=0.3, which="both")

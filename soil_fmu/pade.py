@@ -9,7 +9,8 @@ horizontal-rocking block).  The coefficients solve the linear least-squares prob
     Q(lambda_j) K_j - P(lambda_j) = 0,     j = 1..nf,
 
 (real and imaginary parts stacked).  It decouples by rows: row ``r`` of ``P`` and ``Q``
-only meets row ``r`` of ``Q K``, so each row is a separate problem with ``n (2M + 2)`` unknowns.
+only meets row ``r`` of ``Q K``, so each row is a separate problem with ``n (2M + 2)``
+unknowns.
 
 Conditioning.  Monomials ``lambda^k`` on the data interval are a Vandermonde basis whose
 condition number grows like ``10^(M/2)`` or worse.  We therefore work in the scaled
@@ -22,9 +23,10 @@ lie on ``mu = i x``, ``0 < x <= 1``) with the normalized data ``K / k_ref`` and 
 which are real polynomials in ``mu`` (``T_k`` has the parity of ``k``) and of modulus at
 most one on the data.  The constraint ``Q(0) = I`` is imposed exactly by the basis
 ``psi_k = phi_k - phi_k(0)`` for ``Q``.  Columns are equilibrated before the QR-based
-solve.  At M = 12 the least-squares matrix has a condition number of about 1e3-1e5
-(reported as ``condition``) instead of about 1e12 for raw monomials in Omega.  The
-monomial coefficients in ``mu`` are obtained afterwards by an exact change of basis.
+solve.  At M = 12 on the built-in BEM tables the least-squares matrix has a condition
+number of 2e4-3e5 (reported as ``condition``), against about 1e36 for raw monomials in
+Omega and 4e6-4e7 for column-scaled monomials.  The monomial coefficients in ``mu`` are
+obtained afterwards by an exact change of basis.
 
 Realization.  Polynomial division ``P = Q (D0 + mu D1) + R`` with ``deg R < M`` and the
 block observer form of the strictly proper left fraction ``Q^-1 R`` give ``M n`` states::

@@ -204,7 +204,7 @@ def build_soil_fmu(model: SoilModel, dest) -> Path:
     if not model.is_stable():
         raise FMUBuildError("the soil model is unstable; an FMU of it would diverge")
     template = SOIL_DIR / "fmu_resources" / "soil_slave.py"
-    bundle = [SOIL_DIR / "stepper.py", ROTOR_DIR / "lti.py"]
+    bundle = [SOIL_DIR / "stepper.py", ROTOR_DIR / "lti.py", ROTOR_DIR / "slavebase.py"]
 
     def complete(root):
         complete_model_description(root, soil_unit, _soil_dependencies)
@@ -221,7 +221,7 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None) -> Path:
         raise FMUBuildError("the platform needs at least one DOF of w, u, phiL")
     template = ROTOR_DIR / "fmu_resources" / "rotor_slave.py"
     bundle = [ROTOR_DIR / "stepper.py", ROTOR_DIR / "lti.py", ROTOR_DIR / "speed.py",
-              ROTOR_DIR / "platform.py"]
+              ROTOR_DIR / "platform.py", ROTOR_DIR / "slavebase.py"]
     cfg = {"dofs": dofs, **(parameters or {})}
 
     def complete(root):

@@ -1,7 +1,7 @@
 """Rigid rotor-platform FMU (FMI 2.0 co-simulation, pythonfmu): a thin wrapper of
 PlatformStepper, built by ``cosim build-fmus`` for the DOFs listed in
 ``resources/platform.json``; the stepper, the speed profiles and the numpy kernel travel
-in the package ``__BUNDLE__`` beside this module.
+in the package ``__BUNDLE__`` beside this module (with the slave base).
 
 Variables (q = w, u, phiL, the DOFs of the build):
   parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f, L (the paper's data by default); profile
@@ -16,7 +16,7 @@ Variables (q = w, u, phiL, the DOFs of the build):
            fr_q [N] the unbalance force; pv0_q, pv1_q, pv2_q the projected velocity over
            the last step (coupling 1; the soil's input motion)
 
-Misuse is logged with status error and the step returns fmi2Discard (see the soil FMU).
+Misuse is logged with status error and the step returns fmi2Discard (see slavebase).
 """
 
 import json
@@ -25,10 +25,10 @@ import os
 
 import numpy as np
 from __BUNDLE__.platform import PLATFORM_PARAMETERS, Platform, PlatformError
+from __BUNDLE__.slavebase import FastSlave
 from __BUNDLE__.speed import ProfileError, coast_down, constant, run_up
 from __BUNDLE__.stepper import PlatformStepper
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
-from pythonfmu.enums import Fmi2Status
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 
 try:
     from pythonfmu import DefaultExperiment
@@ -38,7 +38,7 @@ except ImportError:  # older pythonfmu
 DOF_ORDER = ("w", "u", "phiL")
 
 
-class RotorPlatform(Fmi2Slave):
+class RotorPlatform(FastSlave):
     author = "ssi-cosim"
     description = ("Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced "
                    "rotor running up; exact stepping")
@@ -57,16 +57,10 @@ class RotorPlatform(Fmi2Slave):
         self.SJ = np.zeros((3 * n, 3 * n))
         self.inp = np.zeros(5 * n)  # f, df, pf0, pf1, pf2
         self.stepper = None
-        self.initialized = False
-        self.problems = {}  # kind ('input', 'parameter', 'state') -> message; blocks stepping
         self.time = 0.0
-        self._out = None
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
                                                         step_size=1e-3)
-        self._kind = []  # per value reference: (kind, index)
-        self._in_cache = {}  # value references of a setReal call -> input positions
-        self._out_cache = {}  # value references of a getReal call -> output positions
         for name, _default, _unit, doc in PLATFORM_PARAMETERS:
             self._var(Real(name, causality=Fmi2Causality.parameter,
                            variability=Fmi2Variability.fixed, start=self.par[name],
@@ -114,20 +108,15 @@ class RotorPlatform(Fmi2Slave):
                        variability=Fmi2Variability.continuous,
                        description="rotor angle", getter=lambda: 0.0), ("rotor", 1))
         for name, doc in (("profile", "speed profile: 0 run-up, 1 coast-down, 2 constant"),
-                          ("coupling", "soil-force representation: 0 f + df tau, 1 Hermite "
-                           "with the interface model")):
+                          ("coupling", "soil-force representation: 0 f + df tau, 1 the "
+                           "energy-conserving projection with the soil's SJ")):
             self._ivar(Integer(name, causality=Fmi2Causality.parameter,
                                variability=Fmi2Variability.fixed, start=self.iparam[name],
                                description=doc, getter=lambda: 0, setter=lambda v: None), name)
         self._build()
 
-    def _var(self, var, kind):
-        self.register_variable(var, nested=False)
-        self._kind.append(kind)
-        n = self.n
-        self._in_index = [i if k == "in" else -1 for k, i in self._kind]
-        self._out_index = [i if k == "out" else (6 * n + i if k == "rotor" else -1)
-                           for k, i in self._kind]
+    def _out_position(self, kind, i):
+        return i if kind == "out" else (6 * self.n + i if kind == "rotor" else -1)
 
     def _ivar(self, var, name):
         self._var(var, ("int", name))
@@ -160,8 +149,7 @@ class RotorPlatform(Fmi2Slave):
             self.problems.pop("parameter", None)
             self._out = None
         except (PlatformError, ProfileError, ValueError, np.linalg.LinAlgError) as exc:
-            self.problems["parameter"] = f"invalid parameters: {exc}"
-            self.log(self.problems["parameter"], Fmi2Status.error)
+            self._misuse("parameter", f"invalid parameters: {exc}")
 
     def _outputs(self):
         """``[q, v, fr, pv0, pv1, pv2, omega_r, psi]`` at the current time (cached)."""
@@ -177,35 +165,21 @@ class RotorPlatform(Fmi2Slave):
                 self._out = np.concatenate([st.q, st.v, F, st.d, [w, psi]])
         return self._out
 
-    def get_real(self, vrs):
-        key = tuple(vrs)
-        idx = self._out_cache.get(key)
-        if idx is None:
-            idx = [self._out_index[vr] for vr in vrs]
-            idx = _as_slice(idx) if min(idx) >= 0 else False
-            self._out_cache[key] = idx
-        if idx is not False:  # fast path: outputs only
-            return self._outputs()[idx].tolist()
-        out = []
-        for vr in vrs:
-            kind, i = self._kind[vr]
-            if kind == "out":
-                out.append(float(self._outputs()[i]))
-            elif kind == "rotor":
-                out.append(float(self._outputs()[6 * self.n + i]))
-            elif kind == "in":
-                out.append(float(self.inp[i]))
-            elif kind == "par":
-                out.append(self.par[i])
-            elif kind == "K_if":
-                out.append(float(self.K_if.flat[i]))
-            elif kind == "C_if":
-                out.append(float(self.C_if.flat[i]))
-            elif kind == "SJ":
-                out.append(float(self.SJ.flat[i]))
-            else:
-                out.append(0.0)
-        return out
+    def _get_other(self, kind, i):
+        if kind == "par":
+            return self.par[i]
+        if kind in ("K_if", "C_if", "SJ"):
+            return getattr(self, kind).flat[i]
+        return 0.0
+
+    def _set_other(self, kind, i, value, name):
+        if kind == "par":
+            self.par[i] = float(value)
+        elif kind in ("K_if", "C_if", "SJ"):
+            getattr(self, kind).flat[i] = value
+        else:
+            return
+        self._build()
 
     def get_integer(self, vrs):
         return [int(self.iparam[self._kind[vr][1]]) for vr in vrs]
@@ -216,45 +190,6 @@ class RotorPlatform(Fmi2Slave):
             self.iparam[self._kind[vr][1]] = int(val)
         self._build()
 
-    def set_real(self, vrs, values):
-        key = tuple(vrs)
-        idx = self._in_cache.get(key)
-        if idx is None:
-            idx = [self._in_index[vr] for vr in vrs]
-            idx = _as_slice(idx) if min(idx) >= 0 else False
-            self._in_cache[key] = idx
-        if idx is not False and math.isfinite(sum(values)):  # fast path: finite inputs
-            self.inp[idx] = values
-            if self.problems:
-                self.problems.pop("input", None)
-            return
-        rebuild = bad = touched = False
-        for vr, val in zip(vrs, values):
-            kind, i = self._kind[vr]
-            name = self.vars[vr].name
-            if not math.isfinite(val):
-                self.problems["input"] = (f"non-finite value {val!r} for '{name}' ignored; the "
-                                          "next step is refused until it is set to a finite "
-                                          "value")
-                self.log(self.problems["input"], Fmi2Status.error)
-                bad = True
-                continue
-            if kind == "in":
-                self.inp[i] = val
-                touched = True
-            elif kind == "par":
-                self.par[i] = float(val)
-                rebuild = True
-            elif kind in ("K_if", "C_if", "SJ"):
-                getattr(self, kind).flat[i] = val
-                rebuild = True
-            else:
-                self.log(f"'{name}' is an output and cannot be set", Fmi2Status.warning)
-        if touched and not bad:
-            self.problems.pop("input", None)
-        if rebuild:
-            self._build()
-
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
@@ -262,19 +197,8 @@ class RotorPlatform(Fmi2Slave):
         if self.stepper is not None:
             self.stepper.t = self.time
 
-    def exit_initialization_mode(self):
-        self.initialized = True
-
     def do_step(self, current_time, step_size):
-        if not self.initialized:
-            self.log("doStep called before initialization (call enterInitializationMode and "
-                     "exitInitializationMode first)", Fmi2Status.error)
-            return False
-        if not (math.isfinite(step_size) and step_size > 0):
-            self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
-            return False
-        if self.problems:
-            self.log("step refused: " + "; ".join(self.problems.values()), Fmi2Status.error)
+        if self._step_refused(step_size):
             return False
         n = self.n
         st = self.stepper
@@ -284,8 +208,7 @@ class RotorPlatform(Fmi2Slave):
         self.time = current_time + step_size
         self._out = None
         if not math.isfinite(sum(st.q.tolist()) + sum(st.v.tolist())):
-            self.problems["state"] = "the platform state became non-finite (diverging coupling?)"
-            self.log(self.problems["state"], Fmi2Status.error)
+            self._misuse("state", "the platform state became non-finite (diverging coupling?)")
             return False
         return True
 
@@ -320,9 +243,3 @@ class RotorPlatform(Fmi2Slave):
             self.stepper.d = np.array(state["d"], dtype=float)
             self.stepper.t = self.time
 
-
-def _as_slice(idx):
-    """A slice for consecutive indices (faster assignment), else the index list."""
-    if idx == list(range(idx[0], idx[0] + len(idx))):
-        return slice(idx[0], idx[0] + len(idx))
-    return idx

@@ -1,8 +1,9 @@
 """Soil impedance FMU (FMI 2.0 co-simulation, pythonfmu): a thin wrapper of SoilStepper.
 
 Built by ``cosim build-fmus``: the soil model travels as ``resources/model.json`` (the
-JSON contract), the stepper and its numpy kernel in the package ``__BUNDLE__`` beside
-this module (unique names, so several different FMUs live in one process).
+JSON contract), the stepper, its numpy kernel and the slave base in the package
+``__BUNDLE__`` beside this module (unique names, so several different FMUs live in one
+process).
 
 Variables (only the DOFs of the model; q = w, u, phiL):
   inputs   q [m], v_q [m/s], a_q [m/s2], j_q [m/s3]: the motion at the start of the step,
@@ -15,17 +16,15 @@ Variables (only the DOFs of the model; q = w, u, phiL):
            SJ[r,c]: projected force = pf + SJ (v, a, j) for the velocity cubic (v, a, j)
 
 Misuse (doStep before initialization, non-positive step, non-finite inputs, bad
-parameters) is logged with status error and the step returns fmi2Discard: pythonfmu turns
-a raised Python exception into fmi2Fatal, which would end the simulation.
+parameters) is logged with status error and the step returns fmi2Discard (see slavebase).
 """
 
-import math
 import os
 
 import numpy as np
+from __BUNDLE__.slavebase import FastSlave
 from __BUNDLE__.stepper import SoilStepper, load_model
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, Real
 
 try:
     from pythonfmu import DefaultExperiment
@@ -33,17 +32,22 @@ except ImportError:  # older pythonfmu
     DefaultExperiment = None
 
 DOF_ORDER = ("w", "u", "phiL")
+INPUT_DOC = {"q": "displacement", "v": "velocity", "a": "acceleration", "j": "jerk"}
+OUTPUT_DOC = (("f", "soil force (the platform applies it; it feels -f)"),
+              ("m", "memory force C x"), ("dm", "rate of the memory force"),
+              ("pf0", "projected force over the next step (motion held), value"),
+              ("pf1", "projected force over the next step (motion held), rate"),
+              ("pf2", "projected force over the next step (motion held), 2nd rate"))
 
 
-class SoilImpedance(Fmi2Slave):
+class SoilImpedance(FastSlave):
     author = "ssi-cosim"
     description = ("Frequency-dependent soil impedance of a pile group as a rational model with "
                    "internal states (Cazzani & Ruge 2013); exact stepping")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        path = os.path.join(self.resources, "model.json")
-        data = load_model(path)  # a missing or malformed resource stops instantiation
+        data = load_model(os.path.join(self.resources, "model.json"))  # else: no instance
         self.dofs = [d for d in DOF_ORDER if d in data["dofs"]]
         n = self.n = len(self.dofs)
         self.stepper = SoilStepper(data["A"], data["B"], data["C"], data["D0"], data["D1"],
@@ -52,28 +56,17 @@ class SoilImpedance(Fmi2Slave):
         self.inp = np.zeros(4 * n)  # q, v, a, j as set
         self.eff = np.zeros(2 * n)  # effective q, v at the current time
         self.time = 0.0
-        self.initialized = False
-        self.problems = {}  # kind ('input', 'parameter', 'state') -> message; blocks stepping
-        self._out = None
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
                                                         step_size=1e-3)
-        self._kind = []  # per value reference: (kind, index)
-        self._in_cache = {}  # value references of a setReal call -> input positions
-        self._out_cache = {}  # value references of a getReal call -> output positions
         for k, prefix in enumerate(("q", "v", "a", "j")):
             for i, d in enumerate(self.dofs):
-                name = d if prefix == "q" else f"{prefix}_{d}"
-                self._var(Real(name, causality=Fmi2Causality.input,
+                self._var(Real(d if prefix == "q" else f"{prefix}_{d}",
+                               causality=Fmi2Causality.input,
                                variability=Fmi2Variability.continuous, start=0.0,
-                               description=f"{unit_doc(prefix)} of {d} at the start of the step",
+                               description=f"{INPUT_DOC[prefix]} of {d} at the start of the step",
                                getter=lambda: 0.0, setter=lambda v: None), ("in", k * n + i))
-        outs = (("f", "soil force (the platform applies it; it feels -f)"),
-                ("m", "memory force C x"), ("dm", "rate of the memory force"),
-                ("pf0", "projected force over the next step (motion held), value"),
-                ("pf1", "projected force over the next step (motion held), rate"),
-                ("pf2", "projected force over the next step (motion held), 2nd rate"))
-        for k, (prefix, doc) in enumerate(outs):
+        for k, (prefix, doc) in enumerate(OUTPUT_DOC):
             for i, d in enumerate(self.dofs):
                 self._var(Real(f"{prefix}_{d}", causality=Fmi2Causality.output,
                                variability=Fmi2Variability.continuous, description=f"{doc}, {d}",
@@ -100,111 +93,46 @@ class SoilImpedance(Fmi2Slave):
                                description=f"d {rows[r]} / d {cols[c]}",
                                getter=lambda: 0.0), ("sj", r * 3 * n + c))
 
-    def _var(self, var, kind):
-        self.register_variable(var, nested=False)
-        self._kind.append(kind)
-        self._in_index = [i if k == "in" else -1 for k, i in self._kind]
-        self._out_index = [i if k == "out" else -1 for k, i in self._kind]
-
     # ------------------------------------------------------------------ values
     def _outputs(self):
         if self._out is None:
             self._out = self.stepper.outputs(self.eff)
         return self._out
 
-    def get_real(self, vrs):
-        key = tuple(vrs)
-        idx = self._out_cache.get(key)
-        if idx is None:
-            idx = [self._out_index[vr] for vr in vrs]
-            idx = _as_slice(idx) if min(idx) >= 0 else False
-            self._out_cache[key] = idx
-        if idx is not False:  # fast path: outputs only
-            return self._outputs()[idx].tolist()
-        out = []
-        for vr in vrs:
-            kind, i = self._kind[vr]
-            if kind == "out":
-                out.append(float(self._outputs()[i]))
-            elif kind == "in":
-                out.append(float(self.inp[i]))
-            elif kind == "const":
-                out.append(i)
-            elif kind == "sj":
-                out.append(float(self.stepper.interface_jacobian.flat[i]))
-            else:
-                out.append(self.interface_step)
-        return out
+    def _inputs_changed(self):
+        self.eff = self.inp[:2 * self.n].copy()
+        self._out = None
 
-    def set_real(self, vrs, values):
-        key = tuple(vrs)
-        idx = self._in_cache.get(key)
-        if idx is None:
-            idx = [self._in_index[vr] for vr in vrs]
-            idx = _as_slice(idx) if min(idx) >= 0 else False
-            self._in_cache[key] = idx
-        if idx is not False and math.isfinite(sum(values)):  # fast path: finite inputs
-            self.inp[idx] = values
-            if self.problems:
-                self.problems.pop("input", None)
-            self.eff = self.inp[:2 * self.n].copy()
-            self._out = None
+    def _get_other(self, kind, i):
+        if kind == "const":
+            return i
+        if kind == "sj":
+            return self.stepper.interface_jacobian.flat[i]
+        return self.interface_step
+
+    def _set_other(self, kind, i, value, name):
+        if kind != "h_if":
+            self.log(f"'{name}' is a calculated parameter and cannot be set")
             return
-        touched = bad = False
-        for vr, val in zip(vrs, values):
-            kind, i = self._kind[vr]
-            name = self.vars[vr].name
-            if not math.isfinite(val):
-                self._misuse("input", f"non-finite value {val!r} for '{name}' ignored; the "
-                             "next step is refused until it is set to a finite value")
-                bad = True
-                continue
-            if kind == "in":
-                self.inp[i] = val
-                touched = True
-            elif kind == "h_if":
-                if val <= 0:
-                    self._misuse("parameter", f"interface_step = {val!r} s must be positive")
-                    continue
-                self.problems.pop("parameter", None)
-                self.interface_step = float(val)
-                self.stepper.set_interface_step(self.interface_step)
-                self._out = None
-            else:
-                self.log(f"'{name}' is not settable (calculated parameter or output)",
-                         Fmi2Status.warning)
-        if touched:
-            if not bad:
-                self.problems.pop("input", None)
-            self.eff = self.inp[:2 * self.n].copy()
-            self._out = None
-
-    def _misuse(self, kind, msg):
-        self.problems[kind] = msg
-        self.log(msg, Fmi2Status.error)
+        if value <= 0:
+            self._misuse("parameter", f"interface_step = {value!r} s must be positive")
+            return
+        self.problems.pop("parameter", None)
+        self.interface_step = float(value)
+        self.stepper.set_interface_step(self.interface_step)
+        self._out = None
 
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
 
-    def exit_initialization_mode(self):
-        self.initialized = True
-
     def do_step(self, current_time, step_size):
-        if not self.initialized:
-            self.log("doStep called before initialization (call enterInitializationMode and "
-                     "exitInitializationMode first)", Fmi2Status.error)
-            return False
-        if not (math.isfinite(step_size) and step_size > 0):
-            self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
-            return False
-        if self.problems:
-            self.log("step refused: " + "; ".join(self.problems.values()), Fmi2Status.error)
+        if self._step_refused(step_size):
             return False
         self.eff = self.stepper.step(step_size, self.inp)
         self.time = current_time + step_size
         self._out = None
-        if not math.isfinite(sum(self.eff.tolist())):
+        if not np.isfinite(self.stepper.x).all():
             self._misuse("state", "the soil state became non-finite")
             return False
         return True
@@ -226,14 +154,3 @@ class SoilImpedance(Fmi2Slave):
             self.interface_step = state["interface_step"]
             self.stepper.set_interface_step(self.interface_step)
         self._out = None
-
-
-def unit_doc(prefix):
-    return {"q": "displacement", "v": "velocity", "a": "acceleration", "j": "jerk"}[prefix]
-
-
-def _as_slice(idx):
-    """A slice for consecutive indices (faster assignment), else the index list."""
-    if idx == list(range(idx[0], idx[0] + len(idx))):
-        return slice(idx[0], idx[0] + len(idx))
-    return idx

@@ -67,9 +67,14 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
 
     panels = []
     for b in result.blocks:
+        # both coupling terms where the data or the model are not symmetric (the paper's
+        # Fig. 6: symmetric data, generally unsymmetric Q^-1 P)
+        D = b.model.frequency_response(b.omega[-1:])[0]
+        symmetric = (result.options.symmetrize and np.allclose(D, D.T, rtol=1e-9,
+                                                                atol=1e-9 * np.abs(D).max()))
         for i, a in enumerate(b.dofs):
             for j, c in enumerate(b.dofs):
-                if result.options.symmetrize and j < i:
+                if symmetric and j < i:
                     continue
                 panels.append((b, i, j, ENTRY_NAMES[(a, c)]))
     ncol = min(3, len(panels))

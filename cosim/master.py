@@ -12,7 +12,8 @@ Algorithms (``ALGORITHMS``), for a step ``h`` from ``t_n`` to ``t_(n+1)``:
     and the velocity seen by the soil are projections on the same space, so the work
     exchanged over every step is identical on both sides (zero interface energy residual)
     and with a passive soil model the coupled scheme is stable for any step.  One doStep
-    per FMU per step, no rollback.  Error O(h^4): 1e-6 at h = 1 ms, 1e-3 at 5 ms (bench).
+    per FMU per step, no rollback.  Error O(h^4); relative peak errors on the paper's
+    cases (``bench/cosim_accuracy.py``) at most 6e-7 at h = 1 ms and 1.3e-3 at 5 ms.
 ``jacobi`` -- both FMUs step in parallel from the values at ``t_n``; the platform holds
     the soil force (zero-order hold); the soil extrapolates the position with the velocity.
 ``gauss-seidel`` -- the platform steps first with the held soil force, then the soil with
@@ -345,7 +346,7 @@ def _profile_kind(profile) -> dict:
 
 def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: float, *,
                    algorithm: str = DEFAULT_ALGORITHM, output_step: float | None = None,
-                   writer=None, progress: bool = False, dofs=None,
+                   writer=None, progress: bool = False,
                    divergence_ratio: float = 0.5) -> CosimResult:
     """Run the co-simulation of the two FMUs over ``profile.t_end`` with step ``step``."""
     from .fmi import Slave

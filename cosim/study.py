@@ -19,7 +19,6 @@ import numpy as np
 from rotor_fmu.platform import Platform
 from rotor_fmu.speed import SpeedProfile, run_up
 from soil_fmu import datasets
-from soil_fmu.fitreport import format_report
 from soil_fmu.fitting import FitOptions, FitResult, fit_table
 
 from .modal import ModalTable, modal_tables
@@ -163,6 +162,3 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
         f"{r.seconds:5.1f} s: peak errors " + ", ".join(f"{k} {v:.1e}" for k, v in
                                                         errors.items()))
 
-
-def fit_report_text(cm: CaseMethod) -> str:
-    return format_report(cm.fit)

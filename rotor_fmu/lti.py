@@ -99,13 +99,6 @@ def hermite_to_taylor(y0, dy0, y1, dy1, h: float):
     return c2, c3
 
 
-def taylor_end(c0, c1, c2, c3, h: float):
-    """Value and derivative at ``tau = h`` of the Taylor cubic."""
-    y = c0 + c1 * h + c2 * h * h / 2 + c3 * h ** 3 / 6
-    dy = c1 + c2 * h + c3 * h * h / 2
-    return y, dy
-
-
 def hermite_weights(Phi, G, h: float):
     """Maps of the Hermite data ``(y0, dy0, y1, dy1)`` of a cubic input to ``x(h)``.
 

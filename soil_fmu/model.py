@@ -118,9 +118,6 @@ class SoilModel:
         Bd[n:, n:] = self.A
         return Ad, Bd
 
-    def dof_index(self, dof: str) -> int:
-        return self.dofs.index(dof)
-
     # ------------------------------------------------------------------ structure
     def submodel(self, dofs) -> SoilModel:
         """The model restricted to ``dofs``, which must be a union of whole blocks."""

@@ -257,11 +257,10 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus):
     n = min(len(u_lc), len(u_fmpy) - 1)
     scale = np.abs(u_fmpy).max()
     assert scale > 0
-    # same Jacobi scheme in both importers: equal up to one step's lag in the outputs' time
-    # stamps and round-off
-    d0 = np.abs(u_lc[:n] - u_fmpy[1:n + 1]).max()
-    d1 = np.abs(u_lc[:n] - u_fmpy[:n]).max()
-    assert min(d0, d1) < 1e-6 * scale, (d0 / scale, d1 / scale)
+    # the same Jacobi scheme in both importers: equal to round-off (fmpy's first row is the
+    # initial state, libcosim's observer reports after each step)
+    diff = np.abs(u_lc[:n] - u_fmpy[:n]).max()
+    assert diff < 1e-9 * scale, diff / scale
 
 
 # ---------------------------------------------------------------- misuse

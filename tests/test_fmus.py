@@ -257,8 +257,7 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus):
     n = min(len(u_lc), len(u_fmpy) - 1)
     scale = np.abs(u_fmpy).max()
     assert scale > 0
-    # the same Jacobi scheme in both importers: equal to round-off (fmpy's first row is the
-    # initial state, libcosim's observer reports after each step)
+    # both importers run the same Jacobi scheme: the histories agree to round-off
     diff = np.abs(u_lc[:n] - u_fmpy[:n]).max()
     assert diff < 1e-9 * scale, diff / scale
 

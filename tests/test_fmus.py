@@ -17,7 +17,7 @@ from cosim.master import platform_parameters
 from cosim.ssp import extract_ssp, write_ssp
 from rotor_fmu.lti import hermite_to_taylor
 from rotor_fmu.platform import Platform
-from rotor_fmu.speed import run_up
+from rotor_fmu.speed import coast_down, constant, run_up
 from rotor_fmu.stepper import PlatformStepper
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
@@ -317,3 +317,23 @@ def test_build_refuses_an_unstable_model(tmp_path):
     bad = SoilModel(-model.A, model.B, model.C, model.D0, model.D1, model.dofs)
     with pytest.raises(FMUBuildError, match="unstable"):
         build_soil_fmu(bad, tmp_path / "x.fmu")
+
+
+@pytest.mark.parametrize("profile", [run_up(2.0, 5.0, 8.0), coast_down(150.0, 10.0, 2.0),
+                                     constant(120.0, 5.0)])
+def test_rotor_fmu_speed_profiles_match_the_core(fmus, profile):
+    """Every profile the platform FMU offers: speed, angle and unbalance force at the
+    communication points equal rotor_fmu's profile and forces."""
+    pl = fmus["platform"]
+    with Slave(fmus["rotor"], "platform") as p:
+        p.initialize(0.0, platform_parameters(pl, profile))
+        out = p.port(["omega_r", "psi"] + [f"fr_{d}" for d in DOFS])
+        h = 1e-2
+        for k in range(1, 400):
+            p.do_step(h)
+            t = k * h
+            got = out.get()
+            assert got[0] == pytest.approx(float(profile.speed(np.array([t]))[0]), abs=1e-9)
+            assert got[1] == pytest.approx(float(profile.angle(np.array([t]))[0]), abs=1e-8)
+            assert np.allclose(got[2:], pl.forces(np.array([t]), profile, DOFS)[0], rtol=1e-9,
+                               atol=1e-6)

@@ -231,8 +231,9 @@ def _add_simulate(sub):
                    "(default: build them from MODEL.json into a temporary folder)")
     p.add_argument("--step", type=float, default=1e-3, help="time step h [s]")
     p.add_argument("--output-step", type=float, default=None,
-                   help="interval of the rows written [s], a multiple of the step "
-                   "(default: the step)")
+                   help="interval of the rows written [s], a multiple of the step (default: "
+                   "the step, but no less than 1 ms: a 250 s run at 0.1 ms would be 2.5 "
+                   "million rows)")
     p.add_argument("--deflate-coupled", action="store_true",
                    help="shift unstable eigenvalues of the coupled system (the paper's "
                    "deflation) instead of refusing to run")
@@ -254,6 +255,8 @@ def cmd_simulate(args) -> int:
     model = SoilModel.from_json(args.soil, allow_unstable=args.allow_unstable_soil)
     platform = platform_from_args(args, model.scaling_length)
     profile = profile_from_args(args)
+    if args.output_step is None and args.step > 0:
+        args.output_step = args.step * max(1, round(1e-3 / args.step))
     if args.mode == "monolithic":
         with ResultWriter(args.output, model.dofs) as writer:
             res = simulate_monolithic(model, platform, profile, args.step,

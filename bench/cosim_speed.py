@@ -9,7 +9,8 @@ Jacobi with zero-order hold), and the monolithic reference.  At h = 1 ms the Jac
 schemes diverge on this soil (``cosim stability``); to time them like for like, every
 co-simulation row runs a platform FMU built with zero unbalance (the coupled state stays
 exactly zero, the FMUs do the same arithmetic), and the default algorithm is timed a second
-time on the real run-up.  fmpy and libcosim run ``--baseline-t-end`` seconds of simulated
+time on the real run-up; ``iterative``, whose cost is its iteration count, only on the
+real run-up.  fmpy and libcosim run ``--baseline-t-end`` seconds of simulated
 time (projected to 250 s).  Printed: wall time, microseconds per exchange, the projected
 time of the full 250,000 steps, and the speed-up over fmpy's ``simulate_ssp``, the baseline
 measured in the same run.  ``--profile`` splits one step of the default algorithm into
@@ -116,6 +117,16 @@ def main():
         tl = time_libcosim(ssp, tmp, args.baseline_t_end)
         rows.append(("libcosimpy (Jacobi, ZOH)", tl, steps_b))
         for alg in ALGORITHMS:
+            if alg == "iterative":
+                # its cost depends on the iteration count, which at rest is one evaluation
+                # per step: timed on the real run-up (stable at this step)
+                try:
+                    r = simulate_cosim(soil, rotor, pl, prof, H, algorithm=alg)
+                    rows.append((f"ours: {alg}, real run-up", r.seconds, nsteps))
+                except CosimDiverged as exc:
+                    rows.append((f"ours: {alg}, real run-up (diverged)", float("nan"),
+                                 round(exc.time / H)))
+                continue
             r = simulate_cosim(soil, quiet, quiet_pl, prof, H, algorithm=alg)
             rows.append((f"ours: {alg}", r.seconds, nsteps))
         try:

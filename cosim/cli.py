@@ -225,7 +225,9 @@ def _add_simulate(sub):
                    "coupled by the fmpy master with fixed steps")
     p.add_argument("--algorithm", choices=list(ALGORITHMS), default=DEFAULT_ALGORITHM,
                    help="co-simulation algorithm (--mode cosim); ecp is the energy-conserving "
-                   "projection coupling, stable for any step")
+                   "projection coupling, stable for any step; iterative needs no interface "
+                   "model (rollback of FMU state, second order); the others are explicit "
+                   "schemes for comparison (see cosim stability)")
     p.add_argument("--fmus", metavar="DIR", default=None,
                    help="--mode cosim: use SoilImpedance.fmu and RotorPlatform.fmu from DIR "
                    "(default: build them from MODEL.json into a temporary folder)")

@@ -24,6 +24,10 @@ Algorithms (``ALGORITHMS``), for a step ``h`` from ``t_n`` to ``t_(n+1)``:
     parameters of the soil FMU) are carried implicitly by the platform; only the memory
     force ``C x`` is exchanged, extrapolated linearly with its exact rate ``dm``; the soil
     follows the platform's motion by cubic Hermite interpolation.
+``iterative`` -- for FMUs without an interface model: first-order hold of force and
+    motion over the step, the end force iterated with rollback (get/set FMU state),
+    Newton steps on a measured interface Jacobian with Broyden updates; implicit, second
+    order, two FMU steps per step for these linear FMUs.
 
 Jacobi and Gauss-Seidel with zero-order hold are what fmpy's ``simulate_ssp`` and libcosim
 do; with the stiff direct feedthrough of the soil they are stable only for very small
@@ -49,7 +53,7 @@ import numpy as np
 
 from rotor_fmu.lti import hermite_to_taylor
 
-ALGORITHMS = ("ecp", "jacobi", "gauss-seidel", "jacobi-extrapolated", "splitting")
+ALGORITHMS = ("ecp", "jacobi", "gauss-seidel", "jacobi-extrapolated", "splitting", "iterative")
 DEFAULT_ALGORITHM = "ecp"
 
 
@@ -59,13 +63,16 @@ class CosimError(RuntimeError):
 
 # ---------------------------------------------------------------------------- sides
 class SoilSide:
-    """Inputs ``[q, v, a, j]`` (4n); outputs ``[f, m, dm, pf0, pf1, pf2]`` (6n)."""
+    """Inputs ``[q, v, a, j]`` (4n); outputs ``[f, m, dm, pf0, pf1, pf2]`` (6n);
+    ``save()`` returns a token that ``restore(token)`` rolls back to (FMU state)."""
 
     n: int
 
     def set_inputs(self, u) -> None: ...
     def outputs(self) -> np.ndarray: ...
     def do_step(self, h: float) -> None: ...
+    def save(self): ...
+    def restore(self, token) -> None: ...
 
 
 class PlatformSide:
@@ -77,6 +84,8 @@ class PlatformSide:
     def set_force(self, u) -> None: ...
     def set_projection(self, e) -> None: ...
     def outputs(self) -> np.ndarray: ...
+    def save(self): ...
+    def restore(self, token) -> None: ...
     def do_step(self, h: float) -> None: ...
 
 
@@ -94,6 +103,8 @@ class FMUSoil(SoilSide):
         self.set_inputs = self._in.set
         self.outputs = self._out.get
         self.do_step = slave.do_step
+        self.save = slave.save
+        self.restore = slave.restore
 
 
 class FMUPlatform(PlatformSide):
@@ -105,6 +116,8 @@ class FMUPlatform(PlatformSide):
                                 for d in dofs] + ["omega_r", "psi"])
         self.set_force = self._force.set
         self.set_projection = self._proj.set
+        self.save = slave.save
+        self.restore = slave.restore
         self.outputs = self._out.get
         self.do_step = slave.do_step
 
@@ -131,6 +144,12 @@ class StepperSoil(SoilSide):
         """What carries over a step: the state x and the effective q, v (the inputs are
         set anew by every algorithm before the soil steps)."""
         return np.concatenate([self.st.x, self.eff])
+
+    def save(self):
+        return (self.st.x.copy(), self.inp.copy(), self.eff.copy())
+
+    def restore(self, token):
+        self.st.x, self.inp, self.eff = (a.copy() for a in token)
 
     def set_state(self, s):
         nx = self.st.nx
@@ -165,6 +184,15 @@ class StepperPlatform(PlatformSide):
         """What carries over a step: q and v (inputs are set anew every step)."""
         return np.concatenate([self.st.q, self.st.v])
 
+    def save(self):
+        st = self.st
+        return (st.q.copy(), st.v.copy(), st.d.copy(), st.t, st.end_force, self.inp.copy())
+
+    def restore(self, token):
+        st = self.st
+        q, v, d, st.t, st.end_force, inp = token
+        st.q, st.v, st.d, self.inp = q.copy(), v.copy(), d.copy(), inp.copy()
+
     def set_state(self, s):
         n = self.n
         self.st.q, self.st.v = s[:n].copy(), s[n:2 * n].copy()
@@ -187,6 +215,7 @@ class Algorithm:
     name = "base"
     platform_coupling = 0  # the platform FMU's 'coupling' parameter
     carries_feedthrough = False  # platform gets K_if = D0, C_if = D1
+    needs_rollback = False  # both FMUs must get and set their state
     exchanged = 0  # block of the soil outputs that is exchanged: 0 force f, 1 memory C x
     energy_exact = False  # the interface work is the same on both sides by construction
 
@@ -290,8 +319,88 @@ class Splitting(Algorithm):
         return p
 
 
+class Iterative(Algorithm):
+    """Implicit first-order-hold coupling by iteration with rollback, for FMUs that offer
+    get/set state but no interface model.
+
+    Over the step the platform sees the soil force linear from ``f_n`` to the unknown end
+    value ``x``, the soil the motion linear between the platform's positions; the soil's
+    force at the end (inputs ``q_(n+1), v_(n+1)``) must equal ``x``.  The map
+    ``x -> y(x)`` is evaluated by stepping both FMUs from their saved states; its Jacobian
+    ``J`` is measured once by perturbation (``n`` extra evaluations, exact for linear
+    FMUs), then every step takes Newton steps ``x += (I - J)^-1 (y - x)`` with Broyden
+    updates of ``J`` until ``|y - x| <= tol * max|y|`` (max over the run so far): two
+    evaluations per step for these linear FMUs.  Second order in h; stable to a step
+    that depends on the soil (``cosim stability``), not for every step like ``ecp``.
+    """
+
+    name = "iterative"
+    needs_rollback = True
+
+    def __init__(self, n, h, tol: float = 1e-10, max_iter: int = 10):
+        super().__init__(n, h)
+        self.tol, self.max_iter = tol, max_iter
+        self.J = None
+        self.prev_f = None
+        self.f_scale = 0.0
+        self.evaluations = 0
+
+    def _evaluate(self, soil, plat, tokens, qv, f0, x):
+        n, h = self.n, self.h
+        s_tok, p_tok = tokens
+        plat.restore(p_tok)
+        plat.set_force(np.concatenate([f0, (x - f0) / h]))
+        plat.do_step(h)
+        p = plat.outputs()
+        q0, q1, v1 = qv[:n], p[:n], p[n:2 * n]
+        soil.restore(s_tok)
+        soil.set_inputs(np.concatenate([q0, (q1 - q0) / h, np.zeros(2 * n)]))
+        soil.do_step(h)
+        soil.set_inputs(np.concatenate([q1, v1, np.zeros(2 * n)]))
+        self.evaluations += 1
+        return soil.outputs()[:n], p
+
+    def step(self, soil, plat, qv, rec):
+        n, h = self.n, self.h
+        soil.set_inputs(np.concatenate([qv, np.zeros(2 * n)]))
+        f0 = soil.outputs()[:n]
+        tokens = (soil.save(), plat.save())
+        x = f0 if self.prev_f is None else 2 * f0 - self.prev_f  # linear predictor
+        y, p = self._evaluate(soil, plat, tokens, qv, f0, x)
+        if self.J is None:  # the interface Jacobian, by perturbation
+            delta = max(1.0, 1e-3 * float(np.abs(np.concatenate([x, y])).max()))
+            self.J = np.zeros((n, n))
+            for i in range(n):
+                e = np.zeros(n)
+                e[i] = delta
+                yi, _ = self._evaluate(soil, plat, tokens, qv, f0, x + e)
+                self.J[:, i] = (yi - y) / delta
+        for _ in range(self.max_iter):
+            r = y - x
+            # relative to the largest interface force so far (the run starts at rest)
+            self.f_scale = max(self.f_scale, float(np.linalg.norm(y)))
+            if np.linalg.norm(r) <= self.tol * self.f_scale:
+                break
+            dx = np.linalg.solve(np.eye(n) - self.J, r)
+            x_new = x + dx
+            y_new, p = self._evaluate(soil, plat, tokens, qv, f0, x_new)
+            # Broyden update of J with the secant (x, y) -> (x_new, y_new), skipped when
+            # the step is at round-off level (the secant would be noise)
+            dd = float(dx @ dx)
+            if dd > (1e-12 * max(float(np.linalg.norm(x)), 1.0)) ** 2:
+                self.J += np.outer((y_new - y) - self.J @ dx, dx) / dd
+            x, y = x_new, y_new
+        else:
+            raise CosimError(f"the iteration did not converge in {self.max_iter} steps "
+                             f"(residual {np.linalg.norm(y - x):.3g} N)")
+        self.prev_f = f0
+        vq = (p[:n] - qv[:n]) / h
+        rec[:] = np.concatenate([f0, f0, x, vq, vq])
+        return p
+
+
 ALGORITHM_CLASSES = {c.name: c for c in (ECP, Jacobi, GaussSeidel, JacobiExtrapolated,
-                                         Splitting)}
+                                         Splitting, Iterative)}
 
 
 def make_algorithm(name: str, n: int, h: float) -> Algorithm:
@@ -376,6 +485,12 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
         SJ = soil.get([f"SJ[{i + 1},{j + 1}]" for i in range(3 * n)
                        for j in range(3 * n)]).reshape(3 * n, 3 * n)
         alg = make_algorithm(algorithm, n, step)
+        if alg.needs_rollback:
+            for sl in (soil, plat):
+                if not sl.md.coSimulation.canGetAndSetFMUstate:
+                    raise CosimError(f"algorithm {algorithm!r} rolls the FMUs back, but "
+                                     f"{sl.path.name} cannot get and set its state "
+                                     f"(canGetAndSetFMUstate); use --algorithm ecp")
         par = platform_parameters(platform, profile)
         par["coupling"] = alg.platform_coupling
         par["max_substep"] = min(1e-3, step)

@@ -150,3 +150,44 @@ def test_bad_cosim_input(setup):
         simulate_cosim(soil, rotor, pl, prof, 1e-3, algorithm="magic")
     with pytest.raises(CosimError, match="DOFs"):
         simulate_cosim(soil, rotor_full, pl, prof, 1e-3)
+
+
+def test_iterative_coupling_rolls_back_the_fmus_and_converges_at_second_order(setup):
+    """The implicit FOH iteration (get/set FMU state) against the monolithic solution: the
+    error falls like h^2 and it runs at steps where Jacobi diverges."""
+    model, soil, rotor = setup["vertical"]
+    pl = setup["platform"]
+    short = run_up(30.0, 2.0, 2.0)
+    errs = {}
+    for h in (4e-3, 2e-3):
+        assert spectral_radius(model, pl, "iterative", h) < 1.0 < spectral_radius(
+            model, pl, "jacobi", h)
+        ref = simulate_monolithic(model, pl, short, h)
+        res = simulate_cosim(soil, rotor, pl, short, h, algorithm="iterative")
+        errs[h] = max(rel_peak_errors(res.run, ref).values())
+    assert errs[2e-3] < 1.5e-2, errs
+    assert errs[4e-3] / errs[2e-3] > 3.0, errs  # second order: ideally 4
+    # two coupled DOFs (a 2x2 interface Jacobian, Broyden-updated)
+    model, soil, rotor = setup["rocking"]
+    ref = simulate_monolithic(model, pl, short, 1e-3)
+    res = simulate_cosim(soil, rotor, pl, short, 1e-3, algorithm="iterative")
+    assert max(rel_peak_errors(res.run, ref).values()) < 2e-3
+
+
+def test_iterative_coupling_refuses_fmus_without_state_rollback(setup, tmp_path):
+    import zipfile
+
+    from cosim.master import CosimError
+
+    model, soil, rotor = setup["vertical"]
+    crippled = tmp_path / "NoRollback.fmu"
+    with zipfile.ZipFile(soil) as src, zipfile.ZipFile(crippled, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'canGetAndSetFMUstate="true"',
+                                    b'canGetAndSetFMUstate="false"')
+            dst.writestr(item, data)
+    with pytest.raises(CosimError, match=r"NoRollback.fmu cannot get and set its state"):
+        simulate_cosim(crippled, rotor, setup["platform"], setup["profile"], 1e-3,
+                       algorithm="iterative")

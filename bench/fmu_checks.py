@@ -19,11 +19,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy import linalg
 
 from cosim.fmi import Slave
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu
-from rotor_fmu.lti import hermite_to_taylor
+from cosim.harmonic import closed_form_force, drive_soil_fmu, harmonic_amplitude
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
 
@@ -34,27 +33,9 @@ def harmonic(soil, model, W, h=1e-3, T=3.0):
     Q = np.array([1e-4, 2e-4, -5e-5])
     with Slave(soil, "soil") as s:
         s.initialize(0.0, {"interface_step": h})
-        inp = s.port(DOFS + [f"{p}_{d}" for p in ("v", "a", "j") for d in DOFS])
-        out = s.port([f"f_{d}" for d in DOFS])
-        N = round(T / h)
-        t = np.arange(N + 1) * h
-        z = Q[None] * np.exp(1j * W * t[:, None])
-        q, v = z.real, (1j * W * z).real
-        F = np.zeros((N + 1, 3))
-        for k in range(N):
-            a, j = hermite_to_taylor(q[k], v[k], q[k + 1], v[k + 1], h)
-            inp.set(np.concatenate([q[k], v[k], a, j]))
-            F[k] = out.get()
-            s.do_step(h)
-        inp.set(np.concatenate([q[N], v[N], np.zeros(6)]))
-        F[N] = out.get()
-    xss0 = np.linalg.solve(1j * W * np.eye(model.n_states) - model.A, model.B @ Q)
-    transient = np.array([(model.C @ linalg.expm(model.A * tk) @ xss0).real for tk in t])
-    sel = t > T - 0.5
-    E = np.exp(1j * W * t[sel])
-    c = np.linalg.lstsq(np.column_stack([E.real, -E.imag]), F[sel] + transient[sel],
-                        rcond=None)[0]
-    return model.frequency_response([W])[0] @ Q, c[0] + 1j * c[1]
+        t, F = drive_soil_fmu(s, DOFS, Q, W, h, round(T / h))
+    _, transient = closed_form_force(model, Q, W, t)
+    return model.frequency_response([W])[0] @ Q, harmonic_amplitude(t, F, transient, W, T - 0.5)
 
 
 def cost(slave, inp_names, out_names, n=20000, h=1e-3):

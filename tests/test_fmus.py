@@ -8,14 +8,13 @@ import zipfile
 import numpy as np
 import pytest
 from conftest import network_model
-from scipy import linalg
 from scipy.integrate import solve_ivp
 
 from cosim.fmi import FMUError, Slave
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, validate
+from cosim.harmonic import closed_form_force, drive_soil_fmu, harmonic_amplitude
 from cosim.master import platform_parameters
 from cosim.ssp import extract_ssp, write_ssp
-from rotor_fmu.lti import hermite_to_taylor
 from rotor_fmu.platform import Platform
 from rotor_fmu.speed import coast_down, constant, run_up
 from rotor_fmu.stepper import PlatformStepper
@@ -88,32 +87,13 @@ def test_soil_fmu_harmonic_response_equals_K(fmus, models):
     for W in (40.0, 120.0, 180.0):
         with Slave(fmus["soil"], "soil") as s:
             s.initialize(0.0, {"interface_step": h})
-            inp, out = soil_ports(s)
-            N = 3000
-            t = np.arange(N + 1) * h
-            z = Q[None] * np.exp(1j * W * t[:, None])
-            q, v = z.real, (1j * W * z).real
-            F = np.zeros((N + 1, 3))
-            for k in range(N):
-                a, j = hermite_to_taylor(q[k], v[k], q[k + 1], v[k + 1], h)
-                inp.set(np.concatenate([q[k], v[k], a, j]))
-                F[k] = out.get()
-                s.do_step(h)
-            inp.set(np.concatenate([q[N], v[N], np.zeros(6)]))
-            F[N] = out.get()
-        K = model.frequency_response([W])[0]
-        xss0 = np.linalg.solve(1j * W * np.eye(model.n_states) - model.A, model.B @ Q)
-        transient = np.array([(model.C @ linalg.expm(model.A * tk) @ xss0).real for tk in t])
-        exact = (K @ Q)[None] * np.exp(1j * W * t[:, None])
-        exact = exact.real - transient
+            t, F = drive_soil_fmu(s, DOFS, Q, W, h, 3000)
+        exact, transient = closed_form_force(model, Q, W, t)
         assert np.abs(F - exact).max() < 2e-5 * np.abs(exact).max(), W
         # amplitude and phase over the last 0.5 s, transient removed
-        sel = t > 2.5
-        E = np.exp(1j * W * t[sel])
-        A = np.column_stack([E.real, -E.imag])
-        c = np.linalg.lstsq(A, F[sel] + transient[sel], rcond=None)[0]
-        measured = c[0] + 1j * c[1]
-        assert np.allclose(measured, K @ Q, rtol=2e-5, atol=2e-5 * np.abs(K @ Q).max())
+        measured = harmonic_amplitude(t, F, transient, W, 2.5)
+        KQ = model.frequency_response([W])[0] @ Q
+        assert np.allclose(measured, KQ, rtol=2e-5, atol=2e-5 * np.abs(KQ).max())
 
 
 def test_rotor_fmu_driven_by_a_prescribed_force_equals_the_core(fmus):

@@ -343,7 +343,6 @@ class Iterative(Algorithm):
         self.J = None
         self.prev_f = None
         self.f_scale = 0.0
-        self.evaluations = 0
 
     def _evaluate(self, soil, plat, tokens, qv, f0, x):
         n, h = self.n, self.h
@@ -357,7 +356,6 @@ class Iterative(Algorithm):
         soil.set_inputs(np.concatenate([q0, (q1 - q0) / h, np.zeros(2 * n)]))
         soil.do_step(h)
         soil.set_inputs(np.concatenate([q1, v1, np.zeros(2 * n)]))
-        self.evaluations += 1
         return soil.outputs()[:n], p
 
     def step(self, soil, plat, qv, rec):

@@ -22,10 +22,10 @@ from pathlib import Path
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu
 from cosim.master import ALGORITHMS, CosimDiverged, platform_parameters, simulate_cosim
 from cosim.monolithic import simulate_monolithic
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import run_up
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import run_up
 
 
 def main():

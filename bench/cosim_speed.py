@@ -30,10 +30,10 @@ from cosim.fmubuild import build_rotor_fmu, build_soil_fmu
 from cosim.master import ALGORITHMS, CosimDiverged, platform_parameters, simulate_cosim
 from cosim.monolithic import simulate_monolithic
 from cosim.ssp import extract_ssp, write_ssp
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import run_up
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import run_up
 
 H = 1e-3
 T_END = 250.0

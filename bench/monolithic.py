@@ -20,10 +20,10 @@ from scipy import signal
 
 from cosim.coupled import build_coupled
 from cosim.monolithic import simulate_monolithic
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import run_up
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import run_up
 
 
 def main():

@@ -7,8 +7,6 @@ import os
 import sys
 from pathlib import Path
 
-from rotor_fmu.platform import PlatformError
-from rotor_fmu.speed import ProfileError
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
 from soil_fmu.cones import ConeError
@@ -17,6 +15,8 @@ from soil_fmu.model import ModelError
 from soil_fmu.pade import FitError
 from soil_fmu.pilegroup import PileGroupError
 from soil_fmu.tables import TableError, read_table
+from ssi_kernel.platform import PlatformError
+from ssi_kernel.speed import ProfileError
 
 from .fmi import FMUError
 from .fmubuild import FMUBuildError
@@ -191,14 +191,14 @@ def _add_platform_args(p):
 
 
 def platform_from_args(args, L: float):
-    from rotor_fmu.platform import Platform
+    from ssi_kernel.platform import Platform
 
     return Platform(m_r=args.m_r, J_r=args.j_r, e_r=args.e_r, h_r=args.h_r, m_f=args.m_f,
                     J_f=args.j_f, h_f=args.h_f, L=L)
 
 
 def profile_from_args(args):
-    from rotor_fmu import speed
+    from ssi_kernel import speed
 
     if args.profile == "run-up":
         return speed.run_up(args.beta0, args.t_e, args.t_end if args.t_end is not None else 250.0)

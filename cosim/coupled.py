@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotor_fmu.platform import Platform
 from soil_fmu.model import ModelError, SoilModel
+from ssi_kernel.platform import Platform
 
 
 @dataclass

@@ -108,12 +108,22 @@ class Slave:
         self._set_state = fn["fmi2SetFMUstate"]
         self._free_state = fn["fmi2FreeFMUstate"]
         self._state = fmi2FMUstate()
-        self.time = 0.0
+        self._grid = (0.0, 0.0, 0)  # communication points t0 + k h (no summed round-off)
 
     def _raise(self, what: str, status: int):
         log = " | ".join(self.messages[-4:]) or "no log message"
         raise FMUError(f"{self.path.name} ({self.instance_name}): {what} returned "
                        f"{STATUS.get(status, status)}: {log}")
+
+    @property
+    def time(self) -> float:
+        """Current communication point [s]: ``t0 + k h`` on the grid of the last step size."""
+        t0, h, k = self._grid
+        return t0 + k * h
+
+    @time.setter
+    def time(self, t: float) -> None:
+        self._grid = (float(t), 0.0, 0)
 
     # ------------------------------------------------------------------ variables
     def vr(self, name: str) -> int:
@@ -161,7 +171,8 @@ class Slave:
         status = self._do_step(self._c, self.time, h, 1)
         if status:
             self._raise(f"fmi2DoStep(t = {self.time:.6g} s, h = {h:g} s)", status)
-        self.time += h
+        t0, h0, k = self._grid
+        self._grid = (t0, h, k + 1) if h == h0 else (t0 + k * h0, h, 1)
 
     def save(self):
         """Snapshot of the FMU state, replacing the previous one.
@@ -174,23 +185,26 @@ class Slave:
         status = self._get_state(self._c, ctypes.byref(self._state))
         if status:
             self._raise("fmi2GetFMUstate", status)
-        return self.time
+        return self._grid
 
-    def restore(self, time: float) -> None:
+    def restore(self, token) -> None:
+        """Roll back to the snapshot of :meth:`save`; ``token`` is what it returned."""
         status = self._set_state(self._c, self._state)
         if status:
             self._raise("fmi2SetFMUstate", status)
-        self.time = time
+        self._grid = token
 
     def serialize(self) -> bytes:
         self.save()
         return bytes(self.fmu.serializeFMUstate(self._state))
 
-    def deserialize(self, data: bytes, time: float) -> None:
+    def deserialize(self, data: bytes, token) -> None:
+        """Set the state from :meth:`serialize`'s bytes; ``token`` is what :meth:`save`
+        returned for it (the communication point)."""
         st = self.fmu.deSerializeFMUstate(data)
         self._checked(self.fmu.setFMUstate, st)
         self._checked(self.fmu.freeFMUstate, st)
-        self.time = time
+        self._grid = token
 
     def close(self) -> None:
         try:

@@ -1,12 +1,12 @@
 """Building the soil and rotor-platform FMUs with pythonfmu, and completing their XML.
 
 Each FMU is a pythonfmu slave script (``soil_fmu/fmu_resources/soil_slave.py``,
-``rotor_fmu/fmu_resources/rotor_slave.py``) plus a *bundle* package with the numpy-only
-physics it wraps (steppers, speed profiles, the LTI kernel), and its data (the soil model
-JSON, the platform's DOFs).  Two pythonfmu FMUs whose Python modules share a name clash in
-one process (the second runs the first one's code), so the slave module and its bundle
-get names derived from a hash of their sources: ``soilimpedance_<hash>`` and
-``soilimpedance_<hash>_lib``.  Equal names then mean equal code, and any number of soil
+``rotor_fmu/fmu_resources/rotor_slave.py``) plus the numpy-only kernel package
+:mod:`ssi_kernel`, shipped whole and unmodified, and its data (the soil model JSON, the
+platform's DOFs).  Two pythonfmu FMUs whose Python modules share a name clash in one
+process (the second runs the first one's code), so the slave module and the kernel get
+names derived from a hash of their sources: ``soilimpedance_<hash>`` and
+``soilimpedance_<hash>_kernel``.  Equal names then mean equal code, and any number of soil
 FMUs (different models: the model is read from each instance's own resources) and
 platform FMUs run side by side.
 
@@ -24,6 +24,7 @@ import hashlib
 import io
 import json
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -31,8 +32,13 @@ from xml.etree import ElementTree as ET
 
 import rotor_fmu
 import soil_fmu
+import ssi_kernel
 from soil_fmu.model import SoilModel
+from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.errors import SSIError
+from ssi_kernel.platform import PLATFORM_PARAMETERS
 
+KERNEL_DIR = Path(ssi_kernel.__file__).parent
 ROTOR_DIR = Path(rotor_fmu.__file__).parent
 SOIL_DIR = Path(soil_fmu.__file__).parent
 
@@ -47,10 +53,9 @@ UNITS = {
     "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
 }
-DOF_ORDER = ("w", "u", "phiL")
 
 
-class FMUBuildError(RuntimeError):
+class FMUBuildError(SSIError, RuntimeError):
     """Building or completing an FMU failed."""
 
 
@@ -66,8 +71,6 @@ def soil_unit(name: str) -> str | None:
 
 
 def rotor_unit(name: str) -> str | None:
-    from rotor_fmu.platform import PLATFORM_PARAMETERS
-
     units = {p[0]: p[2] for p in PLATFORM_PARAMETERS}
     base = name.split("[")[0]
     if base in units:
@@ -81,6 +84,11 @@ def rotor_unit(name: str) -> str | None:
 
 
 # ---------------------------------------------------------------------------- build
+def kernel_files() -> list[Path]:
+    """The kernel package's source files, shipped whole in every Python FMU."""
+    return sorted(KERNEL_DIR.glob("*.py"))
+
+
 def _digest(paths: list[Path]) -> str:
     h = hashlib.sha256()
     for p in paths:
@@ -89,14 +97,18 @@ def _digest(paths: list[Path]) -> str:
     return h.hexdigest()[:10]
 
 
-def _build(template: Path, prefix: str, bundle: list[Path], resources: dict[str, str],
-           dest: Path, complete) -> Path:
-    """Build one FMU; ``complete(xml_root)`` finishes its modelDescription."""
+def _build(template: Path, prefix: str, resources: dict[str, str], dest: Path,
+           complete) -> Path:
+    """Build one FMU; ``complete(xml_root)`` finishes its modelDescription.
+
+    The slave script is copied as ``<prefix>_<hash>.py`` and the kernel package whole
+    and unmodified beside it as ``<prefix>_<hash>_kernel`` (the slave imports it by its
+    own module name), ``<hash>`` being a digest of all their sources.
+    """
     from pythonfmu import FmuBuilder
 
-    digest = _digest([template, *bundle])
-    module = f"{prefix}_{digest}"
-    package = f"{module}_lib"
+    kernel = kernel_files()
+    module = f"{prefix}_{_digest([template, *kernel])}"
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ssi_fmu_") as tmp:
@@ -104,22 +116,17 @@ def _build(template: Path, prefix: str, bundle: list[Path], resources: dict[str,
         src = tmp / "src"
         src.mkdir()
         script = src / f"{module}.py"
-        script.write_text(template.read_text().replace("__BUNDLE__", package))
-        pkg = tmp / package
+        shutil.copy2(template, script)
+        pkg = src / f"{module}_kernel"
         pkg.mkdir()
-        (pkg / "__init__.py").write_text(f'"""Physics bundled into the FMU {prefix}."""\n')
-        for p in bundle:
+        for p in kernel:
             shutil.copy2(p, pkg / p.name)
         extra = [pkg]
         for name, text in resources.items():
             (tmp / name).write_text(text)
             extra.append(tmp / name)
         out = tmp / "out"
-        # pythonfmu imports the script while building: make the bundle importable
-        import sys
-
-        sys.path.insert(0, str(tmp))
-        try:
+        try:  # pythonfmu imports the script from its folder, where the kernel is
             with contextlib.redirect_stdout(io.StringIO()):
                 built = FmuBuilder.build_FMU(script, dest=out, project_files=extra,
                                              canGetAndSetFMUstate=True,
@@ -127,7 +134,7 @@ def _build(template: Path, prefix: str, bundle: list[Path], resources: dict[str,
         except Exception as exc:  # pythonfmu raises plain exceptions
             raise FMUBuildError(f"pythonfmu could not build {dest.name}: {exc}") from exc
         finally:
-            sys.path.remove(str(tmp))
+            sys.path[:] = [p for p in sys.path if p != str(src)]  # pythonfmu added it
         _rewrite_model_description(Path(built), dest, complete)
     return dest
 
@@ -204,12 +211,11 @@ def build_soil_fmu(model: SoilModel, dest) -> Path:
     if not model.is_stable():
         raise FMUBuildError("the soil model is unstable; an FMU of it would diverge")
     template = SOIL_DIR / "fmu_resources" / "soil_slave.py"
-    bundle = [SOIL_DIR / "stepper.py", ROTOR_DIR / "lti.py", ROTOR_DIR / "slavebase.py"]
 
     def complete(root):
         complete_model_description(root, soil_unit, _soil_dependencies)
 
-    return _build(template, "soilimpedance", bundle, {"model.json": model.to_json()},
+    return _build(template, "soilimpedance", {"model.json": model.to_json()},
                   Path(dest), complete)
 
 
@@ -220,14 +226,12 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None) -> Path:
     if not dofs:
         raise FMUBuildError("the platform needs at least one DOF of w, u, phiL")
     template = ROTOR_DIR / "fmu_resources" / "rotor_slave.py"
-    bundle = [ROTOR_DIR / "stepper.py", ROTOR_DIR / "lti.py", ROTOR_DIR / "speed.py",
-              ROTOR_DIR / "platform.py", ROTOR_DIR / "slavebase.py"]
     cfg = {"dofs": dofs, **(parameters or {})}
 
     def complete(root):
         complete_model_description(root, rotor_unit, lambda name, inputs: [])
 
-    return _build(template, "rotorplatform", bundle, {"platform.json": json.dumps(cfg)},
+    return _build(template, "rotorplatform", {"platform.json": json.dumps(cfg)},
                   Path(dest), complete)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-from rotor_fmu.lti import hermite_to_taylor
+from ssi_kernel.lti import hermite_to_taylor
 
 
 def drive_soil_fmu(slave, dofs, Q, W: float, h: float, n_steps: int):

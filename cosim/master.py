@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rotor_fmu.lti import hermite_to_taylor
+from ssi_kernel.lti import hermite_to_taylor
 
 ALGORITHMS = ("ecp", "jacobi", "gauss-seidel", "jacobi-extrapolated", "splitting", "iterative")
 DEFAULT_ALGORITHM = "ecp"
@@ -123,7 +123,7 @@ class FMUPlatform(PlatformSide):
 
 
 class StepperSoil(SoilSide):
-    """The soil FMU's semantics on :class:`soil_fmu.stepper.SoilStepper` (for analysis)."""
+    """The soil FMU's semantics on :class:`ssi_kernel.soil_stepper.SoilStepper` (for analysis)."""
 
     def __init__(self, stepper):
         self.st, self.n = stepper, stepper.n
@@ -158,7 +158,7 @@ class StepperSoil(SoilSide):
 
 
 class StepperPlatform(PlatformSide):
-    """The platform FMU's semantics on :class:`rotor_fmu.stepper.PlatformStepper`."""
+    """The platform FMU's semantics on :class:`ssi_kernel.platform_stepper.PlatformStepper`."""
 
     def __init__(self, stepper, coupling: int):
         self.st, self.n, self.coupling = stepper, stepper.n, coupling
@@ -425,12 +425,12 @@ class CosimResult:
 
 def platform_parameters(platform, profile) -> dict:
     """Start values of the platform FMU's parameters for a Platform and a profile."""
-    from rotor_fmu.speed import SpeedProfile
+    from ssi_kernel.speed import SpeedProfile
 
     par = {k: getattr(platform, k) for k in ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f",
                                              "L")}
     if not isinstance(profile, SpeedProfile):
-        raise CosimError("profile must be a rotor_fmu.speed.SpeedProfile")
+        raise CosimError("profile must be a ssi_kernel.speed.SpeedProfile")
     kind = getattr(profile, "kind", None) or _profile_kind(profile)
     par.update(kind)
     return par

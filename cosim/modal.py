@@ -20,10 +20,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg
 
-from rotor_fmu.platform import Platform
 from soil_fmu.deflation import deflate
 from soil_fmu.fitting import split_blocks
 from soil_fmu.model import SoilModel
+from ssi_kernel.platform import Platform
 
 from .coupled import paper_descriptor
 

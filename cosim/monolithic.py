@@ -7,7 +7,7 @@ its eigenvectors, ``Ac = X diag(lambda) X^-1``, ``p = X^-1 z``:
 
 Each modal equation is advanced *exactly* over a step h for a forcing that is the cubic
 Hermite interpolant of ``f`` and ``df/dt`` at the step ends (the rotor force and its
-derivative are known in closed form, :mod:`rotor_fmu.platform`)::
+derivative are known in closed form, :mod:`ssi_kernel.platform`)::
 
     p_(k+1) = e^(lambda h) p_k + W0 g_k + W1 g'_k + W2 g_(k+1) + W3 g'_(k+1),
 
@@ -31,10 +31,10 @@ import math
 import numpy as np
 from scipy import linalg, signal
 
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import SpeedProfile
 from soil_fmu.deflation import deflate
 from soil_fmu.model import SoilModel
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import SpeedProfile
 
 from .coupled import build_coupled
 from .results import ResultWriter, RunResult

@@ -1,4 +1,4 @@
-"""Time histories of a run and the results CSV contract (DESIGN.md section 4).
+"""Time histories of a run and the results CSV contract (``docs/contracts.md``).
 
 Columns: ``t, w, u, phiL, v_w, v_u, v_phiL`` (the DOFs simulated, SI: s, m, m/s), then
 the soil force ``f_w, f_u, f_phiL`` [N] (force the platform applies to the soil), the
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-DOF_ORDER = ("w", "u", "phiL")
+from ssi_kernel.constants import DOF_ORDER
 
 
 def result_columns(dofs) -> list[str]:

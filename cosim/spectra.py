@@ -20,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from rotor_fmu.platform import Platform
 from soil_fmu.model import SoilModel
 from soil_fmu.tables import ImpedanceTable
+from ssi_kernel.platform import Platform
 
 
 def amplitude_spectrum(t: np.ndarray, x: np.ndarray):

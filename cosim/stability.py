@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import constant
-from rotor_fmu.stepper import PlatformStepper
 from soil_fmu.model import SoilModel
-from soil_fmu.stepper import SoilStepper
+from ssi_kernel.platform import Platform
+from ssi_kernel.platform_stepper import PlatformStepper
+from ssi_kernel.soil_stepper import SoilStepper
+from ssi_kernel.speed import constant
 
 from .master import ALGORITHMS, JacobiExtrapolated, StepperPlatform, StepperSoil, make_algorithm
 

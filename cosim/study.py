@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import SpeedProfile, run_up
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, FitResult, fit_table
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import SpeedProfile, run_up
 
 from .modal import ModalTable, modal_tables
 from .monolithic import simulate_monolithic

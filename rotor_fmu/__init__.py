@@ -1,1 +1,2 @@
-"""Rotor platform: speed profiles, unbalance forces, platform inertia, and its FMU."""
+"""Rigid rotor platform FMU: the pythonfmu slave (fmu_resources/) of the kernel's
+platform stepper (:mod:`ssi_kernel.platform_stepper`)."""

@@ -1,6 +1,7 @@
 """The realized soil impedance: ``K(s) = D0 + s D1 + C (s I - A)^-1 B``.
 
-Time domain (scaled SI units, DESIGN.md section 4): internal states ``x`` [m s] and
+Time domain (scaled SI units, the contract of ``docs/contracts.md``): internal states
+``x`` [m s] and
 
     x' = A x + B q,        f = D0 q + D1 q' + C x,
 
@@ -24,11 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .tables import DOF_ORDER
+from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.contract import ModelData, ModelError, parse_model, read_model
 
-
-class ModelError(ValueError):
-    """A soil model that is malformed, inconsistent or unstable."""
+__all__ = ["ModelError", "SoilModel"]
 
 
 @dataclass
@@ -196,86 +196,21 @@ class SoilModel:
         return text
 
     @classmethod
+    def from_data(cls, d: ModelData) -> SoilModel:
+        """A model from the contract's validated fields
+        (:func:`ssi_kernel.contract.parse_model`)."""
+        return cls(d.A, d.B, d.C, d.D0, d.D1, d.dofs, d.scaling_length, d.blocks, d.metadata)
+
+    @classmethod
     def from_dict(cls, data: dict, source: str = "<model>", allow_unstable: bool = False):
         """Build and validate a model from the JSON contract (clear errors, no NaN)."""
-        if not isinstance(data, dict):
-            raise ModelError(f"{source}: expected a JSON object with A, B, C, D0, D1, dofs")
-        missing = [k for k in ("dofs", "A", "B", "C", "D0", "D1") if k not in data]
-        if missing:
-            raise ModelError(f"{source}: missing field(s) {missing} of the soil-model contract")
-        dofs = data["dofs"]
-        if (not isinstance(dofs, list) or not dofs or any(d not in DOF_ORDER for d in dofs)
-                or [d for d in DOF_ORDER if d in dofs] != dofs):
-            raise ModelError(
-                f"{source}: 'dofs' = {dofs!r} must be a non-empty subset of {list(DOF_ORDER)} "
-                "in that order"
-            )
-        n = len(dofs)
-        arrays = {}
-        for key in ("A", "B", "C", "D0", "D1"):
-            try:
-                arr = np.array(data[key], dtype=float)
-            except (TypeError, ValueError):
-                raise ModelError(f"{source}: '{key}' is not a numeric (nested) list") from None
-            if arr.size and not np.all(np.isfinite(arr)):
-                raise ModelError(f"{source}: '{key}' contains NaN or infinite entries")
-            arrays[key] = arr
-        nx = arrays["A"].shape[0] if arrays["A"].size else 0
-        expect = {"A": (nx, nx), "B": (nx, n), "C": (n, nx), "D0": (n, n), "D1": (n, n)}
-        for key, shape in expect.items():
-            arr = arrays[key]
-            if arr.size == 0 and 0 in shape:
-                arrays[key] = np.zeros(shape)
-                continue
-            if arr.shape != shape:
-                raise ModelError(
-                    f"{source}: '{key}' has shape {arr.shape}, expected {shape} for "
-                    f"{n} DOF(s) and {nx} internal state(s)"
-                )
-        L = data.get("scaling_length", 5.0)
-        if not (isinstance(L, (int, float)) and math.isfinite(L) and L > 0):
-            raise ModelError(f"{source}: scaling_length = {L!r} must be a positive number (m)")
-        model = cls(arrays["A"], arrays["B"], arrays["C"], arrays["D0"], arrays["D1"], dofs,
-                    float(L), data.get("blocks") or [], data.get("metadata") or {})
-        _check_blocks(model, source)
-        if not allow_unstable and not model.is_stable():
-            bad = [p for p in model.poles() if p.real >= 0]
-            raise ModelError(
-                f"{source}: the soil model is unstable: {len(bad)} eigenvalue(s) of A with "
-                f"non-negative real part (largest {max(p.real for p in bad):.4g} 1/s). Refit "
-                "(cosim fit --method vf is stable by construction) or deflate it; pass "
-                "allow_unstable / --allow-unstable only if you know why."
-            )
-        return model
+        return cls.from_data(parse_model(data, source, allow_unstable))
 
     @classmethod
     def from_json(cls, path: str | Path, allow_unstable: bool = False) -> SoilModel:
-        path = str(path)
-        try:
-            text = Path(path).read_text()
-        except FileNotFoundError:
-            raise ModelError(f"{path}: soil model file not found") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ModelError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-        return cls.from_dict(data, source=path, allow_unstable=allow_unstable)
-
-
-def _check_blocks(model: SoilModel, source: str) -> None:
-    seen_dofs, covered = [], 0
-    for b in model.blocks:
-        try:
-            d, (s0, s1) = list(b["dofs"]), b["states"]
-        except (KeyError, TypeError, ValueError):
-            raise ModelError(f"{source}: malformed 'blocks' entry {b!r}") from None
-        if s0 != covered or s1 < s0:
-            raise ModelError(f"{source}: 'blocks' state ranges must be contiguous: {b!r}")
-        covered = s1
-        seen_dofs += d
-    if sorted(seen_dofs) != sorted(model.dofs) or covered != model.n_states:
-        raise ModelError(f"{source}: 'blocks' do not cover dofs {model.dofs} and "
-                         f"{model.n_states} states exactly")
+        """Read a model JSON file (the contract's loader,
+        :func:`ssi_kernel.contract.read_model`)."""
+        return cls.from_data(read_model(path, allow_unstable))
 
 
 def _jsonable(obj):

@@ -1,6 +1,6 @@
 """Impedance tables: the CSV contract, its validation, SI conversion and selective scaling.
 
-CSV contract (DESIGN.md section 4)
+CSV contract (``docs/contracts.md``)
 ----------------------------------
 Lines starting with ``#`` are comments (kept as provenance).  The first other line is
 the header, then one row per frequency.  The frequency column is either
@@ -41,7 +41,6 @@ COMPONENTS = ("zz", "hh", "hr", "rh", "rr")
 #: exponent n of eq. (8): K = (k + i d) Es d^n
 EXPONENT = {"zz": 1, "hh": 1, "hr": 2, "rh": 2, "rr": 3}
 FREQUENCY_COLUMNS = ("a0", "omega")
-DOF_ORDER = ("w", "u", "phiL")
 
 
 class TableError(ValueError):

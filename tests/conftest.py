@@ -46,7 +46,7 @@ def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e
     C = np.hstack([Kt[q, y], Ct[q, y] @ Minv])
     D0 = Kt[q, q] - Ct[q, y] @ Minv @ Ct[y, q]
     D1 = Ct[q, q]
-    dofs = ["w"] if n_dofs == 1 else ["u", "phiL"]
+    dofs = {1: ["w"], 2: ["u", "phiL"], 3: ["w", "u", "phiL"]}[n_dofs]
     model = SoilModel(A, B, C, D0, D1, dofs)
     return model, Kt, Ct, m
 

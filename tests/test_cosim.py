@@ -19,12 +19,12 @@ from cosim.master import (
 from cosim.monolithic import simulate_monolithic
 from cosim.results import ResultWriter, read_results
 from cosim.stability import spectral_radius, stability_map
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import run_up
-from rotor_fmu.stepper import PlatformStepper
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
-from soil_fmu.stepper import SoilStepper
+from ssi_kernel.platform import Platform
+from ssi_kernel.platform_stepper import PlatformStepper
+from ssi_kernel.soil_stepper import SoilStepper
+from ssi_kernel.speed import run_up
 
 
 @pytest.fixture(scope="module")

@@ -15,11 +15,10 @@ from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, validate
 from cosim.harmonic import closed_form_force, drive_soil_fmu, harmonic_amplitude
 from cosim.master import platform_parameters
 from cosim.ssp import extract_ssp, write_ssp
-from rotor_fmu.platform import Platform
-from rotor_fmu.speed import coast_down, constant, run_up
-from rotor_fmu.stepper import PlatformStepper
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import coast_down, constant, run_up
 
 DOFS = ["w", "u", "phiL"]
 
@@ -96,40 +95,45 @@ def test_soil_fmu_harmonic_response_equals_K(fmus, models):
         assert np.allclose(measured, KQ, rtol=2e-5, atol=2e-5 * np.abs(KQ).max())
 
 
-def test_rotor_fmu_driven_by_a_prescribed_force_equals_the_core(fmus):
-    """Soil force f(t) = f + df tau per step: the FMU equals PlatformStepper bit for bit and
-    solve_ivp of J q'' = f_rotor(t) - f(t) to 1e-8."""
-    pl, prof = fmus["platform"], fmus["profile"]
-    h, N = 2e-3, 1500
+@pytest.mark.parametrize("h", [1e-3, 2e-3])
+def test_rotor_fmu_driven_by_a_prescribed_force_equals_solve_ivp(fmus, h):
+    """Soil force f(t) = f + df tau per step and a run-up whose acceleration jumps to zero
+    at t_E = 1.5 s (inside the run): the FMU equals solve_ivp of
+    J q'' = f_rotor(t) - f(t) with the analytic rotor force, integrated separately before
+    and after t_E.  One substep per step (h = 1 ms) and two (h = 2 ms)."""
+    pl = fmus["platform"]
+    beta0, t_e, T = 60.0, 1.5, 3.0
+    prof = run_up(beta0, t_e, T)
+    N = round(T / h)
     rng = np.random.default_rng(0)
     f = rng.normal(scale=2e3, size=(N + 1, 3)).cumsum(axis=0)  # a rough force history
-    core = PlatformStepper(pl, prof, DOFS)
     with Slave(fmus["rotor"], "platform") as p:
-        p.initialize(0.0)
+        p.initialize(0.0, {"beta0": beta0, "t_E": t_e})
         fin = p.port([f"{a}_{d}" for a in ("f", "df") for d in DOFS])
         out = p.port(DOFS + [f"v_{d}" for d in DOFS])
         got = np.zeros((N + 1, 6))
-        ref = np.zeros((N + 1, 6))
         for k in range(N):
-            df = (f[k + 1] - f[k]) / h
-            fin.set(np.concatenate([f[k], df]))
+            fin.set(np.concatenate([f[k], (f[k + 1] - f[k]) / h]))
             p.do_step(h)
             got[k + 1] = out.get()
-            core.step(h, f[k], df)
-            ref[k + 1] = np.concatenate([core.q, core.v])
-    assert np.array_equal(got, ref)
     J = pl.mass_matrix(DOFS)
     t_nodes = np.arange(N + 1) * h
 
-    def rhs(t, z):
+    def rhs(t, z, left):
         k = min(int(t / h), N - 1)
         fk = f[k] + (f[k + 1] - f[k]) * (t - t_nodes[k]) / h
-        acc = np.linalg.solve(J, pl.forces(np.array([t]), prof, DOFS)[0] - fk)
-        return np.concatenate([z[3:], acc])
+        fr = pl.forces_and_rates(np.array([t]), prof, DOFS, left=left)[0][0]
+        return np.concatenate([z[3:], np.linalg.solve(J, fr - fk)])
 
-    sol = solve_ivp(rhs, (0, N * h), np.zeros(6), t_eval=t_nodes, rtol=1e-10, atol=1e-14,
-                    max_step=h / 4)
-    assert np.abs(sol.y.T - got).max() < 1e-6 * np.abs(got).max()
+    ref, z0 = [], np.zeros(6)
+    for (t0, t1), left in (((0.0, t_e), True), ((t_e, T), False)):
+        sel = (t_nodes >= t0) & (t_nodes <= t1) if left else (t_nodes > t0)
+        sol = solve_ivp(rhs, (t0, t1), z0, t_eval=t_nodes[sel], rtol=1e-12, atol=1e-16,
+                        max_step=h / 4, args=(left,), method="DOP853")
+        z0 = sol.y[:, -1] if left else z0
+        ref.append(sol.y.T)
+    err = np.abs(np.vstack(ref) - got).max(axis=0) / np.abs(got).max(axis=0)
+    assert err.max() < 1e-9, err  # measured 1.1e-10 (2026-12-16)
 
 
 # ---------------------------------------------------------------- state and instances
@@ -299,21 +303,44 @@ def test_build_refuses_an_unstable_model(tmp_path):
         build_soil_fmu(bad, tmp_path / "x.fmu")
 
 
-@pytest.mark.parametrize("profile", [run_up(2.0, 5.0, 8.0), coast_down(150.0, 10.0, 2.0),
-                                     constant(120.0, 5.0)])
-def test_rotor_fmu_speed_profiles_match_the_core(fmus, profile):
-    """Every profile the platform FMU offers: speed, angle and unbalance force at the
-    communication points equal rotor_fmu's profile and forces."""
+def closed_form_rotor(kind, t, beta0=0.0, t_e=0.0, omega0=0.0, t_hold=0.0):
+    """(omega, beta, psi) of eq. (21) and the coast-down / constant profiles, written out
+    per segment; beta is the left limit at a breakpoint (the end of the step there)."""
+    if kind == "run-up":
+        if t <= t_e:
+            return beta0 * t, beta0, beta0 * t * t / 2
+        return beta0 * t_e, 0.0, beta0 * t_e ** 2 / 2 + beta0 * t_e * (t - t_e)
+    if kind == "coast-down":
+        t_stop = t_hold + omega0 / beta0
+        if t <= t_hold:
+            return omega0, 0.0, omega0 * t
+        if t <= t_stop:
+            tau = t - t_hold
+            return omega0 - beta0 * tau, -beta0, omega0 * t_hold + omega0 * tau - beta0 * tau ** 2 / 2
+        return 0.0, 0.0, omega0 * t_hold + omega0 ** 2 / (2 * beta0)
+    return omega0, 0.0, omega0 * t
+
+
+@pytest.mark.parametrize("kind, par, profile", [
+    ("run-up", {"beta0": 2.0, "t_e": 2.5}, run_up(2.0, 2.5, 8.0)),
+    ("coast-down", {"omega0": 150.0, "beta0": 100.0, "t_hold": 2.0}, coast_down(150.0, 100.0, 2.0)),
+    ("constant", {"omega0": 120.0}, constant(120.0, 5.0))])
+def test_rotor_fmu_speed_profiles_match_the_closed_form(fmus, kind, par, profile):
+    """Every profile the platform FMU offers: speed, angle and unbalance force (eq. 19-20,
+    m_r e_r = 5 kg m, h_r / L = 1) at the communication points equal the closed forms,
+    breakpoints (t_E, t_hold, the stop) included."""
     pl = fmus["platform"]
+    me = pl.m_r * pl.e_r
     with Slave(fmus["rotor"], "platform") as p:
         p.initialize(0.0, platform_parameters(pl, profile))
         out = p.port(["omega_r", "psi"] + [f"fr_{d}" for d in DOFS])
         h = 1e-2
         for k in range(1, 400):
             p.do_step(h)
-            t = k * h
+            w, b, psi = closed_form_rotor(kind, k * h, **par)
+            fu = me * (b * np.sin(psi) + w * w * np.cos(psi))
+            fw = me * (b * np.cos(psi) - w * w * np.sin(psi))
             got = out.get()
-            assert got[0] == pytest.approx(float(profile.speed(np.array([t]))[0]), abs=1e-9)
-            assert got[1] == pytest.approx(float(profile.angle(np.array([t]))[0]), abs=1e-8)
-            assert np.allclose(got[2:], pl.forces(np.array([t]), profile, DOFS)[0], rtol=1e-9,
-                               atol=1e-6)
+            assert got[0] == pytest.approx(w, abs=1e-9)
+            assert got[1] == pytest.approx(psi, abs=1e-8)
+            assert np.allclose(got[2:], [fw, fu, fu * pl.h_r / pl.L], rtol=1e-9, atol=1e-6)

@@ -10,11 +10,11 @@ from cosim.coupled import build_coupled
 from cosim.modal import modal_tables
 from cosim.monolithic import SimulationError, simulate_monolithic
 from cosim.spectra import steady_state_from_model, steady_state_from_table
-from rotor_fmu.platform import Platform, PlatformError
-from rotor_fmu.speed import ProfileError, coast_down, constant, run_up
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
 from soil_fmu.model import ModelError, SoilModel
+from ssi_kernel.platform import Platform, PlatformError
+from ssi_kernel.speed import ProfileError, coast_down, constant, run_up
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 """Rigid rotor-platform FMU (FMI 2.0 co-simulation, pythonfmu): a thin wrapper of
 PlatformStepper, built by ``cosim build-fmus`` for the DOFs listed in
-``resources/platform.json``; the stepper, the speed profiles and the numpy kernel travel
-in the package ``__BUNDLE__`` beside this module (with the slave base).
+``resources/platform.json``; the kernel package ``ssi_kernel`` (stepper, speed profiles,
+unbalance force, slave base) travels whole and unmodified beside this module as
+``<module>_kernel``.
 
 Variables (q = w, u, phiL, the DOFs of the build):
   parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f, L (the paper's data by default); profile
@@ -19,15 +20,12 @@ Variables (q = w, u, phiL, the DOFs of the build):
 Misuse is logged with status error and the step returns fmi2Discard (see slavebase).
 """
 
+import importlib
 import json
 import math
 import os
 
 import numpy as np
-from __BUNDLE__.platform import PLATFORM_PARAMETERS, Platform, PlatformError
-from __BUNDLE__.slavebase import FastSlave
-from __BUNDLE__.speed import ProfileError, coast_down, constant, run_up
-from __BUNDLE__.stepper import PlatformStepper
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 
 try:
@@ -35,7 +33,17 @@ try:
 except ImportError:  # older pythonfmu
     DefaultExperiment = None
 
-DOF_ORDER = ("w", "u", "phiL")
+# the kernel ships whole beside this module, as the package <this module's name>_kernel
+_KERNEL = __name__ + "_kernel"
+FastSlave = importlib.import_module(_KERNEL + ".slavebase").FastSlave
+_platform = importlib.import_module(_KERNEL + ".platform")
+_speed = importlib.import_module(_KERNEL + ".speed")
+_constants = importlib.import_module(_KERNEL + ".constants")
+PlatformStepper = importlib.import_module(_KERNEL + ".platform_stepper").PlatformStepper
+PLATFORM_PARAMETERS, Platform = _platform.PLATFORM_PARAMETERS, _platform.Platform
+SSIError = importlib.import_module(_KERNEL + ".errors").SSIError
+DOF_ORDER, FOREVER, DEFAULT_STEP = (_constants.DOF_ORDER, _constants.FOREVER,
+                                    _constants.DEFAULT_STEP)
 
 
 class RotorPlatform(FastSlave):
@@ -60,7 +68,7 @@ class RotorPlatform(FastSlave):
         self.time = 0.0
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
-                                                        step_size=1e-3)
+                                                        step_size=DEFAULT_STEP)
         for name, _default, _unit, doc in PLATFORM_PARAMETERS:
             self._var(Real(name, causality=Fmi2Causality.parameter,
                            variability=Fmi2Variability.fixed, start=self.par[name],
@@ -130,13 +138,13 @@ class RotorPlatform(FastSlave):
                                 p["h_f"], p["L"])
             prof_id = self.iparam["profile"]
             if prof_id == 0:
-                profile = run_up(p["beta0"], p["t_E"], 1e12)
+                profile = _speed.run_up(p["beta0"], p["t_E"], FOREVER)
             elif prof_id == 1:
-                profile = coast_down(p["omega0"], p["beta0"], p["t_hold"], 1e12)
+                profile = _speed.coast_down(p["omega0"], p["beta0"], p["t_hold"], FOREVER)
             elif prof_id == 2:
-                profile = constant(p["omega0"], 1e12)
+                profile = _speed.constant(p["omega0"], FOREVER)
             else:
-                raise ProfileError(f"profile = {prof_id} must be 0, 1 or 2")
+                raise _speed.ProfileError(f"profile = {prof_id} must be 0, 1 or 2")
             if self.iparam["coupling"] not in (0, 1):
                 raise ValueError(f"coupling = {self.iparam['coupling']} must be 0 or 1")
             old = self.stepper
@@ -148,7 +156,7 @@ class RotorPlatform(FastSlave):
                 st.q, st.v, st.t, st.d = old.q, old.v, old.t, old.d
             self.problems.pop("parameter", None)
             self._out = None
-        except (PlatformError, ProfileError, ValueError, np.linalg.LinAlgError) as exc:
+        except (SSIError, ValueError, np.linalg.LinAlgError) as exc:
             self._misuse("parameter", f"invalid parameters: {exc}")
 
     def _outputs(self):
@@ -160,7 +168,7 @@ class RotorPlatform(FastSlave):
             else:
                 t_end, F, _ = st.end_force
                 if t_end != self.time:
-                    F, _ = st.rotor_nodes(self.time, 0.0, 0)
+                    F, _ = st.rotor_node(self.time, True)
                 w, _, psi = st.profile.scalar_state(self.time)
                 self._out = np.concatenate([st.q, st.v, F, st.d, [w, psi]])
         return self._out

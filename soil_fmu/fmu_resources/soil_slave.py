@@ -1,9 +1,9 @@
 """Soil impedance FMU (FMI 2.0 co-simulation, pythonfmu): a thin wrapper of SoilStepper.
 
 Built by ``cosim build-fmus``: the soil model travels as ``resources/model.json`` (the
-JSON contract), the stepper, its numpy kernel and the slave base in the package
-``__BUNDLE__`` beside this module (unique names, so several different FMUs live in one
-process).
+JSON contract, read by the kernel's loader), the kernel package ``ssi_kernel`` whole and
+unmodified beside this module under the name ``<module>_kernel`` (unique per code, so
+several different FMUs live in one process).
 
 Variables (only the DOFs of the model; q = w, u, phiL):
   inputs   q [m], v_q [m/s], a_q [m/s2], j_q [m/s3]: the motion at the start of the step,
@@ -19,11 +19,10 @@ Misuse (doStep before initialization, non-positive step, non-finite inputs, bad
 parameters) is logged with status error and the step returns fmi2Discard (see slavebase).
 """
 
+import importlib
 import os
 
 import numpy as np
-from __BUNDLE__.slavebase import FastSlave
-from __BUNDLE__.stepper import SoilStepper, load_model
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, Real
 
 try:
@@ -31,7 +30,13 @@ try:
 except ImportError:  # older pythonfmu
     DefaultExperiment = None
 
-DOF_ORDER = ("w", "u", "phiL")
+# the kernel ships whole beside this module, as the package <this module's name>_kernel
+_KERNEL = __name__ + "_kernel"
+FastSlave = importlib.import_module(_KERNEL + ".slavebase").FastSlave
+SoilStepper = importlib.import_module(_KERNEL + ".soil_stepper").SoilStepper
+read_model = importlib.import_module(_KERNEL + ".contract").read_model
+DEFAULT_STEP = importlib.import_module(_KERNEL + ".constants").DEFAULT_STEP
+
 INPUT_DOC = {"q": "displacement", "v": "velocity", "a": "acceleration", "j": "jerk"}
 OUTPUT_DOC = (("f", "soil force (the platform applies it; it feels -f)"),
               ("m", "memory force C x"), ("dm", "rate of the memory force"),
@@ -47,18 +52,17 @@ class SoilImpedance(FastSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        data = load_model(os.path.join(self.resources, "model.json"))  # else: no instance
-        self.dofs = [d for d in DOF_ORDER if d in data["dofs"]]
+        data = read_model(os.path.join(self.resources, "model.json"))  # else: no instance
+        self.dofs = list(data.dofs)
         n = self.n = len(self.dofs)
-        self.stepper = SoilStepper(data["A"], data["B"], data["C"], data["D0"], data["D1"],
-                                   1e-3)
-        self.interface_step = 1e-3
+        self.stepper = SoilStepper(data.A, data.B, data.C, data.D0, data.D1, DEFAULT_STEP)
+        self.interface_step = DEFAULT_STEP
         self.inp = np.zeros(4 * n)  # q, v, a, j as set
         self.eff = np.zeros(2 * n)  # effective q, v at the current time
         self.time = 0.0
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
-                                                        step_size=1e-3)
+                                                        step_size=DEFAULT_STEP)
         for k, prefix in enumerate(("q", "v", "a", "j")):
             for i, d in enumerate(self.dofs):
                 self._var(Real(d if prefix == "q" else f"{prefix}_{d}",
@@ -72,10 +76,10 @@ class SoilImpedance(FastSlave):
                                variability=Fmi2Variability.continuous, description=f"{doc}, {d}",
                                getter=lambda: 0.0), ("out", k * n + i))
         self._var(Real("interface_step", causality=Fmi2Causality.parameter,
-                       variability=Fmi2Variability.tunable, start=1e-3,
+                       variability=Fmi2Variability.tunable, start=DEFAULT_STEP,
                        description="communication step of the projected-force outputs and SJ",
-                       getter=lambda: 1e-3, setter=lambda v: None), ("h_if", 0))
-        for name, mat in (("D0", data["D0"]), ("D1", data["D1"])):
+                       getter=lambda: DEFAULT_STEP, setter=lambda v: None), ("h_if", 0))
+        for name, mat in (("D0", data.D0), ("D1", data.D1)):
             for i in range(n):
                 for j in range(n):
                     self._var(Real(f"{name}[{i + 1},{j + 1}]",

@@ -27,62 +27,22 @@ sides; with a passive soil the co-simulation is stable for any step.
 
 The moments ``int_0^h (h - tau)^k / k! f(tau) d tau`` (k = 0, 1, 2) come from the same
 matrix exponential as the state: repeated integrators of ``f`` are appended to the
-system (:func:`rotor_fmu.lti.moment_matrix` turns moments into projection coefficients).
+system (:func:`.lti.moment_matrix` turns moments into projection coefficients).
 """
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
-try:  # inside an FMU bundle the kernel is copied next to this module
-    from .lti import expm, moment_matrix, polynomial_input_maps
-except ImportError:  # in the project
-    from rotor_fmu.lti import expm, moment_matrix, polynomial_input_maps
-
-#: degree of the projection polynomials of force and velocity
-PROJECTION_DEGREE = 2
+from .constants import DEFAULT_STEP, MAP_CACHE_SIZE, PROJECTION_DEGREE
+from .errors import SSIError
+from .lti import expm, moment_matrix, polynomial_input_maps
 
 
-class SoilStepperError(ValueError):
-    pass
-
-
-def load_model(path) -> dict:
-    """Read a soil-model JSON (the contract) into float arrays, with clear errors."""
-    try:
-        with open(path) as fh:
-            data = json.load(fh)
-    except FileNotFoundError:
-        raise SoilStepperError(f"soil model resource {path} not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SoilStepperError(f"soil model resource {path} is not valid JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise SoilStepperError(f"soil model resource {path}: expected a JSON object")
-    for key in ("dofs", "A", "B", "C", "D0", "D1"):
-        if key not in data:
-            raise SoilStepperError(f"soil model resource {path}: missing field '{key}'")
-    dofs = list(data["dofs"])
-    n = len(dofs)
-    out = {"dofs": dofs, "scaling_length": float(data.get("scaling_length", 5.0))}
-    for key in ("A", "B", "C", "D0", "D1"):
-        arr = np.array(data[key], dtype=float)
-        if arr.size and not np.all(np.isfinite(arr)):
-            raise SoilStepperError(f"soil model resource {path}: '{key}' is not finite")
-        out[key] = arr
-    nx = out["A"].shape[0] if out["A"].size else 0
-    shapes = {"A": (nx, nx), "B": (nx, n), "C": (n, nx), "D0": (n, n), "D1": (n, n)}
-    for key, shape in shapes.items():
-        if out[key].size == 0:
-            out[key] = np.zeros(shape)
-        if out[key].shape != shape:
-            raise SoilStepperError(f"soil model resource {path}: '{key}' has shape "
-                                   f"{out[key].shape}, expected {shape}")
-    if nx and np.max(np.linalg.eigvals(out["A"]).real) >= 0:
-        raise SoilStepperError(f"soil model resource {path}: the model is unstable")
-    return out
+class SoilStepperError(SSIError, ValueError):
+    """A bad argument of the soil stepper (a non-positive interface step)."""
 
 
 def force_moment_maps(A, B, C, D0, D1, h: float, degree: int = PROJECTION_DEGREE):
@@ -114,7 +74,7 @@ def force_moment_maps(A, B, C, D0, D1, h: float, degree: int = PROJECTION_DEGREE
 class SoilStepper:
     """Exact stepper of the soil model with cubic input motion (see module docstring)."""
 
-    def __init__(self, A, B, C, D0, D1, interface_step: float = 1e-3):
+    def __init__(self, A, B, C, D0, D1, interface_step: float = DEFAULT_STEP):
         self.A = np.asarray(A, float)
         self.B = np.asarray(B, float)
         self.C = np.asarray(C, float)
@@ -137,7 +97,7 @@ class SoilStepper:
         key = float(h)
         m = self._maps.get(key)
         if m is None:
-            if len(self._maps) > 64:
+            if len(self._maps) > MAP_CACHE_SIZE:
                 self._maps.clear()
             n = self.n
             if self.nx:

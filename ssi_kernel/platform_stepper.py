@@ -15,7 +15,7 @@ communication step h the state is advanced *exactly* for
 
   - ``coupling = 0`` (default): ``f(tau) = f + df tau`` (``df = 0``: zero-order hold, what
     a plain master gives);
-  - ``coupling = 1`` (energy-conserving projection, see :mod:`soil_fmu.stepper`): the
+  - ``coupling = 1`` (energy-conserving projection, see :mod:`.soil_stepper`): the
     soil force is the quadratic ``e0 + e1 tau + e2 tau^2 / 2`` with ``e = e_free + SJ d``,
     where ``e_free`` are the inputs ``pf0, pf1, pf2``, ``SJ`` the soil's interface matrix,
     and ``d`` the Taylor coefficients of the L2 projection of the platform's own velocity
@@ -34,23 +34,48 @@ import math
 
 import numpy as np
 
-try:  # inside an FMU bundle the modules are copied side by side
-    from .lti import hermite_weights, moment_matrix, polynomial_input_maps
-except ImportError:  # in the project
-    from rotor_fmu.lti import hermite_weights, moment_matrix, polynomial_input_maps
-
-PROJECTION_DEGREE = 2
+from .constants import DOF_ORDER, MAP_CACHE_SIZE, MAX_SUBSTEP, PROJECTION_DEGREE
+from .lti import hermite_weights, moment_matrix, polynomial_input_maps
+from .platform import unbalance_forces
 
 
 class PlatformStepper:
-    """Exact stepper of the rigid platform (see module docstring)."""
+    """Exact stepper of the rigid platform (see module docstring).
+
+    Parameters
+    ----------
+    platform : ssi_kernel.platform.Platform
+        Inertia and unbalance data.
+    profile : ssi_kernel.speed.SpeedProfile
+        Rotor speed over time.
+    dofs : sequence of str
+        The platform's DOFs (a subset of ``w, u, phiL`` in that order), n of them.
+    K_if, C_if : ndarray, shape (n, n), optional
+        Interface stiffness [N/m] and damping [N s/m] carried by the platform.
+    SJ : ndarray, shape (3n, 3n), optional
+        The soil's interface matrix for ``coupling = 1``.
+    max_substep : float
+        Largest substep [s] of the rotor-force representation.
+
+    Attributes
+    ----------
+    q, v : ndarray, shape (n,)
+        Displacements [m] and velocities [m/s] at time ``t`` [s].
+    d : ndarray, shape (3n,)
+        Taylor coefficients (value, rate, 2nd rate) of the projected velocity of the last
+        step (coupling 1), [m/s, m/s^2, m/s^3].
+    end_force : tuple
+        ``(t, F, dF)``: rotor force [N] and rate [N/s] at the end of the last step (left
+        limit at a breakpoint of the speed profile).
+    """
 
     def __init__(self, platform, profile, dofs, *, K_if=None, C_if=None, SJ=None,
-                 max_substep: float = 1e-3):
+                 max_substep: float = MAX_SUBSTEP):
         self.platform = platform
         self.profile = profile
         self.dofs = list(dofs)
-        self._codes = [("w", "u", "phiL").index(d) for d in self.dofs]
+        self._codes = [DOF_ORDER.index(d) for d in self.dofs]
+        self._me, self._r = platform.m_r * platform.e_r, platform.h_r / platform.L
         n = self.n = len(self.dofs)
         self.J = platform.mass_matrix(self.dofs)
         self.K_if = np.zeros((n, n)) if K_if is None else np.asarray(K_if, float)
@@ -77,38 +102,49 @@ class PlatformStepper:
         self.v = np.zeros(n)
         self.d = np.zeros(ne)  # projected velocity of the last step (coupling 1)
         self.t = 0.0
-        self.end_force = (None, None, None)  # (time, force, rate) of the last end node
+        self.end_force = (None, None, None)  # (time, force, rate) at the last end node
+        self._start = (None, None, None)  # (time, force, rate) right limit there
         self._cache = {}
 
     # ------------------------------------------------------------------ discretization
     def maps(self, h: float):
-        """One-step linear maps for step size ``h`` (cached)."""
+        """One-step linear maps for step size ``h`` (cached).
+
+        With ``k = ceil(h / max_substep)`` substeps of ``hs = h / k``, the rotor force is
+        the cubic Hermite interpolant on each substep of its values and rates at the
+        substep's start (right limits, nodes 0..k-1) and end (left limits, nodes 1..k), so
+        a jump of ``beta_r`` at a breakpoint on a node is represented exactly.
+
+        Returns
+        -------
+        dict
+            ``k``, ``hs``; ``M0`` mapping ``[q, v, Fs, dFs, Fe, dFe, f, df]`` to
+            ``[q1, v1]`` (coupling 0) and ``M1`` mapping ``[q, v, Fs, dFs, Fe, dFe, e_free]``
+            to ``[q1, v1, d]`` (coupling 1); ``Fs, dFs, Fe, dFe`` have ``k n`` entries each
+            (node-major).
+        """
         key = float(h)
         c = self._cache.get(key)
         if c is not None:
             return c
-        if len(self._cache) > 64:
+        if len(self._cache) > MAP_CACHE_SIZE:
             self._cache.clear()
         n, na = self.n, self.Aa.shape[0]
         k = max(1, int(math.ceil(h / self.max_substep - 1e-9)))
         hs = h / k
         Phi_s, G_s = polynomial_input_maps(self.Aa, self.Ba, hs, 3)
         Ws = hermite_weights(Phi_s, G_s, hs)
-        # compose the substeps; node i carries the value and rate of the rotor force
-        Wval = np.zeros((k + 1, na, n))
-        Wrate = np.zeros((k + 1, na, n))
-        P = np.eye(na)  # Phi_s^(k-1-i), built from the last substep backwards
+        # compose the substeps: substep i's data propagate through Phi_s^(k-1-i)
+        W = np.zeros((4, k, na, n))  # start value, start rate, end value, end rate
+        P = np.eye(na)
         for i in range(k - 1, -1, -1):
-            Wval[i] += P @ Ws[0]
-            Wrate[i] += P @ Ws[1]
-            Wval[i + 1] += P @ Ws[2]
-            Wrate[i + 1] += P @ Ws[3]
+            for b in range(4):
+                W[b, i] = P @ Ws[b]
             P = P @ Phi_s
         Phi = P[:, :2 * n]  # the moments start at zero
-        Wval = Wval.transpose(1, 0, 2).reshape(na, -1)
-        Wrate = Wrate.transpose(1, 0, 2).reshape(na, -1)
+        Wf = W.transpose(2, 0, 1, 3).reshape(na, -1)
         _, G = polynomial_input_maps(self.Aa, self.Ba, h, 3)  # soil force, Taylor form
-        base = np.hstack([Phi, Wval, Wrate])  # [q; v; F(nodes); dF(nodes)] -> augmented
+        base = np.hstack([Phi, Wf])  # [q; v; Fs; dFs; Fe; dFe] -> augmented state
         # coupling 0:  f(tau) = f + df tau
         M0 = np.hstack([base, -G[0], -G[1]])[:2 * n]
         # coupling 1:  soil force e = e_free + SJ d, d = Hinv mu, mu = moments of v
@@ -129,54 +165,63 @@ class PlatformStepper:
         self._cache[key] = c
         return c
 
-    # ------------------------------------------------------------------ stepping
-    def rotor_nodes(self, t0: float, hs: float, k: int):
-        """Unbalance force values and rates at ``t0 + i hs``, i = 0..k, flattened."""
-        if k > 3:
-            nodes = t0 + np.arange(k + 1) * hs
-            F, dF = self.platform.forces_and_rates(nodes, self.profile, self.dofs)
-            return F.reshape(-1).tolist(), dF.reshape(-1).tolist()
-        pl = self.platform
-        me = pl.m_r * pl.e_r
-        r = pl.h_r / pl.L
-        F, dF = [], []
-        for i in range(k + 1):
-            w, b, psi = self.profile.scalar_state(t0 + i * hs)
-            s, c = math.sin(psi), math.cos(psi)
-            w2 = w * w
-            fu, dfu = me * (b * s + w2 * c), me * (3 * b * w * c - w2 * w * s)
-            fw, dfw = me * (b * c - w2 * s), me * (-3 * b * w * s - w2 * w * c)
-            for code in self._codes:  # 0: w, 1: u, 2: phiL
-                if code == 0:
-                    F.append(fw)
-                    dF.append(dfw)
-                elif code == 1:
-                    F.append(fu)
-                    dF.append(dfu)
-                else:
-                    F.append(fu * r)
-                    dF.append(dfu * r)
-        return F, dF
+    # ------------------------------------------------------------------ rotor force
+    def rotor_node(self, t: float, left: bool):
+        """Rotor force [N] and rate [N/s] on the DOFs at one time, as lists (fast path);
+        ``left`` takes the left limit of ``beta_r`` at a breakpoint of the profile."""
+        w, b, psi = self.profile.scalar_state(t, left)
+        f = unbalance_forces(self._me, self._r, w, b, psi)
+        return [f[c] for c in self._codes], [f[3 + c] for c in self._codes]
 
+    def rotor_nodes(self, t0: float, hs: float, k: int):
+        """``(Fs, dFs, Fe, dFe)``: the rotor force and rate at the substep starts
+        ``t0 + i hs`` (i = 0..k-1, right limits) and ends (i = 1..k, left limits), each
+        flattened node-major to ``k n`` values."""
+        nodes = t0 + np.arange(k + 1) * hs
+        Fs, dFs = self.platform.forces_and_rates(nodes[:-1], self.profile, self.dofs)
+        Fe, dFe = self.platform.forces_and_rates(nodes[1:], self.profile, self.dofs, left=True)
+        return Fs.reshape(-1), dFs.reshape(-1), Fe.reshape(-1), dFe.reshape(-1)
+
+    # ------------------------------------------------------------------ stepping
     def step(self, h: float, f, df=None, coupling: int = 0, e_free=None) -> None:
-        """Advance by ``h``: ``coupling = 0`` uses ``f + df tau``, ``coupling = 1`` the
-        projected soil force ``e_free + SJ d`` (module docstring)."""
+        """Advance by ``h`` [s].
+
+        Parameters
+        ----------
+        h : float
+            Communication step [s].
+        f, df : ndarray, shape (n,)
+            Coupling 0: soil force ``f + df tau`` over the step [N, N/s].
+        coupling : int
+            0 or 1 (module docstring).
+        e_free : ndarray, shape (3n,)
+            Coupling 1: the soil's projected force for the motion held [N, N/s, N/s^2].
+        """
         c = self.maps(h)
         n, k = self.n, c["k"]
-        t_end, F_end, dF_end = self.end_force
-        if k == 1 and t_end == self.t:  # the start node is the last step's end node
-            F1, dF1 = self.rotor_nodes(self.t + h, 0.0, 0)
-            F, dF = F_end + F1, dF_end + dF1
+        t1 = self.t + h
+        if k == 1:
+            t_s, Fs, dFs = self._start
+            if t_s != self.t:
+                Fs, dFs = self.rotor_node(self.t, False)
+            Fe, dFe = self.rotor_node(t1, True)
+            # the next step starts at t1 with the right limit (differs at a breakpoint)
+            self._start = (t1, *(self.rotor_node(t1, False)
+                                 if self.profile.is_breakpoint(t1) else (Fe, dFe)))
+            X = [self.q, self.v, Fs, dFs, Fe, dFe]
         else:
-            F, dF = self.rotor_nodes(self.t, c["hs"], k)
-        self.end_force = (self.t + h, F[-n:], dF[-n:])
+            Fs, dFs, Fe, dFe = self.rotor_nodes(self.t, c["hs"], k)
+            X = [self.q, self.v, Fs, dFs, Fe, dFe]
+            Fe, dFe = Fe[-n:], dFe[-n:]
+        self.end_force = (t1, list(Fe), list(dFe))
         if coupling == 0:
-            z = c["M0"] @ np.concatenate([self.q, self.v, F, dF, f, df])
+            z = c["M0"] @ np.concatenate(X + [f, df])
         else:
-            y = c["M1"] @ np.concatenate([self.q, self.v, F, dF, e_free])
+            y = c["M1"] @ np.concatenate(X + [e_free])
             z, self.d = y[:2 * n], y[2 * n:]
         self.q, self.v = z[:n], z[n:]
-        self.t += h
+        self.t = t1
 
     def rotor_force(self, t):
+        """Rotor force [N] on the DOFs at time ``t`` [s] (right limit), shape (n,)."""
         return self.platform.forces(np.atleast_1d(t), self.profile, self.dofs)[0]

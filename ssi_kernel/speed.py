@@ -24,8 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .constants import PAPER_BETA0, PAPER_T_E, PAPER_T_F
+from .errors import SSIError
 
-class ProfileError(ValueError):
+#: times closer than this [s] to a breakpoint are taken as the breakpoint (communication
+#: points summed in floating point land within about 1e-11 s of it over 250 s)
+TIME_TOL = 1e-9
+
+
+class ProfileError(SSIError, ValueError):
     """Bad speed-profile parameters."""
 
 
@@ -58,9 +65,15 @@ class SpeedProfile:
         object.__setattr__(self, "_psi", psi)
         object.__setattr__(self, "_tlist", t.tolist())
 
-    def scalar_state(self, t: float):
-        """``(omega, beta, psi)`` at one time ``t`` in plain floats (fast path)."""
-        k = max(0, bisect.bisect_right(self._tlist, t) - 1)
+    def scalar_state(self, t: float, left: bool = False):
+        """``(omega, beta, psi)`` at one time ``t`` in plain floats (fast path).
+
+        ``beta`` jumps at the breakpoints: ``left=True`` gives the left limit there (the
+        segment that ends at ``t``), else the right limit (the one that starts)."""
+        if left:
+            k = max(0, bisect.bisect_left(self._tlist, t - TIME_TOL) - 1)
+        else:
+            k = max(0, bisect.bisect_right(self._tlist, t + TIME_TOL) - 1)
         tau = t - self._tlist[k]
         b = float(self._beta[k])
         w0 = float(self.omega[k])
@@ -70,8 +83,11 @@ class SpeedProfile:
         """Segment index and time since its start; ``left`` picks the segment ending at a
         breakpoint (left limit), else the one starting there (right-continuous)."""
         t = np.asarray(t, dtype=float)
-        side = "left" if left else "right"
-        k = np.clip(np.searchsorted(self.t, t, side=side) - 1, 0, len(self.t) - 1)
+        if left:
+            k = np.searchsorted(self.t, t - TIME_TOL, side="left") - 1
+        else:
+            k = np.searchsorted(self.t, t + TIME_TOL, side="right") - 1
+        k = np.clip(k, 0, len(self.t) - 1)
         return k, t - self.t[k]
 
     def at_segment(self, k, tau):
@@ -93,6 +109,12 @@ class SpeedProfile:
         """Rotation angle psi [rad], psi(0) = 0."""
         return self.at_segment(*self.segment(t))[2]
 
+    def is_breakpoint(self, t: float) -> bool:
+        """True if ``t`` is (within ``TIME_TOL``) an interior breakpoint, where ``beta``
+        jumps."""
+        i = bisect.bisect_left(self._tlist, t - TIME_TOL)
+        return 0 < i < len(self._tlist) and self._tlist[i] <= t + TIME_TOL
+
     @property
     def breakpoints(self) -> np.ndarray:
         return self.t[(self.t > 0) & (self.t < self.t_end)]
@@ -104,7 +126,8 @@ class SpeedProfile:
         return self.name
 
 
-def run_up(beta0: float = 1.0, t_e: float = 180.0, t_f: float = 250.0) -> SpeedProfile:
+def run_up(beta0: float = PAPER_BETA0, t_e: float = PAPER_T_E,
+           t_f: float = PAPER_T_F) -> SpeedProfile:
     """Eq. (21): ``beta_r0`` until ``t_E``, then ``omega_rE = beta_r0 t_E`` until ``t_F``."""
     for name, v in (("beta0", beta0), ("t_E", t_e), ("t_F", t_f)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):

@@ -32,31 +32,55 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .constants import DOF_ORDER, MAX_SUBSTEP, PAPER_PLATFORM
+from .errors import SSIError
 from .speed import SpeedProfile
 
-DOF_ORDER = ("w", "u", "phiL")
-
-
 #: parameters of the platform FMU: name, default, unit, description
-PLATFORM_PARAMETERS = (
-    ("m_r", 6000.0, "kg", "rotor mass"),
-    ("J_r", 196000.0, "kg.m2", "rotor mass moment of inertia about the foundation base"),
-    ("e_r", 5.0 / 6.0 * 1e-3, "m", "rotor eccentricity"),
-    ("h_r", 5.0, "m", "height of the rotor axis above the foundation base"),
-    ("m_f", 18000.0, "kg", "foundation mass"),
-    ("J_f", 59960.0, "kg.m2", "foundation mass moment of inertia about its base"),
-    ("h_f", 0.4, "m", "thickness of the foundation slab"),
-    ("L", 5.0, "m", "scaling length of the rocking DOF phiL = phi L"),
+PLATFORM_PARAMETERS = tuple((name, v, unit, doc)
+                            for name, (v, unit, doc) in PAPER_PLATFORM.items()) + (
     ("beta0", 1.0, "rad/s2", "angular acceleration of run-up or coast-down"),
     ("t_E", 180.0, "s", "end of the run-up (eq. 21)"),
     ("omega0", 180.0, "rad/s", "speed of coast-down start or of constant operation"),
     ("t_hold", 20.0, "s", "coast-down: time at omega0 before braking"),
-    ("max_substep", 1e-3, "s", "largest substep of the rotor-force integration"),
+    ("max_substep", MAX_SUBSTEP, "s", "largest substep of the rotor-force integration"),
 )
 
 
+def unbalance_forces(me, r, omega, beta, psi):
+    """Unbalance forces (eq. 19-20) and their time derivatives.
 
-class PlatformError(ValueError):
+    Parameters
+    ----------
+    me : float
+        Unbalance ``m_r e_r`` [kg m].
+    r : float
+        Lever ratio ``h_r / L`` [-] of the rocking force ``f_phiL = f_u h_r / L``.
+    omega, beta, psi : float or ndarray
+        Rotor speed [rad/s], angular acceleration [rad/s^2] and angle [rad] (same shape).
+
+    Returns
+    -------
+    fw, fu, fphi, dfw, dfu, dfphi : float or ndarray
+        ``f_w = me (beta cos psi - omega^2 sin psi)``,
+        ``f_u = me (beta sin psi + omega^2 cos psi)``, ``f_phiL = r f_u`` [N] and their
+        rates [N/s] for piecewise constant ``beta``:
+        ``f_w' = me (-3 beta omega sin psi - omega^3 cos psi)``,
+        ``f_u' = me (3 beta omega cos psi - omega^3 sin psi)``.
+    """
+    if isinstance(psi, float):  # the stepper's scalar fast path
+        s, c = math.sin(psi), math.cos(psi)
+    else:
+        s, c = np.sin(psi), np.cos(psi)
+    w2 = omega * omega
+    fu = me * (beta * s + w2 * c)
+    fw = me * (beta * c - w2 * s)
+    dfu = me * (3 * beta * omega * c - w2 * omega * s)
+    dfw = me * (-3 * beta * omega * s - w2 * omega * c)
+    return fw, fu, r * fu, dfw, dfu, r * dfu
+
+
+class PlatformError(SSIError, ValueError):
     """Bad platform parameters."""
 
 
@@ -64,14 +88,14 @@ class PlatformError(ValueError):
 class Platform:
     """Rotor and foundation data; defaults are the paper's (section 4)."""
 
-    m_r: float = 6000.0  # rotor mass [kg]
-    J_r: float = 196000.0  # rotor mass moment of inertia about the base [kg m^2]
-    e_r: float = 5.0 / 6.0 * 1e-3  # rotor eccentricity [m]
-    h_r: float = 5.0  # height of the rotor axis above the base [m]
-    m_f: float = 18000.0  # foundation mass [kg]
-    J_f: float = 59960.0  # foundation mass moment of inertia about the base [kg m^2]
-    h_f: float = 0.4  # slab thickness [m]
-    L: float = 5.0  # scaling length [m]
+    m_r: float = PAPER_PLATFORM["m_r"][0]  # rotor mass [kg]
+    J_r: float = PAPER_PLATFORM["J_r"][0]  # rotor mass moment of inertia about the base [kg m^2]
+    e_r: float = PAPER_PLATFORM["e_r"][0]  # rotor eccentricity [m]
+    h_r: float = PAPER_PLATFORM["h_r"][0]  # height of the rotor axis above the base [m]
+    m_f: float = PAPER_PLATFORM["m_f"][0]  # foundation mass [kg]
+    J_f: float = PAPER_PLATFORM["J_f"][0]  # foundation mass moment of inertia, base [kg m^2]
+    h_f: float = PAPER_PLATFORM["h_f"][0]  # slab thickness [m]
+    L: float = PAPER_PLATFORM["L"][0]  # scaling length [m]
 
     def __post_init__(self):
         for name, v in asdict(self).items():
@@ -123,17 +147,10 @@ class Platform:
         acceleration at breakpoints of the speed profile (where ``beta_r`` jumps).
         """
         t = np.asarray(t, dtype=float)
-        k, tau = profile.segment(t, left)
-        w, b, psi = profile.at_segment(k, tau)
-        me = self.m_r * self.e_r
-        s, c = np.sin(psi), np.cos(psi)
-        w2 = w * w
-        fu = me * (b * s + w2 * c)
-        fw = me * (b * c - w2 * s)
-        dfu = me * (3 * b * w * c - w2 * w * s)
-        dfw = me * (-3 * b * w * s - w2 * w * c)
-        r = self.h_r / self.L
-        cols = {"w": (fw, dfw), "u": (fu, dfu), "phiL": (fu * r, dfu * r)}
+        w, b, psi = profile.at_segment(*profile.segment(t, left))
+        fw, fu, fp, dfw, dfu, dfp = unbalance_forces(self.m_r * self.e_r, self.h_r / self.L,
+                                                     w, b, psi)
+        cols = {"w": (fw, dfw), "u": (fu, dfu), "phiL": (fp, dfp)}
         F = np.stack([cols[d][0] for d in dofs], axis=-1)
         dF = np.stack([cols[d][1] for d in dofs], axis=-1)
         return F, dF

@@ -316,7 +316,8 @@ def closed_form_rotor(kind, t, beta0=0.0, t_e=0.0, omega0=0.0, t_hold=0.0):
             return omega0, 0.0, omega0 * t
         if t <= t_stop:
             tau = t - t_hold
-            return omega0 - beta0 * tau, -beta0, omega0 * t_hold + omega0 * tau - beta0 * tau ** 2 / 2
+            psi = omega0 * t_hold + omega0 * tau - beta0 * tau ** 2 / 2
+            return omega0 - beta0 * tau, -beta0, psi
         return 0.0, 0.0, omega0 * t_hold + omega0 ** 2 / (2 * beta0)
     return omega0, 0.0, omega0 * t
 

@@ -62,7 +62,7 @@ def time_libcosim(ssp, tmp, t_end):
 def profile_calls(soil, rotor, model):
     """Cost of each FMI call of one ECP step, measured separately."""
     from cosim.fmi import Slave
-    from cosim.master import FMUPlatform, FMUSoil
+    from cosim.master.fmu_sides import FMUPlatform, FMUSoil
 
     n = model.n_dofs
     with Slave(soil, "soil") as s, Slave(rotor, "platform") as p:

@@ -51,7 +51,7 @@ UNITS = {
     "N.s/m": {"kg": 1, "s": -1}, "N/m2": {"kg": 1, "m": -1, "s": -2},
     "N.s/m2": {"kg": 1, "m": -1, "s": -1}, "1/s": {"s": -1}, "s": {"s": 1}, "kg": {"kg": 1},
     "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2},
+    "rad/s2": {"rad": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
 }
 
 
@@ -67,7 +67,7 @@ def soil_unit(name: str) -> str | None:
     prefix = base.split("_")[0] if "_" in base else base
     return {"v": "m/s", "a": "m/s2", "j": "m/s3", "f": "N", "m": "N", "dm": "N/s",
             "pf0": "N", "pf1": "N/s", "pf2": "N/s2", "interface": "s", "D0": "N/m",
-            "D1": "N.s/m"}.get(prefix)
+            "D1": "N.s/m", "work": "J"}.get(prefix)
 
 
 def rotor_unit(name: str) -> str | None:
@@ -203,7 +203,8 @@ def _soil_dependencies(name: str, inputs: list[str]) -> list[str]:
     pos = [i for i in inputs if i in DOF_ORDER]
     vel = [i for i in inputs if i.startswith("v_")]
     prefix = name.split("_")[0]
-    return {"f": pos + vel, "m": [], "dm": pos, "pf0": pos, "pf1": pos, "pf2": pos}[prefix]
+    return {"f": pos + vel, "m": [], "dm": pos, "pf0": pos, "pf1": pos, "pf2": pos,
+            "work": []}[prefix]
 
 
 def build_soil_fmu(model: SoilModel, dest) -> Path:

@@ -37,27 +37,8 @@ from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile
 
 from .coupled import build_coupled
+from .grid import SimulationError, output_every, step_count
 from .results import ResultWriter, RunResult
-
-
-class SimulationError(RuntimeError):
-    """A run that cannot be carried out (unstable system, bad step, ...)."""
-
-
-def check_step(step: float, t_end: float) -> int:
-    """Number of steps; the step must divide the run length."""
-    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-        raise SimulationError(f"step h = {step!r} s must be a positive number")
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise SimulationError(f"end time {t_end!r} s must be positive")
-    if step > t_end:
-        raise SimulationError(f"step h = {step:g} s is longer than the run ({t_end:g} s)")
-    n = round(t_end / step)
-    if abs(n * step - t_end) > 1e-9 * t_end:
-        raise SimulationError(
-            f"the step h = {step:g} s does not divide the run length {t_end:g} s; choose "
-            f"e.g. h = {t_end / max(n, 1):.6g} s")
-    return int(n)
 
 
 def hermite_modal_weights(lam: np.ndarray, h: float):
@@ -94,11 +75,8 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     written time histories; peaks are taken over every step.
     """
     t_end = profile.t_end
-    nsteps = check_step(step, t_end)
-    every = 1 if output_step is None else round(output_step / step)
-    if every < 1 or abs(every * step - (output_step or step)) > 1e-9 * step:
-        raise SimulationError(
-            f"output step {output_step!r} s must be a positive multiple of the step {step:g} s")
+    nsteps = step_count(step, t_end)
+    every = output_every(output_step, step)
     sys = build_coupled(model, platform)
     Ac = sys.Ac
     lam = np.linalg.eigvals(Ac)

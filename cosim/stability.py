@@ -5,7 +5,7 @@ is a linear map ``s_(n+1) = T(h) s_n`` of everything the two FMUs and the algori
 (platform ``q, v`` and projected velocity, soil states ``x`` and held inputs, the
 algorithm's memory).  :func:`one_step_matrix` builds ``T(h)`` column by column by running
 the *same* algorithm code as the master on the numpy steppers the FMUs wrap
-(:class:`cosim.master.StepperSoil`, :class:`cosim.master.StepperPlatform`), so the
+(:mod:`cosim.master.stepper_sides`), so the
 analysis and the co-simulation cannot drift apart.  The co-simulation is stable iff the
 spectral radius ``rho(T) < 1`` (a coupled system without the rotor decays).
 """
@@ -17,24 +17,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from soil_fmu.model import SoilModel
+from ssi_kernel.constants import FOREVER, MAX_SUBSTEP
 from ssi_kernel.platform import Platform
 from ssi_kernel.platform_stepper import PlatformStepper
 from ssi_kernel.soil_stepper import SoilStepper
 from ssi_kernel.speed import constant
 
-from .master import ALGORITHMS, JacobiExtrapolated, StepperPlatform, StepperSoil, make_algorithm
+from .master import ALGORITHMS, make_algorithm
+from .master.stepper_sides import StepperPlatform, StepperSoil
 
 
 def _sides(model: SoilModel, platform: Platform, algorithm: str, h: float):
-    alg = make_algorithm(algorithm, model.n_dofs, h)
     st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h)
+    alg = make_algorithm(algorithm, model.n_dofs, h, st.interface_jacobian)
     pl = Platform(**{**platform.__dict__, "e_r": 0.0})
     kw = {}
     if alg.carries_feedthrough:
         kw = {"K_if": model.D0, "C_if": model.D1}
     if alg.platform_coupling == 1:
         kw["SJ"] = st.interface_jacobian
-    ps = PlatformStepper(pl, constant(0.0, 1e12), model.dofs, max_substep=min(1e-3, h), **kw)
+    ps = PlatformStepper(pl, constant(0.0, FOREVER), model.dofs,
+                         max_substep=min(MAX_SUBSTEP, h), **kw)
     return alg, StepperSoil(st), StepperPlatform(ps, alg.platform_coupling)
 
 
@@ -42,24 +45,20 @@ def one_step_matrix(model: SoilModel, platform: Platform, algorithm: str, h: flo
     """``T(h)`` of ``algorithm`` (no rotor forcing)."""
     alg, soil, plat = _sides(model, platform, algorithm, h)
     n = model.n_dofs
-    ns, npl = len(soil.get_state()), len(plat.get_state())
-    nm = 2 * n if isinstance(alg, JacobiExtrapolated) else 0
+    ns, npl, nm = len(soil.get_state()), len(plat.get_state()), alg.memory_size
     N = npl + ns + nm
     T = np.zeros((N, N))
-    rec = np.zeros(5 * n)
+    rec = np.zeros(4 * n)
     for i in range(N):
         e = np.zeros(N)
         e[i] = 1.0
         plat.set_state(e[:npl])
         soil.set_state(e[npl:npl + ns])
         if nm:
-            alg.prev = (e[npl + ns:npl + ns + n].copy(), e[npl + ns + n:].copy())
-        qv = plat.outputs()[:2 * n]
-        alg.step(soil, plat, qv, rec)
-        col = [plat.get_state(), soil.get_state()]
-        if nm:
-            col += [alg.prev[0], alg.prev[1]]
-        T[:, i] = np.concatenate(col)
+            alg.set_memory(e[npl + ns:])
+        alg.step(soil, plat, plat.outputs()[alg.lay.qv], rec)
+        T[:, i] = np.concatenate([plat.get_state(), soil.get_state(),
+                                  alg.get_memory() if nm else np.zeros(0)])
     return T
 
 

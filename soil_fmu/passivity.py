@@ -235,3 +235,68 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
         report = check_passivity(rebuild(x), omega_data)
     return rebuild(x), report
 
+
+
+def hamiltonian_crossings(model) -> np.ndarray:
+    """Frequencies [rad/s] where the dissipation of ``model`` changes sign, without any
+    frequency grid (the Hamiltonian-matrix test).
+
+    With ``K(0) = D0 - C A^-1 B`` symmetric, the force per velocity is
+
+        K(s) / s = K(0) / s + Hp(s),     Hp(s) = D1 + C (sI - A)^-1 (A^-1 B),
+
+    and ``K(0) / (i Omega)`` has no Hermitian part, so ``G(Omega) / Omega`` is the
+    Hermitian part of ``Hp(i Omega)``.  For ``R = D1 + D1^T > 0`` that part is singular
+    exactly at the imaginary eigenvalues ``i Omega`` of the Hamiltonian matrix
+
+        M = [[A - B' R^-1 C, -B' R^-1 B'^T], [C^T R^-1 C, -A^T + C^T R^-1 B'^T]],
+        B' = A^-1 B.
+
+    Since ``Hp(i Omega) -> D1`` for ``Omega -> infinity``, the model is dissipative at every
+    frequency iff ``sym(D1) > 0`` and this returns an empty array.
+
+    Parameters
+    ----------
+    model : SoilModel
+        Stable, with ``A`` invertible, ``sym(D1)`` positive definite and ``K(0)``
+        symmetric.
+
+    Returns
+    -------
+    ndarray
+        The crossing frequencies ``Omega > 0`` [rad/s], sorted.
+
+    Raises
+    ------
+    ValueError
+        If the model is outside the test's assumptions.
+    """
+    A, B, C, D1 = model.A, model.B, model.C, model.D1
+    R = D1 + D1.T
+    if np.linalg.eigvalsh(R)[0] <= 0:
+        raise ValueError("the Hamiltonian test needs sym(D1) positive definite")
+    K0 = model.static_stiffness()
+    if np.abs(K0 - K0.T).max() > 1e-9 * np.abs(K0).max():
+        raise ValueError("the Hamiltonian test needs a symmetric static stiffness K(0)")
+    if model.n_states == 0:
+        return np.zeros(0)
+    Bp = np.linalg.solve(A, B)
+    Ri = np.linalg.inv(R)
+    M = np.block([[A - Bp @ Ri @ C, -Bp @ Ri @ Bp.T],
+                  [C.T @ Ri @ C, -A.T + C.T @ Ri @ Bp.T]])
+    lam = np.linalg.eigvals(M)
+    scale = max(np.abs(lam).max(), 1.0)
+    on_axis = lam[(np.abs(lam.real) <= 1e-9 * scale) & (lam.imag > 0)]
+    return np.sort(on_axis.imag)
+
+
+def is_passive_hamiltonian(model) -> bool:
+    """Passivity by :func:`hamiltonian_crossings` (no frequency grid): ``sym(D1) > 0``,
+    ``sym K(0) >= 0`` and no sign change of the dissipation at any frequency."""
+    R = model.D1 + model.D1.T
+    if np.linalg.eigvalsh(R)[0] < 0:
+        return False  # G ~ Omega sym(D1) is negative at high frequency
+    K0 = model.static_stiffness()
+    if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
+        return False
+    return hamiltonian_crossings(model).size == 0

@@ -56,6 +56,51 @@ def expm(M: np.ndarray) -> np.ndarray:
     return R
 
 
+def balance(M: np.ndarray, max_sweeps: int = 50):
+    """Diagonal similarity ``Mb = D^-1 M D`` with row and column norms equalized.
+
+    Osborne's iteration with powers of 2 (no rounding): each sweep scales state i by the
+    power of 2 nearest ``sqrt(r_i / c_i)`` (off-diagonal 1-norms of row i and column i).
+
+    Returns
+    -------
+    d : ndarray, shape (n,)
+        The diagonal of ``D``.
+    Mb : ndarray, shape (n, n)
+    """
+    Mb = np.array(M, dtype=float)
+    n = Mb.shape[0]
+    d = np.ones(n)
+    for _ in range(max_sweeps):
+        done = True
+        for i in range(n):
+            c = np.abs(Mb[:, i]).sum() - abs(Mb[i, i])
+            r = np.abs(Mb[i, :]).sum() - abs(Mb[i, i])
+            if c == 0.0 or r == 0.0:
+                continue
+            f = 2.0 ** round(0.5 * math.log2(r / c))
+            if f != 1.0 and (c * f + r / f) < 0.95 * (c + r):
+                Mb[:, i] *= f
+                Mb[i, :] /= f
+                d[i] *= f
+                done = False
+        if done:
+            break
+    return d, Mb
+
+
+def expm_balanced(M: np.ndarray) -> np.ndarray:
+    """``e^M`` through :func:`balance`: ``e^M = D e^(D^-1 M D) D^-1``.
+
+    For the augmented matrices of the exact steppers, whose entries span many orders of
+    magnitude (stiffnesses times h next to unit integrator couplings), this keeps the
+    small blocks (moments, higher Taylor terms) accurate to working precision relative to
+    their own size instead of the norm of the whole matrix.
+    """
+    d, Mb = balance(M)
+    return d[:, None] * expm(Mb) / d[None, :]
+
+
 def polynomial_input_maps(A: np.ndarray, B: np.ndarray, h: float, degree: int = 3):
     """``(Phi, [G0, ..., G_degree])`` of the exact step with a polynomial input (see above)."""
     A = np.asarray(A, dtype=float)
@@ -68,7 +113,7 @@ def polynomial_input_maps(A: np.ndarray, B: np.ndarray, h: float, degree: int = 
     for k in range(degree):
         r = nx + k * nu
         M[r:r + nu, r + nu:r + 2 * nu] = np.eye(nu)
-    E = expm(M * h)
+    E = expm_balanced(M * h)
     Phi = E[:nx, :nx]
     G = [E[:nx, nx + k * nu:nx + (k + 1) * nu] for k in range(degree + 1)]
     return Phi, G

@@ -62,8 +62,9 @@ class PlatformStepper:
     q, v : ndarray, shape (n,)
         Displacements [m] and velocities [m/s] at time ``t`` [s].
     d : ndarray, shape (3n,)
-        Taylor coefficients (value, rate, 2nd rate) of the projected velocity of the last
-        step (coupling 1), [m/s, m/s^2, m/s^3].
+        Taylor coefficients (value, rate, 2nd rate) at the step's start of the L2
+        projection of the velocity of the last step onto quadratics [m/s, m/s^2, m/s^3];
+        the work of any force that is a quadratic over the step is exact with it.
     end_force : tuple
         ``(t, F, dF)``: rotor force [N] and rate [N/s] at the end of the last step (left
         limit at a breakpoint of the speed profile).
@@ -119,7 +120,7 @@ class PlatformStepper:
         -------
         dict
             ``k``, ``hs``; ``M0`` mapping ``[q, v, Fs, dFs, Fe, dFe, f, df]`` to
-            ``[q1, v1]`` (coupling 0) and ``M1`` mapping ``[q, v, Fs, dFs, Fe, dFe, e_free]``
+            ``[q1, v1, d]`` (coupling 0) and ``M1`` mapping ``[q, v, Fs, dFs, Fe, dFe, e_free]``
             to ``[q1, v1, d]`` (coupling 1); ``Fs, dFs, Fe, dFe`` have ``k n`` entries each
             (node-major).
         """
@@ -145,11 +146,12 @@ class PlatformStepper:
         Wf = W.transpose(2, 0, 1, 3).reshape(na, -1)
         _, G = polynomial_input_maps(self.Aa, self.Ba, h, 3)  # soil force, Taylor form
         base = np.hstack([Phi, Wf])  # [q; v; Fs; dFs; Fe; dFe] -> augmented state
-        # coupling 0:  f(tau) = f + df tau
-        M0 = np.hstack([base, -G[0], -G[1]])[:2 * n]
-        # coupling 1:  soil force e = e_free + SJ d, d = Hinv mu, mu = moments of v
         deg = PROJECTION_DEGREE
         Hinv = np.kron(np.linalg.inv(moment_matrix(h, deg)), np.eye(n))
+        # coupling 0:  f(tau) = f + df tau; d = Hinv mu, mu = the moments of v at the end
+        aug0 = np.hstack([base, -G[0], -G[1]])
+        M0 = np.vstack([aug0[:2 * n], Hinv @ aug0[2 * n:]])
+        # coupling 1:  soil force e = e_free + SJ d
         Ge = np.hstack(G[:deg + 1])  # Taylor coefficients of the soil force -> augmented
         # aug = base @ X - Ge (e_free + SJ Hinv mu),  mu = aug[2n:]
         Gmu = Ge[2 * n:]
@@ -215,10 +217,10 @@ class PlatformStepper:
             Fe, dFe = Fe[-n:], dFe[-n:]
         self.end_force = (t1, list(Fe), list(dFe))
         if coupling == 0:
-            z = c["M0"] @ np.concatenate(X + [f, df])
+            y = c["M0"] @ np.concatenate(X + [f, df])
         else:
             y = c["M1"] @ np.concatenate(X + [e_free])
-            z, self.d = y[:2 * n], y[2 * n:]
+        z, self.d = y[:2 * n], y[2 * n:]
         self.q, self.v = z[:n], z[n:]
         self.t = t1
 

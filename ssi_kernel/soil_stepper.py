@@ -9,7 +9,7 @@ the start of the step::
 (``a = j = 0`` by default: position extrapolated with the velocity, velocity held).  After
 a step the *effective* inputs are the cubic's end values, until new inputs are set.
 
-Outputs at a communication point (N, N/s, ...), for the effective ``q, v``:
+Outputs at a communication point (N, N/s, ..., J), for the effective ``q, v``:
 
 * ``f = D0 q + D1 v + C x``  the soil force (direct feedthrough);
 * ``m = C x``  the memory force and ``dm = C (A x + B q)`` its rate: the part of ``f``
@@ -18,7 +18,10 @@ Outputs at a communication point (N, N/s, ...), for the effective ``q, v``:
   second rate at the start) of the L2 projection onto quadratics, over the next step of
   length ``h_if``, of the soil force for the motion that stays at ``q`` (``v = a = j = 0``),
   and the constant interface matrix ``SJ`` with which the projected force for any
-  velocity cubic ``d = (v, a, j)`` is ``e = e_free + SJ d`` -- exactly.
+  velocity cubic ``d = (v, a, j)`` is ``e = e_free + SJ d`` -- exactly;
+* ``work = int f . q' dt`` [J], the work done on the soil since the start, and
+  ``work_memory = int (C x) . q' dt``, its memory part: exact for the cubic motion, they
+  let a master check the energy exchanged by a coupling against the soil's own account.
 
 The projection outputs serve the energy-conserving coupling of :mod:`cosim.master`: the
 platform receives the projected force, the soil the projected velocity, and since the
@@ -38,7 +41,7 @@ import numpy as np
 
 from .constants import DEFAULT_STEP, MAP_CACHE_SIZE, PROJECTION_DEGREE
 from .errors import SSIError
-from .lti import expm, moment_matrix, polynomial_input_maps
+from .lti import expm_balanced, moment_matrix
 
 
 class SoilStepperError(SSIError, ValueError):
@@ -66,13 +69,33 @@ def force_moment_maps(A, B, C, D0, D1, h: float, degree: int = PROJECTION_DEGREE
         M[ia + k * n:ia + (k + 1) * n, ia + (k - 1) * n:ia + k * n] = np.eye(n)
     for k in range(3):
         M[iu + k * n:iu + (k + 1) * n, iu + (k + 1) * n:iu + (k + 2) * n] = np.eye(n)
-    E = expm(M * h)
+    E = expm_balanced(M * h)
     cols = np.r_[0:nx, iu:N]
     return E[:nx][:, cols], E[ia:iu][:, cols]
 
 
 class SoilStepper:
-    """Exact stepper of the soil model with cubic input motion (see module docstring)."""
+    """Exact stepper of the soil model with cubic input motion (see module docstring).
+
+    Parameters
+    ----------
+    A, B, C, D0, D1 : array_like
+        The model of the contract, shapes (nx, nx), (nx, n), (n, nx), (n, n), (n, n).
+    interface_step : float
+        Length ``h_if`` [s] of the step over which the projected-force outputs and ``SJ``
+        are defined; must equal the communication step of the energy-conserving coupling.
+
+    Attributes
+    ----------
+    x : ndarray, shape (nx,)
+        Internal states [m s].
+    work, work_memory : float
+        Work [J] done on the soil since the start, ``int f . q' dt``, and its part done by
+        the memory force, ``int (C x) . q' dt``, both exact for the cubic input motion.
+    interface_jacobian : ndarray, shape (3n, 3n)
+        ``SJ``: the projected force for the velocity cubic ``d = (v, a, j)`` is
+        ``e_free + SJ d``.
+    """
 
     def __init__(self, A, B, C, D0, D1, interface_step: float = DEFAULT_STEP):
         self.A = np.asarray(A, float)
@@ -83,6 +106,8 @@ class SoilStepper:
         self.n = self.D0.shape[0]
         self.nx = self.A.shape[0]
         self.x = np.zeros(self.nx)
+        self.work = 0.0
+        self.work_memory = 0.0
         self._maps = {}
         self.CA = self.C @ self.A
         self.CB = self.C @ self.B
@@ -90,9 +115,16 @@ class SoilStepper:
 
     # ------------------------------------------------------------------ discretization
     def maps(self, h: float):
-        """Step matrices for step size ``h`` (cached):
+        """Step matrices for step size ``h`` (cached).
 
-        ``S`` with ``x(h) = S @ [x; q; v; a; j]``, ``E`` with ``[q; v](h) = E @ [q; v; a; j]``.
+        Returns
+        -------
+        M : ndarray, shape (nx + 6n, nx + 4n)
+            ``M @ [x; q; v; a; j]`` stacks the end state ``x(h)``, the force moments
+            ``mu_k = int_0^h (h - tau)^k / k! f(tau) d tau`` and the same moments of the
+            memory force ``C x`` (k = 0, 1, 2; ``n`` values each).
+        E : ndarray, shape (3n, 4n)
+            ``[q(h); q'(h); q''(h)] = E @ [q; v; a; j]``.
         """
         key = float(h)
         m = self._maps.get(key)
@@ -100,15 +132,14 @@ class SoilStepper:
             if len(self._maps) > MAP_CACHE_SIZE:
                 self._maps.clear()
             n = self.n
-            if self.nx:
-                Phi, G = polynomial_input_maps(self.A, self.B, h, 3)
-                S = np.hstack([Phi] + G)
-            else:
-                S = np.zeros((0, 4 * n))
-            I, Z = np.eye(n), np.zeros((n, n))
+            S, F = force_moment_maps(self.A, self.B, self.C, self.D0, self.D1, h)
+            Z = np.zeros((n, n))
+            _, Fm = force_moment_maps(self.A, self.B, self.C, Z, Z, h)
+            I = np.eye(n)
             E = np.block([[I, h * I, h * h / 2 * I, h ** 3 / 6 * I],
-                          [Z, I, h * I, h * h / 2 * I]])
-            m = (np.ascontiguousarray(S), E)
+                          [Z, I, h * I, h * h / 2 * I],
+                          [Z, Z, I, h * I]])
+            m = (np.ascontiguousarray(np.vstack([S, F, Fm])), E)
             self._maps[key] = m
         return m
 
@@ -135,13 +166,28 @@ class SoilStepper:
 
     # ------------------------------------------------------------------ stepping
     def step(self, h: float, u) -> np.ndarray:
-        """Advance the state by ``h`` for the inputs ``u = [q, v, a, j]``; returns the
-        effective ``[q, v]`` at the end of the step."""
-        S, E = self.maps(h)
-        if self.nx:
-            self.x = S @ np.concatenate([self.x, u])
-        return E @ u
+        """Advance the state by ``h`` [s] for the input motion ``u = [q, v, a, j]``.
+
+        The work over the step follows from the force moments by parts:
+        ``int_0^h f . q' d tau = q'(h) . mu_0 - q''(h) . mu_1 + j . mu_2``.
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+            The effective ``[q, v]`` at the end of the step.
+        """
+        M, E = self.maps(h)
+        n, nx = self.n, self.nx
+        y = M @ np.concatenate([self.x, u])
+        end = E @ u
+        c = np.concatenate([end[n:2 * n], -end[2 * n:], u[3 * n:]])  # q'(h), -q''(h), j
+        self.x = y[:nx]
+        self.work += float(c @ y[nx:nx + 3 * n])
+        self.work_memory += float(c @ y[nx + 3 * n:])
+        return end[:2 * n]
 
     def outputs(self, qv) -> np.ndarray:
-        """``[f, m, dm, e0, e1, e2]`` (each n values) for the effective ``[q, v]``."""
-        return self.output_matrix @ np.concatenate([self.x, qv])
+        """``[f, m, dm, e0, e1, e2]`` (each n values) for the effective ``[q, v]``, then
+        ``work, work_memory`` [J]."""
+        return np.concatenate([self.output_matrix @ np.concatenate([self.x, qv]),
+                               [self.work, self.work_memory]])

@@ -1,23 +1,25 @@
-"""The co-simulation master against the monolithic reference; stability; divergence."""
+"""The co-simulation master against a converged reference; energy; stability; divergence."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import network_model
 
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu
 from cosim.master import (
     CosimDiverged,
-    FMUPlatform,
-    FMUSoil,
-    StepperPlatform,
-    StepperSoil,
+    CosimError,
     make_algorithm,
     platform_parameters,
     simulate_cosim,
 )
+from cosim.master.fmu_sides import FMUPlatform, FMUSoil
+from cosim.master.loop import run_loop
+from cosim.master.stepper_sides import StepperPlatform, StepperSoil
 from cosim.monolithic import simulate_monolithic
-from cosim.results import ResultWriter, read_results
+from cosim.reference import converged_reference, history_errors
+from cosim.results import ResultWriter, RunResult, read_results
 from cosim.stability import spectral_radius, stability_map
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
@@ -49,20 +51,49 @@ def rel_peak_errors(a, b):
     return {d: abs(a.peaks[d] - b.peaks[d]) / b.peaks[d] for d in b.dofs}
 
 
-@pytest.mark.parametrize("block", ["vertical", "rocking"])
-def test_default_algorithm_matches_monolithic_at_1ms(setup, block):
-    model, soil, rotor = setup[block]
-    pl, prof = setup["platform"], setup["profile"]
-    h = 1e-3
-    ref = simulate_monolithic(model, pl, prof, h)
-    res = simulate_cosim(soil, rotor, pl, prof, h)
-    assert res.algorithm == "ecp"
-    err = rel_peak_errors(res.run, ref)
-    assert max(err.values()) < 1e-3, err
-    # time histories agree too, not only the peaks
-    for i, d in enumerate(model.dofs):
-        assert np.abs(res.run.q[:, i] - ref.q[:, i]).max() < 2e-3 * ref.peaks[d]
-    assert res.energy_residual == 0.0  # by construction
+@pytest.fixture(scope="module")
+def accuracy_cases(tmp_path_factory):
+    """Both paper cases (vector fits) and a passive 3x3 network whose w is coupled with u
+    and phiL; a run-up at 6 rad/s^2 through every resonance to 168 rad/s."""
+    pl = Platform()
+    prof = run_up(6.0, 28.0, 30.0)
+    d = tmp_path_factory.mktemp("accuracy")
+    models = {}
+    for case in datasets.PAPER_CASES:
+        ds = datasets.get(case)
+        models[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                                 **ds.conversion).model
+    models["coupled"] = network_model(3, 3, seed=1, scale=(3e8, 2e6, 3e3))[0]
+    out = {}
+    for name, model in models.items():
+        out[name] = (model, build_soil_fmu(model, d / name / "SoilImpedance.fmu"),
+                     build_rotor_fmu(model.dofs, d / name / "RotorPlatform.fmu",
+                                     platform_parameters(pl, prof)))
+    return out, pl, prof
+
+
+#: bounds on the worst history error (max over the run of |q - q_ref| / peak) of the
+#: default algorithm at h = 1 ms and 5 ms; measured 2026-12-16: half-space 1.1e-6 /
+#: 1.1e-4, stratum 1.1e-6 / 3.1e-4, coupled 1.1e-6 / 1.8e-6 (bench/cosim_accuracy.py)
+ECP_BOUNDS = {"halfspace": (3e-6, 3e-4), "stratum": (3e-6, 6e-4), "coupled": (3e-6, 5e-6)}
+
+
+@pytest.mark.parametrize("case", ["halfspace", "stratum", "coupled"])
+def test_default_algorithm_against_a_converged_reference(accuracy_cases, case):
+    """ecp against the monolithic solution at h_ref << h (converged: its own error
+    estimate is far below the bound), on the same output grid."""
+    cases, pl, prof = accuracy_cases
+    model, soil, rotor = cases[case]
+    for h, bound in zip((1e-3, 5e-3), ECP_BOUNDS[case]):
+        ref = converged_reference(model, pl, prof, h)
+        assert max(ref.error.values()) < 1e-3 * bound
+        res = simulate_cosim(soil, rotor, pl, prof, h)
+        assert res.algorithm == "ecp"
+        err = history_errors(res.run, ref.run)
+        assert max(e[1] for e in err.values()) < bound, (h, err)
+        # the interface energy, computed from the exchanged values and the soil's own
+        # account of its work, balances to round-off
+        assert abs(res.energy_residual) < 1e-13 * res.rotor_work, res.energy_residual
 
 
 def test_fmu_cosim_equals_the_stepper_cosim(setup):
@@ -73,10 +104,10 @@ def test_fmu_cosim_equals_the_stepper_cosim(setup):
     from cosim.fmi import Slave
 
     n = model.n_dofs
-    alg = make_algorithm("ecp", n, h)
     with Slave(soil, "soil") as s, Slave(rotor, "platform") as p:
         s.initialize(0.0, {"interface_step": h})
         st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h)
+        alg = make_algorithm("ecp", n, h, st.interface_jacobian)
         par = platform_parameters(pl, prof)
         par["coupling"] = 1
         par.update({f"SJ[{i + 1},{j + 1}]": st.interface_jacobian[i, j]
@@ -86,12 +117,49 @@ def test_fmu_cosim_equals_the_stepper_cosim(setup):
         ns = StepperSoil(st)
         npl = StepperPlatform(PlatformStepper(pl, prof, model.dofs, SJ=st.interface_jacobian),
                               1)
-        rec = np.zeros(5 * n)
+        rec = np.zeros(4 * n)
         a = b = np.zeros(2 * n)
         for _ in range(N):
             a = alg.step(fs, fp, a[:2 * n], rec)
             b = alg.step(ns, npl, b[:2 * n], rec)
         assert np.allclose(a[:2 * n], b[:2 * n], rtol=1e-12, atol=1e-18)
+        assert fs.outputs()[-2:] == pytest.approx(ns.outputs()[-2:], rel=1e-12)  # the work
+
+
+def test_energy_check_sees_a_soil_projected_over_another_step(setup):
+    """The residual is computed, not declared: a soil whose projected force and SJ belong
+    to 2 h while the coupling steps h creates energy that the check reports (and the
+    master refuses such a soil FMU before it starts)."""
+    model, soil, rotor = setup["full"]
+    pl = setup["platform"]
+    h = 1e-3
+    short = run_up(30.0, 0.5, 0.5)
+    resid = {}
+    for h_if in (h, 2 * h):
+        st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h_if)
+        alg = make_algorithm("ecp", model.n_dofs, h, st.interface_jacobian)
+        ps = PlatformStepper(pl, short, model.dofs, SJ=st.interface_jacobian)
+        res = run_loop(alg, StepperSoil(st), StepperPlatform(ps, 1), model.dofs,
+                       round(0.5 / h), h, 1, None, False, 0.5, RunResult)
+        resid[h_if] = res.energy_residual / res.rotor_work
+    assert abs(resid[h]) < 1e-13, resid
+    assert abs(resid[2 * h]) > 1e-7, resid  # measured 6.3e-7, against 3e-15
+
+    from cosim.fmi import Slave
+
+    class Stubborn(Slave):  # a soil FMU that keeps its own interface step
+        def initialize(self, start_time=0.0, parameters=None):
+            super().initialize(start_time, {"interface_step": 2 * h})
+
+    import cosim.fmi
+
+    orig = cosim.fmi.Slave
+    try:
+        cosim.fmi.Slave = lambda path, name: (Stubborn if name == "soil" else orig)(path, name)
+        with pytest.raises(CosimError, match="interface_step is 0.002 s"):
+            simulate_cosim(soil, rotor, pl, short, h)
+    finally:
+        cosim.fmi.Slave = orig
 
 
 def test_ecp_is_stable_at_every_step_for_both_paper_cases():
@@ -119,7 +187,7 @@ def test_jacobi_diverges_where_the_spectral_radius_says(setup, tmp_path):
                        ) as exc:
         with ResultWriter(out, model.dofs) as w:
             simulate_cosim(soil, rotor, pl, prof, unstable_h, algorithm="jacobi", writer=w)
-    assert "--algorithm ecp" in str(exc.value)
+    assert "the algorithm ecp" in str(exc.value)
     kept = read_results(out)
     assert 0 < len(kept["t"]) and kept["t"][-1] < exc.value.time + 1e-9
     # at the stable step Jacobi runs, less accurately than ECP
@@ -141,8 +209,6 @@ def test_energy_residual_of_the_explicit_schemes_is_reported(setup):
 
 
 def test_bad_cosim_input(setup):
-    from cosim.master import CosimError
-
     model, soil, rotor = setup["vertical"]
     _, _, rotor_full = setup["full"]
     pl, prof = setup["platform"], setup["profile"]
@@ -176,8 +242,6 @@ def test_iterative_coupling_rolls_back_the_fmus_and_converges_at_second_order(se
 
 def test_iterative_coupling_refuses_fmus_without_state_rollback(setup, tmp_path):
     import zipfile
-
-    from cosim.master import CosimError
 
     model, soil, rotor = setup["vertical"]
     crippled = tmp_path / "NoRollback.fmu"

@@ -11,7 +11,9 @@ Variables (only the DOFs of the model; q = w, u, phiL):
   outputs  f_q [N] soil force D0 q + D1 v + C x (direct feedthrough); m_q [N] memory
            force C x; dm_q [N/s] its rate C (A x + B q); pf0_q [N], pf1_q [N/s],
            pf2_q [N/s2] the projected force over the next interface_step for the motion
-           that stays at q (Taylor coefficients of its L2 projection onto quadratics)
+           that stays at q (Taylor coefficients of its L2 projection onto quadratics);
+           work [J] the work done on the soil since the start (int f . dq, exact for the
+           input motion) and work_memory [J] its part done by C x
   parameter interface_step [s]; calculated parameters D0[i,j], D1[i,j] (feedthrough) and
            SJ[r,c]: projected force = pf + SJ (v, a, j) for the velocity cubic (v, a, j)
 
@@ -43,6 +45,8 @@ OUTPUT_DOC = (("f", "soil force (the platform applies it; it feels -f)"),
               ("pf0", "projected force over the next step (motion held), value"),
               ("pf1", "projected force over the next step (motion held), rate"),
               ("pf2", "projected force over the next step (motion held), 2nd rate"))
+WORK_DOC = (("work", "work done on the soil since the start, int f . dq (exact)"),
+            ("work_memory", "part of the work done by the memory force C x (exact)"))
 
 
 class SoilImpedance(FastSlave):
@@ -75,6 +79,10 @@ class SoilImpedance(FastSlave):
                 self._var(Real(f"{prefix}_{d}", causality=Fmi2Causality.output,
                                variability=Fmi2Variability.continuous, description=f"{doc}, {d}",
                                getter=lambda: 0.0), ("out", k * n + i))
+        for k, (name, doc) in enumerate(WORK_DOC):
+            self._var(Real(name, causality=Fmi2Causality.output,
+                           variability=Fmi2Variability.continuous, description=doc,
+                           getter=lambda: 0.0), ("out", 6 * n + k))
         self._var(Real("interface_step", causality=Fmi2Causality.parameter,
                        variability=Fmi2Variability.tunable, start=DEFAULT_STEP,
                        description="communication step of the projected-force outputs and SJ",
@@ -143,12 +151,15 @@ class SoilImpedance(FastSlave):
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
-        return {"x": self.stepper.x.tolist(), "inp": self.inp.tolist(), "eff": self.eff.tolist(),
+        st = self.stepper
+        return {"x": st.x.tolist(), "work": [st.work, st.work_memory],
+                "inp": self.inp.tolist(), "eff": self.eff.tolist(),
                 "time": self.time, "initialized": self.initialized,
                 "interface_step": self.interface_step, "problems": dict(self.problems)}
 
     def _set_fmu_state(self, state):
         self.stepper.x = np.array(state["x"], dtype=float)
+        self.stepper.work, self.stepper.work_memory = state["work"]
         self.inp = np.array(state["inp"], dtype=float)
         self.eff = np.array(state["eff"], dtype=float)
         self.time = state["time"]

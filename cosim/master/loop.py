@@ -1,0 +1,72 @@
+"""The step loop of a co-simulation: ``alg.step`` per step, bookkeeping per chunk."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .books import Books, CosimResult
+from .errors import CosimDiverged
+
+
+def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
+             progress: bool, divergence_ratio: float, RunResult, chunk: int = 250,
+             max_displacement: float = 10.0) -> CosimResult:
+    """Advance ``nsteps`` steps of ``h`` [s] with ``alg`` on the sides ``soil``, ``plat``.
+
+    An FMU that refuses a step, non-finite values, a displacement above
+    ``max_displacement`` [m] or an energy residual above ``divergence_ratio`` times the
+    rotor's work stop the run with :class:`CosimDiverged`; the rows written so far stay.
+    """
+    from cosim.fmi import FMUError
+
+    n = len(dofs)
+    books = Books(alg, dofs, h, every, writer, divergence_ratio, max_displacement)
+    L = books.lay
+    P = np.empty((chunk + 1, 6 * n + 2))  # platform outputs at t_k0 .. t_k0+chunk
+    R = np.zeros((chunk, 4 * n))  # per step: soil force at the start, force seen (3n)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=nsteps, desc=f"co-simulation ({alg.name})", unit="step",
+                   unit_scale=True, leave=False, mininterval=0.5)
+    t0 = time.perf_counter()
+    p = plat.outputs()
+    y = soil.outputs()
+    stop_msg = None
+    k0 = 0
+    try:
+        while k0 < nsteps and stop_msg is None:
+            m = min(chunk, nsteps - k0)
+            P[0] = p
+            i = 0
+            try:
+                for i in range(m):
+                    p = alg.step(soil, plat, p[L.qv], R[i])
+                    P[i + 1] = p
+            except FMUError as exc:  # an FMU refused a step: usually the run blew up
+                m, p = i, P[i]
+                stop_msg = f"an FMU refused the step ({exc})"
+            y = soil.outputs()  # at the chunk's end: its work closes the energy balance
+            with np.errstate(all="ignore"):  # a diverging run is reported, not warned about
+                stop_msg = books.chunk(P, R, y, k0, m) or stop_msg
+            k0 += m
+            if bar is not None:
+                bar.update(m)
+    finally:
+        if bar is not None:
+            bar.close()
+    seconds = time.perf_counter() - t0
+    if stop_msg is not None:
+        tk = k0 * h
+        raise CosimDiverged(
+            f"co-simulation diverged at t = {tk:.4g} s (algorithm '{alg.name}', step "
+            f"h = {h:g} s): {stop_msg}. The results up to t = {tk:.4g} s are kept. Try "
+            "the algorithm ecp (stable for any step with a passive soil model) or a "
+            "smaller step; the spectral radius of each algorithm's one-step map against h "
+            "shows where it is stable.", time=tk, residual=books.resid)
+    if nsteps % every == 0:
+        books.end_row(p, y, nsteps * h)
+    return books.result(seconds, RunResult)

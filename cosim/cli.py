@@ -4,30 +4,29 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from pathlib import Path
 
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
-from soil_fmu.cones import ConeError
-from soil_fmu.deflation import DeflationError
-from soil_fmu.model import ModelError
-from soil_fmu.pade import FitError
-from soil_fmu.pilegroup import PileGroupError
 from soil_fmu.tables import TableError, read_table
-from ssi_kernel.platform import PlatformError
-from ssi_kernel.speed import ProfileError
+from ssi_kernel.errors import SSIError
 
-from .fmi import FMUError
-from .fmubuild import FMUBuildError
-from .master import ALGORITHMS, DEFAULT_ALGORITHM, CosimError
-from .monolithic import SimulationError
+from .grid import SimulationError
+from .master import ALGORITHMS, DEFAULT_ALGORITHM
 
-#: errors that are the user's input, reported in one line without a traceback
-USER_ERRORS: list[type[BaseException]] = [TableError, ModelError, FitError, DeflationError,
-                                          FileNotFoundError, ProfileError, PlatformError,
-                                          SimulationError, CosimError, FMUError, FMUBuildError,
-                                          ConeError, PileGroupError]
+#: library parameters as the messages name them (`name`), and the flags that set them
+FLAGS = {"order": "--order", "method=vf": "--method vf", "allow_unstable": "--allow-unstable",
+         "deflate_coupled": "--deflate-coupled", "scaling_length": "--scaling-length",
+         "es": "--es", "diameter": "--diameter", "cs": "--cs", "algorithm=ecp": "--algorithm ecp",
+         "step": "--step", "cosim stability": "cosim stability"}
+
+
+def user_message(exc: BaseException) -> str:
+    """The message of a user error with the library's parameter names (in backquotes)
+    replaced by the command-line flags that set them."""
+    return re.sub(r"`([^`]+)`", lambda m: FLAGS.get(m.group(1), m.group(1)), str(exc))
 
 
 def resolve_table(spec: str):
@@ -211,6 +210,18 @@ def profile_from_args(args):
     return speed.from_table(args.speed_table, args.t_end)
 
 
+def load_case(args, model_path: str, *, with_profile: bool = True,
+              allow_unstable: bool = False):
+    """The prologue of every command that runs the platform: the soil model at
+    ``model_path``, the platform (its L from the model) and, if asked, the speed profile
+    from the platform and profile options."""
+    from soil_fmu.model import SoilModel
+
+    model = SoilModel.from_json(model_path, allow_unstable=allow_unstable)
+    platform = platform_from_args(args, model.scaling_length)
+    return model, platform, (profile_from_args(args) if with_profile else None)
+
+
 def _add_simulate(sub):
     p = sub.add_parser(
         "simulate", help="run-up of the rotor platform on a soil model",
@@ -249,20 +260,18 @@ def _add_simulate(sub):
 def cmd_simulate(args) -> int:
     import tempfile
 
-    from soil_fmu.model import SoilModel
-
     from .monolithic import simulate_monolithic
     from .results import ResultWriter
 
-    model = SoilModel.from_json(args.soil, allow_unstable=args.allow_unstable_soil)
-    platform = platform_from_args(args, model.scaling_length)
-    profile = profile_from_args(args)
-    if args.output_step is None and args.step > 0:
-        args.output_step = args.step * max(1, round(1e-3 / args.step))
+    model, platform, profile = load_case(args, args.soil,
+                                         allow_unstable=args.allow_unstable_soil)
+    output_step = args.output_step
+    if output_step is None and args.step > 0:
+        output_step = args.step * max(1, round(1e-3 / args.step))
     if args.mode == "monolithic":
         with ResultWriter(args.output, model.dofs) as writer:
             res = simulate_monolithic(model, platform, profile, args.step,
-                                      output_step=args.output_step,
+                                      output_step=output_step,
                                       deflate_coupled=args.deflate_coupled, writer=writer,
                                       progress=True)
     else:
@@ -278,7 +287,7 @@ def cmd_simulate(args) -> int:
                                 platform_parameters(platform, profile))
             with ResultWriter(args.output, model.dofs) as writer:
                 cres = simulate_cosim(soil_path, rotor_path, platform, profile, args.step,
-                                      algorithm=args.algorithm, output_step=args.output_step,
+                                      algorithm=args.algorithm, output_step=output_step,
                                       writer=writer, progress=True)
         res = cres.run
         print(f"co-simulation '{cres.algorithm}', {cres.seconds:.2f} s wall time "
@@ -315,12 +324,10 @@ def _add_modal(sub):
 
 
 def cmd_modal(args) -> int:
-    from soil_fmu.model import SoilModel
 
     from .modal import modal_tables, write_tables_csv
 
-    model = SoilModel.from_json(args.model)
-    platform = platform_from_args(args, model.scaling_length)
+    model, platform, _ = load_case(args, args.model, with_profile=False)
     tables = modal_tables(model, platform, args.deflate_coupled)
     text = "\n\n".join(t.markdown() for t in tables)
     print(text)
@@ -355,15 +362,12 @@ def _add_build_fmus(sub):
 
 
 def cmd_build_fmus(args) -> int:
-    from soil_fmu.model import SoilModel
 
     from .fmubuild import build_rotor_fmu, build_soil_fmu, validate
     from .master import platform_parameters
     from .ssp import write_ssp
 
-    model = SoilModel.from_json(args.soil)
-    platform = platform_from_args(args, model.scaling_length)
-    profile = profile_from_args(args)
+    model, platform, profile = load_case(args, args.soil)
     par = platform_parameters(platform, profile)
     out = Path(args.output)
     soil = build_soil_fmu(model, out / "SoilImpedance.fmu")
@@ -399,14 +403,11 @@ def _add_stability(sub):
 def cmd_stability(args) -> int:
     import numpy as np
 
-    from soil_fmu.model import SoilModel
-
     from .stability import plot_stability, stability_map
 
     if not (0 < args.h_min <= args.h_max) or args.points < 1:
         raise SimulationError("need 0 < --h-min <= --h-max and --points >= 1")
-    model = SoilModel.from_json(args.model)
-    platform = platform_from_args(args, model.scaling_length)
+    model, platform, _ = load_case(args, args.model, with_profile=False)
     steps = np.geomspace(args.h_min, args.h_max, args.points)
     sm = stability_map(model, platform, args.algorithms, steps)
     print(f"{'h [ms]':>9} " + " ".join(f"{a:>20}" for a in sm.algorithms))
@@ -591,8 +592,8 @@ def main(argv=None) -> int:
         return 0
     try:
         return int(args.func(args) or 0)
-    except tuple(USER_ERRORS) as exc:
-        print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
+    except (SSIError, FileNotFoundError) as exc:  # the user's input: one line, no traceback
+        print(f"cosim {args.command}: error: {user_message(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)

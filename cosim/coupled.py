@@ -67,7 +67,7 @@ def build_coupled(model: SoilModel, platform: Platform) -> CoupledSystem:
     if abs(model.scaling_length - platform.L) > 1e-12 * platform.L:
         raise ModelError(
             f"the soil model is scaled with L = {model.scaling_length:g} m but the platform "
-            f"uses L = {platform.L:g} m; refit with --scaling-length {platform.L:g} or set "
+            f"uses L = {platform.L:g} m; refit with `scaling_length` = {platform.L:g} or set "
             f"the platform's L to {model.scaling_length:g}")
     J = platform.mass_matrix(model.dofs)
     Jinv = np.linalg.inv(J)

@@ -16,10 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ssi_kernel.errors import SSIError
+
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 
-class FMUError(RuntimeError):
+class FMUError(SSIError, RuntimeError):
     """An FMU call returned a status other than OK (the FMU's log is in the message)."""
 
 

@@ -88,8 +88,8 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
             raise SimulationError(
                 f"the coupled platform-soil system is unstable: {len(bad)} eigenvalue(s) with "
                 f"Re >= 0 (largest {worst.real:.4g} 1/s at Im {worst.imag:.4g} rad/s); the soil "
-                "model is probably not passive. Refit with --method vf (passivity enforced), "
-                "or pass --deflate-coupled to shift them as the paper did")
+                "model is probably not passive. Refit with `method=vf` (passivity enforced), "
+                "or pass `deflate_coupled` to shift them as the paper did")
         res = deflate(Ac)
         Ac = res.A
         deflated = list(zip(res.original, res.shifted))

@@ -27,7 +27,7 @@ from .results import ResultWriter, RunResult
 from .spectra import steady_state_from_model, steady_state_from_table
 from .stability import stability_map
 
-#: DESIGN.md section 6: the paper's run-up peaks [m] and where they occur
+#: the paper's run-up peaks [m] and where they occur (its section 6; docs/theory.md)
 PAPER_PEAKS = {
     "halfspace": {"w": 4.0e-4, "u": 3.6e-4, "phiL": 4.5e-5},
     "stratum": {"w": 1.0e-4, "u": 4.6e-4, "phiL": 2.3e-5},

@@ -53,6 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ssi_kernel.errors import SSIError
+
 from .tables import ImpedanceTable
 
 MOTIONS = ("horizontal", "vertical", "rocking", "torsion")
@@ -60,7 +62,7 @@ MOTIONS = ("horizontal", "vertical", "rocking", "torsion")
 COMPONENT_OF = {"horizontal": "hh", "vertical": "zz", "rocking": "rr"}
 
 
-class ConeError(ValueError):
+class ConeError(SSIError, ValueError):
     """Bad cone parameters."""
 
 

@@ -27,8 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
+from ssi_kernel.errors import SSIError
 
-class DeflationError(RuntimeError):
+
+class DeflationError(SSIError, RuntimeError):
     """Deflation could not produce a stable matrix with the intended spectrum."""
 
 
@@ -74,7 +76,7 @@ def deflate(A: np.ndarray, min_damping: float = 1e-3, check_tol: float = 1e-6) -
         raise DeflationError(
             "deflation failed: an unstable eigenvalue is defective (left and right eigenvectors "
             "orthogonal), so it cannot be shifted with its eigenvectors kept; change the fit "
-            "order or use --method vf"
+            "order or use `method=vf`"
         )
     Yh = Yh / dots[:, None]
     new = lam.copy()
@@ -85,7 +87,7 @@ def deflate(A: np.ndarray, min_damping: float = 1e-3, check_tol: float = 1e-6) -
     if np.abs(update.imag).max() > 1e-8 * max(1.0, np.abs(update).max()):
         raise DeflationError(
             "deflation failed: the unstable eigenvalues do not come in conjugate pairs "
-            "numerically (ill-conditioned eigenvectors); change the fit order or use --method vf"
+            "numerically (ill-conditioned eigenvectors); change the fit order or use `method=vf`"
         )
     A2 = A + update.real
     got = np.linalg.eigvals(A2)
@@ -97,7 +99,7 @@ def deflate(A: np.ndarray, min_damping: float = 1e-3, check_tol: float = 1e-6) -
             "deflation failed: after the spectral shift the matrix still has eigenvalues with "
             f"non-negative real part or a spectrum off by {dist.max() / scale:.2e} (relative); "
             f"eigenvector condition number {cond:.2e}. This is the failure the paper reports "
-            "for the vertical half-space at M = 7: change the order (--order) or use "
-            "--method vf, which is stable by construction"
+            "for the vertical half-space at M = 7: change the order (`order`) or use "
+            "`method=vf`, which is stable by construction"
         )
     return DeflationResult(A2, lam[bad], new[bad], cond)

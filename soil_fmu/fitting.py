@@ -1,4 +1,4 @@
-"""From an impedance table to a stable soil model: the chain of DESIGN.md section 2.
+"""From an impedance table to a stable soil model: the chain of docs/theory.md, section 1.
 
     table (a0 or SI)  -> SI (Es, d, cs, zeta)  -> symmetrize hr/rh  -> scale (L)
       -> per decoupled block (vertical w; horizontal-rocking u, phiL):
@@ -189,7 +189,7 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
             raise FitError(
                 f"block {dofs}: the order-{M} Q^-1 P fit has {len(bad)} unstable mode(s) "
                 f"(max Re {max(p.real for p in bad):.4g} 1/s) and deflation is off; enable "
-                "deflation, change --order, use --method vf, or pass --allow-unstable")
+                "deflation, change `order`, use `method=vf`, or pass `allow_unstable`")
         blk.passivity = check_passivity(model, omega).to_dict() if model.is_stable() else None
         return blk
     if opts.method == "vf":
@@ -231,7 +231,7 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         if len(omega) < need:
             raise FitError(
                 f"{table.source}: {len(omega)} frequencies are fewer than the {need} the "
-                f"{opts.method} fit of order {M} needs; lower --order")
+                f"{opts.method} fit of order {M} needs; lower `order`")
         idx = [dofs.index(d) for d in bd]
         Kb = K[:, idx][:, :, idx]
         blocks.append(_fit_block(omega, Kb, bd, opts, unit[0]))

@@ -45,6 +45,8 @@ import numpy as np
 from numpy.polynomial import chebyshev as npcheb
 from scipy import linalg
 
+from ssi_kernel.errors import SSIError
+
 from .model import ModelError, SoilModel
 
 #: relative singular-value cut-off of the least-squares solve.  Data that are exactly
@@ -54,7 +56,7 @@ from .model import ModelError, SoilModel
 RCOND = 1e-12
 
 
-class FitError(ValueError):
+class FitError(SSIError, ValueError):
     """A fit that cannot be computed from the given data and options."""
 
 
@@ -131,7 +133,7 @@ def realize_left_fraction(P: np.ndarray, Q: np.ndarray):
     if np.linalg.cond(QM) > 1e13:
         raise FitError(
             f"the leading coefficient Q_{M} of the fit is singular: the data do not support "
-            f"order M = {M}; lower --order"
+            f"order M = {M}; lower `order`"
         )
     D1 = np.linalg.solve(QM, P[M + 1])
     D0 = np.linalg.solve(QM, P[M] - Q[M - 1] @ D1)
@@ -191,7 +193,7 @@ def fit_pade(omega, K, order: int) -> PadeFit:
         raise FitError(
             f"{nf} frequencies are too few for the Q^-1 P fit of order M = {M} "
             f"({2 * (M + 1) * n} real unknowns per row, {2 * n} equations per frequency): "
-            f"use --order {max(0, nf - 1)} or less, or more frequencies"
+            f"use `order` = {max(0, nf - 1)} or less, or more frequencies"
         )
     omega_ref = float(omega.max())
     k_ref = float(np.max(np.abs(K[np.argmin(omega)])))

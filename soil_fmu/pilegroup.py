@@ -58,10 +58,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ssi_kernel.errors import SSIError
+
 from .tables import ImpedanceTable
 
 
-class PileGroupError(ValueError):
+class PileGroupError(SSIError, ValueError):
     """Bad pile-group parameters."""
 
 

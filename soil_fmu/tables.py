@@ -37,13 +37,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ssi_kernel.errors import SSIError
+
 COMPONENTS = ("zz", "hh", "hr", "rh", "rr")
 #: exponent n of eq. (8): K = (k + i d) Es d^n
 EXPONENT = {"zz": 1, "hh": 1, "hr": 2, "rh": 2, "rr": 3}
 FREQUENCY_COLUMNS = ("a0", "omega")
 
 
-class TableError(ValueError):
+class TableError(SSIError, ValueError):
     """A malformed impedance table.  The message names file, line and column."""
 
 
@@ -207,8 +209,8 @@ class ImpedanceTable:
 
 
 def _require_conversion(table: ImpedanceTable, es, diameter, cs) -> None:
-    missing = [n for n, v in (("--es (Es, Pa)", es), ("--diameter (d, m)", diameter),
-                              ("--cs (cs, m/s)", cs)) if v is None]
+    missing = [n for n, v in (("`es` (Es, Pa)", es), ("`diameter` (d, m)", diameter),
+                              ("`cs` (cs, m/s)", cs)) if v is None]
     if missing:
         raise TableError(
             f"{table.source}: the table is dimensionless (frequency column a0); converting it "

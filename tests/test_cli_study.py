@@ -68,6 +68,6 @@ def test_run_produces_the_report(tmp_path):
             peaks = summary["cases"][case]["methods"][method]["peaks_m"]
             steady = summary["cases"][case]["steady_state_from_table_peaks_m"]
             # the run-up peaks agree with the steady-state response of the tables in kind
-            # and magnitude (DESIGN.md section 6)
+            # and magnitude (the paper, section 6)
             for d in ("w", "u", "phiL"):
                 assert 0.7 < peaks[d] / steady[d] < 1.3, (case, method, d)

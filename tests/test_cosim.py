@@ -187,7 +187,7 @@ def test_jacobi_diverges_where_the_spectral_radius_says(setup, tmp_path):
                        ) as exc:
         with ResultWriter(out, model.dofs) as w:
             simulate_cosim(soil, rotor, pl, prof, unstable_h, algorithm="jacobi", writer=w)
-    assert "the algorithm ecp" in str(exc.value)
+    assert "`algorithm=ecp`" in str(exc.value)
     kept = read_results(out)
     assert 0 < len(kept["t"]) and kept["t"][-1] < exc.value.time + 1e-9
     # at the stable step Jacobi runs, less accurately than ECP

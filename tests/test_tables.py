@@ -98,8 +98,11 @@ def test_zero_frequency_with_real_values_is_accepted():
 def test_missing_file_and_missing_conversion():
     with pytest.raises(TableError, match="file not found"):
         read_table("/nonexistent/table.csv")
-    with pytest.raises(TableError, match="needs --es"):
+    with pytest.raises(TableError, match="needs `es`") as exc:
         _read(GOOD).to_si(diameter=2.0, cs=400.0)
+    from cosim.cli import user_message
+
+    assert "needs --es (Es, Pa)" in user_message(exc.value)  # the CLI names its flag
     with pytest.raises(TableError, match="must be a positive number"):
         _read(GOOD).to_si(-1.0, 2.0, 400.0)
 

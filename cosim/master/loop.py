@@ -64,9 +64,9 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
         raise CosimDiverged(
             f"co-simulation diverged at t = {tk:.4g} s (algorithm '{alg.name}', step "
             f"h = {h:g} s): {stop_msg}. The results up to t = {tk:.4g} s are kept. Try "
-            "the algorithm ecp (stable for any step with a passive soil model) or a "
-            "smaller step; the spectral radius of each algorithm's one-step map against h "
-            "shows where it is stable.", time=tk, residual=books.resid)
+            "`algorithm=ecp` (stable for any step with a passive soil model) or a smaller "
+            "`step`; the spectral radius of each algorithm's one-step map against h "
+            "(`cosim stability`) shows where it is stable.", time=tk, residual=books.resid)
     if nsteps % every == 0:
         books.end_row(p, y, nsteps * h)
     return books.result(seconds, RunResult)

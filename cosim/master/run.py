@@ -122,7 +122,7 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
                 if not sl.md.coSimulation.canGetAndSetFMUstate:
                     raise CosimError(f"algorithm {algorithm!r} rolls the FMUs back, but "
                                      f"{sl.path.name} cannot get and set its state "
-                                     "(canGetAndSetFMUstate); use the algorithm ecp")
+                                     "(canGetAndSetFMUstate); use `algorithm=ecp`")
         par = platform_parameters(platform, profile)
         par["coupling"] = alg.platform_coupling
         par["max_substep"] = min(MAX_SUBSTEP, step)

@@ -12,7 +12,13 @@ from soil_fmu.deflation import DeflationError, deflate
 from soil_fmu.fitting import FitOptions, fit_table
 from soil_fmu.model import SoilModel
 from soil_fmu.pade import FitError, fit_pade
-from soil_fmu.passivity import check_passivity, enforce_passivity
+from soil_fmu.passivity import (
+    check_passivity,
+    dissipation_eigenvalues,
+    enforce_passivity,
+    hamiltonian_crossings,
+    is_passive_hamiltonian,
+)
 from soil_fmu.vectfit import fit_vector
 
 
@@ -192,6 +198,21 @@ def test_passivity_of_a_network_and_of_negative_damping(omega_grid):
     assert not rep.passive and rep.violations and rep.d1_min_eig < 0
 
 
+def test_hamiltonian_test_finds_the_crossing_a_dense_grid_sees():
+    """The grid-free passivity test: a passive network has no crossing; with its memory
+    force scaled by -0.5 the dissipation changes sign once, where the Hamiltonian matrix
+    has its imaginary eigenvalue (337 rad/s); 200,000 log-spaced frequencies agree."""
+    model, *_ = network_model(2, 2, seed=3, scale=(3e8, 2e6, 3e3))
+    assert hamiltonian_crossings(model).size == 0 and is_passive_hamiltonian(model)
+    bad = SoilModel(model.A, model.B, -0.5 * model.C, model.D0, model.D1, model.dofs)
+    cross = hamiltonian_crossings(bad)
+    w = np.geomspace(0.1, 1e5, 200000)
+    g = dissipation_eigenvalues(bad.frequency_response(w)).min(axis=-1)
+    seen = w[np.flatnonzero(np.diff(np.sign(g)))]
+    assert len(cross) == len(seen) == 1 and not is_passive_hamiltonian(bad)
+    assert abs(cross[0] - seen[0]) < 1e-4 * seen[0]  # the grid's own spacing is 7e-5
+
+
 def test_passivity_enforcement_makes_vector_fit_passive():
     # stratum data at low order: the plain vector fit violates passivity
     ds = datasets.get("stratum")
@@ -203,6 +224,9 @@ def test_passivity_enforcement_makes_vector_fit_passive():
     assert not before.passive
     fixed, after = enforce_passivity(vf, si.frequency, Kb)
     assert after.passive
+    # independently of the enforcement's own frequency grid: the Hamiltonian test
+    assert not is_passive_hamiltonian(vf.to_model(["u", "phiL"], 5.0))
+    assert is_passive_hamiltonian(fixed.to_model(["u", "phiL"], 5.0))
     # poles unchanged, the fit changes little
     assert np.array_equal(fixed.poles, vf.poles)
     e0 = np.abs(vf.evaluate(si.frequency) - Kb).max()
@@ -225,6 +249,7 @@ def test_bem_tables_fit_stable_and_reasonably_accurate(name, method):
                 assert blk.errors[entry]["rel_rms"] < 0.12, (name, method, entry)
     if method == "vf":
         assert all(b.passivity["passive"] for b in res.blocks)
+        assert is_passive_hamiltonian(res.model)  # no frequency grid involved
 
 
 def test_paper_section7_deflation_failure_is_reproduced():
@@ -242,7 +267,7 @@ def test_paper_section7_deflation_failure_is_reproduced():
     e8 = r8.blocks[0].errors["zz"]["rel_rms"]
     assert r7.blocks[0].deflated and r8.blocks[0].deflated
     assert r7.blocks[0].errors_before_deflation["zz"]["rel_rms"] < 0.01
-    assert e7 > 1.0 and e8 < 0.05
+    assert e7 > 1.0 and e8 < 0.05  # measured 12.9 and 0.024 (2026-12-12)
     r7r = fit_table(table, FitOptions(method="pade", order={"w": 7, "u": 7},
                                       refit_after_deflation=True), **ds.conversion)
     assert r7r.blocks[0].errors["zz"]["rel_rms"] < 0.02

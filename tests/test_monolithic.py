@@ -131,23 +131,56 @@ def test_spring_dashpot_soil_matches_damped_oscillator_closed_form():
     assert np.abs(res.q[-2000:, 0]).max() == pytest.approx(abs(F0 * H), rel=1e-5)
 
 
-def test_monolithic_matches_solve_ivp(fitted):
+def _solve_ivp_run_up(sys, pl, prof):
+    """The coupled system with the analytic rotor force, by DOP853, integrated separately
+    before and after the end of the run-up (where beta_r, hence the force, jumps).
+    Returns a function of time giving q, shape (len(t), n)."""
+    t_e, t_f = float(prof.t[1]), float(prof.t_end)
+    me, r = pl.m_r * pl.e_r, pl.h_r / pl.L
+    pieces, z0 = [], np.zeros(sys.n_states)
+    for t0, t1, beta in ((0.0, t_e, float(prof.omega[1]) / t_e), (t_e, t_f, 0.0)):
+        w0, psi0 = float(prof.speed(t0)), float(prof.angle(t0))
+
+        def rhs(t, z, t0=t0, beta=beta, w0=w0, psi0=psi0):
+            tau = t - t0
+            w, psi = w0 + beta * tau, psi0 + w0 * tau + beta * tau * tau / 2
+            fu = me * (beta * np.sin(psi) + w * w * np.cos(psi))
+            return sys.Ac @ z + sys.Bc @ np.array([fu, r * fu])
+
+        sol = solve_ivp(rhs, (t0, t1), z0, method="DOP853", rtol=1e-12, atol=1e-18,
+                        dense_output=True)
+        z0 = sol.sol(t1)
+        pieces.append((t1, sol.sol))
+
+    def q(t):
+        t = np.asarray(t)
+        return np.where((t <= t_e)[:, None], pieces[0][1](t)[:sys.n].T,
+                        pieces[1][1](np.maximum(t, t_e))[:sys.n].T)
+
+    return q
+
+
+def test_monolithic_and_the_converged_reference_match_solve_ivp(fitted):
+    """Through the horizontal-rocking resonances and the jump of beta_r at t_E = 2 s: the
+    monolithic solver at h = 0.1 ms and the converged reference on its 1 ms grid against
+    an adaptive Runge-Kutta solution with the analytic force.  Measured 2026-12-16:
+    1.3e-10 and 2.9e-12 of the peak; the reference's own estimate 2.9e-12."""
+    from cosim.reference import converged_reference
+
     model = fitted["halfspace"].model.submodel(["u", "phiL"])
     pl = Platform()
-    prof = run_up(90.0, 2.0, 2.3)  # through the horizontal-rocking resonances in 2 s
-    res = simulate_monolithic(model, pl, prof, 1e-4)
+    prof = run_up(90.0, 2.0, 2.3)
     sys = build_coupled(model, pl)
-
-    def rhs(t, z):
-        return sys.Ac @ z + sys.Bc @ pl.forces(np.array([t]), prof, model.dofs)[0]
-
-    sol = solve_ivp(rhs, (0.0, res.t[-1]), np.zeros(sys.n_states), method="DOP853",
-                    rtol=1e-11, atol=1e-16, t_eval=res.t)
-    q = sol.y[:sys.n].T
-    for i, d in enumerate(model.dofs):
-        ref = np.abs(q[:, i]).max()
-        assert abs(res.peaks[d] - ref) / ref < 1e-6, d
-        assert np.abs(res.q[:, i] - q[:, i]).max() < 1e-6 * ref, d
+    exact = _solve_ivp_run_up(sys, pl, prof)
+    res = simulate_monolithic(model, pl, prof, 1e-4)
+    ref = converged_reference(model, pl, prof, 1e-3)
+    for run, bound in ((res, 1e-9), (ref.run, 3e-11)):
+        q = exact(run.t)
+        for i, d in enumerate(model.dofs):
+            peak = np.abs(q[:, i]).max()
+            assert abs(np.abs(run.q[:, i]).max() - peak) / peak < bound, d
+            assert np.abs(run.q[:, i] - q[:, i]).max() < bound * peak, (d, bound)
+    assert max(ref.error.values()) < 3e-11  # its own Richardson estimate
 
 
 @pytest.mark.parametrize("case", datasets.PAPER_CASES)

@@ -28,6 +28,8 @@ from ssi_kernel.platform import Platform
 
 @dataclass
 class CoupledSystem:
+    """The platform on the soil model as ``z' = Ac z + Bc f_rotor``, ``z = [q, v, x]``."""
+
     model: SoilModel
     platform: Platform
     J: np.ndarray
@@ -63,7 +65,19 @@ class CoupledSystem:
 
 
 def build_coupled(model: SoilModel, platform: Platform) -> CoupledSystem:
-    """Assemble ``z' = Ac z + Bc f`` (see module docstring)."""
+    """Assemble ``z' = Ac z + Bc f`` (see module docstring).
+
+    Parameters
+    ----------
+    model : SoilModel
+        n DOFs, nx states; its scaling length must be the platform's L.
+    platform : Platform
+
+    Returns
+    -------
+    CoupledSystem
+        ``Ac`` (2n + nx square, 1/s), ``Bc`` (2n + nx, n) [1/kg], ``J`` (n, n) [kg].
+    """
     if abs(model.scaling_length - platform.L) > 1e-12 * platform.L:
         raise ModelError(
             f"the soil model is scaled with L = {model.scaling_length:g} m but the platform "

@@ -208,7 +208,20 @@ def _soil_dependencies(name: str, inputs: list[str]) -> list[str]:
 
 
 def build_soil_fmu(model: SoilModel, dest) -> Path:
-    """``dest`` (``.../SoilImpedance.fmu``) from a soil model; returns the path."""
+    """Build the soil FMU of ``model``.
+
+    Parameters
+    ----------
+    model : SoilModel
+        Stable; it travels as ``resources/model.json`` (the contract).
+    dest : path
+        ``.../SoilImpedance.fmu``; its folder is created.
+
+    Returns
+    -------
+    Path
+        ``dest``.
+    """
     if not model.is_stable():
         raise FMUBuildError("the soil model is unstable; an FMU of it would diverge")
     template = SOIL_DIR / "fmu_resources" / "soil_slave.py"

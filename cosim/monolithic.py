@@ -42,7 +42,21 @@ from .results import ResultWriter, RunResult
 
 
 def hermite_modal_weights(lam: np.ndarray, h: float):
-    """``(a, W0, W1, W2, W3)`` of the exact modal step with cubic Hermite forcing."""
+    """Weights of the exact modal step with cubic Hermite forcing.
+
+    Parameters
+    ----------
+    lam : ndarray, shape (m,)
+        Modal eigenvalues [1/s] (complex).
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    a, W0, W1, W2, W3 : ndarray, shape (m,)
+        ``p_(k+1) = a p_k + W0 g_k + W1 g'_k + W2 g_(k+1) + W3 g'_(k+1)`` for the forcing
+        ``g`` and its rate at the step ends, ``a = e^(lam h)``.
+    """
     lam = np.asarray(lam, dtype=complex)
     I = np.zeros((len(lam), 4), complex)
     for j, l in enumerate(lam):
@@ -71,8 +85,34 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                         writer: ResultWriter | None = None, progress: bool = False) -> RunResult:
     """Run-up of the rigid platform on the soil model (exact modal integration).
 
-    ``output_step`` (a multiple of ``step``, default ``step``) thins the stored and
-    written time histories; peaks are taken over every step.
+    Parameters
+    ----------
+    model : SoilModel
+    platform : Platform
+    profile : SpeedProfile
+    step : float
+        Step h [s]; must divide the run.
+    output_step : float, optional
+        Rows every ``output_step`` [s], a multiple of ``step`` (default ``step``); peaks
+        are taken over every step.
+    deflate_coupled : bool
+        Shift unstable coupled eigenvalues (the paper's deflation) instead of refusing.
+    chunk : int
+        Steps per block of the vectorized recursion.
+    writer : ResultWriter, optional
+        Receives the rows as they are produced.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    RunResult
+        Histories (rows at ``t = 0, output_step, ...``), peaks [m] and their times [s].
+
+    Raises
+    ------
+    SimulationError
+        Bad step, an unstable or defective coupled system.
     """
     t_end = profile.t_end
     nsteps = step_count(step, t_end)

@@ -19,6 +19,7 @@ from ssi_kernel.constants import DOF_ORDER
 
 
 def result_columns(dofs) -> list[str]:
+    """Column names of the results CSV for ``dofs`` (module docstring)."""
     dofs = [d for d in DOF_ORDER if d in dofs]
     return (["t"] + dofs + [f"v_{d}" for d in dofs] + [f"f_{d}" for d in dofs]
             + [f"fr_{d}" for d in dofs] + ["omega_r", "psi"])

@@ -63,11 +63,14 @@ def one_step_matrix(model: SoilModel, platform: Platform, algorithm: str, h: flo
 
 
 def spectral_radius(model: SoilModel, platform: Platform, algorithm: str, h: float) -> float:
+    """Spectral radius of ``T(h)`` (:func:`one_step_matrix`); below 1: stable."""
     return float(np.abs(np.linalg.eigvals(one_step_matrix(model, platform, algorithm, h))).max())
 
 
 @dataclass
 class StabilityMap:
+    """Spectral radius ``rho[i, j]`` of algorithm i at step ``steps[j]`` [s]."""
+
     steps: np.ndarray
     algorithms: list[str]
     rho: np.ndarray  # (len(algorithms), len(steps))

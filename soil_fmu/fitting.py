@@ -211,7 +211,26 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
 
 def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=None,
               diameter=None, cs=None, hysteretic_damping: float = 0.0) -> FitResult:
-    """Fit every block of ``table`` and combine them into one :class:`SoilModel`."""
+    """Fit every block of ``table`` and combine them into one :class:`SoilModel`.
+
+    Parameters
+    ----------
+    table : ImpedanceTable
+        Dimensionless (``a0``) or SI (``omega``).
+    options : FitOptions, optional
+        Method, orders, scaling length, deflation, passivity enforcement.
+    es, diameter, cs : float, optional
+        Es [Pa], d [m], cs [m/s] to convert a dimensionless table (eq. 8).
+    hysteretic_damping : float
+        ``zeta`` of ``Es* = Es (1 + i zeta)``.
+
+    Returns
+    -------
+    FitResult
+        The model (scaled SI units, ``docs/contracts.md``) and, per block, the errors
+        (max abs and discrete L2 like the paper's section 2, relative RMS), deflation and
+        passivity.
+    """
     opts = options or FitOptions()
     if opts.method not in METHODS:
         raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")

@@ -34,6 +34,8 @@ from .vectfit import VectorFit, _is_real
 
 @dataclass
 class PassivityReport:
+    """Outcome of :func:`check_passivity` (attributes as commented, SI units)."""
+
     passive: bool
     margin: float  # min over the grid of lambda_min(G) / max|K| (negative: violation)
     worst_omega: float  # rad/s where lambda_min(G) is smallest
@@ -68,6 +70,8 @@ def dissipation_eigenvalues(K: np.ndarray) -> np.ndarray:
 
 
 def passivity_grid(omega_data, points: int = 4000) -> np.ndarray:
+    """Log grid [rad/s] from ``min(omega_data)/100`` to ``100 max(omega_data)`` plus the
+    data frequencies, where :func:`check_passivity` evaluates the dissipation."""
     omega_data = np.asarray(omega_data, dtype=float)
     pos = omega_data[omega_data > 0]
     lo = pos.min() / 100.0

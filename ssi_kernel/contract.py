@@ -133,7 +133,13 @@ def parse_model(data, source: str = "<model>", allow_unstable: bool = False) -> 
 
 
 def check_blocks(blocks, dofs, nx: int, source: str = "<model>") -> None:
-    """Check that ``blocks`` cover ``dofs`` and the ``nx`` states with contiguous ranges."""
+    """Check that ``blocks`` cover ``dofs`` and the ``nx`` states with contiguous ranges.
+
+    Raises
+    ------
+    ModelError
+        Naming ``source`` and the offending entry.
+    """
     seen, covered = [], 0
     for b in blocks:
         try:
@@ -150,7 +156,24 @@ def check_blocks(blocks, dofs, nx: int, source: str = "<model>") -> None:
 
 
 def read_model(path, allow_unstable: bool = False) -> ModelData:
-    """Read and validate a soil-model JSON file (see :func:`parse_model`)."""
+    """Read and validate a soil-model JSON file.
+
+    Parameters
+    ----------
+    path : str or Path
+    allow_unstable : bool
+        Accept an unstable ``A``.
+
+    Returns
+    -------
+    ModelData
+
+    Raises
+    ------
+    ModelError
+        Missing or unreadable file, invalid JSON (with its line), or a violation of the
+        contract (:func:`parse_model`).
+    """
     path = str(path)
     try:
         with open(path, encoding="utf-8") as fh:

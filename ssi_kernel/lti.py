@@ -32,7 +32,17 @@ _THETA13 = 5.371920351148152
 
 
 def expm(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential (scaling and squaring, Pade degree 13)."""
+    """Matrix exponential ``e^M`` by scaling and squaring with the Pade(13) approximant
+    (Higham 2005), accurate to working precision relative to ``||e^M||``.
+
+    Parameters
+    ----------
+    M : ndarray, shape (n, n)
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+    """
     M = np.asarray(M, dtype=float)
     n = M.shape[0]
     if n == 0:
@@ -102,7 +112,27 @@ def expm_balanced(M: np.ndarray) -> np.ndarray:
 
 
 def polynomial_input_maps(A: np.ndarray, B: np.ndarray, h: float, degree: int = 3):
-    """``(Phi, [G0, ..., G_degree])`` of the exact step with a polynomial input (see above)."""
+    """Exact one-step maps of ``x' = A x + B u`` for a polynomial input (module docstring).
+
+    Parameters
+    ----------
+    A : ndarray, shape (nx, nx)
+        System matrix [1/s].
+    B : ndarray, shape (nx, nu)
+        Input matrix.
+    h : float
+        Step [s].
+    degree : int
+        Degree of the input polynomial ``u(tau) = sum_k c_k tau^k / k!``.
+
+    Returns
+    -------
+    Phi : ndarray, shape (nx, nx)
+        ``e^(A h)``.
+    G : list of ndarray, shape (nx, nu)
+        ``G_k = int_0^h e^(A (h - tau)) B tau^k / k! d tau``, k = 0..degree, so that
+        ``x(h) = Phi x(0) + sum_k G_k c_k``.
+    """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     nx, nu = B.shape
@@ -147,7 +177,17 @@ def hermite_to_taylor(y0, dy0, y1, dy1, h: float):
 def hermite_weights(Phi, G, h: float):
     """Maps of the Hermite data ``(y0, dy0, y1, dy1)`` of a cubic input to ``x(h)``.
 
-    Returns ``(W0, W1, W2, W3)`` with ``x(h) = Phi x(0) + W0 y0 + W1 dy0 + W2 y1 + W3 dy1``.
+    Parameters
+    ----------
+    Phi, G : ndarray, list of ndarray
+        From :func:`polynomial_input_maps` with ``degree=3``.
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    W0, W1, W2, W3 : ndarray, shape (nx, nu)
+        ``x(h) = Phi x(0) + W0 y0 + W1 dy0 + W2 y1 + W3 dy1``.
     """
     G0, G1, G2, G3 = G
     # c2 = (dy1 - dy0)/h - c3 h/2,  c3 = (6 h (dy0 + dy1) - 12 (y1 - y0)) / h^3

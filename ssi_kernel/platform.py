@@ -86,7 +86,20 @@ class PlatformError(SSIError, ValueError):
 
 @dataclass(frozen=True)
 class Platform:
-    """Rotor and foundation data; defaults are the paper's (section 4)."""
+    """Rotor and foundation data; defaults are the paper's (section 4).
+
+    Attributes
+    ----------
+    m_r, J_r : float
+        Rotor mass [kg] and mass moment of inertia about the foundation base [kg m^2].
+    e_r, h_r : float
+        Rotor eccentricity [m] and height of its axis above the base [m].
+    m_f, J_f, h_f : float
+        Foundation mass [kg], its mass moment of inertia about its base [kg m^2], slab
+        thickness [m].
+    L : float
+        Scaling length [m] of the rocking DOF ``phiL = phi L`` (eq. 10).
+    """
 
     m_r: float = PAPER_PLATFORM["m_r"][0]  # rotor mass [kg]
     J_r: float = PAPER_PLATFORM["J_r"][0]  # rotor mass moment of inertia about the base [kg m^2]
@@ -123,7 +136,8 @@ class Platform:
         return self.J_r + self.J_f
 
     def mass_matrix(self, dofs=DOF_ORDER) -> np.ndarray:
-        """Inertia matrix on ``dofs`` (subset of w, u, phiL), kg."""
+        """Inertia matrix ``J`` (eq. 23-24) on ``dofs`` (a subset of w, u, phiL), shape
+        (n, n) [kg]; refused if not positive definite."""
         dofs = list(dofs)
         full = np.zeros((3, 3))
         L = self.L

@@ -38,6 +38,20 @@ class ProfileError(SSIError, ValueError):
 
 @dataclass(frozen=True)
 class SpeedProfile:
+    """Piecewise-linear rotor speed (module docstring).
+
+    Attributes
+    ----------
+    t : ndarray, shape (k,)
+        Breakpoints [s], ``t[0] = 0``, increasing.
+    omega : ndarray, shape (k,)
+        Speed at the breakpoints [rad/s]; constant after the last one.
+    t_end : float
+        End of the run [s].
+    name : str
+        A description for reports.
+    """
+
     t: np.ndarray  # breakpoints [s], t[0] = 0, increasing
     omega: np.ndarray  # speed at the breakpoints [rad/s]
     t_end: float  # end of the run [s]

@@ -13,12 +13,13 @@ from scipy.integrate import solve_ivp
 from cosim.fmi import FMUError, Slave
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, validate
 from cosim.harmonic import closed_form_force, drive_soil_fmu, harmonic_amplitude
-from cosim.master import platform_parameters
+from cosim.master import platform_parameters, simulate_cosim
+from cosim.reference import converged_reference
 from cosim.ssp import extract_ssp, write_ssp
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
 from ssi_kernel.platform import Platform
-from ssi_kernel.speed import coast_down, constant, run_up
+from ssi_kernel.speed import SpeedProfile, coast_down, constant, run_up
 
 DOFS = ["w", "u", "phiL"]
 
@@ -209,9 +210,11 @@ def test_two_instances_and_two_models_are_independent(fmus):
 
 
 # ---------------------------------------------------------------- importers
-def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus):
+def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus, models):
     """The SSP (plain Jacobi coupling at a stable step) in fmpy's simulate_ssp and in
-    libcosimpy, two independent FMI importers."""
+    libcosimpy, two independent FMI importers, agree with each other to round-off, and
+    both they and our master's Jacobi stay within Jacobi's first-order error of the
+    converged reference."""
     from fmpy.ssp.simulation import simulate_ssp
 
     pl, prof = fmus["platform"], fmus["profile"]
@@ -244,6 +247,16 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus):
     # both importers run the same Jacobi scheme: the histories agree to round-off
     diff = np.abs(u_lc[:n] - u_fmpy[:n]).max()
     assert diff < 1e-9 * scale, diff / scale
+    # against the converged reference: fmpy's rows are the values after the step (its row
+    # at t_k holds t_(k+1)), and the soil's force it passes on is the one for the soil's
+    # own extrapolated motion, not for the platform's new state
+    short = SpeedProfile(prof.t, prof.omega, 0.5)
+    ref = converged_reference(models["stratum"], pl, short, h).run
+    peak = np.abs(ref.q[:, 1]).max()
+    e_fmpy = np.abs(u_fmpy[:-1] - ref.q[1:len(u_fmpy), 1]).max() / peak
+    ours = simulate_cosim(fmus["soil"], fmus["rotor"], pl, short, h, algorithm="jacobi").run
+    e_ours = np.abs(ours.q[:, 1] - ref.q[:, 1]).max() / peak
+    assert e_fmpy < 5e-4 and e_ours < 5e-4, (e_fmpy, e_ours)  # measured 1.8e-4, 1.7e-4
 
 
 # ---------------------------------------------------------------- misuse

@@ -11,6 +11,7 @@ from pathlib import Path
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
 from soil_fmu.tables import TableError, read_table
+from ssi_kernel.constants import PAPER_PLATFORM
 from ssi_kernel.errors import SSIError
 
 from .grid import SimulationError
@@ -162,16 +163,10 @@ def cmd_dataset(args) -> int:
 # ---------------------------------------------------------------------------- simulate
 def _add_platform_args(p):
     g = p.add_argument_group("rotor platform (defaults: the paper's data, section 4)")
-    g.add_argument("--m-r", type=float, default=6000.0, help="rotor mass m_r [kg]")
-    g.add_argument("--j-r", type=float, default=196000.0,
-                   help="rotor mass moment of inertia about the base J_r [kg m^2]")
-    g.add_argument("--e-r", type=float, default=5.0 / 6.0 * 1e-3,
-                   help="rotor eccentricity e_r [m]")
-    g.add_argument("--h-r", type=float, default=5.0, help="rotor axis height h_r [m]")
-    g.add_argument("--m-f", type=float, default=18000.0, help="foundation mass m_f [kg]")
-    g.add_argument("--j-f", type=float, default=59960.0,
-                   help="foundation mass moment of inertia about the base J_f [kg m^2]")
-    g.add_argument("--h-f", type=float, default=0.4, help="slab thickness h_f [m]")
+    for name in ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f"):
+        value, unit, doc = PAPER_PLATFORM[name]
+        g.add_argument("--" + name.lower().replace("_", "-"), type=float, default=value,
+                       help=f"{doc} {name} [{unit}]")
     g = p.add_argument_group("speed profile (default: the paper's run-up, eq. 21)")
     g.add_argument("--profile", choices=["run-up", "coast-down", "constant", "table"],
                    default="run-up", help="run-up: beta0 until t_E then constant; coast-down: "
@@ -197,17 +192,11 @@ def platform_from_args(args, L: float):
 
 
 def profile_from_args(args):
-    from ssi_kernel import speed
+    from ssi_kernel.speed import profile_from_options
 
-    if args.profile == "run-up":
-        return speed.run_up(args.beta0, args.t_e, args.t_end if args.t_end is not None else 250.0)
-    if args.profile == "coast-down":
-        return speed.coast_down(args.omega0, args.beta0, args.t_hold, args.t_end)
-    if args.profile == "constant":
-        return speed.constant(args.omega0, args.t_end if args.t_end is not None else 10.0)
-    if not args.speed_table:
-        raise speed.ProfileError("--profile table needs --speed-table FILE.csv")
-    return speed.from_table(args.speed_table, args.t_end)
+    return profile_from_options(args.profile, beta0=args.beta0, t_e=args.t_e,
+                                t_end=args.t_end, omega0=args.omega0, t_hold=args.t_hold,
+                                speed_table=args.speed_table)
 
 
 def load_case(args, model_path: str, *, with_profile: bool = True,
@@ -462,6 +451,100 @@ def cmd_run(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- sweep
+def _add_sweep(sub):
+    p = sub.add_parser(
+        "sweep", help="parameter study on Dask: soil stiffness, rotor, platform, run-up",
+        description="Run the Cartesian product of the --vary values, one run-up per case, on "
+        "a Dask cluster (a local cluster of single-threaded worker processes by default, or "
+        "the scheduler at --scheduler), and write DIR/sweep.csv (one row per case as it "
+        "finishes: the varied values, the peaks of w, u, phiL [m] and phi [rad], the rotor "
+        "speed at each peak, the peak velocities, a status) and DIR/sweep.png (design "
+        "charts). Running again with the same DIR skips the finished cases. NAME is a "
+        "platform or speed-profile parameter (m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_e, "
+        "t_end, omega0, t_hold) or soil_stiffness: a factor alpha on the soil's shear "
+        "modulus (density and Poisson's ratio kept), applied exactly to the model "
+        "(K_alpha(w) = alpha K(w / sqrt(alpha))). The other options set the base case.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--soil", metavar="MODEL.json|DATASET", required=True,
+                   help="soil model, or a built-in dataset (fitted by vector fitting)")
+    p.add_argument("--vary", metavar="NAME=V1,V2,...|NAME=START:STOP:N", action="append",
+                   required=True, help="a varied parameter (repeat for more)")
+    p.add_argument("--mode", choices=["monolithic", "cosim"], default="monolithic")
+    p.add_argument("--algorithm", choices=list(ALGORITHMS), default=DEFAULT_ALGORITHM,
+                   help="co-simulation algorithm (--mode cosim)")
+    p.add_argument("--step", type=float, default=1e-3, help="time step h [s]")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (started with "
+                   "'dask scheduler' and 'dask worker ADDRESS'); default: a local cluster")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--limit-velocity", type=float, default=None, metavar="V",
+                   help="mark the cases whose peak velocity of w or u exceeds V [m/s]")
+    p.add_argument("--limit-displacement", type=float, default=None, metavar="D",
+                   help="mark the cases whose peak displacement w or u exceeds D [m]")
+    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    _add_platform_args(p)
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args) -> int:
+    from soil_fmu.model import SoilModel
+
+    from .sweep import PLATFORM_PARAMS, SweepError, SweepInterrupted, parse_vary, run_sweep
+
+    varied = {}
+    for spec in args.vary:
+        name, values = parse_vary(spec)
+        if name in varied:
+            raise SweepError(f"{name} is given twice in --vary")
+        varied[name] = values
+    if args.profile == "table":
+        raise SweepError("a sweep varies the parameters of a run-up, coast-down or constant "
+                         "profile; --profile table is not supported")
+    for name, lim in (("--limit-velocity", args.limit_velocity),
+                      ("--limit-displacement", args.limit_displacement)):
+        if lim is not None and not lim > 0:
+            raise SweepError(f"{name} {lim!r} must be positive")
+    if args.workers is not None and args.workers < 1:
+        raise SweepError(f"--workers {args.workers} must be at least 1")
+    if Path(args.soil).exists() or args.soil.endswith(".json"):
+        model = SoilModel.from_json(args.soil)
+    else:
+        from soil_fmu.fitting import FitOptions, fit_table
+
+        ds = datasets.get(args.soil)
+        model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                          **ds.conversion).model
+    base = {k: getattr(args, k.lower()) for k in PLATFORM_PARAMS}
+    base.update({"profile": args.profile, "beta0": args.beta0, "t_e": args.t_e,
+                 "t_end": args.t_end, "omega0": args.omega0, "t_hold": args.t_hold,
+                 "step": args.step, "mode": args.mode, "algorithm": args.algorithm})
+    n_cases = 1
+    for v in varied.values():
+        n_cases *= len(v)
+    where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
+    shape = " x ".join(f"{k}: {len(v)}" for k, v in varied.items())
+    print(f"cosim sweep: {n_cases} cases ({shape}) on {where}; rows in "
+          f"{Path(args.output) / 'sweep.csv'}")
+    limits = {"velocity": args.limit_velocity, "displacement": args.limit_displacement}
+    try:
+        res = run_sweep(model, base, varied, args.output, scheduler=args.scheduler,
+                        workers=args.workers, limits=limits, progress=True)
+    except SweepInterrupted as exc:
+        print(f"cosim sweep: interrupted: {exc}", file=sys.stderr)
+        return 130
+    print(f"ran {res.ran} cases ({res.failed} failed), skipped {res.skipped} already "
+          f"finished; wrote {res.csv}" + (f" and {res.chart}" if res.chart else ""))
+    over = sum(str(r.get("over_limit")) == "1" for r in res.rows)
+    if over:
+        print(f"{over} case(s) over the limit (column over_limit)")
+    for r in res.rows:
+        if r["status"] != "ok":
+            print(f"  case {r['case']}: {r['status']}", file=sys.stderr)
+    return 0
+
+
 # ---------------------------------------------------------------------------- impedance
 def _add_impedance(sub):
     p = sub.add_parser("impedance", help="impedance tables from built-in physical models",
@@ -581,6 +664,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_build_fmus(sub)
     _add_stability(sub)
     _add_run(sub)
+    _add_sweep(sub)
     return parser
 
 

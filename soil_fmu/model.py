@@ -118,6 +118,31 @@ class SoilModel:
         Bd[n:, n:] = self.A
         return Ad, Bd
 
+    def scaled_stiffness(self, alpha: float) -> SoilModel:
+        """The model of a soil whose shear modulus is ``alpha`` times this one's, density
+        and Poisson's ratio kept, exactly and without a refit.
+
+        The wave speeds scale by ``sqrt(alpha)``, so ``K_alpha(s) = alpha K(s / sqrt(alpha))``:
+        ``A -> sqrt(alpha) A``, ``B`` kept, ``C -> alpha sqrt(alpha) C``,
+        ``D0 -> alpha D0``, ``D1 -> sqrt(alpha) D1``.
+
+        Parameters
+        ----------
+        alpha : float
+            Factor on the shear modulus (and Young's modulus), > 0.
+
+        Returns
+        -------
+        SoilModel
+        """
+        if not (isinstance(alpha, (int, float)) and math.isfinite(alpha) and alpha > 0):
+            raise ModelError(f"soil_stiffness = {alpha!r} must be a positive number")
+        r = math.sqrt(alpha)
+        meta = {**self.metadata, "soil_stiffness": float(alpha)}
+        return SoilModel(r * self.A, self.B, alpha * r * self.C, alpha * self.D0,
+                         r * self.D1, self.dofs, self.scaling_length,
+                         [dict(b) for b in self.blocks], meta)
+
     # ------------------------------------------------------------------ structure
     def submodel(self, dofs) -> SoilModel:
         """The model restricted to ``dofs``, which must be a union of whole blocks."""

@@ -180,6 +180,40 @@ def constant(omega0: float, t_f: float) -> SpeedProfile:
                         f"constant {omega0:g} rad/s until {t_f:g} s")
 
 
+PROFILE_KINDS = ("run-up", "coast-down", "constant", "table")
+
+
+def profile_from_options(kind: str = "run-up", *, beta0: float = PAPER_BETA0,
+                         t_e: float = PAPER_T_E, t_end: float | None = None,
+                         omega0: float = 180.0, t_hold: float = 20.0,
+                         speed_table=None) -> SpeedProfile:
+    """The speed profile of the command-line options (one definition of their defaults).
+
+    Parameters
+    ----------
+    kind : str
+        ``run-up`` (eq. 21; ``t_end`` default 250 s), ``coast-down`` (default: 20 s after
+        standstill), ``constant`` (default 10 s) or ``table`` (``speed_table`` CSV).
+    beta0, t_e, t_end, omega0, t_hold : float
+        [rad/s^2], [s], [s], [rad/s], [s].
+
+    Returns
+    -------
+    SpeedProfile
+    """
+    if kind == "run-up":
+        return run_up(beta0, t_e, PAPER_T_F if t_end is None else t_end)
+    if kind == "coast-down":
+        return coast_down(omega0, beta0, t_hold, t_end)
+    if kind == "constant":
+        return constant(omega0, 10.0 if t_end is None else t_end)
+    if kind == "table":
+        if not speed_table:
+            raise ProfileError("the table profile needs a speed table (t, omega CSV)")
+        return from_table(speed_table, t_end)
+    raise ProfileError(f"unknown speed profile {kind!r}; choose one of {', '.join(PROFILE_KINDS)}")
+
+
 def from_table(path: str | Path, t_f: float | None = None) -> SpeedProfile:
     """Profile from a CSV with columns ``t`` [s] and ``omega`` [rad/s] (``#`` comments)."""
     path = str(path)

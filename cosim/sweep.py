@@ -1,0 +1,340 @@
+"""Parameter studies on Dask: the Cartesian product of varied parameters, one task a case.
+
+A *case* is one run-up (monolithic or co-simulated) of the platform on the soil model,
+with the base options of ``cosim simulate`` and the varied values.  Variable names are
+those of the library: the platform's ``m_r, J_r, e_r, h_r, m_f, J_f, h_f``, the speed
+profile's ``beta0, t_e, t_end, omega0, t_hold``, and ``soil_stiffness``: a factor alpha on
+the soil's shear modulus with density and Poisson's ratio kept, applied exactly to the
+fitted model (:meth:`soil_fmu.model.SoilModel.scaled_stiffness`, no refit).
+
+:func:`run_sweep` sends the model to the workers once (``Client.scatter``, broadcast),
+submits one task per case not yet finished, and appends each row to ``sweep.csv`` as it
+completes, so a stopped study keeps its rows and a rerun with the same folder skips the
+cases already done.  A failing case writes its message in the ``status`` column; the
+others go on.  Without a scheduler address a ``LocalCluster`` of single-threaded worker
+processes runs on this machine.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.errors import SSIError
+
+PLATFORM_PARAMS = ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f")
+PROFILE_PARAMS = ("beta0", "t_e", "t_end", "omega0", "t_hold")
+VARIABLES = PLATFORM_PARAMS + PROFILE_PARAMS + ("soil_stiffness",)
+
+#: result columns of sweep.csv and their units
+RESULT_UNITS = {
+    **{f"peak_{d}": "m" for d in DOF_ORDER}, "peak_phi": "rad",
+    **{f"omega_at_peak_{d}": "rad/s" for d in DOF_ORDER},
+    **{f"peak_v_{d}": "m/s" for d in DOF_ORDER},
+}
+RESULT_COLUMNS = tuple(RESULT_UNITS)
+
+
+class SweepError(SSIError, ValueError):
+    """A malformed study (unknown parameter, bad values)."""
+
+
+class SweepInterrupted(SSIError):
+    """The study was stopped (Ctrl-C); the finished rows are in ``sweep.csv``."""
+
+
+def parse_vary(spec: str) -> tuple[str, list[float]]:
+    """``NAME=V1,V2,...`` or ``NAME=START:STOP:N`` (N values, linearly spaced).
+
+    Returns
+    -------
+    name : str
+    values : list of float
+    """
+    name, sep, rest = spec.partition("=")
+    name = name.strip()
+    if not sep or not rest.strip():
+        raise SweepError(f"'{spec}': expected NAME=V1,V2,... or NAME=START:STOP:N")
+    if name not in VARIABLES:
+        raise SweepError(f"'{name}' cannot be varied; choose one of {', '.join(VARIABLES)}")
+    try:
+        if ":" in rest:
+            a, b, n = rest.split(":")
+            count = int(n)
+            if count < 1:
+                raise ValueError
+            values = np.linspace(float(a), float(b), count).tolist()
+        else:
+            values = [float(v) for v in rest.split(",")]
+    except ValueError:
+        raise SweepError(f"'{spec}': values must be numbers (START:STOP:N with N >= 1 an "
+                         "integer)") from None
+    if not all(math.isfinite(v) for v in values):
+        raise SweepError(f"'{spec}': values must be finite")
+    if len(set(values)) != len(values):
+        raise SweepError(f"'{spec}': a value is given twice")
+    return name, values
+
+
+def expand(varied: dict[str, list[float]]) -> list[dict]:
+    """The Cartesian product of the varied values, the last name varying fastest."""
+    names = list(varied)
+    return [dict(zip(names, combo)) for combo in itertools.product(*varied.values())]
+
+
+def case_key(case: dict, names) -> tuple:
+    """The identity of a case in sweep.csv (its varied values, as written)."""
+    return tuple(f"{float(case[n]):.12g}" for n in names)
+
+
+# ---------------------------------------------------------------------------- one case
+_FMU_CACHE: dict = {}  # per worker process: built FMUs, by model and DOFs
+
+
+def run_case(model_dict: dict, base: dict, case: dict) -> dict:
+    """Run one case; never raises (a failure is the row's ``status``).
+
+    Parameters
+    ----------
+    model_dict : dict
+        The soil model in the JSON contract.
+    base : dict
+        Base options: the platform and profile parameters, ``profile`` (kind), ``step``
+        [s], ``mode`` (monolithic or cosim), ``algorithm``.
+    case : dict
+        The varied values.
+
+    Returns
+    -------
+    dict
+        The varied values, the :data:`RESULT_COLUMNS` (NaN for DOFs the model lacks) and
+        ``status`` (``ok`` or the error message).
+    """
+    row = {**case, **{c: math.nan for c in RESULT_COLUMNS}, "status": "ok"}
+    try:
+        row.update(_simulate(model_dict, {**base, **case}))
+    except SSIError as exc:
+        row["status"] = f"error: {exc}"
+    except Exception as exc:  # a case must never stop the study
+        row["status"] = f"error: {type(exc).__name__}: {exc}"
+    return row
+
+
+def _simulate(model_dict: dict, p: dict) -> dict:
+    from soil_fmu.model import SoilModel
+    from ssi_kernel.platform import Platform
+    from ssi_kernel.speed import profile_from_options
+
+    from .monolithic import simulate_monolithic
+
+    model = SoilModel.from_dict(model_dict)
+    alpha = float(p.get("soil_stiffness", 1.0))
+    if alpha != 1.0:
+        model = model.scaled_stiffness(alpha)
+    platform = Platform(**{k: float(p[k]) for k in PLATFORM_PARAMS}, L=model.scaling_length)
+    profile = profile_from_options(p["profile"], beta0=p["beta0"], t_e=p["t_e"],
+                                   t_end=p["t_end"], omega0=p["omega0"], t_hold=p["t_hold"])
+    step = float(p["step"])
+    if p.get("mode", "monolithic") == "monolithic":
+        run = simulate_monolithic(model, platform, profile, step, output_step=step)
+    else:
+        from .master import simulate_cosim
+
+        soil, rotor = _fmus(model, platform, profile)
+        run = simulate_cosim(soil, rotor, platform, profile, step,
+                             algorithm=p.get("algorithm", "ecp")).run
+    out = {}
+    for i, d in enumerate(run.dofs):
+        out[f"peak_{d}"] = run.peaks[d]
+        out[f"omega_at_peak_{d}"] = float(profile.speed(run.peak_times[d]))
+        out[f"peak_v_{d}"] = float(np.abs(run.v[:, i]).max())
+    if "phiL" in run.dofs:
+        out["peak_phi"] = run.peaks["phiL"] / model.scaling_length
+    return out
+
+
+def _fmus(model, platform, profile):
+    """The soil and platform FMUs of this worker process for ``model`` (built once)."""
+    import atexit
+    import hashlib
+    import json
+    import shutil
+    import tempfile
+
+    from .fmubuild import build_rotor_fmu, build_soil_fmu
+    from .master import platform_parameters
+
+    key = hashlib.sha256(json.dumps(model.to_dict(), sort_keys=True).encode()).hexdigest()
+    if key not in _FMU_CACHE:
+        d = Path(tempfile.mkdtemp(prefix="sweep_fmus_"))
+        atexit.register(shutil.rmtree, d, True)
+        _FMU_CACHE[key] = (build_soil_fmu(model, d / "SoilImpedance.fmu"),
+                           build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu",
+                                           platform_parameters(platform, profile)))
+    return _FMU_CACHE[key]
+
+
+# ---------------------------------------------------------------------------- the study
+@dataclass
+class SweepResult:
+    """A finished (or partly finished) study.
+
+    Attributes
+    ----------
+    csv : Path
+        ``DIR/sweep.csv``.
+    names : list of str
+        The varied parameters.
+    rows : list of dict
+        Every row of the CSV (earlier runs included), values as floats.
+    ran, skipped, failed : int
+        Cases run now, skipped as already finished, and failed (of those run now).
+    chart : Path or None
+        ``DIR/sweep.png``.
+    """
+
+    csv: Path
+    names: list
+    rows: list = field(default_factory=list)
+    ran: int = 0
+    skipped: int = 0
+    failed: int = 0
+    chart: Path | None = None
+
+
+def over_limit(row: dict, limits: dict) -> bool:
+    """Whether a row exceeds ``limits`` (``displacement`` [m]: peak of w or u;
+    ``velocity`` [m/s]: peak of v_w or v_u)."""
+    checks = (("displacement", ("peak_w", "peak_u")), ("velocity", ("peak_v_w", "peak_v_u")))
+    for kind, cols in checks:
+        lim = limits.get(kind)
+        if lim is not None and any(float(row.get(c, math.nan)) > lim for c in cols):
+            return True
+    return False
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of an existing sweep.csv (comment lines skipped)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        lines = [ln for ln in fh if not ln.startswith("#")]
+    return list(csv.DictReader(lines))
+
+
+def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None = None,
+              workers: int | None = None, limits: dict | None = None,
+              progress: bool = False) -> SweepResult:
+    """Run the study (module docstring).
+
+    Parameters
+    ----------
+    model : SoilModel
+    base : dict
+        Base options, as for :func:`run_case`.
+    varied : dict
+        Name -> list of values (names from :data:`VARIABLES`).
+    out_dir : path
+        Folder of ``sweep.csv`` and ``sweep.png``; created if missing.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``); default: a
+        ``LocalCluster``.
+    workers : int, optional
+        Worker processes of the local cluster (default: one per core).
+    limits : dict, optional
+        ``{"displacement": m, "velocity": m/s}``: cases above are marked.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    SweepError
+        A malformed study, or a sweep.csv of another study in ``out_dir``.
+    SweepInterrupted
+        On Ctrl-C, after the pending cases were cancelled (the rows stay).
+    """
+    from distributed import Client, LocalCluster, as_completed
+
+    names = list(varied)
+    if not names:
+        raise SweepError("nothing to vary: give at least one NAME=VALUES")
+    limits = limits or {}
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "sweep.csv"
+    columns = ["case", *names, *RESULT_COLUMNS, "over_limit", "status"]
+    old = read_rows(path)
+    if old and list(old[0].keys()) != columns:
+        raise SweepError(f"{path} belongs to a study with the columns {list(old[0].keys())}; "
+                         "use another output folder")
+    done = {case_key(r, names) for r in old if r["status"] == "ok"}
+    cases = expand(varied)
+    todo = [(i, c) for i, c in enumerate(cases) if case_key(c, names) not in done]
+    result = SweepResult(path, names, skipped=len(cases) - len(todo))
+    new_file = not path.exists()
+    cluster = client = None
+    bar = None
+    try:
+        with open(path, "a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns)
+            if new_file:
+                fh.write("# units: " + ", ".join(f"{c} [{u}]" for c, u in RESULT_UNITS.items())
+                         + "; peak_v_phiL is phi' L; over_limit: 1 above --limit-*\n")
+                writer.writeheader()
+                fh.flush()
+            if todo:
+                if scheduler:
+                    client = Client(scheduler, timeout="20s")
+                else:
+                    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                           threads_per_worker=1, processes=True,
+                                           dashboard_address=None)
+                    client = Client(cluster)
+                model_f = client.scatter(model.to_dict(), broadcast=True)
+                futures = [client.submit(run_case, model_f, base, c, pure=False,
+                                         key=f"case-{i}-{os.getpid()}") for i, c in todo]
+                index = {f.key: i for f, (i, _) in zip(futures, todo)}
+                if progress:
+                    from tqdm import tqdm
+
+                    bar = tqdm(total=len(futures), desc="sweep", unit="case")
+                try:
+                    for fut in as_completed(futures):
+                        row = fut.result()
+                        row["case"] = index[fut.key]
+                        row["over_limit"] = int(over_limit(row, limits))
+                        writer.writerow({c: row.get(c, "") for c in columns})
+                        fh.flush()
+                        result.ran += 1
+                        result.failed += row["status"] != "ok"
+                        if bar is not None:
+                            bar.update(1)
+                except KeyboardInterrupt:
+                    client.cancel(futures)
+                    raise SweepInterrupted(
+                        f"stopped after {result.ran} of {len(todo)} cases; the finished rows "
+                        f"are in {path}, and running the same study again skips them") from None
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    result.rows = read_rows(path)
+    if result.rows:
+        from .sweepplot import plot_sweep
+
+        result.chart = plot_sweep(result.rows, names, out / "sweep.png", limits)
+    return result

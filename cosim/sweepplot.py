@@ -1,0 +1,94 @@
+"""Design charts of a parameter study (``DIR/sweep.png``).
+
+One varied parameter: each peak against it.  Two: a heat map of each peak over both,
+and each peak against the first with one line per value of the second.  More: each peak
+against each varied parameter (all cases as points).  Cases above a limit are marked
+with red crosses; failed cases are left out.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+PEAKS = (("peak_w", "w"), ("peak_u", "u"), ("peak_phiL", "phi L"))
+LABELS = {"soil_stiffness": "soil stiffness factor alpha (G / G_0)", "e_r": "e_r [m]",
+          "m_r": "m_r [kg]", "J_r": "J_r [kg m^2]", "h_r": "h_r [m]", "m_f": "m_f [kg]",
+          "J_f": "J_f [kg m^2]", "h_f": "h_f [m]", "beta0": "beta0 [rad/s^2]",
+          "t_e": "t_E [s]", "t_end": "t_end [s]", "omega0": "omega0 [rad/s]",
+          "t_hold": "t_hold [s]"}
+
+
+def _num(row, key):
+    try:
+        return float(row[key])
+    except (TypeError, ValueError, KeyError):
+        return math.nan
+
+
+def plot_sweep(rows: list[dict], names: list[str], path, limits: dict | None = None) -> Path:
+    """Write the design charts of ``rows`` (sweep.csv rows) over ``names`` to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r.get("status") == "ok"]
+    peaks = [(c, lab) for c, lab in PEAKS if ok and not all(math.isnan(_num(r, c)) for r in ok)]
+    x = {n: np.array([_num(r, n) for r in ok]) for n in names}
+    y = {c: np.array([_num(r, c) for r in ok]) * 1e3 for c, _ in peaks}  # mm
+    over = np.array([str(r.get("over_limit", "0")) == "1" for r in ok], bool)
+    limit_mm = None if not limits or limits.get("displacement") is None else \
+        1e3 * limits["displacement"]
+    if len(names) == 2:
+        fig, axes = plt.subplots(2, len(peaks), figsize=(4.6 * len(peaks), 7.6),
+                                 squeeze=False)
+        a, b = names
+        xa, xb = np.unique(x[a]), np.unique(x[b])
+        for j, (c, lab) in enumerate(peaks):
+            grid = np.full((len(xb), len(xa)), np.nan)
+            for xi, yi, v in zip(x[a], x[b], y[c]):
+                grid[np.searchsorted(xb, yi), np.searchsorted(xa, xi)] = v
+            ax = axes[0, j]
+            m = ax.pcolormesh(xa, xb, grid, shading="nearest", cmap="viridis")
+            fig.colorbar(m, ax=ax, label=f"peak {lab} [mm]")
+            if over.any():
+                ax.plot(x[a][over], x[b][over], "rx", ms=8, label="over the limit")
+                ax.legend(fontsize=7, loc="upper left")
+            ax.set(xlabel=LABELS.get(a, a), ylabel=LABELS.get(b, b), title=f"peak {lab}")
+            ax = axes[1, j]
+            for vb in xb:
+                sel = x[b] == vb
+                order = np.argsort(x[a][sel])
+                ax.plot(x[a][sel][order], y[c][sel][order], "o-", ms=3, label=f"{b} = {vb:g}")
+            if limit_mm is not None and c in ("peak_w", "peak_u"):
+                ax.axhline(limit_mm, color="r", lw=0.8, ls="--", label="limit")
+            ax.set(xlabel=LABELS.get(a, a), ylabel=f"peak {lab} [mm]")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+    else:
+        fig, axes = plt.subplots(len(peaks), len(names),
+                                 figsize=(4.4 * len(names), 2.9 * len(peaks)), squeeze=False)
+        for i, (c, lab) in enumerate(peaks):
+            for j, n in enumerate(names):
+                ax = axes[i, j]
+                if len(names) == 1:
+                    order = np.argsort(x[n])
+                    ax.plot(x[n][order], y[c][order], "o-", ms=3)
+                else:
+                    ax.plot(x[n], y[c], "o", ms=3, alpha=0.6)
+                if over.any():
+                    ax.plot(x[n][over], y[c][over], "rx", ms=7, label="over the limit")
+                    ax.legend(fontsize=7)
+                if limit_mm is not None and c in ("peak_w", "peak_u"):
+                    ax.axhline(limit_mm, color="r", lw=0.8, ls="--")
+                ax.set(xlabel=LABELS.get(n, n), ylabel=f"peak {lab} [mm]")
+                ax.grid(alpha=0.3)
+    fig.suptitle(f"parameter study: {len(ok)} cases" + (
+        f", {int(over.sum())} over the limit" if over.any() else ""), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)

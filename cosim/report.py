@@ -125,8 +125,8 @@ def figure_compare(study: StudyResult, path: Path, method: str = "vf") -> None:
 
 
 def figure_cosim(study: StudyResult, path: Path) -> None:
-    """Co-simulation against the monolithic reference: overlay near the peak, and the
-    error over the whole run."""
+    """Co-simulation against the monolithic run (overlay near the peak) and its error
+    against the converged reference over the whole run."""
     plt = _plt()
     cases = [c for c in study.cases if study.cases[c].methods[study.cosim_method].cosim]
     dofs = study.cases[cases[0]].steady_dofs
@@ -149,9 +149,12 @@ def figure_cosim(study: StudyResult, path: Path) -> None:
             if j == 0:
                 ax.legend(fontsize=7)
             ax = axes[2 * ci + 1, j]
-            err = np.abs(co.column(d)[:n] - ref.column(d)[:n]) / ref.peaks[d]
-            ax.semilogy(ref.t[:n], np.maximum(err, 1e-16), color=COLORS["cosim"], lw=0.5)
-            ax.set(title=f"{case}: |{d}_cosim - {d}_mono| / peak", xlabel="t [s]")
+            rq = cm.cosim["reference_q"][:, j]
+            k = min(len(rq), len(co.t))
+            err = np.abs(co.column(d)[:k] - rq[:k]) / cm.cosim["reference_peaks"][d]
+            ax.semilogy(co.t[:k], np.maximum(err, 1e-16), color=COLORS["cosim"], lw=0.5)
+            ax.set(title=f"{case}: |{d}_cosim - {d}_ref| / peak (converged reference)",
+                   xlabel="t [s]", ylabel="relative error")
             ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -171,11 +174,13 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
          "soil models)</h2>",
          "<p>The soil FMU and the rotor-platform FMU (under <code>fmus/</code>, with their SSP) "
          "coupled by the fmpy master with fixed steps, default algorithm (energy-conserving "
-         "projection), against the monolithic reference at the same communication points.</p>",
+         "projection), against a converged reference on the same communication points: "
+         "the monolithic solution at a step of about 40 us, which shares nothing with the "
+         "co-simulation's discretization (<code>cosim.reference</code>).</p>",
          "<table><tr><th>case</th><th>algorithm</th><th>h [ms]</th><th>peak w</th>"
          "<th>peak u</th><th>peak phi L</th><th>rel. peak error w / u / phi L</th>"
          "<th>max history error / peak</th><th>wall [s]</th><th>us/step</th>"
-         "<th>energy residual [J]</th></tr>"]
+         "<th>interface energy residual / rotor work</th></tr>"]
     for case, res in study.cases.items():
         c = res.methods[study.cosim_method].cosim
         if not c:
@@ -187,7 +192,7 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
                  + "</td><td>" + " / ".join(f"{c['history_errors'][d]:.1e}"
                                             for d in ("w", "u", "phiL"))
                  + f"</td><td>{c['seconds']:.1f}</td><td>{c['us_per_step']:.1f}</td>"
-                 f"<td>{c['energy_residual_J']:.3g}</td></tr>")
+                 f"<td>{c['energy_residual_J'] / c['rotor_work_J']:.1e}</td></tr>")
     h.append("</table>" + _img(fig))
     h.append("<h3>Stability of the coupling algorithms</h3><p>Spectral radius of the one-step "
              "map of each algorithm against the communication step (below 1: stable), from "
@@ -225,7 +230,7 @@ def summary_dict(study: StudyResult) -> dict:
                      "significant": row.significant, "deflated": row.deflated}
                     for row in t.rows]} for t in cm.tables],
                 "seconds": cm.seconds,
-                "cosim": ({k: v for k, v in cm.cosim.items() if k != "run"}
+                "cosim": ({k: v for k, v in cm.cosim.items() if k not in ("run", "reference_q")}
                           if cm.cosim else None),
             }
         out["cases"][case] = c

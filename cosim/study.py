@@ -137,6 +137,7 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
     """FMUs of the fit under ``outdir/fmus/<case>/``, co-simulation, errors."""
     from .fmubuild import build_rotor_fmu, build_soil_fmu
     from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
+    from .reference import converged_reference
     from .ssp import write_ssp
 
     model = cm.fit.model
@@ -148,16 +149,22 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
     with ResultWriter(outdir / f"{cm.case}_{cm.method}_cosim.csv", model.dofs) as w:
         r = simulate_cosim(soil, rotor, platform, profile, step, output_step=output_step,
                            writer=w)
-    ref = cm.run
-    errors = {d_: abs(r.run.peaks[d_] - ref.peaks[d_]) / ref.peaks[d_] for d_ in model.dofs}
-    n_out = min(len(r.run.t), len(ref.t))
-    hist = {d_: float(np.abs(r.run.column(d_)[:n_out] - ref.column(d_)[:n_out]).max()
-                      / ref.peaks[d_]) for d_ in model.dofs}
+    # against the converged reference on the co-simulation's grid (cosim.reference)
+    ref = converged_reference(model, platform, profile, step).run
+    every = round(output_step / step)
+    errors, hist = {}, {}
+    for i, d_ in enumerate(model.dofs):
+        peak = float(np.abs(ref.q[:, i]).max())
+        errors[d_] = abs(r.run.peaks[d_] - peak) / peak
+        rows = ref.q[::every, i]
+        n_out = min(len(rows), len(r.run.t))
+        hist[d_] = float(np.abs(r.run.q[:n_out, i] - rows[:n_out]).max() / peak)
     cm.cosim = {"algorithm": DEFAULT_ALGORITHM, "step": step, "run": r.run,
                 "peaks": r.run.peaks, "peak_errors": errors, "history_errors": hist,
                 "seconds": r.seconds, "us_per_step": r.seconds / round(profile.t_end / step)
                 * 1e6, "energy_residual_J": r.energy_residual, "rotor_work_J": r.rotor_work,
-                "fmus": str(d)}
+                "fmus": str(d), "reference_q": ref.q[::every], "reference_peaks":
+                {d_: float(np.abs(ref.q[:, i]).max()) for i, d_ in enumerate(model.dofs)}}
     log(f"  {cm.case:<10} co-simulation ({DEFAULT_ALGORITHM}, h = {step:g} s) "
         f"{r.seconds:5.1f} s: peak errors " + ", ".join(f"{k} {v:.1e}" for k, v in
                                                         errors.items()))

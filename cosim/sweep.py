@@ -70,7 +70,7 @@ def parse_vary(spec: str) -> tuple[str, list[float]]:
             count = int(n)
             if count < 1:
                 raise ValueError
-            values = np.linspace(float(a), float(b), count).tolist()
+            values = [float(f"{v:.12g}") for v in np.linspace(float(a), float(b), count)]
         else:
             values = [float(v) for v in rest.split(",")]
     except ValueError:

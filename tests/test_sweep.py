@@ -89,7 +89,7 @@ def test_soil_stiffness_equals_a_refit_with_scaled_es_and_cs():
         refit = fit_table(cone_table(alpha * G, nu, rho, r0), opts).model
         a = base.scaled_stiffness(alpha).frequency_response(w)
         b = refit.frequency_response(w)
-        assert np.abs(a - b).max() < 1e-9 * np.abs(b).max(), alpha
+        assert np.abs(a - b).max() < 1e-13 * np.abs(b).max(), alpha  # measured 7e-16
         # and it is K_alpha(w) = alpha K(w / sqrt(alpha))
         c = alpha * base.frequency_response(w / np.sqrt(alpha))
         assert np.abs(a - c).max() < 1e-12 * np.abs(c).max()

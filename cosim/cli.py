@@ -15,6 +15,7 @@ from ssi_kernel.constants import PAPER_PLATFORM
 from ssi_kernel.errors import SSIError
 
 from .grid import SimulationError
+from .interrupt import Interrupted
 from .master import ALGORITHMS, DEFAULT_ALGORITHM
 
 #: library parameters as the messages name them (`name`), and the flags that set them
@@ -676,6 +677,11 @@ def main(argv=None) -> int:
         return 0
     try:
         return int(args.func(args) or 0)
+    except Interrupted as exc:  # Ctrl-C in a co-simulation, handled between steps
+        out = getattr(args, "output", None)
+        print(f"cosim {args.command}: {exc}; FMUs freed" + (
+            f"; the rows up to then are in {out}" if out else ""), file=sys.stderr)
+        return 130
     except (SSIError, FileNotFoundError) as exc:  # the user's input: one line, no traceback
         print(f"cosim {args.command}: error: {user_message(exc)}", file=sys.stderr)
         return 2

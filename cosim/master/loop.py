@@ -12,14 +12,17 @@ from .errors import CosimDiverged
 
 def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
              progress: bool, divergence_ratio: float, RunResult, chunk: int = 250,
-             max_displacement: float = 10.0) -> CosimResult:
+             max_displacement: float = 10.0, interrupt=None) -> CosimResult:
     """Advance ``nsteps`` steps of ``h`` [s] with ``alg`` on the sides ``soil``, ``plat``.
 
     An FMU that refuses a step, non-finite values, a displacement above
     ``max_displacement`` [m] or an energy residual above ``divergence_ratio`` times the
     rotor's work stop the run with :class:`CosimDiverged`; the rows written so far stay.
+    ``interrupt`` (a :class:`cosim.interrupt.DeferredInterrupt`) is checked between
+    chunks: a Ctrl-C stops the run there with :class:`cosim.interrupt.Interrupted`.
     """
     from cosim.fmi import FMUError
+    from cosim.interrupt import Interrupted
 
     n = len(dofs)
     books = Books(alg, dofs, h, every, writer, divergence_ratio, max_displacement)
@@ -55,6 +58,9 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
             k0 += m
             if bar is not None:
                 bar.update(m)
+            if interrupt is not None and interrupt.requested and stop_msg is None:
+                raise Interrupted(f"interrupted at t = {k0 * h:.4g} s of {nsteps * h:.4g} s "
+                                  f"(step {k0} of {nsteps})", time=k0 * h)
     finally:
         if bar is not None:
             bar.close()

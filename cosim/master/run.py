@@ -9,6 +9,7 @@ from ssi_kernel.constants import DOF_ORDER, MAX_SUBSTEP
 from ssi_kernel.speed import SpeedProfile
 
 from ..grid import output_every, step_count
+from ..interrupt import DeferredInterrupt
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, make_algorithm
 from .books import CosimResult
 from .errors import CosimError
@@ -88,15 +89,25 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
     Raises
     ------
     CosimError, CosimDiverged, cosim.fmi.FMUError, cosim.grid.SimulationError
+    cosim.interrupt.Interrupted
+        Ctrl-C, handled between chunks of steps: the FMUs are freed in order and the rows
+        written so far stay.
     """
-    from ..fmi import Slave
-    from ..results import RunResult
-
     nsteps = step_count(step, profile.t_end)
     every = output_every(output_step, step)
     if algorithm not in ALGORITHMS:  # before any FMU is loaded
         raise CosimError(f"unknown algorithm {algorithm!r}; choose one of "
                          f"{', '.join(ALGORITHMS)}")
+    with DeferredInterrupt() as interrupt:  # Ctrl-C between steps, never inside an FMU
+        return _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
+                    writer, progress, divergence_ratio, interrupt)
+
+
+def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every, writer,
+         progress, divergence_ratio, interrupt) -> CosimResult:
+    from ..fmi import Slave
+    from ..results import RunResult
+
     soil = Slave(soil_fmu, "soil")
     plat = None
     try:
@@ -141,7 +152,7 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
             # master reports the divergence itself
             warnings.filterwarnings("ignore", "(overflow|invalid value)", RuntimeWarning)
             return run_loop(alg, s_side, p_side, dofs, nsteps, step, every, writer, progress,
-                            divergence_ratio, RunResult)
+                            divergence_ratio, RunResult, interrupt=interrupt)
     finally:
         soil.close()
         if plat is not None:

@@ -1,0 +1,50 @@
+"""Ctrl-C during a co-simulation: a clean stop at any moment (exit 130, FMUs freed, no
+temporary folder left, the rows so far kept, a message saying how far it got)."""
+
+from __future__ import annotations
+
+import glob
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import pytest
+
+from cosim.results import read_results
+from soil_fmu import datasets
+from soil_fmu.fitting import FitOptions, fit_table
+
+
+@pytest.fixture(scope="module")
+def model_path(tmp_path_factory):
+    ds = datasets.get("stratum")
+    model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                      **ds.conversion).model
+    path = tmp_path_factory.mktemp("int") / "stratum.json"
+    model.to_json(path)
+    return path
+
+
+@pytest.mark.parametrize("delay", [0.3, 1.5, 2.5, 4.0])
+def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, delay):
+    out = tmp_path / "cosim.csv"
+    tmp_root = tempfile.gettempdir()
+    before = set(glob.glob(f"{tmp_root}/cosim_fmus_*"))
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "simulate", "--soil",
+                             str(model_path), "--mode", "cosim", "--step", "1e-3", "-o",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (proc.returncode, err[-500:])  # not -11 (segfault)
+    assert "interrupted" in err and "Traceback" not in err
+    assert set(glob.glob(f"{tmp_root}/cosim_fmus_*")) == before  # temporary FMUs removed
+    m = re.search(r"interrupted at t = ([0-9.e+]+) s", err)
+    if m:  # stopped inside the run: the rows up to there are kept and said where
+        assert str(out) in err
+        rows = read_results(out)
+        assert 0 < len(rows["t"]) and rows["t"][-1] <= float(m.group(1)) + 1e-9

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import sys
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
@@ -31,6 +35,48 @@ def user_message(exc: BaseException) -> str:
     return re.sub(r"`([^`]+)`", lambda m: FLAGS.get(m.group(1), m.group(1)), str(exc))
 
 
+#: commands whose -o/--output is a folder; every other output is a file
+OUTPUT_FOLDERS = {"build-fmus", "run", "sweep"}
+PLOT_FORMATS = {"png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp"}
+
+
+class OutputError(SSIError, ValueError):
+    """An output path that cannot be written (or would overwrite an input)."""
+
+
+def check_outputs(args) -> None:
+    """Every output of a command, before anything is computed or written: not one of its
+    inputs, a folder where a folder is meant and a file elsewhere, a plot format matplotlib
+    writes, and a writable place; missing folders are created (the same for every
+    command)."""
+    inputs = {Path(v).resolve() for a in ("data", "soil", "model", "speed_table")
+              if (v := getattr(args, a, None)) and Path(v).exists()}
+    for attr in ("output", "plot", "csv", "markdown"):
+        value = getattr(args, attr, None)
+        if not value:
+            continue
+        p = Path(value)
+        folder = attr == "output" and args.command in OUTPUT_FOLDERS
+        if p.resolve() in inputs:
+            raise OutputError(f"{value}: the output would overwrite an input of the command; "
+                              "choose another name")
+        if folder and p.exists() and not p.is_dir():
+            raise OutputError(f"{value} is a file; -o needs a folder (created if missing)")
+        if not folder and p.is_dir():
+            raise OutputError(f"{value} is a folder; give a file name")
+        if attr == "plot" and p.suffix.lower().lstrip(".") not in PLOT_FORMATS:
+            raise OutputError(f"{value}: unknown figure format '{p.suffix}'; use one of "
+                              f"{', '.join('.' + f for f in sorted(PLOT_FORMATS))}")
+        where = p if folder else p.parent
+        try:
+            where.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"{value}: cannot create the folder {where} ({exc.strerror})"
+                              ) from None
+        if not os.access(where, os.W_OK):
+            raise OutputError(f"{value}: the folder {where} is not writable")
+
+
 def resolve_table(spec: str):
     """A CSV path, or the name of a built-in dataset (``builtin:NAME`` or ``NAME``)."""
     name = spec[len("builtin:"):] if spec.startswith("builtin:") else spec
@@ -51,9 +97,10 @@ def _add_fit(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("data", metavar="DATA.csv", help="impedance table, or built-in dataset name")
     p.add_argument("-o", "--output", metavar="MODEL.json", required=True, help="model file")
-    p.add_argument("--method", choices=["pade", "vf"], default="pade",
-                   help="pade: the paper's Q^-1 P least squares with deflation of unstable "
-                   "modes; vf: vector fitting, stable by construction, passivity enforced")
+    p.add_argument("--method", choices=["pade", "vf"], default="vf",
+                   help="vf: vector fitting, stable by construction, passivity enforced; "
+                   "pade: the paper's Q^-1 P least squares with deflation of unstable modes "
+                   "(not passive in general: the model is refused unless --force)")
     p.add_argument("--order", type=int, default=None,
                    help="order M (denominator degree; M states per DOF). Default: the paper's "
                    "order for built-in paper cases (8 vertical half-space, else 7), else 7")
@@ -77,6 +124,12 @@ def _add_fit(sub):
                    "eigenvectors kept); repairs the damage deflation does to the fit")
     p.add_argument("--no-passivity-enforcement", action="store_true",
                    help="vf: only check passivity, do not enforce it")
+    p.add_argument("--max-error", type=float, default=0.15, metavar="FRACTION",
+                   help="refuse a model whose worst relative RMS error over the entries "
+                   "exceeds this (0.15 = 15 %%; the default fits of the built-in tables reach "
+                   "4.9-7.3 %%, their noisy coupling terms included)")
+    p.add_argument("--force", action="store_true",
+                   help="write the model even if it is not passive or exceeds --max-error")
     p.add_argument("--allow-unstable", action="store_true",
                    help="write the model even if it is unstable (you will get an unstable "
                    "simulation)")
@@ -90,6 +143,10 @@ def fit_from_args(args):
 
     table, ds = resolve_table(args.data)
     conv = {"es": args.es, "diameter": args.diameter, "cs": args.cs}
+    given = [f"--{k}" for k, v in conv.items() if v is not None]
+    if table.frequency_name == "omega" and given:
+        print(f"WARNING: {', '.join(given)} ignored: {args.data} is in SI units (frequency "
+              "column omega); they convert dimensionless (a0) tables only", file=sys.stderr)
     if ds is not None:
         conv = {k: (v if v is not None else ds.conversion[k]) for k, v in conv.items()}
     order = args.order
@@ -112,13 +169,48 @@ def fit_from_args(args):
     return result, checks
 
 
+def model_problems(result, max_error: float, allow_unstable: bool = False) -> list[str]:
+    """What makes a fitted model unfit to be written: non-finite numbers, instability
+    (unless allowed), non-passivity, a worst relative RMS error above ``max_error``."""
+    from soil_fmu.passivity import passivity_problem
+
+    m = result.model
+    if not all(np.all(np.isfinite(a)) for a in (m.A, m.B, m.C, m.D0, m.D1)):
+        return ["non-finite numbers in the model (check the table for extreme values)"]
+    out = []
+    if not m.is_stable():
+        if not allow_unstable:
+            out.append(f"unstable (max Re pole {m.max_real_pole():.4g} 1/s)")
+    else:
+        problem = passivity_problem(m)
+        if problem:
+            out.append(f"not passive: {problem}")
+    worst = max(((e["rel_rms"], f"{'/'.join(b.dofs)} {k}") for b in result.blocks
+                 for k, e in b.errors.items() if np.isfinite(e["rel_rms"])), default=(0, ""))
+    if worst[0] > max_error:
+        out.append(f"worst relative RMS error {worst[0]:.1%} ({worst[1]}) above --max-error "
+                   f"{max_error:.0%}")
+    return out
+
+
 def cmd_fit(args) -> int:
     from soil_fmu.fitreport import format_report, plot_fit
 
-    result, checks = fit_from_args(args)
+    if not (args.max_error > 0):
+        raise SSIError(f"--max-error {args.max_error!r} must be positive")
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # non-finite results are refused below
+        result, checks = fit_from_args(args)
     for line in checks.lines():
         print(line)
     print(format_report(result))
+    problems = model_problems(result, args.max_error, args.allow_unstable)
+    if problems and (args.force and not problems[0].startswith("non-finite")):
+        for p in problems:
+            print(f"WARNING: {p} (written because of --force)", file=sys.stderr)
+    elif problems:
+        raise SSIError(f"model not written: {'; '.join(problems)}. Try --method vf, another "
+                       "--order, or check the table; --force writes it anyway")
     result.model.to_json(args.output)
     print(f"\nwrote {args.output} ({result.model.n_states} states, dofs {result.model.dofs})")
     if args.plot:
@@ -247,9 +339,33 @@ def _add_simulate(sub):
     p.set_defaults(func=cmd_simulate)
 
 
+@contextlib.contextmanager
+def _keeping_rows(writer):
+    """Run inside ``writer``; an error or Ctrl-C carries the path of the rows kept."""
+    try:
+        with writer:
+            yield writer
+    except SSIError as exc:
+        if writer.kept is not None:
+            exc.kept = writer.kept
+        raise
+
+
+def warn_if_not_passive(model, source: str) -> None:
+    """A loud warning on stderr for a soil model that is not passive."""
+    from soil_fmu.passivity import passivity_problem
+
+    problem = passivity_problem(model)
+    if problem:
+        print(f"WARNING: the soil model {source} is NOT passive ({problem}): it can create "
+              "energy, and the results may be wrong; refit it with --method vf",
+              file=sys.stderr)
+
+
 def cmd_simulate(args) -> int:
     import tempfile
 
+    from .grid import output_every, step_count
     from .monolithic import simulate_monolithic
     from .results import ResultWriter
 
@@ -258,8 +374,12 @@ def cmd_simulate(args) -> int:
     output_step = args.output_step
     if output_step is None and args.step > 0:
         output_step = args.step * max(1, round(1e-3 / args.step))
+    step_count(args.step, profile.t_end)  # every option checked before any output exists
+    output_every(output_step, args.step)
+    warn_if_not_passive(model, args.soil)
     if args.mode == "monolithic":
-        with ResultWriter(args.output, model.dofs) as writer:
+        writer = ResultWriter(args.output, model.dofs)
+        with _keeping_rows(writer):
             res = simulate_monolithic(model, platform, profile, args.step,
                                       output_step=output_step,
                                       deflate_coupled=args.deflate_coupled, writer=writer,
@@ -275,7 +395,8 @@ def cmd_simulate(args) -> int:
                 build_soil_fmu(model, soil_path)
                 build_rotor_fmu(model.dofs, rotor_path,
                                 platform_parameters(platform, profile))
-            with ResultWriter(args.output, model.dofs) as writer:
+            writer = ResultWriter(args.output, model.dofs)
+            with _keeping_rows(writer):
                 cres = simulate_cosim(soil_path, rotor_path, platform, profile, args.step,
                                       algorithm=args.algorithm, output_step=output_step,
                                       writer=writer, progress=True)
@@ -669,21 +790,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_NUMBER = re.compile(r"-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+def join_negative_numbers(argv: list[str]) -> list[str]:
+    """``--opt -2.5e6`` -> ``--opt=-2.5e6``: argparse takes a negative number in exponent
+    notation for an option; joined, it reaches the option and its check of the value."""
+    out: list[str] = []
+    for tok in argv:
+        if (out and _NUMBER.fullmatch(tok) and out[-1].startswith("--")
+                and "=" not in out[-1]):
+            out[-1] = f"{out[-1]}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_numbers(sys.argv[1:] if argv is None else argv))
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
     try:
+        check_outputs(args)
         return int(args.func(args) or 0)
     except Interrupted as exc:  # Ctrl-C in a co-simulation, handled between steps
-        out = getattr(args, "output", None)
+        kept = getattr(exc, "kept", None)
         print(f"cosim {args.command}: {exc}; FMUs freed" + (
-            f"; the rows up to then are in {out}" if out else ""), file=sys.stderr)
+            f"; the rows up to then are in {kept}" if kept else ""), file=sys.stderr)
         return 130
     except (SSIError, FileNotFoundError) as exc:  # the user's input: one line, no traceback
-        print(f"cosim {args.command}: error: {user_message(exc)}", file=sys.stderr)
+        kept = getattr(exc, "kept", None)
+        print(f"cosim {args.command}: error: {user_message(exc)}" + (
+            f" (the rows so far are in {kept})" if kept else ""), file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file the system refused (disk full, permissions)
+        print(f"cosim {args.command}: error: {exc.filename or ''}: {exc.strerror or exc}",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)

@@ -21,8 +21,8 @@ import numpy as np
 from scipy import linalg
 
 from soil_fmu.deflation import deflate
-from soil_fmu.fitting import split_blocks
 from soil_fmu.model import SoilModel
+from ssi_kernel.constants import DOF_ORDER
 from ssi_kernel.platform import Platform
 
 from .coupled import paper_descriptor
@@ -62,7 +62,8 @@ class ModalTable:
 
     @property
     def name(self) -> str:
-        return "vertical" if self.dofs == ["w"] else "horizontal-rocking"
+        names = {("w",): "vertical", ("u", "phiL"): "horizontal-rocking"}
+        return names.get(tuple(self.dofs), "coupled " + "-".join(self.dofs))
 
     def stable(self) -> bool:
         return all(r.alpha < 0 for r in self.rows)
@@ -76,6 +77,9 @@ class ModalTable:
         """Rows grouped in conjugate pairs, like the paper (``j, j+1``, ``+-beta``)."""
         lines = [f"**{self.name}** (states: {', '.join(self.labels[:2 * len(self.dofs)])}, "
                  f"z1..z{len(self.labels) - 2 * len(self.dofs)})", "",
+                 "significant y_j: the 1-based indices of the states whose components of the "
+                 "left eigenvector y_j are at least 10 % of its largest, in decreasing order "
+                 "(the states through which a force excites mode j, eq. 13).", "",
                  "| j | alpha_j = Re | beta_j = Im | abs(lambda_j) | nu_j | significant y_j |",
                  "|---|---:|---:|---:|---:|---|"]
         i = 0
@@ -107,7 +111,22 @@ class ModalTable:
 
 def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = False,
                 threshold: float = 0.1) -> ModalTable:
-    """Modal table of one block (``model`` must be one decoupled block)."""
+    """Modal table of one decoupled block of the coupled system.
+
+    Parameters
+    ----------
+    model : SoilModel
+        One decoupled block (its DOFs coupled with no others, soil and inertia alike).
+    platform : Platform
+    deflate_coupled : bool
+        Shift unstable coupled eigenvalues (marked, the paper's asterisk).
+    threshold : float
+        Relative size of the significant left-eigenvector components.
+
+    Returns
+    -------
+    ModalTable
+    """
     E, Ab, _, labels = paper_descriptor(model, platform)
     lam, vl, vr = linalg.eig(Ab, E, left=True, right=True)
     original = lam.copy()
@@ -131,10 +150,13 @@ def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = Fa
 
 
 def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = False):
-    """One table per decoupled block of the model."""
+    """One table per decoupled block of the model (its ``blocks``: vertical and
+    horizontal-rocking for the fits here, one coupled block for a general soil whose w is
+    coupled with u and phiL, as the simulator takes it)."""
     tables = []
     blocks_meta = (model.metadata or {}).get("blocks", [])
-    for dofs in split_blocks(model.dofs):
+    groups = _decoupled_groups(model)
+    for dofs in groups:
         sub = model.submodel(dofs)
         t = modal_table(sub, platform, deflate_coupled)
         for bm in blocks_meta:
@@ -144,6 +166,21 @@ def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = F
                                    for d in bm.get("deflated_eigenvalues", [])]
         tables.append(t)
     return tables
+
+
+def _decoupled_groups(model: SoilModel) -> list[list[str]]:
+    """The DOF groups of the model's blocks; the platform's inertia couples u and phiL, so
+    those stay in one group whatever the soil."""
+    groups = [list(b["dofs"]) for b in model.blocks]
+    merged = []
+    for g in groups:
+        for m in merged:
+            if ({"u", "phiL"} & set(g)) and ({"u", "phiL"} & set(m)):
+                m.extend(g)
+                break
+        else:
+            merged.append(list(g))
+    return [[d for d in DOF_ORDER if d in m] for m in merged]
 
 
 def write_tables_csv(tables: list[ModalTable], path) -> None:

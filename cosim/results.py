@@ -3,13 +3,15 @@
 Columns: ``t, w, u, phiL, v_w, v_u, v_phiL`` (the DOFs simulated, SI: s, m, m/s), then
 the soil force ``f_w, f_u, f_phiL`` [N] (force the platform applies to the soil), the
 rotor force ``fr_w, fr_u, fr_phiL`` [N], ``omega_r`` [rad/s] and ``psi`` [rad]; one row
-per output step.  :class:`ResultWriter` appends rows as they are produced, so a run that
-is stopped keeps what it had.
+per output step.  :class:`ResultWriter` appends rows as they are produced to a partial
+file, renamed into place when the run completes; a run that is stopped keeps what it had
+in the partial file.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -61,17 +63,37 @@ class RunResult:
             w.write(self.t, self.q, self.v, self.f_soil, self.f_rotor, self.omega_r, self.psi)
 
 
+def partial_path(path) -> Path:
+    """Where the rows of a run go while it runs: ``NAME.partial.csv`` beside ``NAME.csv``;
+    renamed to ``NAME.csv`` when the run completes, kept under this name if it stops."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix or '.csv'}")
+
+
 class ResultWriter:
-    """Append rows to a results CSV as a run produces them (flushed per call)."""
+    """Append rows to a results CSV as a run produces them (flushed per call).
+
+    The rows go to :func:`partial_path` first: a run that completes renames it to
+    ``path`` (replacing an older file only then); a run that stops with an error or
+    Ctrl-C leaves its rows in the partial file (:attr:`kept`) and ``path`` untouched; a
+    run that wrote no row leaves nothing.
+    """
 
     def __init__(self, path, dofs):
         self.path = Path(path)
+        self.partial = partial_path(self.path)
         self.dofs = [d for d in DOF_ORDER if d in dofs]
         self._fh = None
+        self._depth = 0  # the writer may be entered by the caller and by the solver
+        self.rows = 0
+        self.kept = None
 
     def __enter__(self):
+        self._depth += 1
+        if self._depth > 1:
+            return self
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.path, "w", newline="")
+        self._fh = open(self.partial, "w", newline="")
         self._csv = csv.writer(self._fh)
         self._csv.writerow(result_columns(self.dofs))
         self._fh.flush()
@@ -82,11 +104,21 @@ class ResultWriter:
         self._fh.write("\n".join(",".join(f"{x:.10g}" for x in row) for row in block))
         if len(block):
             self._fh.write("\n")
+            self.rows += len(block)
         self._fh.flush()
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, *exc):
+        self._depth -= 1
+        if self._depth > 0:
+            return False
         if self._fh:
             self._fh.close()
+        if exc_type is None:
+            os.replace(self.partial, self.path)
+        elif self.rows:
+            self.kept = self.partial
+        else:
+            self.partial.unlink(missing_ok=True)
         return False
 
 

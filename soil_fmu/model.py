@@ -28,6 +28,8 @@ import numpy as np
 from ssi_kernel.constants import DOF_ORDER
 from ssi_kernel.contract import ModelData, ModelError, parse_model, read_model
 
+from .files import write_text_atomic
+
 __all__ = ["ModelError", "SoilModel"]
 
 
@@ -217,7 +219,7 @@ class SoilModel:
     def to_json(self, path: str | Path | None = None) -> str:
         text = json.dumps(self.to_dict(), indent=1)
         if path is not None:
-            Path(path).write_text(text)
+            write_text_atomic(path, text)
         return text
 
     @classmethod

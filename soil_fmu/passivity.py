@@ -304,3 +304,22 @@ def is_passive_hamiltonian(model) -> bool:
     if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
         return False
     return hamiltonian_crossings(model).size == 0
+
+
+def passivity_problem(model, omega_max: float = 2e4) -> str | None:
+    """Why ``model`` is not passive, or None: the Hamiltonian test where it applies
+    (``sym(D1) > 0``, symmetric ``K(0)``), else the dissipation on a grid from 1e-3 to
+    ``omega_max`` rad/s."""
+    K0 = model.static_stiffness()
+    if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
+        return "negative static stiffness K(0)"
+    R = model.D1 + model.D1.T
+    if np.linalg.eigvalsh(R)[0] < 0:
+        return "negative high-frequency damping sym(D1)"
+    try:
+        cross = hamiltonian_crossings(model)
+        return (f"the dissipation changes sign at {', '.join(f'{w:.4g}' for w in cross[:4])} "
+                "rad/s") if cross.size else None
+    except ValueError:  # outside the Hamiltonian test's assumptions: a dense grid
+        rep = check_passivity(model, np.geomspace(1e-3, omega_max, 50))
+        return None if rep.passive else rep.summary()

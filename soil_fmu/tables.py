@@ -204,7 +204,9 @@ class ImpedanceTable:
             buf.write(",".join(row) + "\n")
         text = buf.getvalue()
         if path is not None:
-            Path(path).write_text(text)
+            from .files import write_text_atomic
+
+            write_text_atomic(path, text)
         return text
 
 

@@ -34,7 +34,7 @@ def test_fit_dimensionless_table_both_blocks(tmp_path, method, capsys):
     out, png = tmp_path / "m.json", tmp_path / "m.png"
     rc = main(["fit", str(csv), "-o", str(out), "--method", method, "--order", "6",
                "--es", "2.5e6", "--diameter", "2", "--cs", "400", "--refit", "--plot",
-               str(png)])
+               str(png)] + (["--force"] if method == "pade" else []))
     assert rc == 0
     text = capsys.readouterr().out
     assert "Re max" in text and "rel RMS" in text
@@ -81,10 +81,11 @@ def test_fit_dimensionless_without_conversion_explains(tmp_path, capsys):
 
 def test_unstable_model_not_written_without_flag(tmp_path, capsys):
     out = tmp_path / "m.json"
-    rc = main(["fit", "halfspace", "-o", str(out), "--no-deflate", "--order", "7"])
+    rc = main(["fit", "halfspace", "-o", str(out), "--method", "pade", "--no-deflate",
+               "--order", "7"])
     assert rc == 2 and not out.exists()
     assert "unstable" in capsys.readouterr().err
-    rc = main(["fit", "halfspace", "-o", str(out), "--no-deflate", "--order", "7",
-               "--allow-unstable"])
+    rc = main(["fit", "halfspace", "-o", str(out), "--method", "pade", "--no-deflate",
+               "--order", "7", "--allow-unstable"])
     assert rc == 0 and out.exists()
     assert not SoilModel.from_json(out, allow_unstable=True).is_stable()

@@ -19,7 +19,7 @@ from cosim.master.loop import run_loop
 from cosim.master.stepper_sides import StepperPlatform, StepperSoil
 from cosim.monolithic import simulate_monolithic
 from cosim.reference import converged_reference, history_errors
-from cosim.results import ResultWriter, RunResult, read_results
+from cosim.results import ResultWriter, RunResult, partial_path, read_results
 from cosim.stability import spectral_radius, stability_map
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
@@ -181,14 +181,17 @@ def test_jacobi_diverges_where_the_spectral_radius_says(setup, tmp_path):
     assert spectral_radius(model, pl, "jacobi", stable_h) < 1.0
     unstable_h = next(h for h in (5e-4, 1e-3, 2e-3, 5e-3)
                       if spectral_radius(model, pl, "jacobi", h) > 1.0)
-    # at the unstable step the master stops with a message and keeps what it wrote
+    # at the unstable step the master stops with a message and keeps what it wrote, in
+    # the partial file; an older result under the target name is not touched
     out = tmp_path / "r.csv"
+    out.write_text("an older result\n")
     with pytest.raises(CosimDiverged, match=rf"algorithm 'jacobi', step h = {unstable_h:g} s"
                        ) as exc:
         with ResultWriter(out, model.dofs) as w:
             simulate_cosim(soil, rotor, pl, prof, unstable_h, algorithm="jacobi", writer=w)
     assert "`algorithm=ecp`" in str(exc.value)
-    kept = read_results(out)
+    assert out.read_text() == "an older result\n" and w.kept == partial_path(out)
+    kept = read_results(w.kept)
     assert 0 < len(kept["t"]) and kept["t"][-1] < exc.value.time + 1e-9
     # at the stable step Jacobi runs, less accurately than ECP
     short = run_up(30.0, 1.5, 1.5)

@@ -10,12 +10,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
-from cosim.results import read_results
+from cosim.results import partial_path, read_results
 from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
+
+#: the installed command (its entry point handles Ctrl-C from the first instant)
+COSIM = str(Path(sys.executable).with_name("cosim"))
 
 
 @pytest.fixture(scope="module")
@@ -28,12 +32,12 @@ def model_path(tmp_path_factory):
     return path
 
 
-@pytest.mark.parametrize("delay", [0.3, 1.5, 2.5, 4.0])
+@pytest.mark.parametrize("delay", [0.1, 0.3, 1.5, 2.5, 4.0])
 def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, delay):
     out = tmp_path / "cosim.csv"
     tmp_root = tempfile.gettempdir()
     before = set(glob.glob(f"{tmp_root}/cosim_fmus_*"))
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "simulate", "--soil",
+    proc = subprocess.Popen([COSIM, "simulate", "--soil",
                              str(model_path), "--mode", "cosim", "--step", "1e-3", "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -45,6 +49,7 @@ def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, delay):
     assert set(glob.glob(f"{tmp_root}/cosim_fmus_*")) == before  # temporary FMUs removed
     m = re.search(r"interrupted at t = ([0-9.e+]+) s", err)
     if m:  # stopped inside the run: the rows up to there are kept and said where
-        assert str(out) in err
-        rows = read_results(out)
+        kept = partial_path(out)  # the rows of a stopped run, the target name left alone
+        assert str(kept) in err and not out.exists()
+        rows = read_results(kept)
         assert 0 < len(rows["t"]) and rows["t"][-1] <= float(m.group(1)) + 1e-9

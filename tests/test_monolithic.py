@@ -266,3 +266,28 @@ def test_unstable_coupled_system_is_refused_unless_deflated():
     assert len(res.meta["deflated_coupled"]) == 2
     (t,) = modal_tables(model, pl, deflate_coupled=True)
     assert all(r.deflated for r in t.rows) and t.stable()
+
+
+def test_modal_table_of_a_soil_with_w_coupled_to_u_and_phil(tmp_path, capsys):
+    """A passive 3x3 network (w coupled with u and phiL, one block): the table has the
+    modes of the whole coupled system, i.e. the eigenvalues of the first-order matrix Ac
+    assembled independently, and `cosim modal` prints it."""
+    import sys
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
+    from conftest import network_model
+
+    from cosim.cli import main
+
+    model = network_model(3, 3, seed=1, scale=(3e8, 2e6, 3e3))[0]
+    tables = modal_tables(model, Platform())
+    assert len(tables) == 1 and tables[0].name == "coupled w-u-phiL"
+    got = np.array([r.eigenvalue for r in tables[0].rows])
+    ref = np.linalg.eigvals(build_coupled(model, Platform()).Ac)
+    assert len(got) == len(ref)
+    dist = np.abs(got[:, None] - ref[None, :]).min(axis=1) / np.abs(got)
+    assert dist.max() < 3e-8, dist.max()  # measured 3.1e-9 (eigenvalue conditioning)
+    path = tmp_path / "net.json"
+    model.to_json(path)
+    assert main(["modal", str(path)]) == 0
+    assert "coupled w-u-phiL" in capsys.readouterr().out

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,9 @@ BASE = {"m_r": 6000.0, "J_r": 196000.0, "e_r": 5.0 / 6.0 * 1e-3, "h_r": 5.0, "m_
         "J_f": 59960.0, "h_f": 0.4, "profile": "run-up", "beta0": 6.0, "t_e": 25.0,
         "t_end": 26.0, "omega0": 180.0, "t_hold": 20.0, "step": 2e-3, "mode": "monolithic",
         "algorithm": "ecp"}
+
+#: the installed command (its entry point handles Ctrl-C from the first instant)
+COSIM = str(Path(sys.executable).with_name("cosim"))
 
 
 @pytest.fixture(scope="module")
@@ -171,7 +175,7 @@ def test_ctrl_c_keeps_the_finished_rows(stratum, tmp_path):
     finishes the rest."""
     _, path = stratum
     out = tmp_path / "int"
-    cmd = [sys.executable, "-m", "cosim.cli", "sweep", "--soil", str(path), "--vary",
+    cmd = [COSIM, "sweep", "--soil", str(path), "--vary",
            "e_r=1e-4:9e-4:12", "--step", "2e-3", "--workers", "1", *PROFILE, "-o", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     csv_path = out / "sweep.csv"

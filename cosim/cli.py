@@ -479,6 +479,7 @@ def cmd_build_fmus(args) -> int:
     from .ssp import write_ssp
 
     model, platform, profile = load_case(args, args.soil)
+    warn_if_not_passive(model, args.soil)
     par = platform_parameters(platform, profile)
     out = Path(args.output)
     soil = build_soil_fmu(model, out / "SoilImpedance.fmu")

@@ -156,12 +156,14 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     n = sys.n
     Nk = len(keep)
     Rq_re, Rq_im = np.ascontiguousarray(R[:n].real), np.ascontiguousarray(R[:n].imag)
+    Rv_re, Rv_im = np.ascontiguousarray(R[n:2 * n].real), np.ascontiguousarray(R[n:2 * n].imag)
     p = np.zeros(Nk, complex)
     # breakpoints of the speed profile: the end-of-step force uses the left limit of beta
     bp_steps = np.round(profile.breakpoints / step).astype(np.int64)
     t_out, q_out, v_out, f_out, fr_out = [], [], [], [], []
     peaks = np.zeros(n)
     peak_t = np.zeros(n)
+    vpeaks = np.zeros(n)
     ctx = writer if writer is not None else _Null()
     it = range(0, nsteps, chunk)
     if progress:
@@ -189,9 +191,11 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
             for j in range(Nk):
                 P[j] = signal.lfilter([1.0], [1.0, -a[j]], b[j], zi=[a[j] * p[j]])[0]
             p = P[:, -1].copy()
-            # peaks over every step (displacements only); everything else on the output grid
+            # peaks of q and v over every step; everything else on the output grid
             Pv = P.view(float)  # (Nk, 2m): re, im interleaved
             Yq = (Rq_re @ Pv)[:, 0::2] - (Rq_im @ Pv)[:, 1::2]  # (n, m) at t_(k0+1..k1)
+            Yv = (Rv_re @ Pv)[:, 0::2] - (Rv_im @ Pv)[:, 1::2]
+            vpeaks = np.maximum(vpeaks, np.abs(Yv).max(axis=1))
             absq = np.abs(Yq)
             imax = np.argmax(absq, axis=1)
             for d in range(n):
@@ -225,7 +229,8 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     return RunResult(list(dofs), t, np.concatenate(q_out), np.concatenate(v_out),
                      np.concatenate(f_out), np.concatenate(fr_out), profile.speed(t),
                      profile.angle(t), dict(zip(dofs, peaks.tolist())),
-                     dict(zip(dofs, peak_t.tolist())), step, meta)
+                     dict(zip(dofs, peak_t.tolist())), step, meta,
+                     peak_velocities=dict(zip(dofs, vpeaks.tolist())))
 
 
 class _Null:

@@ -43,6 +43,7 @@ class RunResult:
     peak_times: dict  # dof -> time of the peak [s]
     step: float
     meta: dict = field(default_factory=dict)
+    peak_velocities: dict = field(default_factory=dict)  # dof -> max |v| over every step
 
     def column(self, name: str) -> np.ndarray:
         for prefix, arr in (("v_", self.v), ("fr_", self.f_rotor), ("f_", self.f_soil)):

@@ -142,19 +142,20 @@ def _simulate(model_dict: dict, p: dict) -> dict:
     profile = profile_from_options(p["profile"], beta0=p["beta0"], t_e=p["t_e"],
                                    t_end=p["t_end"], omega0=p["omega0"], t_hold=p["t_hold"])
     step = float(p["step"])
+    thin = step * max(1, round(0.1 / step))  # rows are not needed: peaks use every step
     if p.get("mode", "monolithic") == "monolithic":
-        run = simulate_monolithic(model, platform, profile, step, output_step=step)
+        run = simulate_monolithic(model, platform, profile, step, output_step=thin)
     else:
         from .master import simulate_cosim
 
         soil, rotor = _fmus(model, platform, profile)
-        run = simulate_cosim(soil, rotor, platform, profile, step,
+        run = simulate_cosim(soil, rotor, platform, profile, step, output_step=thin,
                              algorithm=p.get("algorithm", "ecp")).run
     out = {}
-    for i, d in enumerate(run.dofs):
+    for d in run.dofs:
         out[f"peak_{d}"] = run.peaks[d]
         out[f"omega_at_peak_{d}"] = float(profile.speed(run.peak_times[d]))
-        out[f"peak_v_{d}"] = float(np.abs(run.v[:, i]).max())
+        out[f"peak_v_{d}"] = run.peak_velocities[d]
     if "phiL" in run.dofs:
         out["peak_phi"] = run.peaks["phiL"] / model.scaling_length
     return out
@@ -229,6 +230,27 @@ def read_rows(path: Path) -> list[dict]:
     return list(csv.DictReader(lines))
 
 
+def local_worker_config() -> dict:
+    """Dask settings for the local cluster's workers.
+
+    A case is a few hundred milliseconds of numpy on large temporary arrays.  Measured
+    2026-12-16 (64 run-ups, ``bench/sweep_speed.py``), a worker with distributed's defaults
+    ran them 1.5-2x slower than the same process without Dask: its statistical profiler
+    (every 10 ms), the 20 ms event-loop tick and the 100 ms memory monitor interrupt the
+    task, and ``MALLOC_TRIM_THRESHOLD_=65536`` (set for every worker by the nanny) turns
+    off glibc's adaptive mmap threshold, so every large temporary array is mapped and
+    zeroed anew.  These settings remove that; a user's own cluster keeps its own.
+    """
+    import dask
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return {"distributed.nanny.pre-spawn-environ": env,
+            "distributed.worker.profile.enabled": False,
+            "distributed.admin.tick.interval": "1s",
+            "distributed.worker.memory.monitor-interval": "1s"}
+
+
 def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None = None,
               workers: int | None = None, limits: dict | None = None,
               progress: bool = False) -> SweepResult:
@@ -264,6 +286,7 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
     SweepInterrupted
         On Ctrl-C, after the pending cases were cancelled (the rows stay).
     """
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     names = list(varied)
@@ -297,9 +320,10 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
                 if scheduler:
                     client = Client(scheduler, timeout="20s")
                 else:
-                    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                           threads_per_worker=1, processes=True,
-                                           dashboard_address=None)
+                    with dask.config.set(local_worker_config()):
+                        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                               threads_per_worker=1, processes=True,
+                                               dashboard_address=None)
                     client = Client(cluster)
                 model_f = client.scatter(model.to_dict(), broadcast=True)
                 futures = [client.submit(run_case, model_f, base, c, pure=False,

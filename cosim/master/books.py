@@ -85,6 +85,7 @@ class Books:
         self.cols = [[] for _ in range(7)]  # t, q, v, f, fr, omega_r, psi
         self.peaks = np.zeros(n)
         self.peak_t = np.zeros(n)
+        self.vpeaks = np.zeros(n)
         self.platform_work = 0.0  # work the platform did on the soil [J]
         self.resid = 0.0
         self.rotor_work = 0.0
@@ -128,6 +129,7 @@ class Books:
         self.resid = float(soil_work) - self.platform_work
         absq = np.abs(Pc[1:, L.q])
         if m:
+            self.vpeaks = np.maximum(self.vpeaks, np.abs(Pc[1:, L.v]).max(axis=0))
             imax = np.argmax(absq, axis=0)
             for j in range(n):
                 if absq[imax[j], j] > self.peaks[j]:
@@ -168,6 +170,7 @@ class Books:
                         dict(zip(self.dofs, self.peaks.tolist())),
                         dict(zip(self.dofs, self.peak_t.tolist())), self.h,
                         {"method": f"co-simulation ({self.alg.name})", "step": self.h,
-                         "energy_residual_J": self.resid, "rotor_work_J": self.rotor_work})
+                         "energy_residual_J": self.resid, "rotor_work_J": self.rotor_work},
+                        peak_velocities=dict(zip(self.dofs, self.vpeaks.tolist())))
         return CosimResult(run, self.alg.name, self.h, seconds, self.resid, self.rotor_work,
                            self.history, warnings)

@@ -124,7 +124,13 @@ class ResultWriter:
 
 
 def read_results(path) -> dict[str, np.ndarray]:
-    """Read a results CSV into a dict of columns."""
+    """Read a results CSV (the contract of ``docs/contracts.md``).
+
+    Returns
+    -------
+    dict
+        Column name -> ndarray (SI units: s, m, m/s, N, rad/s, rad).
+    """
     with open(path) as fh:
         header = fh.readline().strip().split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)

@@ -48,7 +48,25 @@ def _parameters(parent, values: dict, name: str):
 
 def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
               stop_time: float = 250.0) -> Path:
-    """Write ``path`` (``system.ssp``) referencing copies of the two FMUs."""
+    """Write ``path`` (``system.ssp``, SSP 1.0) with copies of the two FMUs.
+
+    Parameters
+    ----------
+    path : path
+        The ``.ssp`` to write.
+    soil_fmu, rotor_fmu : path
+        The FMUs (copied into the archive).
+    dofs : list of str
+        The interface DOFs (connections platform motion -> soil, soil force -> platform).
+    platform_parameters : dict
+        Parameter bindings of the platform (:func:`cosim.master.platform_parameters`).
+    stop_time : float
+        The default experiment's stop time [s].
+
+    Returns
+    -------
+    Path
+    """
     ET.register_namespace("ssd", SSD)
     ET.register_namespace("ssc", SSC)
     ET.register_namespace("ssv", SSV)

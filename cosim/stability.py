@@ -42,7 +42,23 @@ def _sides(model: SoilModel, platform: Platform, algorithm: str, h: float):
 
 
 def one_step_matrix(model: SoilModel, platform: Platform, algorithm: str, h: float):
-    """``T(h)`` of ``algorithm`` (no rotor forcing)."""
+    """The one-step map ``T(h)`` of ``algorithm`` (no rotor forcing).
+
+    Parameters
+    ----------
+    model : SoilModel
+    platform : Platform
+    algorithm : str
+        One of ``cosim.master.ALGORITHMS``.
+    h : float
+        Communication step [s].
+
+    Returns
+    -------
+    ndarray, shape (N, N)
+        ``s_(n+1) = T s_n`` for the state ``s`` = platform ``[q, v]``, soil ``[x, q, v]``
+        and the algorithm's memory; stable iff its spectral radius is below 1.
+    """
     alg, soil, plat = _sides(model, platform, algorithm, h)
     n = model.n_dofs
     ns, npl, nm = len(soil.get_state()), len(plat.get_state()), alg.memory_size
@@ -94,7 +110,20 @@ class StabilityMap:
 
 def stability_map(model: SoilModel, platform: Platform, algorithms=ALGORITHMS,
                   steps=None) -> StabilityMap:
-    """Spectral radius of each algorithm over the steps (default 0.1 ms .. 20 ms, log)."""
+    """Spectral radius of each algorithm over the steps.
+
+    Parameters
+    ----------
+    model : SoilModel
+    platform : Platform
+    algorithms : sequence of str
+    steps : array_like, optional
+        Steps [s]; default 25 log-spaced from 0.1 ms to 20 ms.
+
+    Returns
+    -------
+    StabilityMap
+    """
     steps = np.geomspace(1e-4, 2e-2, 25) if steps is None else np.asarray(steps, float)
     rho = np.array([[spectral_radius(model, platform, a, h) for h in steps]
                     for a in algorithms])

@@ -43,7 +43,23 @@ class CheckReport:
 
 def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float = 12.0,
                 max_warnings: int = 8) -> CheckReport:
-    """Dissipation, static-limit and smoothness checks (see module docstring)."""
+    """Dissipation, static-limit and smoothness checks (see module docstring).
+
+    Parameters
+    ----------
+    table : ImpedanceTable
+    tol : float
+        Relative tolerance of the dissipation check.
+    jump_factor : float
+        A jump between neighbouring frequencies this many times the typical one is
+        reported.
+    max_warnings : int
+
+    Returns
+    -------
+    CheckReport
+        ``errors`` (energy generation, negative static stiffness) and ``warnings``.
+    """
     rep = CheckReport(table.source)
     f = table.frequency
     unit = "a0" if table.dimensionless else "rad/s"

@@ -81,7 +81,26 @@ def passivity_grid(omega_data, points: int = 4000) -> np.ndarray:
 
 def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 4000,
                     tol: float = 0.0) -> PassivityReport:
-    """Passivity of a model (anything with ``frequency_response`` and ``D1``)."""
+    """Passivity of a model on a frequency grid (module docstring).
+
+    Parameters
+    ----------
+    model_or_response : SoilModel or VectorFit
+        Anything with ``frequency_response(omega)`` -> (nf, n, n) [N/m] and ``D1``.
+    omega_data : array_like
+        The data's frequencies [rad/s]; the grid spans 1/100 of the lowest to 100 times
+        the highest (:func:`passivity_grid`).
+    D1 : ndarray, optional
+        High-frequency damping [N s/m] if the model has none.
+    points : int
+        Grid points.
+    tol : float
+        Allowed negative margin (relative to ``max |K|``).
+
+    Returns
+    -------
+    PassivityReport
+    """
     grid = passivity_grid(omega_data, points)
     if callable(getattr(model_or_response, "frequency_response", None)):
         K = model_or_response.frequency_response(grid)

@@ -245,7 +245,29 @@ def looks_hysteretic(omega, K) -> bool:
 
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
                tol: float = 1e-10, static_point: bool = True) -> VectorFit:
-    """Vector fit of ``K`` (nf, n, n) with ``order`` common poles (counting conjugates).
+    """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
+
+    Parameters
+    ----------
+    omega : array_like, shape (nf,)
+        Frequencies [rad/s].
+    K : array_like, shape (nf, n, n) or (nf,)
+        Dynamic stiffness [N/m] (selectively scaled).
+    order : int
+        Number of poles (states per DOF).
+    iterations : int
+        Pole relocations at most; the best iterate is kept.
+    symmetric : bool, optional
+        Fit the upper triangle only (default: detected from the data).
+    tol : float
+        Stop when the poles move less than this (relative to the largest frequency).
+    static_point : bool
+        Add the causal static limit for hysteretic data (below).
+
+    Returns
+    -------
+    VectorFit
+        Poles [1/s], residues [N/m / s], ``D0`` [N/m], ``D1`` [N s/m].
 
     ``symmetric=None`` detects symmetry of the data (then only the upper triangle is fitted
     and the model is exactly symmetric).

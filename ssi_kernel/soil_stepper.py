@@ -123,8 +123,9 @@ class SoilStepper:
             ``M @ [x; q; v; a; j]`` stacks the end state ``x(h)``, the force moments
             ``mu_k = int_0^h (h - tau)^k / k! f(tau) d tau`` and the same moments of the
             memory force ``C x`` (k = 0, 1, 2; ``n`` values each).
-        E : ndarray, shape (3n, 4n)
-            ``[q(h); q'(h); q''(h)] = E @ [q; v; a; j]``.
+        E : ndarray, shape (4n, 4n)
+            ``[q(h); q'(h); -q''(h); j] = E @ [q; v; a; j]`` (the end of the input motion
+            and the weights of the force moments in the work, below).
         """
         key = float(h)
         m = self._maps.get(key)
@@ -136,10 +137,12 @@ class SoilStepper:
             Z = np.zeros((n, n))
             _, Fm = force_moment_maps(self.A, self.B, self.C, Z, Z, h)
             I = np.eye(n)
+            # [q(h); q'(h)] and the weights of the work, [q'(h); -q''(h); j], from [q; v; a; j]
             E = np.block([[I, h * I, h * h / 2 * I, h ** 3 / 6 * I],
                           [Z, I, h * I, h * h / 2 * I],
-                          [Z, Z, I, h * I]])
-            m = (np.ascontiguousarray(np.vstack([S, F, Fm])), E)
+                          [Z, Z, -I, -h * I],
+                          [Z, Z, Z, I]])
+            m = (np.ascontiguousarray(np.vstack([S, F, Fm])), np.ascontiguousarray(E))
             self._maps[key] = m
         return m
 
@@ -180,10 +183,10 @@ class SoilStepper:
         n, nx = self.n, self.nx
         y = M @ np.concatenate([self.x, u])
         end = E @ u
-        c = np.concatenate([end[n:2 * n], -end[2 * n:], u[3 * n:]])  # q'(h), -q''(h), j
         self.x = y[:nx]
-        self.work += float(c @ y[nx:nx + 3 * n])
-        self.work_memory += float(c @ y[nx + 3 * n:])
+        dw, dwm = (y[nx:].reshape(2, 3 * n) @ end[n:]).tolist()
+        self.work += dw
+        self.work_memory += dwm
         return end[:2 * n]
 
     def outputs(self, qv) -> np.ndarray:

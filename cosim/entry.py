@@ -1,8 +1,16 @@
 """The ``cosim`` command's entry point, light enough that Ctrl-C while the program is
-still importing its modules is a clean interrupt (exit 130) instead of a traceback."""
+still importing its modules is a clean interrupt (exit 130) instead of a traceback.
+
+A process that has loaded a pythonfmu FMU binary can abort in the interpreter's own
+finalization (glibc: "corrupted double-linked list", seen once in about 30 interrupted
+co-simulations here), after every instance was terminated and freed and every file
+closed.  Once the command has finished, such a process therefore leaves without the
+interpreter's teardown (``os._exit`` with the command's status, streams flushed).
+"""
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -13,4 +21,10 @@ def main() -> int:
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
-    return cli_main()
+    code = cli_main()
+    fmi = sys.modules.get("cosim.fmi")
+    if fmi is not None and fmi.FMU_LOADED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code

@@ -57,11 +57,17 @@ class Port:
         return self._np.copy()
 
 
+#: set once an FMU binary has been loaded into this process (see cosim.entry)
+FMU_LOADED = False
+
+
 class Slave:
     """One instance of a co-simulation FMU."""
 
     def __init__(self, fmu_path, instance_name: str = "instance", *, unzip_dir=None,
                  logging: bool = True):
+        global FMU_LOADED
+        FMU_LOADED = True
         from fmpy import calloc, extract, free, read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,

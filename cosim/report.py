@@ -153,8 +153,8 @@ def figure_cosim(study: StudyResult, path: Path) -> None:
             k = min(len(rq), len(co.t))
             err = np.abs(co.column(d)[:k] - rq[:k]) / cm.cosim["reference_peaks"][d]
             ax.semilogy(co.t[:k], np.maximum(err, 1e-16), color=COLORS["cosim"], lw=0.5)
-            ax.set(title=f"{case}: |{d}_cosim - {d}_ref| / peak (converged reference)",
-                   xlabel="t [s]", ylabel="relative error")
+            ax.set(title=f"{case}: error of {d}", xlabel="t [s]",
+                   ylabel="|cosim - converged ref| / peak")
             ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     fig.savefig(path, dpi=100)

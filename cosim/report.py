@@ -6,6 +6,7 @@ import base64
 import html
 import json
 import platform as _platform
+import re
 from pathlib import Path
 
 import numpy as np
@@ -313,9 +314,9 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
                 h.append(_markdown_table_html(t.markdown()))
     h.append("<h2>Files</h2><p>Models (<code>*_model.json</code>), modal tables "
              "(<code>*_modal.csv</code>), time histories (<code>*_monolithic.csv</code>, "
-             "<code>*_cosim.csv</code>), the FMUs and SSPs (<code>fmus/</code>), "
-             f"output step {study.output_step:g} s) and <code>summary.json</code> in this "
-             f"folder. Python {_platform.python_version()}.</p></body></html>")
+             f"<code>*_cosim.csv</code>; output step {study.output_step:g} s), the FMUs and "
+             "SSPs (<code>fmus/</code>) and <code>summary.json</code> in this folder. "
+             f"Python {_platform.python_version()}.</p></body></html>")
     page = outdir / "report.html"
     page.write_text("\n".join(h))
     return page
@@ -341,7 +342,8 @@ def _markdown_table_html(md: str) -> str:
                 out.append("</table>")
                 in_table = False
             if line.strip():
-                out.append(f"<p>{html.escape(line.strip('*'))}</p>")
+                text = html.escape(line.strip().replace("\\*", "*"))
+                out.append("<p>" + re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", text) + "</p>")
     if in_table:
         out.append("</table>")
     return "\n".join(out)

@@ -10,7 +10,10 @@ For the built-in stratum table (selectively scaled, symmetrized) and orders M = 
 * ``vf``    vector fitting with M common poles, passivity enforced;
 * ``aaa``   scipy's AAA (``scipy.interpolate.AAA``, degree M, M poles) for each scalar
             entry on its own (zz, hh, rr: M states each; no common poles, no stability
-            or passivity control).
+            or passivity control), fitted on the positive frequencies only: a rational
+            function with complex coefficients, which no real time-domain model is;
+* ``aaa-real`` the same fitted on +-i Omega with the conjugate data, i.e. a rational
+            function with (nearly) real coefficients: the fair per-entry baseline.
 
 Printed per method and order: the worst relative RMS error over all entries and over the
 diagonal entries zz, hh, rr only (AAA fits only those), the number of
@@ -87,20 +90,26 @@ def main():
                   for b in res.blocks)
         passive = all(b.passivity["passive"] for b in res.blocks)
         rows.append(("vf", worst, wdiag, raw, res.model.is_stable(), passive, dt, ""))
-        # AAA per scalar entry: zz, hh, rr
-        t0 = time.perf_counter()
-        errs, unstable = [], 0
-        for Kb, idx in ((blocks["w"], (0, 0)), (blocks["u,phiL"], (0, 0)),
-                        (blocks["u,phiL"], (1, 1))):
-            y = Kb[:, idx[0], idx[1]]
-            with warnings.catch_warnings():  # AAA warns when it stops at max_terms
-                warnings.simplefilter("ignore", RuntimeWarning)
-                r = AAA(1j * om, y, max_terms=M + 1, clean_up=False)
-            errs.append(rel_rms(r(1j * om), y))
-            unstable += int(np.sum(r.poles().real >= 0))
-        dt = time.perf_counter() - t0
-        rows.append(("aaa", float("nan"), max(errs), unstable, unstable == 0, False, dt,
-                     "per entry, no coupling term, no passivity"))
+        # AAA per scalar entry: zz, hh, rr; one-sided (complex coefficients) and on
+        # +-i Omega with conjugate data (a real rational function)
+        for label, both in (("aaa", False), ("aaa-real", True)):
+            t0 = time.perf_counter()
+            errs, unstable = [], 0
+            for Kb, idx in ((blocks["w"], (0, 0)), (blocks["u,phiL"], (0, 0)),
+                            (blocks["u,phiL"], (1, 1))):
+                y = Kb[:, idx[0], idx[1]]
+                z, yy = 1j * om, y
+                if both:
+                    z, yy = np.concatenate([z, -z]), np.concatenate([y, np.conj(y)])
+                with warnings.catch_warnings():  # AAA warns when it stops at max_terms
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    r = AAA(z, yy, max_terms=M + 1, clean_up=False)
+                errs.append(rel_rms(r(1j * om), y))
+                unstable += int(np.sum(r.poles().real >= 0))
+            dt = time.perf_counter() - t0
+            rows.append((label, float("nan"), max(errs), unstable, unstable == 0, False, dt,
+                         "per entry, complex coefficients" if not both else
+                         "per entry, real rational"))
         t_pade = rows[0][6]
         for label, worst, wdiag, raw, stable, passive, dt, note in rows:
             w_all = "n/a" if np.isnan(worst) else f"{worst:.3%}"

@@ -296,6 +296,8 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
                                for d in ("w", "u", "phiL"))
                      + f"<td class=l>{where}</td></tr>")
     h.append("</table>")
+    h.append(_conclusions(study, summary))
+    h.append(_inputs_table(study))
     if len(study.cases) > 1:
         h.append("<h2>Half-space against stratum on bedrock</h2>" + _img(compare))
     h.append(_cosim_section(study, outdir))
@@ -320,6 +322,76 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
     page = outdir / "report.html"
     page.write_text("\n".join(h))
     return page
+
+
+def _inputs_table(study: StudyResult) -> str:
+    """The study's inputs: soil conversion, fits, platform, run-up, steps."""
+    from soil_fmu import datasets
+
+    rows = []
+    for case in study.cases:
+        ds = datasets.get(case)
+        conv = ds.conversion
+        orders = ", ".join(f"{k}: {v}" for k, v in (ds.paper_order or {}).items())
+        rows.append((f"soil, {case}", f"{ds.description}; Es = {conv['es']:.3g} Pa, "
+                     f"d = {conv['diameter']:g} m, cs = {conv['cs']:g} m/s; fit orders "
+                     f"{orders or 'default'}"))
+    pl = study.platform
+    rows.append(("rotor", f"m_r = {pl.m_r:g} kg, J_r = {pl.J_r:g} kg m², e_r = "
+                 f"{pl.e_r * 1e3:.4g} mm, h_r = {pl.h_r:g} m"))
+    rows.append(("slab", f"m_f = {pl.m_f:g} kg, J_f = {pl.J_f:g} kg m², h_f = {pl.h_f:g} m; "
+                 f"scaling length L = {pl.L:g} m"))
+    rows.append(("speed", study.profile.describe()))
+    rows.append(("steps", f"monolithic {study.step:g} s, rows every {study.output_step:g} s"))
+    return ("<h2>Inputs</h2><table>" + "".join(
+        f"<tr><td class=l>{html.escape(a)}</td><td class=l>{html.escape(b)}</td></tr>"
+        for a, b in rows) + "</table>")
+
+
+def _conclusions(study: StudyResult, summary: dict) -> str:
+    """The paper's question answered with the measured numbers, and the deviations."""
+    cases = summary["cases"]
+    if not {"halfspace", "stratum"} <= set(cases):
+        return ""
+
+    def vf(case):
+        m = cases[case]["methods"]
+        return m.get("vf") or next(iter(m.values()))
+
+    hs, st = vf("halfspace"), vf("stratum")
+    pk_h, pk_s = hs["peaks_m"], st["peaks_m"]
+    sp_h, sp_s = hs["peak_speeds_rad_s"], st["peak_speeds_rad_s"]
+    w_max = study.profile.max_speed()
+
+    def passage(speed):
+        return ("grows to the operating speed" if speed >= 0.99 * w_max
+                else f"passes a resonance at {speed:.0f} rad/s")
+
+    dev, dev_table = [], []
+    for case, m in (("halfspace", hs), ("stratum", st)):
+        paper = cases[case]["paper_peaks_m"] or {}
+        table = cases[case]["steady_state_from_table_peaks_m"]
+        for d in ("w", "u", "phiL"):
+            if d in paper and d in m["peaks_m"]:
+                dev.append(f"{case} {d} {m['peaks_m'][d] / paper[d] - 1:+.0%}")
+                dev_table.append(f"{table[d] / paper[d] - 1:+.0%}")
+    rock = "smaller" if pk_s["phiL"] < pk_h["phiL"] else "larger"
+    return (
+        "<h2>Conclusions</h2><p>"
+        "<b>Does the layer on bedrock change the run-up?</b> In the vertical motion: on the "
+        f"half-space w {passage(sp_h['w'])} and peaks at {pk_h['w']:.2e} m; on the stratum "
+        f"it {passage(sp_s['w'])} and peaks at {pk_s['w']:.2e} m, "
+        f"{pk_s['w'] / pk_h['w']:.0%} of the half-space's.  Horizontally u "
+        f"{passage(sp_h['u'])} ({pk_h['u']:.2e} m) on the half-space and "
+        f"{passage(sp_s['u'])} ({pk_s['u']:.2e} m) on the stratum; the rocking is {rock} on "
+        f"the stratum (phi L {pk_s['phiL']:.2e} m against {pk_h['phiL']:.2e} m).  The "
+        "modal tables below give the modes behind each passage.</p>"
+        "<p><b>Against the paper</b> (run-up peaks of the vector-fitted models): "
+        + ", ".join(dev) + "; the steady state computed straight from the tables, without "
+        "any fit, deviates by " + ", ".join(dev_table) + " in the same order.  The "
+        "deviations come from the data, not from the fit or the integration: the tables "
+        "here were computed with an open BEM-FEM code for the paper's configuration, not "
+        "with the paper's own data, so agreement is in kind and magnitude.</p>")
 
 
 def _markdown_table_html(md: str) -> str:

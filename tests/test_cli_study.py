@@ -62,6 +62,8 @@ def test_run_produces_the_report(tmp_path):
     assert main(["run", "-o", str(out)]) == 0
     page = (out / "report.html").read_text()
     assert "half-space against stratum" in page.lower() and "data:image/png;base64" in page
+    assert "<h2>Conclusions" in page and "<h2>Inputs" in page and "Against the paper" in page
+    assert "vertical**" not in page and "horizontal-rocking**" not in page
     summary = json.loads((out / "summary.json").read_text())
     for case in ("halfspace", "stratum"):
         for method in ("pade", "vf"):

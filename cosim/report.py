@@ -31,20 +31,27 @@ def _plt():
 
 
 def figure_histories(study: StudyResult, case: str, path: Path) -> None:
+    """Time histories of the run-up as envelopes (running max of |q| over 0.5 s) of each
+    fit, lines not blocks, so that both models stay visible over 250 s."""
+    from .spectra import envelope
+
     plt = _plt()
     res = study.cases[case]
     dofs = res.steady_dofs
     fig, axes = plt.subplots(len(dofs), 1, figsize=(10, 2.6 * len(dofs)), sharex=True)
+    styles = ("-", "--", ":")
     for ax, d in zip(np.atleast_1d(axes), dofs):
-        for method, cm in res.methods.items():
+        for k, (method, cm) in enumerate(res.methods.items()):
             r = cm.run
-            ax.plot(r.t, r.column(d), lw=0.4, color=COLORS.get(method), alpha=0.8,
+            tm, _, env = envelope(r.t, r.column(d), r.omega_r)
+            ax.plot(tm, env, styles[k % 3], lw=1.2, color=COLORS.get(method),
                     label=f"{METHOD_LABELS.get(method, method)} (peak {r.peaks[d]:.3g} m)")
-        ax.set_ylabel(DOF_LABEL[d])
+        ax.set_ylabel(f"envelope of |{d}| [m]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left")
     np.atleast_1d(axes)[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{case}: run-up {study.profile.describe()}", fontsize=9)
+    fig.suptitle(f"{case}: {study.profile.describe()} (envelope over 0.5 s windows)",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -58,9 +65,10 @@ def figure_spectra(study: StudyResult, case: str, path: Path) -> None:
     for ax, d in zip(np.atleast_1d(axes), dofs):
         for method, cm in res.methods.items():
             f, a = amplitude_spectrum(cm.run.t, cm.run.column(d))
-            m = (f > 0) & (f <= 40)
-            ax.semilogy(f[m], a[m], lw=0.7, color=COLORS.get(method), label=method)
-        ax.set(xlabel="f [Hz]", ylabel=f"amplitude of {DOF_LABEL[d]}", title=d)
+            w = 2 * np.pi * f  # rad/s, like every other axis of the report
+            m = (w > 0) & (w <= 250)
+            ax.semilogy(w[m], a[m], lw=0.7, color=COLORS.get(method), label=method)
+        ax.set(xlabel="Omega [rad/s]", ylabel=f"amplitude of {DOF_LABEL[d]}", title=d)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
     fig.suptitle(f"{case}: amplitude spectra of the run-up (semi-log, like Figs. 8-13)",

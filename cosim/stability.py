@@ -131,23 +131,32 @@ def stability_map(model: SoilModel, platform: Platform, algorithms=ALGORITHMS,
 
 
 def plot_stability(maps: dict, path) -> None:
-    """One panel per case: rho(h) of every algorithm, log-log, with the line rho = 1."""
+    """Per case: the spectral radius rho(h) of every algorithm (log-log, the line rho = 1),
+    and below it the stability margin 1 - rho where rho < 1 (the stable algorithms lie
+    close to rho = 1, where the first panel cannot tell them apart)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(maps), figsize=(5.2 * len(maps), 3.8), squeeze=False)
-    for ax, (case, sm) in zip(axes[0], maps.items()):
+    fig, axes = plt.subplots(2, len(maps), figsize=(5.4 * len(maps), 7.2), squeeze=False,
+                             sharex="col")
+    styles = ("o-", "s--", "^:", "v-.", "D-", "x--")
+    for j, (case, sm) in enumerate(maps.items()):
+        top, bottom = axes[0, j], axes[1, j]
         for i, a in enumerate(sm.algorithms):
-            ax.loglog(sm.steps * 1e3, np.maximum(sm.rho[i], 1e-3), "o-", ms=3, label=a)
-        ax.axhline(1.0, color="k", lw=0.8)
-        ax.set_ylim(bottom=0.5 * min(1.0, float(sm.rho.min())))
-        ax.set(xlabel="communication step h [ms]", ylabel="spectral radius of the step map",
-               title=case)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-    fig.suptitle("co-simulation stability (rho < 1: stable)", fontsize=9)
+            kw = {"ms": 4 + (i % 3), "mfc": "none", "lw": 1.0, "label": a}
+            top.loglog(sm.steps * 1e3, np.maximum(sm.rho[i], 1e-3), styles[i % 6], **kw)
+            margin = np.where(sm.rho[i] < 1.0, 1.0 - sm.rho[i], np.nan)
+            if np.any(np.isfinite(margin)):
+                bottom.loglog(sm.steps * 1e3, margin, styles[i % 6], **kw)
+        top.axhline(1.0, color="k", lw=0.8)
+        top.set_ylim(bottom=0.5 * min(1.0, float(sm.rho.min())))
+        top.set(ylabel="spectral radius rho of the step map", title=f"{case} (rho < 1: stable)")
+        bottom.set(xlabel="communication step h [ms]", ylabel="stability margin 1 - rho")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -351,15 +351,18 @@ def _keeping_rows(writer):
         raise
 
 
-def warn_if_not_passive(model, source: str) -> None:
-    """A loud warning on stderr for a soil model that is not passive."""
+def warn_if_not_passive(model, source: str) -> list[str]:
+    """A loud warning on stderr for a soil model that is not passive; returns it (for the
+    result's header) or nothing."""
     from soil_fmu.passivity import passivity_problem
 
     problem = passivity_problem(model)
-    if problem:
-        print(f"WARNING: the soil model {source} is NOT passive ({problem}): it can create "
-              "energy, and the results may be wrong; refit it with --method vf",
-              file=sys.stderr)
+    if not problem:
+        return []
+    msg = (f"WARNING: the soil model {source} is NOT passive ({problem}): it can create "
+           "energy, and the results may be wrong; refit it with --method vf")
+    print(msg, file=sys.stderr)
+    return [msg]
 
 
 def cmd_simulate(args) -> int:
@@ -376,9 +379,9 @@ def cmd_simulate(args) -> int:
         output_step = args.step * max(1, round(1e-3 / args.step))
     step_count(args.step, profile.t_end)  # every option checked before any output exists
     output_every(output_step, args.step)
-    warn_if_not_passive(model, args.soil)
+    notes = warn_if_not_passive(model, args.soil)
     if args.mode == "monolithic":
-        writer = ResultWriter(args.output, model.dofs)
+        writer = ResultWriter(args.output, model.dofs, notes)
         with _keeping_rows(writer):
             res = simulate_monolithic(model, platform, profile, args.step,
                                       output_step=output_step,
@@ -395,7 +398,7 @@ def cmd_simulate(args) -> int:
                 build_soil_fmu(model, soil_path)
                 build_rotor_fmu(model.dofs, rotor_path,
                                 platform_parameters(platform, profile))
-            writer = ResultWriter(args.output, model.dofs)
+            writer = ResultWriter(args.output, model.dofs, notes)
             with _keeping_rows(writer):
                 cres = simulate_cosim(soil_path, rotor_path, platform, profile, args.step,
                                       algorithm=args.algorithm, output_step=output_step,
@@ -411,6 +414,20 @@ def cmd_simulate(args) -> int:
     for d in res.dofs:
         print(f"  peak |{d}| = {res.peaks[d]:.4e} m at t = {res.peak_times[d]:.3f} s "
               f"(omega_r = {float(profile.speed(res.peak_times[d])):.2f} rad/s)")
+    if args.profile in ("coast-down", "constant"):
+        # the run starts from rest with the full unbalance force: the peak above is the
+        # start-up transient; what matters is after it
+        t0 = args.t_hold if args.profile == "coast-down" else 0.9 * profile.t_end
+        what = ("during the coast-down (t >= t_hold)" if args.profile == "coast-down"
+                else "in steady operation (last 10 % of the run)")
+        sel = res.t >= t0
+        print(f"  the run starts from rest at full speed, so the peaks above include the "
+              f"start-up transient; {what}, on the output rows:")
+        for i, d in enumerate(res.dofs):
+            if sel.any():
+                k = np.flatnonzero(sel)[np.argmax(np.abs(res.q[sel, i]))]
+                print(f"    |{d}| = {abs(res.q[k, i]):.4e} m at t = {res.t[k]:.3f} s "
+                      f"(omega_r = {float(profile.speed(res.t[k])):.2f} rad/s)")
     if res.meta.get("deflated_coupled"):
         print(f"  deflated {len(res.meta['deflated_coupled'])} coupled eigenvalue(s)")
     return 0

@@ -52,6 +52,13 @@ class ModalRow:
     def nu(self) -> float:
         return -self.alpha / self.abs_lambda if self.abs_lambda > 0 else float("nan")
 
+    @property
+    def flag(self) -> str:
+        """A warning for the table: unstable, or lightly damped (nu < 1 %)."""
+        if self.alpha >= 0:
+            return "UNSTABLE"
+        return "lightly damped (nu < 1 %)" if self.nu < 0.01 else ""
+
 
 @dataclass
 class ModalTable:
@@ -80,8 +87,9 @@ class ModalTable:
                  "significant y_j: the 1-based indices of the states whose components of the "
                  "left eigenvector y_j are at least 10 % of its largest, in decreasing order "
                  "(the states through which a force excites mode j, eq. 13).", "",
-                 "| j | alpha_j = Re | beta_j = Im | abs(lambda_j) | nu_j | significant y_j |",
-                 "|---|---:|---:|---:|---:|---|"]
+                 "| j | alpha_j = Re | beta_j = Im | abs(lambda_j) | nu_j | significant y_j | "
+                 "note |",
+                 "|---|---:|---:|---:|---:|---|---|"]
         i = 0
         rows = self.rows
         while i < len(rows):
@@ -91,11 +99,12 @@ class ModalTable:
             if r.beta != 0 and i + 1 < len(rows) and abs(rows[i + 1].eigenvalue - np.conj(
                     r.eigenvalue)) <= 1e-9 * max(1.0, r.abs_lambda):
                 lines.append(f"| {r.index}, {rows[i + 1].index} | {star}{r.alpha:.7f} | "
-                             f"±{abs(r.beta):.7f} | {r.abs_lambda:.7f} | {r.nu:.4f} | {sig} |")
+                             f"±{abs(r.beta):.7f} | {r.abs_lambda:.7f} | {r.nu:.4f} | {sig} | "
+                             f"{r.flag} |")
                 i += 2
             else:
                 lines.append(f"| {r.index} | {star}{r.alpha:.7f} | {r.beta:.7f} | "
-                             f"{r.abs_lambda:.7f} | {r.nu:.4f} | {sig} |")
+                             f"{r.abs_lambda:.7f} | {r.nu:.4f} | {sig} | {r.flag} |")
                 i += 1
         notes = [r for r in self.rows if r.deflated]
         if notes:
@@ -187,10 +196,10 @@ def write_tables_csv(tables: list[ModalTable], path) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["block", "j", "alpha", "beta", "abs_lambda", "nu", "significant",
-                    "deflated"])
+                    "deflated", "note"])
         for t in tables:
             for r in t.rows:
                 w.writerow([t.name, r.index, f"{r.alpha:.10g}", f"{r.beta:.10g}",
                             f"{r.abs_lambda:.10g}", f"{r.nu:.6g}",
                             ";".join(str(k) for k in r.significant),
-                            "yes" if r.deflated else ""])
+                            "yes" if r.deflated else "", r.flag])

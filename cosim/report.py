@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from soil_fmu.fitreport import format_report, plot_fit
+from soil_fmu.passivity import passivity_problem
 
 from .modal import write_tables_csv
 from .spectra import amplitude_spectrum, envelope
@@ -153,7 +154,8 @@ def figure_cosim(study: StudyResult, path: Path) -> None:
             ax.plot(ref.t[:n][m], ref.column(d)[:n][m], "k-", lw=1.2, label="monolithic")
             ax.plot(co.t[:n][m], co.column(d)[:n][m], "--", color=COLORS["cosim"], lw=1.2,
                     label=f"co-simulation ({cm.cosim['algorithm']})")
-            ax.set(title=f"{case}: {d} near its peak", xlabel="t [s]", ylabel=DOF_LABEL[d])
+            ax.set_title(f"{case}: {d} near its peak", pad=14)  # above the exponent label
+            ax.set(xlabel="t [s]", ylabel=DOF_LABEL[d])
             ax.grid(alpha=0.3)
             if j == 0:
                 ax.legend(fontsize=7)
@@ -226,8 +228,11 @@ def summary_dict(study: StudyResult) -> dict:
              "steady_state_from_table_peaks_m": res.steady_peaks(wmax), "methods": {}}
         for method, cm in res.methods.items():
             r = cm.run
+            problem = passivity_problem(cm.fit.model)
             c["methods"][method] = {
-                "label": METHOD_LABELS.get(method, method),
+                "label": METHOD_LABELS.get(method, method)
+                + (" - NOT passive" if problem else ""),
+                "passivity_problem": problem,
                 "peaks_m": r.peaks,
                 "peak_times_s": r.peak_times,
                 "peak_speeds_rad_s": {d: float(study.profile.speed(t))
@@ -257,8 +262,9 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
             cm.fit.model.to_json(outdir / f"{case}_{method}_model.json")
             write_tables_csv(cm.tables, outdir / f"{case}_{method}_modal.csv")
             p = outdir / f"fit_{case}_{method}.png"
-            plot_fit(cm.fit, p, title=f"{case}: {METHOD_LABELS.get(method)} (data lines, "
-                     "model dots)")
+            flag = " - NOT passive" if passivity_problem(cm.fit.model) else ""
+            plot_fit(cm.fit, p, title=f"{case}: {METHOD_LABELS.get(method)}{flag} (data "
+                     "lines, model dots)")
             figs[(case, method, "fit")] = p
         for kind, fn in (("histories", figure_histories), ("spectra", figure_spectra),
                          ("envelope", figure_envelope)):

@@ -1,6 +1,8 @@
 """Time histories of a run and the results CSV contract (``docs/contracts.md``).
 
-Columns: ``t, w, u, phiL, v_w, v_u, v_phiL`` (the DOFs simulated, SI: s, m, m/s), then
+A first comment line (``#``) gives the units (and further ``#`` lines any warning about
+the run, e.g. a non-passive soil model).  Columns: ``t, w, u, phiL, v_w, v_u, v_phiL``
+(the DOFs simulated, SI: s, m, m/s), then
 the soil force ``f_w, f_u, f_phiL`` [N] (force the platform applies to the soil), the
 rotor force ``fr_w, fr_u, fr_phiL`` [N], ``omega_r`` [rad/s] and ``psi`` [rad]; one row
 per output step.  :class:`ResultWriter` appends rows as they are produced to a partial
@@ -25,6 +27,15 @@ def result_columns(dofs) -> list[str]:
     dofs = [d for d in DOF_ORDER if d in dofs]
     return (["t"] + dofs + [f"v_{d}" for d in dofs] + [f"f_{d}" for d in dofs]
             + [f"fr_{d}" for d in dofs] + ["omega_r", "psi"])
+
+
+def units_line(dofs) -> str:
+    """The units of the result columns, for the CSV's first (comment) line."""
+    dofs = [d for d in DOF_ORDER if d in dofs]
+    rot = ("phiL = phi L is in m (the paper's scaled rocking), v_phiL in m/s, f_phiL = M/L "
+           "in N, fr_phiL = fr_u h_r / L (equal to fr_u when h_r = L)")
+    return (f"t [s]; {', '.join(dofs)} [m]; v_* [m/s]; f_* soil force [N]; fr_* rotor force "
+            f"[N]; omega_r [rad/s]; psi [rad]" + (f"; {rot}" if "phiL" in dofs else ""))
 
 
 @dataclass
@@ -80,8 +91,9 @@ class ResultWriter:
     run that wrote no row leaves nothing.
     """
 
-    def __init__(self, path, dofs):
+    def __init__(self, path, dofs, notes=()):
         self.path = Path(path)
+        self.notes = list(notes)
         self.partial = partial_path(self.path)
         self.dofs = [d for d in DOF_ORDER if d in dofs]
         self._fh = None
@@ -95,6 +107,9 @@ class ResultWriter:
             return self
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.partial, "w", newline="")
+        self._fh.write(f"# units: {units_line(self.dofs)}\n")
+        for note in self.notes:
+            self._fh.write(f"# {note}\n")
         self._csv = csv.writer(self._fh)
         self._csv.writerow(result_columns(self.dofs))
         self._fh.flush()
@@ -132,6 +147,8 @@ def read_results(path) -> dict[str, np.ndarray]:
         Column name -> ndarray (SI units: s, m, m/s, N, rad/s, rad).
     """
     with open(path) as fh:
-        header = fh.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        lines = [ln for ln in fh if not ln.startswith("#")]
+    header = lines[0].strip().split(",")
+    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2) if len(lines) > 1 else \
+        np.zeros((0, len(header)))
     return {name: data[:, i] for i, name in enumerate(header)}

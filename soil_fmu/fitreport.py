@@ -81,17 +81,31 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
     nrow = int(np.ceil(len(panels) / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(5 * ncol, 3.6 * nrow), squeeze=False)
     unit_val, unit_name = result.error_unit
+    conv, L = result.conversion, result.options.scaling_length
+    paper_names = {("w", "w"): "zz", ("u", "u"): "hh", ("u", "phiL"): "rh",
+                   ("phiL", "u"): "hr", ("phiL", "phiL"): "rr"}
     for ax, (b, i, j, name) in zip(axes.ravel(), panels):
         om = b.omega
-        Kd = b.K_data[:, i, j] / unit_val
-        Km = b.model.frequency_response(om)[:, i, j] / unit_val
-        ax.plot(om, Kd.real, "b-", lw=1.5, label="Re data")
-        ax.plot(om, Kd.imag, "r-", lw=1.5, label="Im data")
-        ax.plot(om, Km.real, "bo", ms=3.5, label=f"Re {b.method} M={b.order}")
-        ax.plot(om, Km.imag, "ro", ms=3.5, label=f"Im {b.method} M={b.order}")
+        Kd = b.K_data[:, i, j]
+        Km = b.model.frequency_response(om)[:, i, j]
+        if conv:  # the paper's axes: a0 = Omega d / cs and K / (Es d^n), unscaled entries
+            k = (b.dofs[i] == "phiL") + (b.dofs[j] == "phiL")
+            scale = L ** k / (conv["es"] * conv["diameter"] ** (1 + k))
+            x, xlabel = om * conv["diameter"] / conv["cs"], "a0 = Omega d / cs"
+            ylabel = f"K / (Es d^{1 + k})"
+            name = paper_names.get((b.dofs[i], b.dofs[j]), name)
+        else:
+            scale = 1.0 / unit_val
+            x, xlabel = om, "Omega [rad/s]"
+            ylabel = f"K / ({unit_name})" if unit_name != "N/m" else "K [N/m]"
+        Kd, Km = Kd * scale, Km * scale
+        ax.plot(x, Kd.real, "b-", lw=1.5, label="Re data")
+        ax.plot(x, Kd.imag, "r-", lw=1.5, label="Im data")
+        ax.plot(x, Km.real, "bo", ms=3.5, label=f"Re {b.method} M={b.order}")
+        ax.plot(x, Km.imag, "ro", ms=3.5, label=f"Im {b.method} M={b.order}")
         ax.set_title(f"K_{name}")
-        ax.set_xlabel("Omega [rad/s]")
-        ax.set_ylabel(f"K / ({unit_name})" if unit_name != "N/m" else "K [N/m]")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
     axes.ravel()[0].legend(fontsize=7)
     for ax in axes.ravel()[len(panels):]:

@@ -79,6 +79,7 @@ class FitResult:
     error_unit: tuple[float, str]
     table: ImpedanceTable
     options: FitOptions
+    conversion: dict | None = None  # es [Pa], diameter [m], cs [m/s] of a0 tables
 
 
 def component_errors(K_data: np.ndarray, K_model: np.ndarray, dofs, unit: float) -> dict:
@@ -265,7 +266,9 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         "blocks": [_block_meta(b) for b in blocks],
     }
     model = SoilModel.combine([b.model for b in blocks], metadata=meta)
-    return FitResult(model, blocks, unit, table, opts)
+    conv = ({"es": float(es), "diameter": float(diameter), "cs": float(cs)}
+            if None not in (es, diameter, cs) else None)
+    return FitResult(model, blocks, unit, table, opts, conv)
 
 
 def _block_meta(b: BlockFit) -> dict:

@@ -25,12 +25,23 @@ def test_simulate_writes_the_results_contract(tmp_path, capsys):
     assert rc == 0
     cols = read_results(out)
     assert list(cols)[:7] == ["t", "w", "u", "phiL", "v_w", "v_u", "v_phiL"]
+    first = out.read_text().splitlines()[0]
+    assert first.startswith("# units: t [s]; w, u, phiL [m]") and "fr_phiL = fr_u h_r / L" in first
     assert len(cols["t"]) == 5001 and np.allclose(np.diff(cols["t"]), 2e-3)
     assert "peak |u|" in capsys.readouterr().out
     # the velocity column integrates to the displacement column
     t, u, v = cols["t"], cols["u"], cols["v_u"]
     u_int = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
     assert np.abs(u_int - u).max() < 0.02 * np.abs(u).max()
+
+
+def test_coast_down_reports_the_peak_after_the_start_up_transient(tmp_path, capsys):
+    model = _fit(tmp_path)
+    out = tmp_path / "cd.csv"
+    assert main(["simulate", "--soil", str(model), "--profile", "coast-down", "--omega0", "100",
+                 "--beta0", "20", "--t-hold", "5", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "include the start-up transient; during the coast-down (t >= t_hold)" in text
 
 
 def test_simulate_bad_parameters_are_one_line_errors(tmp_path, capsys):
@@ -53,7 +64,7 @@ def test_modal_command_writes_csv_and_markdown(tmp_path, capsys):
     csv, md = tmp_path / "m.csv", tmp_path / "m.md"
     assert main(["modal", str(model), "--csv", str(csv), "--markdown", str(md)]) == 0
     head = csv.read_text().splitlines()[0]
-    assert head == "block,j,alpha,beta,abs_lambda,nu,significant,deflated"
+    assert head == "block,j,alpha,beta,abs_lambda,nu,significant,deflated,note"
     assert "horizontal-rocking" in md.read_text()
 
 

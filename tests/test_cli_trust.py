@@ -123,6 +123,8 @@ def test_simulate_warns_loudly_on_a_non_passive_model(tmp_path, capsys):
     bad = SoilModel(model.A, model.B, -0.5 * model.C, model.D0, model.D1, model.dofs)
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(bad.to_dict()))
-    _, _, err = _run(["simulate", "--soil", str(path), "--t-e", "1", "--t-end", "1", "-o",
-                      str(tmp_path / "r.csv")], capsys)
+    res = tmp_path / "r.csv"
+    code, _, err = _run(["simulate", "--soil", str(path), "--t-e", "1", "--t-end", "1",
+                         "--deflate-coupled", "-o", str(res)], capsys)
     assert "WARNING: the soil model" in err and "is NOT passive" in err
+    assert code == 0 and "is NOT passive" in res.read_text().splitlines()[1]  # header too

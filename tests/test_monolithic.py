@@ -291,3 +291,20 @@ def test_modal_table_of_a_soil_with_w_coupled_to_u_and_phil(tmp_path, capsys):
     model.to_json(path)
     assert main(["modal", str(path)]) == 0
     assert "coupled w-u-phiL" in capsys.readouterr().out
+
+
+def test_modal_tables_flag_lightly_damped_and_unstable_modes():
+    """A mode with nu < 1 % is flagged in the table (the stratum Q^-1 P model's spurious
+    mode near 156 rad/s was only in a log before); an unstable one too."""
+    from cosim.modal import ModalRow
+
+    assert ModalRow(1, complex(-0.5, 100.0), []).flag == "lightly damped (nu < 1 %)"
+    assert ModalRow(1, complex(-20.0, 100.0), []).flag == ""
+    assert ModalRow(1, complex(0.1, 100.0), []).flag == "UNSTABLE"
+    ds = datasets.get("stratum")
+    pade = fit_table(ds.load(), FitOptions(method="pade", order=ds.paper_order,
+                                           refit_after_deflation=True), **ds.conversion).model
+    flagged = [r for t in modal_tables(pade, Platform()) for r in t.rows if r.flag]
+    assert any(150 < abs(r.beta) < 160 and r.nu < 0.01 for r in flagged), flagged
+    md = modal_tables(pade, Platform())[1].markdown()
+    assert "| note |" in md and "lightly damped (nu < 1 %)" in md

@@ -35,7 +35,7 @@ def main():
     pl = Platform()
     prof = run_up(1.0, min(180.0, args.t_end), args.t_end)
     n = round(args.t_end / args.step)
-    print(f"run-up {prof.describe()}, h = {args.step:g} s, {n} steps")
+    print(f"{prof.describe()}, h = {args.step:g} s, {n} steps")
     print(f"{'case':<10} {'states':>6} {'ours [s]':>9} {'Msteps/s':>9} {'lsim [s]':>9} "
           f"{'ratio':>7} {'peak diff w/u/phiL':>24}")
     for case in datasets.PAPER_CASES:

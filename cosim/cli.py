@@ -349,6 +349,10 @@ def _keeping_rows(writer):
         if writer.kept is not None:
             exc.kept = writer.kept
         raise
+    except KeyboardInterrupt:  # Ctrl-C in a monolithic run (pure numpy: safe anywhere)
+        exc = Interrupted("interrupted", time=float("nan"))
+        exc.kept = writer.kept
+        raise exc from None
 
 
 def warn_if_not_passive(model, source: str) -> list[str]:

@@ -31,6 +31,12 @@ def _plt():
     return plt
 
 
+def _label(method: str, cm, short: bool = False) -> str:
+    """The fit's name for a legend, flagged when its model is not passive."""
+    name = method if short else METHOD_LABELS.get(method, method)
+    return name + (" (NOT passive)" if passivity_problem(cm.fit.model) else "")
+
+
 def figure_histories(study: StudyResult, case: str, path: Path) -> None:
     """Time histories of the run-up as envelopes (running max of |q| over 0.5 s) of each
     fit, lines not blocks, so that both models stay visible over 250 s."""
@@ -46,7 +52,7 @@ def figure_histories(study: StudyResult, case: str, path: Path) -> None:
             r = cm.run
             tm, _, env = envelope(r.t, r.column(d), r.omega_r)
             ax.plot(tm, env, styles[k % 3], lw=1.2, color=COLORS.get(method),
-                    label=f"{METHOD_LABELS.get(method, method)} (peak {r.peaks[d]:.3g} m)")
+                    label=f"{_label(method, cm)} (peak {r.peaks[d]:.3g} m)")
         ax.set_ylabel(f"envelope of |{d}| [m]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left")
@@ -68,7 +74,8 @@ def figure_spectra(study: StudyResult, case: str, path: Path) -> None:
             f, a = amplitude_spectrum(cm.run.t, cm.run.column(d))
             w = 2 * np.pi * f  # rad/s, like every other axis of the report
             m = (w > 0) & (w <= 250)
-            ax.semilogy(w[m], a[m], lw=0.7, color=COLORS.get(method), label=method)
+            ax.semilogy(w[m], a[m], lw=0.7, color=COLORS.get(method),
+                        label=_label(method, cm, short=True))
         ax.set(xlabel="Omega [rad/s]", ylabel=f"amplitude of {DOF_LABEL[d]}", title=d)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
@@ -96,9 +103,14 @@ def figure_envelope(study: StudyResult, case: str, path: Path) -> None:
             tm, om, env = envelope(r.t, r.column(d), r.omega_r, window=0.5)
             rising = np.concatenate([[True], np.diff(om) > 1e-9])
             ax.plot(om[rising], env[rising], color=COLORS.get(method), lw=1.0,
-                    label=f"run-up envelope, {method}")
+                    label=f"run-up envelope, {_label(method, cm, short=True)}")
             ax.plot(res.steady_omega[m], cm.steady_model[m, i], "--", color=COLORS.get(method),
                     lw=0.8, label=f"steady state, {method} model")
+            light = sorted({abs(r_.beta) for t in cm.tables for r_ in t.rows
+                            if r_.flag and 0 < abs(r_.beta) <= study.profile.max_speed()})
+            for k, b in enumerate(light):  # lightly damped (or unstable) modes, flagged
+                ax.axvline(b, color=COLORS.get(method), ls=":", lw=1.0,
+                           label=f"{method}: mode with nu < 1 %" if k == 0 else None)
         ax.set(xlabel="rotor speed omega_r [rad/s]", ylabel=f"|{d}| [m]", title=d)
         ax.grid(alpha=0.3)
         if i == 0:

@@ -53,3 +53,20 @@ def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, delay):
         assert str(kept) in err and not out.exists()
         rows = read_results(kept)
         assert 0 < len(rows["t"]) and rows["t"][-1] <= float(m.group(1)) + 1e-9
+
+
+def test_sigint_in_a_monolithic_run(model_path, tmp_path):
+    """The monolithic solver (pure numpy) stops at once: exit 130, the rows so far in the
+    partial file, named in the message."""
+    out = tmp_path / "mono.csv"
+    proc = subprocess.Popen([COSIM, "simulate", "--soil", str(model_path), "--step", "2e-5",
+                             "--output-step", "1e-3", "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted" in err, err[-300:]
+    assert not out.exists()
+    kept = partial_path(out)
+    if kept.exists():  # rows were written before the signal: kept and said where
+        assert str(kept) in err and len(read_results(kept)["t"]) > 0

@@ -839,7 +839,7 @@ def main(argv=None) -> int:
         return int(args.func(args) or 0)
     except Interrupted as exc:  # Ctrl-C in a co-simulation, handled between steps
         kept = getattr(exc, "kept", None)
-        print(f"cosim {args.command}: {exc}; FMUs freed" + (
+        print(f"cosim {args.command}: {exc}" + (
             f"; the rows up to then are in {kept}" if kept else ""), file=sys.stderr)
         return 130
     except (SSIError, FileNotFoundError) as exc:  # the user's input: one line, no traceback

@@ -60,7 +60,8 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
                 bar.update(m)
             if interrupt is not None and interrupt.requested and stop_msg is None:
                 raise Interrupted(f"interrupted at t = {k0 * h:.4g} s of {nsteps * h:.4g} s "
-                                  f"(step {k0} of {nsteps})", time=k0 * h)
+                                  f"(step {k0} of {nsteps}); the FMUs are terminated and "
+                                  "freed", time=k0 * h)
     finally:
         if bar is not None:
             bar.close()

@@ -2,10 +2,30 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from soil_fmu.model import SoilModel
+
+#: the installed command (its entry point handles Ctrl-C from the first instant)
+COSIM = str(Path(sys.executable).with_name("cosim"))
+
+
+@pytest.fixture(scope="session")
+def stratum_vf(tmp_path_factory):
+    """The built-in stratum table's vector fit at the paper's orders, and its JSON file."""
+    from soil_fmu import datasets
+    from soil_fmu.fitting import FitOptions, fit_table
+
+    ds = datasets.get("stratum")
+    model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                      **ds.conversion).model
+    path = tmp_path_factory.mktemp("stratum_vf") / "stratum.json"
+    model.to_json(path)
+    return model, path
 
 
 def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e3)):

@@ -7,29 +7,18 @@ import glob
 import re
 import signal
 import subprocess
-import sys
 import tempfile
 import time
-from pathlib import Path
 
 import pytest
+from conftest import COSIM
 
 from cosim.results import partial_path, read_results
-from soil_fmu import datasets
-from soil_fmu.fitting import FitOptions, fit_table
-
-#: the installed command (its entry point handles Ctrl-C from the first instant)
-COSIM = str(Path(sys.executable).with_name("cosim"))
 
 
 @pytest.fixture(scope="module")
-def model_path(tmp_path_factory):
-    ds = datasets.get("stratum")
-    model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                      **ds.conversion).model
-    path = tmp_path_factory.mktemp("int") / "stratum.json"
-    model.to_json(path)
-    return path
+def model_path(stratum_vf):
+    return stratum_vf[1]
 
 
 @pytest.mark.parametrize("delay", [0.1, 0.3, 1.5, 2.5, 4.0])

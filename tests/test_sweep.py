@@ -8,15 +8,14 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import COSIM
 
 from cosim.cli import main
 from cosim.results import read_results
 from cosim.sweep import SweepError, parse_vary, read_rows, run_sweep
-from soil_fmu import datasets
 from soil_fmu.fitting import FitOptions, fit_table
 from soil_fmu.model import SoilModel
 
@@ -27,18 +26,9 @@ BASE = {"m_r": 6000.0, "J_r": 196000.0, "e_r": 5.0 / 6.0 * 1e-3, "h_r": 5.0, "m_
         "t_end": 26.0, "omega0": 180.0, "t_hold": 20.0, "step": 2e-3, "mode": "monolithic",
         "algorithm": "ecp"}
 
-#: the installed command (its entry point handles Ctrl-C from the first instant)
-COSIM = str(Path(sys.executable).with_name("cosim"))
-
-
 @pytest.fixture(scope="module")
-def stratum(tmp_path_factory):
-    ds = datasets.get("stratum")
-    model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                      **ds.conversion).model
-    path = tmp_path_factory.mktemp("sweep") / "stratum.json"
-    model.to_json(path)
-    return model, path
+def stratum(stratum_vf):
+    return stratum_vf
 
 
 def _peaks_of(csv_path):

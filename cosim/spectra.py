@@ -26,7 +26,22 @@ from ssi_kernel.platform import Platform
 
 
 def amplitude_spectrum(t: np.ndarray, x: np.ndarray):
-    """``(f [Hz], amplitude)`` of a uniformly sampled signal (mean removed)."""
+    """One-sided amplitude spectrum ``2 |X_k| / N`` of a uniformly sampled signal.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Times [s], uniform.
+    x : ndarray, shape (N,)
+        The signal (its mean is removed).
+
+    Returns
+    -------
+    f : ndarray
+        Frequencies [Hz] (multiply by 2 pi for rad/s).
+    amplitude : ndarray
+        In the unit of ``x``.
+    """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     dt = float(np.median(np.diff(t)))
@@ -74,7 +89,20 @@ def steady_state_from_table(table_si: ImpedanceTable, platform: Platform, omega=
 
 
 def steady_state_from_model(model: SoilModel, platform: Platform, omega) -> np.ndarray:
-    """Steady-state amplitudes with the fitted model's K(i Omega), (len(omega), n)."""
+    """Steady-state unbalance response with the fitted model's ``K(i Omega)``.
+
+    Parameters
+    ----------
+    model : SoilModel
+    platform : Platform
+    omega : array_like, shape (m,)
+        Rotor speeds [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+        Amplitudes ``|q^|`` [m] of ``(K(i Omega) - Omega^2 J) q^ = F^(Omega)``.
+    """
     return _steady(model.frequency_response, platform, np.asarray(omega, float), model.dofs)
 
 

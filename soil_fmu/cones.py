@@ -132,7 +132,28 @@ def _validate(G, nu, rho, r0):
 
 
 def cone(motion: str, G: float, nu: float, rho: float, r0: float) -> Cone:
-    """The cone of ``motion`` (horizontal, vertical, rocking, torsion) for a disc r0 [m]."""
+    """Wolf's cone of ``motion`` for a rigid disc on a homogeneous half-space.
+
+    Parameters
+    ----------
+    motion : str
+        ``horizontal``, ``vertical``, ``rocking`` or ``torsion``.
+    G : float
+        Shear modulus [Pa].
+    nu : float
+        Poisson's ratio [-] (above 1/3 the vertical and rocking cones use c = 2 cs and a
+        trapped mass).
+    rho : float
+        Density [kg/m^3].
+    r0 : float
+        Disc radius [m].
+
+    Returns
+    -------
+    Cone
+        Static stiffness ``K`` [N/m or N m/rad], dashpot ``C``, apex height ``z0`` [m],
+        wave speed ``c`` [m/s], trapped mass, and (rotational cones) the lag time ``T``.
+    """
     _validate(G, nu, rho, r0)
     cs = math.sqrt(G / rho)
     cp = cs * math.sqrt(2 * (1 - nu) / (1 - 2 * nu))

@@ -132,6 +132,7 @@ def names() -> list[str]:
 
 
 def get(name: str) -> Dataset:
+    """The built-in dataset ``name`` (``names()`` lists them); a clear error otherwise."""
     try:
         return _REGISTRY[name]
     except KeyError:

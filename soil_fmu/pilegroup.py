@@ -283,7 +283,19 @@ def _psi(s, V, a0, zeta, propagating=1.0):
 
 
 def group_stiffness(g: PileGroup, a0: float) -> np.ndarray:
-    """Cap stiffness (3x3 on [u, w, phi]) of the group at a0, units Es d^n."""
+    """Cap stiffness of the group at one frequency.
+
+    Parameters
+    ----------
+    g : PileGroup
+    a0 : float
+        Dimensionless frequency ``Omega d / cs``.
+
+    Returns
+    -------
+    ndarray, shape (3, 3), complex
+        On ``[u, w, phi]``, in Es d^n (n = 1 translations, 2 coupling, 3 rotation).
+    """
     lat, ax = _Lateral(g, a0), _Axial(g, a0)
     C_H, C_M, C_P = lat.loaded(1.0, 0.0), lat.loaded(0.0, 1.0), ax.loaded(1.0)
     f_loc = np.zeros((3, 3), complex)  # local (lateral, axial, rotation) head flexibility

@@ -193,6 +193,28 @@ def model_problems(result, max_error: float, allow_unstable: bool = False) -> li
     return out
 
 
+def print_response_check(result, args) -> None:
+    """The steady-state unbalance response of the paper's platform from the table and
+    from the model (:func:`cosim.spectra.response_check`), in the fit report."""
+    from ssi_kernel.platform import Platform
+
+    from .spectra import response_check
+
+    if set(result.model.dofs) != {"w", "u", "phiL"}:
+        return  # the platform response needs all three DOFs
+    conv = result.conversion or {}
+    si = result.table if result.table.frequency_name == "omega" else \
+        result.table.to_si(conv.get("es"), conv.get("diameter"), conv.get("cs"))
+    check = response_check(si, result.model, Platform(L=result.options.scaling_length))
+    print("\nresponse check (the paper's platform, steady-state unbalance response over the "
+          "table's band, model against table):")
+    for d, c in check.items():
+        print(f"  {d:<5} peak {c['peak_model']:.4e} m at {c['omega_model']:.1f} rad/s against "
+              f"{c['peak_table']:.4e} m at {c['omega_table']:.1f} rad/s: "
+              f"{c['peak_deviation']:+.2%}; largest deviation of the curve "
+              f"{c['curve_deviation']:.2%} of the peak")
+
+
 def cmd_fit(args) -> int:
     from soil_fmu.fitreport import format_report, plot_fit
 
@@ -211,6 +233,7 @@ def cmd_fit(args) -> int:
     elif problems:
         raise SSIError(f"model not written: {'; '.join(problems)}. Try --method vf, another "
                        "--order, or check the table; --force writes it anyway")
+    print_response_check(result, args)
     result.model.to_json(args.output)
     print(f"\nwrote {args.output} ({result.model.n_states} states, dofs {result.model.dofs})")
     if args.plot:

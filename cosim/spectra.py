@@ -123,3 +123,31 @@ def envelope(t, q, omega_r, window: float = 0.5):
     tm = t[:nwin * m].reshape(nwin, m).mean(axis=1)
     om = np.asarray(omega_r)[:nwin * m].reshape(nwin, m).mean(axis=1)
     return tm, om, env
+
+
+def response_check(table_si: ImpedanceTable, model: SoilModel, platform: Platform,
+                   points: int = 2000) -> dict:
+    """The steady-state unbalance response from the table and from the model, compared.
+
+    Over the table's band, the amplitudes of each DOF computed straight from the table
+    (:func:`steady_state_from_table`) and with the model's ``K(i Omega)``.
+
+    Returns
+    -------
+    dict
+        DOF -> ``{"peak_table", "peak_model"}`` [m], ``"omega_table", "omega_model"``
+        [rad/s] where they occur, ``"peak_deviation"`` (model / table - 1) and
+        ``"curve_deviation"`` (largest ``|model - table|`` over the band / table peak;
+        between the table's frequencies the table side is a cubic spline of ``K``).
+    """
+    omega, dofs, amp_t, _, _ = steady_state_from_table(table_si, platform)
+    amp_m = steady_state_from_model(model, platform, omega)
+    out = {}
+    for i, d in enumerate(dofs):
+        it, im = int(np.argmax(amp_t[:, i])), int(np.argmax(amp_m[:, i]))
+        pt = float(amp_t[it, i])
+        out[d] = {"peak_table": pt, "peak_model": float(amp_m[im, i]),
+                  "omega_table": float(omega[it]), "omega_model": float(omega[im]),
+                  "peak_deviation": float(amp_m[im, i]) / pt - 1.0,
+                  "curve_deviation": float(np.abs(amp_m[:, i] - amp_t[:, i]).max()) / pt}
+    return out

@@ -89,3 +89,9 @@ def test_unstable_model_not_written_without_flag(tmp_path, capsys):
                "--order", "7", "--allow-unstable"])
     assert rc == 0 and out.exists()
     assert not SoilModel.from_json(out, allow_unstable=True).is_stable()
+
+
+def test_fit_report_has_the_response_check(tmp_path, capsys):
+    assert main(["fit", "stratum", "-o", str(tmp_path / "m.json")]) == 0
+    out = capsys.readouterr().out
+    assert "response check (the paper's platform" in out and "u     peak" in out

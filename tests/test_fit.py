@@ -286,3 +286,22 @@ def test_too_few_samples_for_the_order():
     om = np.linspace(1, 10, 5)
     with pytest.raises(FitError, match="too few"):
         fit_pade(om, np.ones(5, complex), 7)
+
+
+def test_response_check_vanishes_for_an_exact_fit_and_measures_a_real_one():
+    """The steady-state unbalance response of the paper's platform from the table and
+    from the model: equal to round-off for an exactly recovered cone model; on the stratum
+    table's default fit it gives the figures `cosim fit` prints (-1.05 % on u, 2026-12-16)."""
+    from cosim.spectra import response_check
+    from ssi_kernel.platform import Platform
+
+    table = cone_table(8e7, 0.3, 1900.0, 1.5)
+    exact = fit_table(table, FitOptions(method="vf", order={"w": 0, "u": 1})).model
+    check = response_check(table, exact, Platform())
+    assert max(abs(c["peak_deviation"]) for c in check.values()) < 1e-8
+    # between the table's frequencies the table side is a cubic spline: measured 4.1e-8
+    assert max(c["curve_deviation"] for c in check.values()) < 4e-7
+    ds = datasets.get("stratum")
+    res = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order), **ds.conversion)
+    check = response_check(ds.load().to_si(**ds.conversion), res.model, Platform())
+    assert -0.02 < check["u"]["peak_deviation"] < -0.005, check["u"]

@@ -15,7 +15,7 @@ import numpy as np
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
 from soil_fmu.tables import TableError, read_table
-from ssi_kernel.constants import PAPER_PLATFORM
+from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS
 from ssi_kernel.errors import SSIError
 
 from .grid import SimulationError
@@ -279,7 +279,7 @@ def cmd_dataset(args) -> int:
 # ---------------------------------------------------------------------------- simulate
 def _add_platform_args(p):
     g = p.add_argument_group("rotor platform (defaults: the paper's data, section 4)")
-    for name in ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f"):
+    for name in PLATFORM_INPUTS:
         value, unit, doc = PAPER_PLATFORM[name]
         g.add_argument("--" + name.lower().replace("_", "-"), type=float, default=value,
                        help=f"{doc} {name} [{unit}]")

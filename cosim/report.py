@@ -13,6 +13,7 @@ import numpy as np
 
 from soil_fmu.fitreport import format_report, plot_fit
 from soil_fmu.passivity import passivity_problem
+from ssi_kernel.constants import PAPER_PLATFORM
 
 from .modal import write_tables_csv
 from .spectra import amplitude_spectrum, envelope
@@ -233,7 +234,7 @@ def summary_dict(study: StudyResult) -> dict:
     out = {"profile": study.profile.describe(), "step_s": study.step,
            "output_step_s": study.output_step, "wall_time_s": study.seconds,
            "platform": {k: getattr(study.platform, k) for k in
-                        ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f", "L")},
+                        PAPER_PLATFORM},
            "cases": {}}
     for case, res in study.cases.items():
         c = {"description": res.description, "paper_peaks_m": PAPER_PEAKS.get(case),

@@ -73,8 +73,7 @@ def one_step_matrix(model: SoilModel, platform: Platform, algorithm: str, h: flo
         if nm:
             alg.set_memory(e[npl + ns:])
         alg.step(soil, plat, plat.outputs()[alg.lay.qv], rec)
-        T[:, i] = np.concatenate([plat.get_state(), soil.get_state(),
-                                  alg.get_memory() if nm else np.zeros(0)])
+        T[:, i] = np.concatenate([plat.get_state(), soil.get_state(), alg.get_memory()])
     return T
 
 

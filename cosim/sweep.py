@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.constants import DOF_ORDER, PLATFORM_INPUTS
 from ssi_kernel.errors import SSIError
 
-PLATFORM_PARAMS = ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f")
+PLATFORM_PARAMS = PLATFORM_INPUTS
 PROFILE_PARAMS = ("beta0", "t_e", "t_end", "omega0", "t_hold")
 VARIABLES = PLATFORM_PARAMS + PROFILE_PARAMS + ("soil_stiffness",)
 

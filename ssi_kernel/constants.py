@@ -16,6 +16,9 @@ PAPER_PLATFORM = {
     "L": (5.0, "m", "scaling length of the rocking DOF phiL = phi L"),
 }
 
+#: the rotor and slab data a user sets (the scaling length L comes with the soil model)
+PLATFORM_INPUTS = tuple(k for k in PAPER_PLATFORM if k != "L")
+
 #: the paper's run-up (eq. 21): beta_r0 [rad/s^2], t_E [s], t_F [s]
 PAPER_BETA0, PAPER_T_E, PAPER_T_F = 1.0, 180.0, 250.0
 

@@ -210,12 +210,10 @@ class PlatformStepper:
             # the next step starts at t1 with the right limit (differs at a breakpoint)
             self._start = (t1, *(self.rotor_node(t1, False)
                                  if self.profile.is_breakpoint(t1) else (Fe, dFe)))
-            X = [self.q, self.v, Fs, dFs, Fe, dFe]
         else:
             Fs, dFs, Fe, dFe = self.rotor_nodes(self.t, c["hs"], k)
-            X = [self.q, self.v, Fs, dFs, Fe, dFe]
-            Fe, dFe = Fe[-n:], dFe[-n:]
-        self.end_force = (t1, list(Fe), list(dFe))
+        X = [self.q, self.v, Fs, dFs, Fe, dFe]
+        self.end_force = (t1, list(Fe[-n:]), list(dFe[-n:]))
         if coupling == 0:
             y = c["M0"] @ np.concatenate(X + [f, df])
         else:

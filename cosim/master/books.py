@@ -90,7 +90,6 @@ class Books:
         self.resid = 0.0
         self.rotor_work = 0.0
         self.history = []
-        self._soil_work = "work_memory" if alg.soil_work == "work_memory" else "work"
 
     def _rows(self, blocks):
         for lst, b in zip(self.cols, blocks):
@@ -125,7 +124,7 @@ class Books:
             e = R[:m, n:].reshape(m, 3, n)
             d = Pc[1:, L.pv].reshape(m, 3, n)
             self.platform_work += float(np.einsum("kai,ab,kbi->", e, self.W, d))
-        soil_work = y[getattr(L, self._soil_work)]
+        soil_work = y[getattr(L, self.alg.soil_work)]
         self.resid = float(soil_work) - self.platform_work
         absq = np.abs(Pc[1:, L.q])
         if m:

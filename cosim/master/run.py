@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from ssi_kernel.constants import DOF_ORDER, MAX_SUBSTEP
+from ssi_kernel.constants import DOF_ORDER, MAX_SUBSTEP, PAPER_PLATFORM
 from ssi_kernel.speed import SpeedProfile
 
 from ..grid import output_every, step_count
@@ -16,7 +16,7 @@ from .errors import CosimError
 from .fmu_sides import FMUPlatform, FMUSoil
 from .loop import run_loop
 
-PLATFORM_DATA = ("m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f", "L")
+PLATFORM_DATA = tuple(PAPER_PLATFORM)  # the platform FMU's data parameters, L included
 
 
 def matrix_names(name: str, rows: int, cols: int) -> list[str]:

@@ -165,8 +165,10 @@ def test_ctrl_c_keeps_the_finished_rows(stratum, tmp_path):
     finishes the rest."""
     _, path = stratum
     out = tmp_path / "int"
+    # enough cases that the study is still running when the signal comes (a case of this
+    # short run-up takes about 0.1 s)
     cmd = [COSIM, "sweep", "--soil", str(path), "--vary",
-           "e_r=1e-4:9e-4:12", "--step", "2e-3", "--workers", "1", *PROFILE, "-o", str(out)]
+           "e_r=1e-4:9e-4:60", "--step", "2e-3", "--workers", "1", *PROFILE, "-o", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     csv_path = out / "sweep.csv"
     deadline = time.time() + 120
@@ -177,10 +179,10 @@ def test_ctrl_c_keeps_the_finished_rows(stratum, tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and "skips them" in err
     kept = read_rows(csv_path)
-    assert 2 <= len(kept) < 12
-    assert main(["sweep", "--soil", str(path), "--vary", "e_r=1e-4:9e-4:12", "--step", "2e-3",
+    assert 2 <= len(kept) < 60
+    assert main(["sweep", "--soil", str(path), "--vary", "e_r=1e-4:9e-4:60", "--step", "2e-3",
                  "--workers", "2", *PROFILE, "-o", str(out)]) == 0
-    assert len(read_rows(csv_path)) == 12
+    assert len(read_rows(csv_path)) == 60
 
 
 def test_bad_sweep_input_is_one_line(stratum, tmp_path, capsys):

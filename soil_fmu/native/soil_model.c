@@ -1,0 +1,659 @@
+/* The soil impedance model of the native soil FMU (model side of ssi_kernel/c/model.h).
+ *
+ * The soil model of the JSON contract (docs/contracts.md),
+ *
+ *     x' = A x + B q,     f = D0 q + D1 q' + C x,     K(s) = D0 + s D1 + C (sI - A)^-1 B,
+ *
+ * read from resources/model.dat (written by cosim.nativebuild), with the variables,
+ * outputs and exact stepping of ssi_kernel/soil_stepper.py (the Python soil FMU):
+ *
+ * Co-simulation: over a step h the input motion is the cubic
+ *     q(tau) = q + v tau + a tau^2/2 + j tau^3/6
+ * of the inputs (q, v_q, a_q, j_q; a, j also from fmi2SetRealInputDerivatives), and the
+ * state, the force moments mu_k = int_0^h (h - tau)^k / k! f dtau (k = 0, 1, 2) and the
+ * same moments of the memory force C x are one exact linear map of [x; q; v; a; j],
+ * read off one matrix exponential of the system with the input chain and the force
+ * integrators appended (cached per step size).  The work int f . q' dtau follows from the
+ * moments by parts.  After the step the effective motion is the cubic's end value.
+ *
+ * Model exchange: states [x; work; work_memory] with
+ *     x' = A x + B q,   work' = f . v,   work_memory' = (C x) . v,
+ * q and v being the inputs (a, j unused).
+ *
+ * Outputs for the effective motion (q, v): f, m = C x, dm = C (A x + B q), the projected
+ * force pf0..pf2 (Taylor coefficients of the L2 projection onto quadratics over the next
+ * interface_step of the force for the motion held at q) and SJ, with which the projection
+ * for the velocity cubic d = (v, a, j) is pf + SJ d; work and work_memory.
+ *
+ * Value references (n DOFs, nx states):
+ *   [0, 4n)            inputs q, v_q, a_q, j_q
+ *   [4n, 10n)          outputs f, m, dm, pf0, pf1, pf2
+ *   10n, 10n + 1       outputs work, work_memory [J] (model-exchange states)
+ *   10n + 2            parameter interface_step [s] (tunable)
+ *   then               D0 (n^2), D1 (n^2): calculated parameters, fixed
+ *   then               SJ (9 n^2): calculated parameter, tunable (follows interface_step)
+ *   then               x[k] (nx), der(x[k]) (nx), der(work), der(work_memory)
+ */
+#include "model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "linalg.h"
+
+#define MAP_CACHE 8
+#define DEFAULT_STEP 1e-3
+#define NOMINAL_MOTION 1e-3 /* m: the displacement behind the states' nominal values */
+
+typedef struct {
+    double h;
+    double *M; /* (nx + 6n) x (nx + 4n): [x(h); mu(f); mu(Cx)] from [x; q; v; a; j] */
+    double *E; /* 4n x 4n: [q(h); q'(h); -q''(h); j] from [q; v; a; j] */
+} StepMap;
+
+struct Model {
+    char guid[128];
+    size_t n, nx;
+    double *A, *B, *C, *D0, *D1, *CA, *CB;
+    /* interface */
+    double h_if;
+    double *SJ; /* 3n x 3n */
+    double *O;  /* 6n x (nx + 2n): [f; m; dm; pf] from [x; q; v] */
+    StepMap maps[MAP_CACHE];
+    size_t nmaps, next_map;
+    /* evolving */
+    double *x, work, work_memory;
+    double *inp; /* 4n: q, v, a, j as set */
+    double *eff; /* 2n: effective q, v */
+    int bad_input, bad_state;
+    /* scratch */
+    double *out; int out_valid;
+    double *z, *y, *end, *nominal;
+    /* value-reference layout */
+    unsigned vr_work, vr_hif, vr_D0, vr_D1, vr_SJ, vr_x, vr_dx, vr_dwork, nvars;
+};
+
+/* ------------------------------------------------------------------ reading the model */
+static char *read_file(const char *path, char *msg)
+{
+    FILE *f = fopen(path, "rb");
+    char *text;
+    long size;
+    if (!f) {
+        snprintf(msg, MODEL_MSG, "cannot open the model resource %.400s", path);
+        return NULL;
+    }
+    if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
+        fclose(f);
+        snprintf(msg, MODEL_MSG, "cannot read the model resource %.400s", path);
+        return NULL;
+    }
+    text = (char *)malloc((size_t)size + 1);
+    if (!text || fread(text, 1, (size_t)size, f) != (size_t)size) {
+        free(text);
+        fclose(f);
+        snprintf(msg, MODEL_MSG, "cannot read the model resource %.400s", path);
+        return NULL;
+    }
+    text[size] = '\0';
+    fclose(f);
+    return text;
+}
+
+/* next whitespace-separated token of *p, NUL-terminated in place */
+static char *token(char **p)
+{
+    char *s = *p, *t;
+    while (*s == ' ' || *s == '\n' || *s == '\r' || *s == '\t') s++;
+    if (!*s) return NULL;
+    t = s;
+    while (*s && *s != ' ' && *s != '\n' && *s != '\r' && *s != '\t') s++;
+    if (*s) *s++ = '\0';
+    *p = s;
+    return t;
+}
+
+static int expect(char **p, const char *word, char *msg)
+{
+    const char *t = token(p);
+    if (!t || strcmp(t, word) != 0) {
+        snprintf(msg, MODEL_MSG, "model.dat: expected '%s', found '%s'", word, t ? t : "end of file");
+        return -1;
+    }
+    return 0;
+}
+
+static int read_count(char **p, const char *word, size_t *value, char *msg)
+{
+    char *t, *end;
+    long v;
+    if (expect(p, word, msg)) return -1;
+    t = token(p);
+    v = t ? strtol(t, &end, 10) : -1;
+    if (!t || *end || v < 0 || v > 100000) {
+        snprintf(msg, MODEL_MSG, "model.dat: bad count for '%s'", word);
+        return -1;
+    }
+    *value = (size_t)v;
+    return 0;
+}
+
+static double *read_matrix(char **p, const char *word, size_t count, char *msg)
+{
+    double *a;
+    size_t i;
+    if (expect(p, word, msg)) return NULL;
+    a = (double *)calloc(count ? count : 1, sizeof(double));
+    if (!a) {
+        snprintf(msg, MODEL_MSG, "out of memory reading %s", word);
+        return NULL;
+    }
+    for (i = 0; i < count; i++) {
+        char *t = token(p), *end;
+        double v = t ? strtod(t, &end) : 0.0;
+        if (!t || *end || !isfinite(v)) {
+            snprintf(msg, MODEL_MSG, "model.dat: %s needs %lu finite numbers, entry %lu is '%s'",
+                     word, (unsigned long)count, (unsigned long)i + 1, t ? t : "missing");
+            free(a);
+            return NULL;
+        }
+        a[i] = v;
+    }
+    return a;
+}
+
+/* ------------------------------------------------------------------ exact maps */
+/* exp(h Maug) of the system with the input chain and the force integrators appended;
+ * S (nx x (nx + 4n)) the end state and F (3n x (nx + 4n)) the force moments, for the
+ * feedthrough D0, D1 (with_feedthrough) or none (the memory force C x). */
+static int moment_maps(const Model *m, int with_feedthrough, double h, double *S, double *F)
+{
+    const size_t n = m->n, nx = m->nx, ia = nx, iu = nx + 3 * n, N = nx + 7 * n;
+    const size_t nc = nx + 4 * n;
+    double *Mg = (double *)calloc(N * N, sizeof(double));
+    double *E = (double *)malloc(N * N * sizeof(double));
+    size_t i, j, k;
+    int rc;
+    if (!Mg || !E) {
+        free(Mg); free(E);
+        return -1;
+    }
+    for (i = 0; i < nx; i++) {
+        for (j = 0; j < nx; j++) Mg[i * N + j] = h * m->A[i * nx + j];
+        for (j = 0; j < n; j++) Mg[i * N + iu + j] = h * m->B[i * n + j];
+    }
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < nx; j++) Mg[(ia + i) * N + j] = h * m->C[i * nx + j];
+        if (with_feedthrough) {
+            for (j = 0; j < n; j++) {
+                Mg[(ia + i) * N + iu + j] = h * m->D0[i * n + j];
+                Mg[(ia + i) * N + iu + n + j] = h * m->D1[i * n + j];
+            }
+        }
+    }
+    for (k = 1; k < 3; k++)
+        for (i = 0; i < n; i++) Mg[(ia + k * n + i) * N + ia + (k - 1) * n + i] = h;
+    for (k = 0; k < 3; k++)
+        for (i = 0; i < n; i++) Mg[(iu + k * n + i) * N + iu + (k + 1) * n + i] = h;
+    rc = la_expm_balanced(N, Mg, E);
+    if (rc == 0) {
+        for (i = 0; i < nx + 3 * n; i++) {
+            double *dst = i < nx ? (S ? S + i * nc : NULL) : F + (i - nx) * nc;
+            if (!dst) continue;
+            for (j = 0; j < nx; j++) dst[j] = E[i * N + j];
+            for (j = 0; j < 4 * n; j++) dst[nx + j] = E[i * N + iu + j];
+        }
+    }
+    free(Mg); free(E);
+    return rc;
+}
+
+static void free_map(StepMap *s)
+{
+    free(s->M); free(s->E);
+    s->M = s->E = NULL;
+}
+
+static const StepMap *step_map(Model *m, double h)
+{
+    const size_t n = m->n, nx = m->nx, nc = nx + 4 * n, q = 4 * n;
+    StepMap *s;
+    size_t i, k;
+    for (i = 0; i < m->nmaps; i++)
+        if (m->maps[i].h == h) return &m->maps[i];
+    s = &m->maps[m->next_map];
+    m->next_map = (m->next_map + 1) % MAP_CACHE;
+    if (m->nmaps < MAP_CACHE) m->nmaps++;
+    free_map(s);
+    s->h = h;
+    s->M = (double *)calloc((nx + 6 * n) * nc, sizeof(double));
+    s->E = (double *)calloc(q * q, sizeof(double));
+    if (!s->M || !s->E ||
+        moment_maps(m, 1, h, s->M, s->M + nx * nc) != 0 ||
+        moment_maps(m, 0, h, NULL, s->M + (nx + 3 * n) * nc) != 0) {
+        free_map(s);
+        s->h = -1.0;
+        return NULL;
+    }
+    /* E = [[I, hI, h^2/2 I, h^3/6 I], [0, I, hI, h^2/2 I], [0, 0, -I, -hI], [0, 0, 0, I]] */
+    for (i = 0; i < n; i++) {
+        const double c[4][4] = {{1.0, h, h * h / 2, h * h * h / 6},
+                                {0.0, 1.0, h, h * h / 2},
+                                {0.0, 0.0, -1.0, -h},
+                                {0.0, 0.0, 0.0, 1.0}};
+        for (k = 0; k < 16; k++) s->E[((k / 4) * n + i) * q + (k % 4) * n + i] = c[k / 4][k % 4];
+    }
+    return s;
+}
+
+/* SJ and the output matrix for the interface step h */
+static int set_interface_step(Model *m, double h, char *msg)
+{
+    const size_t n = m->n, nx = m->nx, nc = nx + 4 * n, no = nx + 2 * n;
+    double H[9], Hinv[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, *F, *P;
+    const double fact[6] = {1.0, 1.0, 2.0, 6.0, 24.0, 120.0};
+    size_t piv[3], i, j, k, l;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            double p = 1.0;
+            for (k = 0; k < i + j + 1; k++) p *= h;
+            H[i * 3 + j] = p / fact[i + j + 1];
+        }
+    }
+    F = (double *)malloc(3 * n * nc * sizeof(double));
+    P = (double *)calloc(3 * n * nc, sizeof(double));
+    if (!F || !P || moment_maps(m, 1, h, NULL, F) != 0 || la_solve(3, 3, H, Hinv, piv) != 0) {
+        free(F); free(P);
+        snprintf(msg, MODEL_MSG, "interface_step = %g s: the interface maps could not be "
+                 "computed", h);
+        return -1;
+    }
+    /* P = kron(Hinv, I_n) F: rows (k, i) */
+    for (k = 0; k < 3; k++)
+        for (i = 0; i < n; i++)
+            for (l = 0; l < 3; l++) {
+                const double c = Hinv[k * 3 + l];
+                for (j = 0; j < nc; j++) P[(k * n + i) * nc + j] += c * F[(l * n + i) * nc + j];
+            }
+    for (i = 0; i < 3 * n; i++)
+        for (j = 0; j < 3 * n; j++) m->SJ[i * 3 * n + j] = P[i * nc + nx + n + j];
+    memset(m->O, 0, 6 * n * no * sizeof(double));
+    for (i = 0; i < n; i++) {
+        double *f = m->O + i * no, *mm = m->O + (n + i) * no, *dm = m->O + (2 * n + i) * no;
+        for (j = 0; j < nx; j++) {
+            f[j] = m->C[i * nx + j];
+            mm[j] = m->C[i * nx + j];
+            dm[j] = m->CA[i * nx + j];
+        }
+        for (j = 0; j < n; j++) {
+            f[nx + j] = m->D0[i * n + j];
+            f[nx + n + j] = m->D1[i * n + j];
+            dm[nx + j] = m->CB[i * n + j];
+        }
+    }
+    for (i = 0; i < 3 * n; i++)
+        for (j = 0; j < nx + n; j++) m->O[(3 * n + i) * no + j] = P[i * nc + j];
+    m->h_if = h;
+    m->out_valid = 0;
+    free(F); free(P);
+    return 0;
+}
+
+/* ------------------------------------------------------------------ life cycle */
+void model_free(Model *m)
+{
+    size_t i;
+    if (!m) return;
+    for (i = 0; i < MAP_CACHE; i++) free_map(&m->maps[i]);
+    free(m->A); free(m->B); free(m->C); free(m->D0); free(m->D1); free(m->CA); free(m->CB);
+    free(m->SJ); free(m->O); free(m->x); free(m->inp); free(m->eff); free(m->out);
+    free(m->z); free(m->y); free(m->end); free(m->nominal);
+    free(m);
+}
+
+static void set_nominals(Model *m)
+{
+    /* |x| of the static response to NOMINAL_MOTION in each DOF: x = -A^-1 B q */
+    const size_t n = m->n, nx = m->nx;
+    double *Af = (double *)malloc(nx * nx * sizeof(double));
+    double *X = (double *)malloc(nx * n * sizeof(double));
+    size_t *piv = (size_t *)malloc((nx ? nx : 1) * sizeof(size_t));
+    double kmax = 0.0;
+    size_t i, j;
+    for (i = 0; i < nx + 2; i++) m->nominal[i] = 1.0;
+    if (Af && X && piv) {
+        memcpy(Af, m->A, nx * nx * sizeof(double));
+        memcpy(X, m->B, nx * n * sizeof(double));
+        if (la_solve(nx, n, Af, X, piv) == 0) {
+            for (i = 0; i < nx; i++) {
+                double big = 0.0;
+                for (j = 0; j < n; j++)
+                    if (fabs(X[i * n + j]) > big) big = fabs(X[i * n + j]);
+                if (big > 0.0 && isfinite(big)) m->nominal[i] = big * NOMINAL_MOTION;
+            }
+        }
+    }
+    for (i = 0; i < n * n; i++)
+        if (fabs(m->D0[i]) > kmax) kmax = fabs(m->D0[i]);
+    if (kmax > 0.0 && isfinite(kmax))
+        m->nominal[nx] = m->nominal[nx + 1] = kmax * NOMINAL_MOTION * NOMINAL_MOTION;
+    free(Af); free(X); free(piv);
+}
+
+void model_reset(Model *m)
+{
+    memset(m->x, 0, (m->nx ? m->nx : 1) * sizeof(double));
+    memset(m->inp, 0, 4 * m->n * sizeof(double));
+    memset(m->eff, 0, 2 * m->n * sizeof(double));
+    m->work = m->work_memory = 0.0;
+    m->bad_input = m->bad_state = 0;
+    m->out_valid = 0;
+}
+
+Model *model_load(const char *dir, char *msg)
+{
+    char path[4096], *text, *p, *t;
+    Model *m;
+    size_t n, nx, i;
+    if (snprintf(path, sizeof path, "%s/model.dat", dir) >= (int)sizeof path) {
+        snprintf(msg, MODEL_MSG, "the resource path is too long");
+        return NULL;
+    }
+    text = read_file(path, msg);
+    if (!text) return NULL;
+    p = text;
+    m = (Model *)calloc(1, sizeof(Model));
+    if (!m) {
+        free(text);
+        snprintf(msg, MODEL_MSG, "out of memory");
+        return NULL;
+    }
+    if (expect(&p, "ssi-soil-model", msg) || expect(&p, "1", msg) || expect(&p, "guid", msg))
+        goto fail;
+    t = token(&p);
+    if (!t || strlen(t) >= sizeof m->guid) {
+        snprintf(msg, MODEL_MSG, "model.dat: bad guid");
+        goto fail;
+    }
+    strcpy(m->guid, t);
+    if (read_count(&p, "n", &n, msg) || read_count(&p, "nx", &nx, msg)) goto fail;
+    if (n < 1 || n > 3) {
+        snprintf(msg, MODEL_MSG, "model.dat: n = %lu DOFs, must be 1 to 3", (unsigned long)n);
+        goto fail;
+    }
+    m->n = n;
+    m->nx = nx;
+    if (!(m->A = read_matrix(&p, "A", nx * nx, msg)) || !(m->B = read_matrix(&p, "B", nx * n, msg)) ||
+        !(m->C = read_matrix(&p, "C", n * nx, msg)) || !(m->D0 = read_matrix(&p, "D0", n * n, msg)) ||
+        !(m->D1 = read_matrix(&p, "D1", n * n, msg)))
+        goto fail;
+    if (expect(&p, "end", msg)) goto fail;
+    free(text);
+    text = NULL;
+    m->CA = (double *)calloc(n * (nx ? nx : 1), sizeof(double));
+    m->CB = (double *)calloc(n * n, sizeof(double));
+    m->SJ = (double *)calloc(9 * n * n, sizeof(double));
+    m->O = (double *)calloc(6 * n * (nx + 2 * n), sizeof(double));
+    m->x = (double *)calloc(nx ? nx : 1, sizeof(double));
+    m->inp = (double *)calloc(4 * n, sizeof(double));
+    m->eff = (double *)calloc(2 * n, sizeof(double));
+    m->out = (double *)calloc(6 * n + 2, sizeof(double));
+    m->z = (double *)calloc(nx + 4 * n, sizeof(double));
+    m->y = (double *)calloc(nx + 6 * n, sizeof(double));
+    m->end = (double *)calloc(4 * n, sizeof(double));
+    m->nominal = (double *)calloc(nx + 2, sizeof(double));
+    if (!m->CA || !m->CB || !m->SJ || !m->O || !m->x || !m->inp || !m->eff || !m->out ||
+        !m->z || !m->y || !m->end || !m->nominal) {
+        snprintf(msg, MODEL_MSG, "out of memory");
+        goto fail;
+    }
+    if (nx) la_matmul(n, nx, nx, m->C, m->A, m->CA);
+    la_matmul(n, nx, n, m->C, m->B, m->CB);
+    for (i = 0; i < MAP_CACHE; i++) m->maps[i].h = -1.0;
+    if (set_interface_step(m, DEFAULT_STEP, msg)) goto fail;
+    set_nominals(m);
+    m->vr_work = (unsigned)(10 * n);
+    m->vr_hif = m->vr_work + 2;
+    m->vr_D0 = m->vr_hif + 1;
+    m->vr_D1 = m->vr_D0 + (unsigned)(n * n);
+    m->vr_SJ = m->vr_D1 + (unsigned)(n * n);
+    m->vr_x = m->vr_SJ + (unsigned)(9 * n * n);
+    m->vr_dx = m->vr_x + (unsigned)nx;
+    m->vr_dwork = m->vr_dx + (unsigned)nx;
+    m->nvars = m->vr_dwork + 2;
+    return m;
+fail:
+    free(text);
+    model_free(m);
+    return NULL;
+}
+
+const char *model_guid(const Model *m) { return m->guid; }
+unsigned model_num_variables(const Model *m) { return m->nvars; }
+
+/* ------------------------------------------------------------------ values */
+static const double *outputs(Model *m)
+{
+    const size_t n = m->n, nx = m->nx;
+    if (!m->out_valid) {
+        memcpy(m->z, m->x, nx * sizeof(double));
+        memcpy(m->z + nx, m->eff, 2 * n * sizeof(double));
+        la_matvec(6 * n, nx + 2 * n, m->O, m->z, m->out);
+        m->out[6 * n] = m->work;
+        m->out[6 * n + 1] = m->work_memory;
+        m->out_valid = 1;
+    }
+    return m->out;
+}
+
+void model_get_derivatives(Model *m, double *dx)
+{
+    const size_t n = m->n, nx = m->nx;
+    const double *out = outputs(m), *q = m->eff, *v = m->eff + n;
+    size_t i, j;
+    double pw = 0.0, pm = 0.0;
+    for (i = 0; i < nx; i++) {
+        double s = 0.0;
+        for (j = 0; j < nx; j++) s += m->A[i * nx + j] * m->x[j];
+        for (j = 0; j < n; j++) s += m->B[i * n + j] * q[j];
+        dx[i] = s;
+    }
+    for (i = 0; i < n; i++) {
+        pw += out[i] * v[i];
+        pm += out[n + i] * v[i];
+    }
+    dx[nx] = pw;
+    dx[nx + 1] = pm;
+}
+
+int model_get_real(Model *m, unsigned vr, double *value, char *msg)
+{
+    const size_t n = m->n, nx = m->nx;
+    (void)msg;
+    if (vr < 4 * n) *value = m->inp[vr];
+    else if (vr < m->vr_hif) *value = outputs(m)[vr - 4 * n];
+    else if (vr == m->vr_hif) *value = m->h_if;
+    else if (vr < m->vr_D1) *value = m->D0[vr - m->vr_D0];
+    else if (vr < m->vr_SJ) *value = m->D1[vr - m->vr_D1];
+    else if (vr < m->vr_x) *value = m->SJ[vr - m->vr_SJ];
+    else if (vr < m->vr_dx) *value = m->x[vr - m->vr_x];
+    else {
+        double *dx = (double *)malloc((nx + 2) * sizeof(double));
+        if (!dx) {
+            snprintf(msg, MODEL_MSG, "out of memory");
+            return -1;
+        }
+        model_get_derivatives(m, dx);
+        *value = vr < m->vr_dwork ? dx[vr - m->vr_dx] : dx[nx + (vr - m->vr_dwork)];
+        free(dx);
+    }
+    return 0;
+}
+
+static const char *kind_of(const Model *m, unsigned vr)
+{
+    if (vr < m->vr_work) return "an output";
+    if (vr < m->vr_hif) return "an output (a model-exchange state)";
+    if (vr < m->vr_x) return "a calculated parameter";
+    if (vr < m->vr_dx) return "a state (set it with fmi2SetContinuousStates)";
+    return "a derivative";
+}
+
+int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *msg)
+{
+    const size_t n = m->n;
+    (void)phase; /* the soil has no fixed parameter to set */
+    if (vr < 4 * n) {
+        if (!isfinite(value)) {
+            m->bad_input = 1;
+            snprintf(msg, MODEL_MSG, "non-finite value %g for input %u ignored; the next step is "
+                     "refused until it is set to a finite value", value, vr);
+            return -1;
+        }
+        m->inp[vr] = value;
+        m->bad_input = 0;
+        memcpy(m->eff, m->inp, 2 * n * sizeof(double));
+        m->out_valid = 0;
+        return 0;
+    }
+    if (vr == m->vr_hif) {
+        if (!(isfinite(value) && value > 0.0)) {
+            snprintf(msg, MODEL_MSG, "interface_step = %g s must be positive (kept %g s)",
+                     value, m->h_if);
+            return -1;
+        }
+        if (value == m->h_if) return 0;
+        return set_interface_step(m, value, msg);
+    }
+    snprintf(msg, MODEL_MSG, "value reference %u is %s and cannot be set", vr, kind_of(m, vr));
+    return -1;
+}
+
+int model_set_input_derivative(Model *m, unsigned vr, int order, double value, char *msg)
+{
+    /* d^k q / dt^k -> Taylor coefficient k of the motion; of v_q: k + 1; of a_q: k + 2 */
+    const size_t n = m->n;
+    unsigned base, k;
+    if (vr >= 4 * n || order < 1) {
+        snprintf(msg, MODEL_MSG, "value reference %u (order %d) is not an input with "
+                 "derivatives", vr, order);
+        return -1;
+    }
+    base = vr / (unsigned)n;
+    k = base + (unsigned)order;
+    if (k > 3) {
+        snprintf(msg, MODEL_MSG, "input derivative of order %d of input %u beyond the cubic "
+                 "motion (jerk) is not supported", order, vr);
+        return -1;
+    }
+    return model_set_real(m, (unsigned)(k * n + vr % n), value, PHASE_RUNNING, msg);
+}
+
+/* ------------------------------------------------------------------ stepping */
+int model_do_step(Model *m, double t, double h, char *msg)
+{
+    const size_t n = m->n, nx = m->nx;
+    const StepMap *s;
+    double dw = 0.0, dwm = 0.0;
+    size_t i;
+    (void)t;
+    if (m->bad_input) {
+        snprintf(msg, MODEL_MSG, "step refused: an input was set to a non-finite value");
+        return -1;
+    }
+    if (m->bad_state) {
+        snprintf(msg, MODEL_MSG, "step refused: the soil state became non-finite");
+        return -1;
+    }
+    s = step_map(m, h);
+    if (!s) {
+        snprintf(msg, MODEL_MSG, "the step maps for h = %g s could not be computed", h);
+        return -1;
+    }
+    memcpy(m->z, m->x, nx * sizeof(double));
+    memcpy(m->z + nx, m->inp, 4 * n * sizeof(double));
+    la_matvec(nx + 6 * n, nx + 4 * n, s->M, m->z, m->y);
+    la_matvec(4 * n, 4 * n, s->E, m->inp, m->end);
+    for (i = 0; i < 3 * n; i++) {
+        dw += m->y[nx + i] * m->end[n + i];
+        dwm += m->y[nx + 3 * n + i] * m->end[n + i];
+    }
+    memcpy(m->x, m->y, nx * sizeof(double));
+    m->work += dw;
+    m->work_memory += dwm;
+    memcpy(m->eff, m->end, 2 * n * sizeof(double));
+    m->out_valid = 0;
+    for (i = 0; i < nx; i++) {
+        if (!isfinite(m->x[i])) {
+            m->bad_state = 1;
+            snprintf(msg, MODEL_MSG, "the soil state became non-finite");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ model exchange */
+size_t model_num_states(const Model *m) { return m->nx + 2; }
+
+void model_get_states(const Model *m, double *x)
+{
+    memcpy(x, m->x, m->nx * sizeof(double));
+    x[m->nx] = m->work;
+    x[m->nx + 1] = m->work_memory;
+}
+
+int model_set_states(Model *m, const double *x, char *msg)
+{
+    size_t i;
+    for (i = 0; i < m->nx + 2; i++) {
+        if (!isfinite(x[i])) {
+            snprintf(msg, MODEL_MSG, "continuous state %lu is not finite", (unsigned long)i);
+            return -1;
+        }
+    }
+    memcpy(m->x, x, m->nx * sizeof(double));
+    m->work = x[m->nx];
+    m->work_memory = x[m->nx + 1];
+    m->out_valid = 0;
+    return 0;
+}
+
+void model_get_nominals(const Model *m, double *nominal)
+{
+    memcpy(nominal, m->nominal, (m->nx + 2) * sizeof(double));
+}
+
+/* ------------------------------------------------------------------ FMU state */
+size_t model_state_size(const Model *m) { return m->nx + 2 + 6 * m->n + 3; }
+
+void model_state_save(const Model *m, double *buf)
+{
+    const size_t n = m->n, nx = m->nx;
+    memcpy(buf, m->x, nx * sizeof(double));
+    buf[nx] = m->work;
+    buf[nx + 1] = m->work_memory;
+    memcpy(buf + nx + 2, m->inp, 4 * n * sizeof(double));
+    memcpy(buf + nx + 2 + 4 * n, m->eff, 2 * n * sizeof(double));
+    buf[nx + 2 + 6 * n] = m->h_if;
+    buf[nx + 3 + 6 * n] = m->bad_input;
+    buf[nx + 4 + 6 * n] = m->bad_state;
+}
+
+int model_state_restore(Model *m, const double *buf, char *msg)
+{
+    const size_t n = m->n, nx = m->nx;
+    const double h = buf[nx + 2 + 6 * n];
+    if (h != m->h_if && set_interface_step(m, h, msg) != 0) return -1;
+    memcpy(m->x, buf, nx * sizeof(double));
+    m->work = buf[nx];
+    m->work_memory = buf[nx + 1];
+    memcpy(m->inp, buf + nx + 2, 4 * n * sizeof(double));
+    memcpy(m->eff, buf + nx + 2 + 4 * n, 2 * n * sizeof(double));
+    m->bad_input = buf[nx + 3 + 6 * n] != 0.0;
+    m->bad_state = buf[nx + 4 + 6 * n] != 0.0;
+    m->out_valid = 0;
+    return 0;
+}

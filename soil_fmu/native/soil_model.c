@@ -551,6 +551,24 @@ int model_set_input_derivative(Model *m, unsigned vr, int order, double value, c
     return model_set_real(m, (unsigned)(k * n + vr % n), value, PHASE_RUNNING, msg);
 }
 
+int model_get_integer(Model *m, unsigned vr, int *value, char *msg)
+{
+    (void)m; (void)value;
+    snprintf(msg, MODEL_MSG, "value reference %u is not an Integer variable", vr);
+    return -1;
+}
+
+int model_set_integer(Model *m, unsigned vr, int value, ModelPhase phase, char *msg)
+{
+    (void)m; (void)value; (void)phase;
+    snprintf(msg, MODEL_MSG, "value reference %u is not an Integer variable", vr);
+    return -1;
+}
+
+void model_set_time(Model *m, double t) { (void)m; (void)t; }
+
+int model_exit_initialization(Model *m, char *msg) { (void)m; (void)msg; return 0; }
+
 /* ------------------------------------------------------------------ stepping */
 int model_do_step(Model *m, double t, double h, char *msg)
 {

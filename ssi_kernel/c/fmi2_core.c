@@ -212,6 +212,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
         return fmi2Error;
     }
     in->time = startTime;
+    model_set_time(in->model, startTime);
     return fmi2OK;
 }
 
@@ -229,6 +230,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     Instance *in = (Instance *)c;
     if (!check_phase(in, "fmi2ExitInitializationMode", 1 << PHASE_INITIALIZATION))
         return fmi2Error;
+    if (model_exit_initialization(in->model, in->msg))
+        return model_error(in, "fmi2ExitInitializationMode");
     in->phase = PHASE_RUNNING;
     in->continuous_time = fmi2False; /* ME: event mode */
     return fmi2OK;
@@ -248,6 +251,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     if (!in) return fmi2Error;
     model_reset(in->model);
     in->time = 0.0;
+    model_set_time(in->model, 0.0);
     in->phase = PHASE_INSTANTIATED;
     return fmi2OK;
 }
@@ -308,8 +312,29 @@ static fmi2Status no_variables(Instance *in, const char *fn, size_t nvr)
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[])
 {
-    (void)vr; (void)value;
-    return no_variables((Instance *)c, "fmi2GetInteger", nvr);
+    Instance *in = (Instance *)c;
+    size_t i;
+    if (!in || !check_vrs(in, "fmi2GetInteger", vr, nvr, value)) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        int v = 0;
+        if (model_get_integer(in->model, vr[i], &v, in->msg)) return model_error(in, "fmi2GetInteger");
+        value[i] = v;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    Instance *in = (Instance *)c;
+    size_t i;
+    fmi2Status status = fmi2OK;
+    if (!in || !check_vrs(in, "fmi2SetInteger", vr, nvr, value)) return fmi2Error;
+    if (!check_phase(in, "fmi2SetInteger", ANY & ~(1 << PHASE_TERMINATED))) return fmi2Error;
+    for (i = 0; i < nvr; i++)
+        if (model_set_integer(in->model, vr[i], value[i], in->phase, in->msg))
+            status = model_error(in, "fmi2SetInteger");
+    return status;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -324,13 +349,6 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 {
     (void)vr; (void)value;
     return no_variables((Instance *)c, "fmi2GetString", nvr);
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
-{
-    (void)vr; (void)value;
-    return no_variables((Instance *)c, "fmi2SetInteger", nvr);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -406,6 +424,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     }
     if (model_state_restore(in->model, s->data, in->msg)) return model_error(in, "fmi2SetFMUstate");
     in->time = s->time;
+    model_set_time(in->model, s->time);
     in->phase = (ModelPhase)s->phase;
     in->continuous_time = s->continuous_time;
     return fmi2OK;
@@ -538,6 +557,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (model_do_step(in->model, currentCommunicationPoint, communicationStepSize, in->msg))
         return model_error(in, "fmi2DoStep");
     in->time = currentCommunicationPoint + communicationStepSize;
+    model_set_time(in->model, in->time);
     return fmi2OK;
 }
 
@@ -658,6 +678,7 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
         return fmi2Error;
     }
     in->time = time;
+    model_set_time(in->model, time);
     return fmi2OK;
 }
 

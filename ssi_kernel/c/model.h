@@ -38,6 +38,15 @@ int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *
 /* input derivative of the given order (>= 1) of input vr (fmi2SetRealInputDerivatives) */
 int model_set_input_derivative(Model *m, unsigned vr, int order, double value, char *msg);
 
+/* Integer variables (the same value-reference space; other kinds are refused). */
+int model_get_integer(Model *m, unsigned vr, int *value, char *msg);
+int model_set_integer(Model *m, unsigned vr, int value, ModelPhase phase, char *msg);
+
+/* The current time [s] (setup, after each step, fmi2SetTime). */
+void model_set_time(Model *m, double t);
+/* Check the parameters and prepare the run (fmi2ExitInitializationMode). */
+int model_exit_initialization(Model *m, char *msg);
+
 /* Co-simulation: advance from t by h > 0 (checked by the core). */
 int model_do_step(Model *m, double t, double h, char *msg);
 /* Model exchange: the continuous states, their derivatives and nominals. */

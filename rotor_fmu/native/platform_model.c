@@ -1,0 +1,1026 @@
+/* The rigid rotor platform of the native platform FMU (model side of ssi_kernel/c/model.h).
+ *
+ * Physical DOFs (a subset of w, u [m], phi [rad], in that order), inertia about the
+ * foundation base (Cazzani & Ruge 2013, eq. 23-24) and the unbalance force (eq. 19-20):
+ *
+ *     J = [[m_t, 0, 0], [0, m_t, S_t], [0, S_t, J_t]],  m_t = m_r + m_f,
+ *     S_t = m_r h_r + m_f h_f / 2,  J_t = J_r + J_f,
+ *     f_w = m_r e_r (beta cos psi - omega^2 sin psi),  f_u = m_r e_r (beta sin psi +
+ *     omega^2 cos psi),  f_phi = h_r f_u [N m],
+ *
+ *     J v' = f_rotor(t) - K_if q - C_if v - f,   q' = v,
+ *
+ * f the force the platform applies to the soil (input), K_if, C_if an interface
+ * spring-dashpot carried by the platform.  Speed profiles: 0 run-up (beta0 until t_E,
+ * eq. 21), 1 coast-down (omega0 until t_hold, then -beta0 to rest), 2 constant omega0;
+ * psi is integrated exactly.
+ *
+ * Co-simulation: the state is advanced exactly over a step for the rotor force as cubic
+ * Hermite interpolants on ceil(h / max_substep) substeps (values and rates at the nodes,
+ * left limits at the ends) and the soil force given by the inputs: coupling 0,
+ * f + df tau; coupling 1, the energy-conserving projection e = pf + SJ d, d being the
+ * L2 projection onto quadratics of the platform's velocity over the step (solved inside
+ * the step and output as pv0..pv2).  The same algorithm as
+ * ssi_kernel/platform_stepper.py (the Python platform FMU).
+ *
+ * Model exchange: states [q; v] with the derivatives above (inputs f; df, pf unused).
+ *
+ * Value references (n DOFs):
+ *   [0, 12)        m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_E, omega0, t_hold,
+ *                  max_substep (fixed parameters)
+ *   then           K_if (n^2), C_if (n^2), SJ (9 n^2) (fixed parameters)
+ *   then           inputs f, df, pf0, pf1, pf2 (n each)
+ *   then           outputs q, v, fr, pv0, pv1, pv2 (n each), omega_r, psi
+ *   then           der(q) (n), der(v) (n)
+ *   then           Integer parameters profile, coupling
+ */
+#include "model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "linalg.h"
+
+#define MAP_CACHE 8
+#define NPAR 12
+#define TIME_TOL 1e-9
+
+static const char *PAR_NAMES[NPAR] = {"m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f",
+                                      "beta0", "t_E", "omega0", "t_hold", "max_substep"};
+enum { P_MR, P_JR, P_ER, P_HR, P_MF, P_JF, P_HF, P_BETA0, P_TE, P_OMEGA0, P_THOLD, P_MAXSUB };
+
+typedef struct {
+    double h;
+    size_t k;  /* substeps */
+    double hs; /* substep */
+    double *M0; /* 5n x (2n + 4kn + 2n): [q1; v1; d] from [q; v; Fs; dFs; Fe; dFe; f; df] */
+    double *M1; /* 5n x (2n + 4kn + 3n): ... from [q; v; Fs; dFs; Fe; dFe; pf] */
+} StepMap;
+
+struct Model {
+    char guid[128];
+    size_t n;
+    int code[3]; /* 0 w, 1 u, 2 phi per DOF */
+    double par[NPAR];
+    double *K_if, *C_if, *SJ;
+    int profile, coupling;
+    /* derived (rebuilt when a parameter changes) */
+    int dirty;
+    double me, r;
+    double prof_t[3], prof_w[3], prof_b[3], prof_psi[3];
+    size_t nprof;
+    double *Jinv, *Aa, *Ba;
+    StepMap maps[MAP_CACHE];
+    size_t nmaps, next_map;
+    /* evolving */
+    double time, t; /* the core's time, the state's time */
+    double *q, *v, *d;
+    double *inp; /* 5n */
+    double end_t, *end_F; /* 2n: F, dF at the end of the last step (left limit) */
+    double start_t, *start_F; /* 2n: right limits there */
+    int bad_input, bad_state;
+    /* scratch */
+    double *X, *y;
+    size_t nX;
+};
+
+/* ------------------------------------------------------------------ reading */
+static char *token(char **p)
+{
+    char *s = *p, *t;
+    while (*s == ' ' || *s == '\n' || *s == '\r' || *s == '\t') s++;
+    if (!*s) return NULL;
+    t = s;
+    while (*s && *s != ' ' && *s != '\n' && *s != '\r' && *s != '\t') s++;
+    if (*s) *s++ = '\0';
+    *p = s;
+    return t;
+}
+
+static char *read_file(const char *path, char *msg)
+{
+    FILE *f = fopen(path, "rb");
+    char *text = NULL;
+    long size;
+    if (!f) {
+        snprintf(msg, MODEL_MSG, "cannot open the platform resource %.400s", path);
+        return NULL;
+    }
+    if (fseek(f, 0, SEEK_END) == 0 && (size = ftell(f)) >= 0 && fseek(f, 0, SEEK_SET) == 0) {
+        text = (char *)malloc((size_t)size + 1);
+        if (text && fread(text, 1, (size_t)size, f) == (size_t)size) {
+            text[size] = '\0';
+        } else {
+            free(text);
+            text = NULL;
+        }
+    }
+    fclose(f);
+    if (!text) snprintf(msg, MODEL_MSG, "cannot read the platform resource %.400s", path);
+    return text;
+}
+
+/* ------------------------------------------------------------------ profile */
+static int segment(const Model *m, double t, int left)
+{
+    /* left: the segment ending at a breakpoint within TIME_TOL; else the one starting */
+    int k = 0;
+    size_t i;
+    for (i = 1; i < m->nprof; i++) {
+        if (left ? (m->prof_t[i] < t - TIME_TOL) : (m->prof_t[i] <= t + TIME_TOL)) k = (int)i;
+    }
+    return k;
+}
+
+static void speed_state(const Model *m, double t, int left, double *w, double *b, double *psi)
+{
+    const int k = segment(m, t, left);
+    const double tau = t - m->prof_t[k], bk = m->prof_b[k], w0 = m->prof_w[k];
+    *w = w0 + bk * tau;
+    *b = bk;
+    *psi = m->prof_psi[k] + w0 * tau + 0.5 * bk * tau * tau;
+}
+
+static int is_breakpoint(const Model *m, double t)
+{
+    size_t i;
+    for (i = 1; i < m->nprof; i++)
+        if (m->prof_t[i] >= t - TIME_TOL && m->prof_t[i] <= t + TIME_TOL) return 1;
+    return 0;
+}
+
+/* rotor force F and rate dF on the DOFs at t (left limit of beta at a breakpoint) */
+static void rotor_node(const Model *m, double t, int left, double *F, double *dF)
+{
+    double w, b, psi, s, c, w2, f[3], df[3];
+    size_t i;
+    speed_state(m, t, left, &w, &b, &psi);
+    s = sin(psi);
+    c = cos(psi);
+    w2 = w * w;
+    f[1] = m->me * (b * s + w2 * c);
+    f[0] = m->me * (b * c - w2 * s);
+    df[1] = m->me * (3 * b * w * c - w2 * w * s);
+    df[0] = m->me * (-3 * b * w * s - w2 * w * c);
+    f[2] = m->r * f[1];
+    df[2] = m->r * df[1];
+    for (i = 0; i < m->n; i++) {
+        F[i] = f[m->code[i]];
+        dF[i] = df[m->code[i]];
+    }
+}
+
+/* ------------------------------------------------------------------ building */
+static void free_map(StepMap *s)
+{
+    free(s->M0); free(s->M1);
+    s->M0 = s->M1 = NULL;
+    s->h = -1.0;
+}
+
+static void clear_maps(Model *m)
+{
+    size_t i;
+    for (i = 0; i < MAP_CACHE; i++) free_map(&m->maps[i]);
+    m->nmaps = m->next_map = 0;
+}
+
+/* Check the parameters; J, the augmented system and the profile from them. */
+static int rebuild(Model *m, char *msg)
+{
+    const size_t n = m->n, na = 5 * n;
+    const double *p = m->par;
+    double full[9], J[9], mt, St, Jt, *Jc, *I;
+    size_t i, j, piv[3];
+    for (i = 0; i < NPAR; i++) {
+        if (!isfinite(p[i])) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: %s = %g must be a finite number",
+                     PAR_NAMES[i], p[i]);
+            return -1;
+        }
+    }
+    for (i = 0; i < 3 * n * 3 * n; i++) {
+        if (!isfinite(m->SJ[i]) || (i < n * n && !(isfinite(m->K_if[i]) && isfinite(m->C_if[i])))) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: K_if, C_if and SJ must be finite");
+            return -1;
+        }
+    }
+    {
+        const int pos[5] = {P_MR, P_MF, P_JR, P_JF, -1};
+        const int nonneg[4] = {P_ER, P_HF, P_HR, -1};
+        for (i = 0; pos[i] >= 0; i++) {
+            if (!(p[pos[i]] > 0)) {
+                snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must be "
+                         "positive", PAR_NAMES[pos[i]], p[pos[i]]);
+                return -1;
+            }
+        }
+        for (i = 0; nonneg[i] >= 0; i++) {
+            if (p[nonneg[i]] < 0) {
+                snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must not "
+                         "be negative", PAR_NAMES[nonneg[i]], p[nonneg[i]]);
+                return -1;
+            }
+        }
+    }
+    if (!(p[P_MAXSUB] > 0)) {
+        snprintf(msg, MODEL_MSG, "invalid parameters: max_substep = %g s must be positive",
+                 p[P_MAXSUB]);
+        return -1;
+    }
+    if (m->coupling != 0 && m->coupling != 1) {
+        snprintf(msg, MODEL_MSG, "invalid parameters: coupling = %d must be 0 or 1", m->coupling);
+        return -1;
+    }
+    /* profile */
+    if (m->profile == 0) {
+        if (!(p[P_BETA0] > 0 && p[P_TE] > 0)) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: beta0 = %g and t_E = %g must be positive",
+                     p[P_BETA0], p[P_TE]);
+            return -1;
+        }
+        m->nprof = 2;
+        m->prof_t[0] = 0.0; m->prof_t[1] = p[P_TE];
+        m->prof_w[0] = 0.0; m->prof_w[1] = p[P_BETA0] * p[P_TE];
+    } else if (m->profile == 1) {
+        double t_stop;
+        if (!(p[P_OMEGA0] > 0 && p[P_BETA0] > 0 && p[P_THOLD] >= 0)) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: omega0 = %g and beta0 = %g must be "
+                     "positive, t_hold = %g >= 0", p[P_OMEGA0], p[P_BETA0], p[P_THOLD]);
+            return -1;
+        }
+        t_stop = p[P_THOLD] + p[P_OMEGA0] / p[P_BETA0];
+        if (p[P_THOLD] > 0) {
+            m->nprof = 3;
+            m->prof_t[0] = 0.0; m->prof_t[1] = p[P_THOLD]; m->prof_t[2] = t_stop;
+            m->prof_w[0] = p[P_OMEGA0]; m->prof_w[1] = p[P_OMEGA0]; m->prof_w[2] = 0.0;
+        } else {
+            m->nprof = 2;
+            m->prof_t[0] = 0.0; m->prof_t[1] = t_stop;
+            m->prof_w[0] = p[P_OMEGA0]; m->prof_w[1] = 0.0;
+        }
+    } else if (m->profile == 2) {
+        m->nprof = 1;
+        m->prof_t[0] = 0.0;
+        m->prof_w[0] = p[P_OMEGA0];
+    } else {
+        snprintf(msg, MODEL_MSG, "invalid parameters: profile = %d must be 0, 1 or 2", m->profile);
+        return -1;
+    }
+    m->prof_psi[0] = 0.0;
+    for (i = 0; i + 1 < m->nprof; i++) {
+        const double dt = m->prof_t[i + 1] - m->prof_t[i];
+        m->prof_b[i] = (m->prof_w[i + 1] - m->prof_w[i]) / dt;
+        m->prof_psi[i + 1] = m->prof_psi[i] + (m->prof_w[i] * dt + 0.5 * m->prof_b[i] * (dt * dt));
+    }
+    m->prof_b[m->nprof - 1] = 0.0;
+    /* inertia */
+    mt = p[P_MR] + p[P_MF];
+    St = p[P_MR] * p[P_HR] + p[P_MF] * p[P_HF] / 2;
+    Jt = p[P_JR] + p[P_JF];
+    memset(full, 0, sizeof full);
+    full[0] = mt; full[4] = mt; full[5] = full[7] = St; full[8] = Jt;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) J[i * n + j] = full[m->code[i] * 3 + m->code[j]];
+    /* positive definite: Cholesky */
+    {
+        double L[9] = {0};
+        size_t k;
+        for (i = 0; i < n; i++) {
+            for (j = 0; j <= i; j++) {
+                double s = J[i * n + j];
+                for (k = 0; k < j; k++) s -= L[i * n + k] * L[j * n + k];
+                if (i == j) {
+                    if (!(s > 0)) {
+                        snprintf(msg, MODEL_MSG, "invalid parameters: the platform inertia is not "
+                                 "positive definite (J_t = %g kg m^2 is too small for S_t = %g kg m); "
+                                 "check J_r and J_f, which are referred to the foundation base",
+                                 Jt, St);
+                        return -1;
+                    }
+                    L[i * n + i] = sqrt(s);
+                } else {
+                    L[i * n + j] = s / L[j * n + j];
+                }
+            }
+        }
+    }
+    Jc = (double *)malloc(n * n * sizeof(double));
+    I = (double *)calloc(n * n, sizeof(double));
+    if (!Jc || !I) {
+        free(Jc); free(I);
+        snprintf(msg, MODEL_MSG, "out of memory");
+        return -1;
+    }
+    memcpy(Jc, J, n * n * sizeof(double));
+    for (i = 0; i < n; i++) I[i * n + i] = 1.0;
+    la_solve(n, n, Jc, I, piv);
+    memcpy(m->Jinv, I, n * n * sizeof(double));
+    free(Jc); free(I);
+    /* augmented [q, v, s1, s2, s3]: s1' = v, s(k+1)' = s(k) */
+    memset(m->Aa, 0, na * na * sizeof(double));
+    memset(m->Ba, 0, na * n * sizeof(double));
+    for (i = 0; i < n; i++) {
+        m->Aa[i * na + n + i] = 1.0;
+        m->Aa[(2 * n + i) * na + n + i] = 1.0;
+        m->Aa[(3 * n + i) * na + 2 * n + i] = 1.0;
+        m->Aa[(4 * n + i) * na + 3 * n + i] = 1.0;
+        for (j = 0; j < n; j++) {
+            double sk = 0.0, sc = 0.0;
+            size_t l;
+            for (l = 0; l < n; l++) {
+                sk += m->Jinv[i * n + l] * m->K_if[l * n + j];
+                sc += m->Jinv[i * n + l] * m->C_if[l * n + j];
+            }
+            m->Aa[(n + i) * na + j] = -sk;
+            m->Aa[(n + i) * na + n + j] = -sc;
+            m->Ba[(n + i) * n + j] = m->Jinv[i * n + j];
+        }
+    }
+    m->me = p[P_MR] * p[P_ER];
+    m->r = p[P_HR];
+    clear_maps(m);
+    m->start_t = NAN;
+    m->end_t = NAN;
+    m->dirty = 0;
+    return 0;
+}
+
+/* Phi = e^(Aa h) (na x na) and G_k (na x n, k = 0..3), polynomial input maps */
+static int input_maps(const Model *m, double h, double *Phi, double *G)
+{
+    const size_t n = m->n, na = 5 * n, N = na + 4 * n;
+    double *Mg = (double *)calloc(N * N, sizeof(double));
+    double *E = (double *)malloc(N * N * sizeof(double));
+    size_t i, j, k;
+    int rc;
+    if (!Mg || !E) {
+        free(Mg); free(E);
+        return -1;
+    }
+    for (i = 0; i < na; i++) {
+        for (j = 0; j < na; j++) Mg[i * N + j] = m->Aa[i * na + j] * h;
+        for (j = 0; j < n; j++) Mg[i * N + na + j] = m->Ba[i * n + j] * h;
+    }
+    for (k = 0; k < 3; k++)
+        for (i = 0; i < n; i++) Mg[(na + k * n + i) * N + na + (k + 1) * n + i] = h;
+    rc = la_expm_balanced(N, Mg, E);
+    if (rc == 0) {
+        for (i = 0; i < na; i++) {
+            for (j = 0; j < na; j++) Phi[i * na + j] = E[i * N + j];
+            for (k = 0; k < 4; k++)
+                for (j = 0; j < n; j++) G[(k * na + i) * n + j] = E[i * N + na + k * n + j];
+        }
+    }
+    free(Mg); free(E);
+    return rc;
+}
+
+static int inverse(size_t n, const double *A, double *Ainv)
+{
+    double *T = (double *)malloc(n * n * sizeof(double));
+    size_t *piv = (size_t *)malloc(n * sizeof(size_t)), i;
+    int rc;
+    if (!T || !piv) {
+        free(T); free(piv);
+        return -1;
+    }
+    memcpy(T, A, n * n * sizeof(double));
+    memset(Ainv, 0, n * n * sizeof(double));
+    for (i = 0; i < n; i++) Ainv[i * n + i] = 1.0;
+    rc = la_solve(n, n, T, Ainv, piv);
+    free(T); free(piv);
+    return rc;
+}
+
+static const StepMap *step_map(Model *m, double h)
+{
+    const size_t n = m->n, na = 5 * n, ne = 3 * n;
+    StepMap *s;
+    size_t i, j, l, b, k, nb, c0, c1;
+    double hs, *Phi_s = NULL, *G_s = NULL, *W = NULL, *P = NULL, *T = NULL, *base = NULL;
+    double *G = NULL, *Phi = NULL, Hm[9], Hi[9], *Hinv = NULL, *A1 = NULL, *A2 = NULL;
+    double *Minv = NULL, *mu_map = NULL, *e_map = NULL, *SJH = NULL;
+    const double fact[6] = {1.0, 1.0, 2.0, 6.0, 24.0, 120.0};
+    double ay0, ady0, ay1, ady1, by0, bdy0, by1, bdy1;
+    int ok = 0;
+    for (i = 0; i < m->nmaps; i++)
+        if (m->maps[i].h == h) return &m->maps[i];
+    s = &m->maps[m->next_map];
+    m->next_map = (m->next_map + 1) % MAP_CACHE;
+    if (m->nmaps < MAP_CACHE) m->nmaps++;
+    free_map(s);
+    k = (size_t)ceil(h / m->par[P_MAXSUB] - 1e-9);
+    if (k < 1) k = 1;
+    if (k > 100000) return NULL;
+    hs = h / (double)k;
+    nb = 2 * n + 4 * k * n; /* columns of base: [q; v; Fs; dFs; Fe; dFe] */
+    c0 = nb + 2 * n;
+    c1 = nb + ne;
+    Phi_s = (double *)malloc(na * na * sizeof(double));
+    G_s = (double *)malloc(4 * na * n * sizeof(double));
+    W = (double *)malloc(4 * na * n * sizeof(double)); /* Hermite weights W0..W3 */
+    P = (double *)calloc(na * na, sizeof(double));
+    T = (double *)malloc(na * (na > n ? na : n) * sizeof(double));
+    base = (double *)calloc(na * nb, sizeof(double));
+    G = (double *)malloc(4 * na * n * sizeof(double));
+    Phi = (double *)malloc(na * na * sizeof(double));
+    Hinv = (double *)calloc(ne * ne, sizeof(double));
+    A1 = (double *)calloc(ne * ne, sizeof(double));
+    A2 = (double *)calloc(ne * ne, sizeof(double));
+    Minv = (double *)malloc(ne * ne * sizeof(double));
+    mu_map = (double *)calloc(ne * c1, sizeof(double));
+    e_map = (double *)calloc(ne * c1, sizeof(double));
+    SJH = (double *)calloc(ne * ne, sizeof(double));
+    s->M0 = (double *)calloc((2 * n + ne) * c0, sizeof(double));
+    s->M1 = (double *)calloc((2 * n + ne) * c1, sizeof(double));
+    if (!Phi_s || !G_s || !W || !P || !T || !base || !G || !Phi || !Hinv || !A1 || !A2 ||
+        !Minv || !mu_map || !e_map || !SJH || !s->M0 || !s->M1)
+        goto done;
+    if (input_maps(m, hs, Phi_s, G_s) != 0 || input_maps(m, h, Phi, G) != 0) goto done;
+    /* Hermite weights of (y0, dy0, y1, dy1) on the substep */
+    ay0 = 12 / (hs * hs * hs); ady0 = 6 / (hs * hs); ay1 = -12 / (hs * hs * hs);
+    ady1 = 6 / (hs * hs);
+    by0 = -ay0 * hs / 2; bdy0 = -1 / hs - ady0 * hs / 2; by1 = -ay1 * hs / 2;
+    bdy1 = 1 / hs - ady1 * hs / 2;
+    for (i = 0; i < na * n; i++) {
+        const double g0 = G_s[i], g1 = G_s[na * n + i], g2 = G_s[2 * na * n + i],
+                     g3 = G_s[3 * na * n + i];
+        W[i] = g0 + by0 * g2 + ay0 * g3;
+        W[na * n + i] = g1 + bdy0 * g2 + ady0 * g3;
+        W[2 * na * n + i] = by1 * g2 + ay1 * g3;
+        W[3 * na * n + i] = bdy1 * g2 + ady1 * g3;
+    }
+    /* compose the substeps: substep i's data propagate through Phi_s^(k-1-i) */
+    for (i = 0; i < na; i++) P[i * na + i] = 1.0;
+    for (l = k; l-- > 0;) {
+        for (b = 0; b < 4; b++) {
+            la_matmul(na, na, n, P, W + b * na * n, T);
+            for (i = 0; i < na; i++)
+                for (j = 0; j < n; j++) base[i * nb + 2 * n + (b * k + l) * n + j] = T[i * n + j];
+        }
+        {
+            double *PP = (double *)malloc(na * na * sizeof(double));
+            if (!PP) goto done;
+            la_matmul(na, na, na, P, Phi_s, PP);
+            memcpy(P, PP, na * na * sizeof(double));
+            free(PP);
+        }
+    }
+    for (i = 0; i < na; i++)
+        for (j = 0; j < 2 * n; j++) base[i * nb + j] = P[i * na + j];
+    /* Hinv = kron(inv(H), I_n), H[a][b] = h^(a+b+1) / (a+b+1)! */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            double pw = 1.0;
+            for (l = 0; l < i + j + 1; l++) pw *= h;
+            Hm[i * 3 + j] = pw / fact[i + j + 1];
+        }
+    if (inverse(3, Hm, Hi) != 0) goto done;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++)
+            for (l = 0; l < n; l++) Hinv[(i * n + l) * ne + j * n + l] = Hi[i * 3 + j];
+    /* coupling 0: aug0 = [base, -G0, -G1]; M0 = [aug0[:2n]; Hinv aug0[2n:]] */
+    {
+        double *aug0 = (double *)calloc(na * c0, sizeof(double));
+        if (!aug0) goto done;
+        for (i = 0; i < na; i++) {
+            for (j = 0; j < nb; j++) aug0[i * c0 + j] = base[i * nb + j];
+            for (j = 0; j < n; j++) {
+                aug0[i * c0 + nb + j] = -G[i * n + j];
+                aug0[i * c0 + nb + n + j] = -G[(na + i) * n + j];
+            }
+        }
+        memcpy(s->M0, aug0, 2 * n * c0 * sizeof(double));
+        la_matmul(ne, ne, c0, Hinv, aug0 + 2 * n * c0, s->M0 + 2 * n * c0);
+        free(aug0);
+    }
+    /* coupling 1: Ge = [G0 G1 G2] (na x 3n); Gmu = Ge[2n:] */
+    {
+        double *Ge = (double *)malloc(na * ne * sizeof(double));
+        double *rhs = (double *)calloc(ne * c1, sizeof(double));
+        double *zm = (double *)malloc(2 * n * c1 * sizeof(double));
+        if (!Ge || !rhs || !zm) {
+            free(Ge); free(rhs); free(zm);
+            goto done;
+        }
+        for (i = 0; i < na; i++)
+            for (b = 0; b < 3; b++)
+                for (j = 0; j < n; j++) Ge[i * ne + b * n + j] = G[(b * na + i) * n + j];
+        /* Minv = inv(I + (Gmu SJ) Hinv) */
+        la_matmul(ne, ne, ne, Ge + 2 * n * ne, m->SJ, A1);
+        la_matmul(ne, ne, ne, A1, Hinv, A2);
+        for (i = 0; i < ne; i++) A2[i * ne + i] += 1.0;
+        if (inverse(ne, A2, Minv) != 0) {
+            free(Ge); free(rhs); free(zm);
+            goto done;
+        }
+        /* mu_map = Minv [base[2n:], -Gmu] */
+        for (i = 0; i < ne; i++) {
+            for (j = 0; j < nb; j++) rhs[i * c1 + j] = base[(2 * n + i) * nb + j];
+            for (j = 0; j < ne; j++) rhs[i * c1 + nb + j] = -Ge[(2 * n + i) * ne + j];
+        }
+        la_matmul(ne, ne, c1, Minv, rhs, mu_map);
+        /* e_map = [0, I] + (SJ Hinv) mu_map */
+        la_matmul(ne, ne, ne, m->SJ, Hinv, SJH);
+        la_matmul(ne, ne, c1, SJH, mu_map, e_map);
+        for (i = 0; i < ne; i++) e_map[i * c1 + nb + i] += 1.0;
+        /* z_map = base[:2n] X_e - Ge[:2n] e_map */
+        la_matmul(2 * n, ne, c1, Ge, e_map, zm);
+        for (i = 0; i < 2 * n; i++)
+            for (j = 0; j < c1; j++)
+                s->M1[i * c1 + j] = (j < nb ? base[i * nb + j] : 0.0) - zm[i * c1 + j];
+        la_matmul(ne, ne, c1, Hinv, mu_map, s->M1 + 2 * n * c1);
+        free(Ge); free(rhs); free(zm);
+    }
+    s->h = h;
+    s->k = k;
+    s->hs = hs;
+    ok = 1;
+done:
+    free(Phi_s); free(G_s); free(W); free(P); free(T); free(base); free(G); free(Phi);
+    free(Hinv); free(A1); free(A2); free(Minv); free(mu_map); free(e_map); free(SJH);
+    if (!ok) {
+        free_map(s);
+        return NULL;
+    }
+    return s;
+}
+
+/* ------------------------------------------------------------------ life cycle */
+void model_free(Model *m)
+{
+    if (!m) return;
+    clear_maps(m);
+    free(m->K_if); free(m->C_if); free(m->SJ); free(m->Jinv); free(m->Aa); free(m->Ba);
+    free(m->q); free(m->v); free(m->d); free(m->inp); free(m->end_F); free(m->start_F);
+    free(m->X); free(m->y);
+    free(m);
+}
+
+void model_reset(Model *m)
+{
+    const size_t n = m->n;
+    memset(m->q, 0, n * sizeof(double));
+    memset(m->v, 0, n * sizeof(double));
+    memset(m->d, 0, 3 * n * sizeof(double));
+    memset(m->inp, 0, 5 * n * sizeof(double));
+    m->t = m->time = 0.0;
+    m->end_t = m->start_t = NAN;
+    m->bad_input = m->bad_state = 0;
+}
+
+Model *model_load(const char *dir, char *msg)
+{
+    char path[4096], *text, *p, *t;
+    Model *m;
+    size_t n = 0, i;
+    if (snprintf(path, sizeof path, "%s/platform.dat", dir) >= (int)sizeof path) {
+        snprintf(msg, MODEL_MSG, "the resource path is too long");
+        return NULL;
+    }
+    text = read_file(path, msg);
+    if (!text) return NULL;
+    m = (Model *)calloc(1, sizeof(Model));
+    if (!m) {
+        free(text);
+        snprintf(msg, MODEL_MSG, "out of memory");
+        return NULL;
+    }
+    p = text;
+    t = token(&p);
+    if (!t || strcmp(t, "ssi-platform-model") != 0 || !(t = token(&p)) || strcmp(t, "1") != 0) {
+        snprintf(msg, MODEL_MSG, "platform.dat: not a platform resource (version 1)");
+        goto fail;
+    }
+    m->profile = 0;
+    m->coupling = 0;
+    m->par[P_MAXSUB] = 1e-3;
+    while ((t = token(&p)) != NULL) {
+        char *val = NULL, *end;
+        if (strcmp(t, "end") == 0) break;
+        if (strcmp(t, "dofs") == 0) {
+            while ((val = token(&p)) != NULL && strcmp(val, ";") != 0) {
+                if (n >= 3) break;
+                if (strcmp(val, "w") == 0) m->code[n++] = 0;
+                else if (strcmp(val, "u") == 0) m->code[n++] = 1;
+                else if (strcmp(val, "phi") == 0) m->code[n++] = 2;
+                else {
+                    snprintf(msg, MODEL_MSG, "platform.dat: unknown DOF '%.40s' (w, u, phi)", val);
+                    goto fail;
+                }
+            }
+            continue;
+        }
+        val = token(&p);
+        if (!val) {
+            snprintf(msg, MODEL_MSG, "platform.dat: no value for '%.40s'", t);
+            goto fail;
+        }
+        if (strcmp(t, "guid") == 0) {
+            if (strlen(val) >= sizeof m->guid) goto fail;
+            strcpy(m->guid, val);
+        } else if (strcmp(t, "profile") == 0 || strcmp(t, "coupling") == 0) {
+            long v = strtol(val, &end, 10);
+            if (*end) {
+                snprintf(msg, MODEL_MSG, "platform.dat: %.40s = '%.40s' is not an integer", t, val);
+                goto fail;
+            }
+            if (t[0] == 'p') m->profile = (int)v;
+            else m->coupling = (int)v;
+        } else {
+            double v = strtod(val, &end);
+            for (i = 0; i < NPAR; i++)
+                if (strcmp(t, PAR_NAMES[i]) == 0) break;
+            if (i == NPAR || *end || !isfinite(v)) {
+                snprintf(msg, MODEL_MSG, "platform.dat: bad entry '%.40s %.40s'", t, val);
+                goto fail;
+            }
+            m->par[i] = v;
+        }
+    }
+    if (n == 0 || !m->guid[0]) {
+        snprintf(msg, MODEL_MSG, "platform.dat: needs 'guid' and 'dofs ... ;'");
+        goto fail;
+    }
+    free(text);
+    text = NULL;
+    m->n = n;
+    m->K_if = (double *)calloc(n * n, sizeof(double));
+    m->C_if = (double *)calloc(n * n, sizeof(double));
+    m->SJ = (double *)calloc(9 * n * n, sizeof(double));
+    m->Jinv = (double *)calloc(n * n, sizeof(double));
+    m->Aa = (double *)calloc(25 * n * n, sizeof(double));
+    m->Ba = (double *)calloc(5 * n * n, sizeof(double));
+    m->q = (double *)calloc(n, sizeof(double));
+    m->v = (double *)calloc(n, sizeof(double));
+    m->d = (double *)calloc(3 * n, sizeof(double));
+    m->inp = (double *)calloc(5 * n, sizeof(double));
+    m->end_F = (double *)calloc(2 * n, sizeof(double));
+    m->start_F = (double *)calloc(2 * n, sizeof(double));
+    m->y = (double *)calloc(5 * n, sizeof(double));
+    if (!m->K_if || !m->C_if || !m->SJ || !m->Jinv || !m->Aa || !m->Ba || !m->q || !m->v ||
+        !m->d || !m->inp || !m->end_F || !m->start_F || !m->y) {
+        snprintf(msg, MODEL_MSG, "out of memory");
+        goto fail;
+    }
+    for (i = 0; i < MAP_CACHE; i++) m->maps[i].h = -1.0;
+    m->end_t = m->start_t = NAN;
+    m->dirty = 1;
+    return m;
+fail:
+    free(text);
+    model_free(m);
+    return NULL;
+}
+
+const char *model_guid(const Model *m) { return m->guid; }
+
+#define VR_KIF(m) ((unsigned)NPAR)
+#define VR_CIF(m) (VR_KIF(m) + (unsigned)((m)->n * (m)->n))
+#define VR_SJ(m) (VR_CIF(m) + (unsigned)((m)->n * (m)->n))
+#define VR_IN(m) (VR_SJ(m) + (unsigned)(9 * (m)->n * (m)->n))
+#define VR_OUT(m) (VR_IN(m) + (unsigned)(5 * (m)->n))
+#define VR_ROTOR(m) (VR_OUT(m) + (unsigned)(6 * (m)->n))
+#define VR_DER(m) (VR_ROTOR(m) + 2u)
+#define VR_INT(m) (VR_DER(m) + (unsigned)(2 * (m)->n))
+
+unsigned model_num_variables(const Model *m) { return VR_INT(m) + 2u; }
+
+void model_set_time(Model *m, double t) { m->time = t; }
+
+int model_exit_initialization(Model *m, char *msg)
+{
+    if (m->dirty && rebuild(m, msg) != 0) return -1;
+    m->t = m->time;
+    return 0;
+}
+
+/* ------------------------------------------------------------------ values */
+void model_get_derivatives(Model *m, double *dx)
+{
+    const size_t n = m->n;
+    double F[3], dF[3], r[3];
+    size_t i, j;
+    char msg[MODEL_MSG];
+    if (m->dirty && rebuild(m, msg) != 0) {
+        memset(dx, 0, 2 * n * sizeof(double));
+        return;
+    }
+    rotor_node(m, m->time, 0, F, dF);
+    for (i = 0; i < n; i++) {
+        double s = F[i] - m->inp[i];
+        for (j = 0; j < n; j++) s -= m->K_if[i * n + j] * m->q[j] + m->C_if[i * n + j] * m->v[j];
+        r[i] = s;
+    }
+    for (i = 0; i < n; i++) {
+        double s = 0.0;
+        for (j = 0; j < n; j++) s += m->Jinv[i * n + j] * r[j];
+        dx[i] = m->v[i];
+        dx[n + i] = s;
+    }
+}
+
+int model_get_real(Model *m, unsigned vr, double *value, char *msg)
+{
+    const size_t n = m->n;
+    if (vr < NPAR) *value = m->par[vr];
+    else if (vr < VR_CIF(m)) *value = m->K_if[vr - VR_KIF(m)];
+    else if (vr < VR_SJ(m)) *value = m->C_if[vr - VR_CIF(m)];
+    else if (vr < VR_IN(m)) *value = m->SJ[vr - VR_SJ(m)];
+    else if (vr < VR_OUT(m)) *value = m->inp[vr - VR_IN(m)];
+    else if (vr < VR_ROTOR(m) + 2) {
+        const unsigned k = vr - VR_OUT(m);
+        if (k < n) *value = m->q[k];
+        else if (k < 2 * n) *value = m->v[k - n];
+        else if (k < 6 * n && k >= 3 * n) *value = m->d[k - 3 * n];
+        else {
+            double w = 0, b = 0, psi = 0, F[3] = {0}, dF[3] = {0};
+            if (m->dirty && rebuild(m, msg) != 0) {
+                *value = 0.0;
+                return 0;
+            }
+            if (k < 3 * n) {
+                if (m->end_t == m->time) *value = m->end_F[k - 2 * n];
+                else {
+                    rotor_node(m, m->time, 1, F, dF);
+                    *value = F[k - 2 * n];
+                }
+            } else {
+                speed_state(m, m->time, 0, &w, &b, &psi);
+                *value = k == 6 * n ? w : psi;
+            }
+        }
+    } else if (vr < VR_INT(m)) {
+        double dx[6];
+        model_get_derivatives(m, dx);
+        *value = dx[vr - VR_DER(m)];
+    } else {
+        snprintf(msg, MODEL_MSG, "value reference %u is an Integer variable", vr);
+        return -1;
+    }
+    return 0;
+}
+
+int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *msg)
+{
+    if (vr < VR_IN(m)) {
+        const char *name = vr < NPAR ? PAR_NAMES[vr] : vr < VR_CIF(m) ? "K_if" :
+                           vr < VR_SJ(m) ? "C_if" : "SJ";
+        if (phase != PHASE_INSTANTIATED && phase != PHASE_INITIALIZATION) {
+            snprintf(msg, MODEL_MSG, "'%s' is a fixed parameter: it cannot be set after "
+                     "initialization (value %g refused)", name, value);
+            return -1;
+        }
+        if (!isfinite(value)) {
+            snprintf(msg, MODEL_MSG, "non-finite value %g for '%s' refused", value, name);
+            return -1;
+        }
+        if (vr < NPAR) m->par[vr] = value;
+        else if (vr < VR_CIF(m)) m->K_if[vr - VR_KIF(m)] = value;
+        else if (vr < VR_SJ(m)) m->C_if[vr - VR_CIF(m)] = value;
+        else m->SJ[vr - VR_SJ(m)] = value;
+        m->dirty = 1;
+        return 0;
+    }
+    if (vr < VR_OUT(m)) {
+        if (!isfinite(value)) {
+            m->bad_input = 1;
+            snprintf(msg, MODEL_MSG, "non-finite value %g for input %u ignored; the next step is "
+                     "refused until it is set to a finite value", value, vr);
+            return -1;
+        }
+        m->inp[vr - VR_IN(m)] = value;
+        m->bad_input = 0;
+        return 0;
+    }
+    snprintf(msg, MODEL_MSG, "value reference %u is %s and cannot be set", vr,
+             vr < VR_DER(m) ? "an output" : vr < VR_INT(m) ? "a derivative" : "an Integer variable");
+    return -1;
+}
+
+int model_get_integer(Model *m, unsigned vr, int *value, char *msg)
+{
+    if (vr == VR_INT(m)) *value = m->profile;
+    else if (vr == VR_INT(m) + 1) *value = m->coupling;
+    else {
+        snprintf(msg, MODEL_MSG, "value reference %u is not an Integer variable", vr);
+        return -1;
+    }
+    return 0;
+}
+
+int model_set_integer(Model *m, unsigned vr, int value, ModelPhase phase, char *msg)
+{
+    if (vr != VR_INT(m) && vr != VR_INT(m) + 1) {
+        snprintf(msg, MODEL_MSG, "value reference %u is not an Integer variable", vr);
+        return -1;
+    }
+    if (phase != PHASE_INSTANTIATED && phase != PHASE_INITIALIZATION) {
+        snprintf(msg, MODEL_MSG, "'%s' is a fixed parameter: it cannot be set after "
+                 "initialization", vr == VR_INT(m) ? "profile" : "coupling");
+        return -1;
+    }
+    if (vr == VR_INT(m)) m->profile = value;
+    else m->coupling = value;
+    m->dirty = 1;
+    return 0;
+}
+
+int model_set_input_derivative(Model *m, unsigned vr, int order, double value, char *msg)
+{
+    /* d f / dt -> df (coupling 0) */
+    const size_t n = m->n;
+    if (vr >= VR_IN(m) && vr < VR_IN(m) + n && order == 1)
+        return model_set_real(m, vr + (unsigned)n, value, PHASE_RUNNING, msg);
+    snprintf(msg, MODEL_MSG, "input derivative of order %d of value reference %u is not "
+             "supported (only the first derivative of f)", order, vr);
+    return -1;
+}
+
+/* ------------------------------------------------------------------ stepping */
+int model_do_step(Model *m, double t, double h, char *msg)
+{
+    const size_t n = m->n;
+    const StepMap *s;
+    size_t i, k, cols;
+    double t1, *X;
+    if (m->bad_input) {
+        snprintf(msg, MODEL_MSG, "step refused: an input was set to a non-finite value");
+        return -1;
+    }
+    if (m->bad_state) {
+        snprintf(msg, MODEL_MSG, "step refused: the platform state became non-finite "
+                 "(diverging coupling?)");
+        return -1;
+    }
+    if (m->dirty && rebuild(m, msg) != 0) return -1;
+    s = step_map(m, h);
+    if (!s) {
+        snprintf(msg, MODEL_MSG, "the step maps for h = %g s could not be computed", h);
+        return -1;
+    }
+    k = s->k;
+    cols = 2 * n + 4 * k * n + (m->coupling == 0 ? 2 * n : 3 * n);
+    if (m->nX < cols) {
+        free(m->X);
+        m->X = (double *)malloc(cols * sizeof(double));
+        if (!m->X) {
+            m->nX = 0;
+            snprintf(msg, MODEL_MSG, "out of memory");
+            return -1;
+        }
+        m->nX = cols;
+    }
+    X = m->X;
+    m->t = t;
+    t1 = t + h;
+    memcpy(X, m->q, n * sizeof(double));
+    memcpy(X + n, m->v, n * sizeof(double));
+    {
+        double *Fs = X + 2 * n, *dFs = Fs + k * n, *Fe = dFs + k * n, *dFe = Fe + k * n;
+        if (k == 1) {
+            if (m->start_t == t) {
+                memcpy(Fs, m->start_F, n * sizeof(double));
+                memcpy(dFs, m->start_F + n, n * sizeof(double));
+            } else {
+                rotor_node(m, t, 0, Fs, dFs);
+            }
+            rotor_node(m, t1, 1, Fe, dFe);
+            m->start_t = t1;
+            if (is_breakpoint(m, t1)) {
+                rotor_node(m, t1, 0, m->start_F, m->start_F + n);
+            } else {
+                memcpy(m->start_F, Fe, n * sizeof(double));
+                memcpy(m->start_F + n, dFe, n * sizeof(double));
+            }
+        } else {
+            for (i = 0; i < k; i++) {
+                rotor_node(m, t + (double)i * s->hs, 0, Fs + i * n, dFs + i * n);
+                rotor_node(m, t + (double)(i + 1) * s->hs, 1, Fe + i * n, dFe + i * n);
+            }
+        }
+        m->end_t = t1;
+        memcpy(m->end_F, Fe + (k - 1) * n, n * sizeof(double));
+        memcpy(m->end_F + n, dFe + (k - 1) * n, n * sizeof(double));
+    }
+    if (m->coupling == 0) {
+        memcpy(X + 2 * n + 4 * k * n, m->inp, 2 * n * sizeof(double));
+        la_matvec(5 * n, cols, s->M0, X, m->y);
+    } else {
+        memcpy(X + 2 * n + 4 * k * n, m->inp + 2 * n, 3 * n * sizeof(double));
+        la_matvec(5 * n, cols, s->M1, X, m->y);
+    }
+    memcpy(m->q, m->y, n * sizeof(double));
+    memcpy(m->v, m->y + n, n * sizeof(double));
+    memcpy(m->d, m->y + 2 * n, 3 * n * sizeof(double));
+    m->t = t1;
+    for (i = 0; i < 2 * n; i++) {
+        if (!isfinite(m->y[i])) {
+            m->bad_state = 1;
+            snprintf(msg, MODEL_MSG, "the platform state became non-finite (diverging coupling?)");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ model exchange */
+size_t model_num_states(const Model *m) { return 2 * m->n; }
+
+void model_get_states(const Model *m, double *x)
+{
+    memcpy(x, m->q, m->n * sizeof(double));
+    memcpy(x + m->n, m->v, m->n * sizeof(double));
+}
+
+int model_set_states(Model *m, const double *x, char *msg)
+{
+    size_t i;
+    for (i = 0; i < 2 * m->n; i++) {
+        if (!isfinite(x[i])) {
+            snprintf(msg, MODEL_MSG, "continuous state %lu is not finite", (unsigned long)i);
+            return -1;
+        }
+    }
+    memcpy(m->q, x, m->n * sizeof(double));
+    memcpy(m->v, x + m->n, m->n * sizeof(double));
+    return 0;
+}
+
+void model_get_nominals(const Model *m, double *nominal)
+{
+    size_t i;
+    for (i = 0; i < 2 * m->n; i++) nominal[i] = 1e-3; /* m, m/s (rad, rad/s) */
+}
+
+/* ------------------------------------------------------------------ FMU state */
+size_t model_state_size(const Model *m)
+{
+    const size_t n = m->n;
+    return NPAR + 11 * n * n + 2 + 10 * n + 5 * n + 6 + 4 * n;
+}
+
+void model_state_save(const Model *m, double *b)
+{
+    const size_t n = m->n;
+    memcpy(b, m->par, NPAR * sizeof(double)); b += NPAR;
+    memcpy(b, m->K_if, n * n * sizeof(double)); b += n * n;
+    memcpy(b, m->C_if, n * n * sizeof(double)); b += n * n;
+    memcpy(b, m->SJ, 9 * n * n * sizeof(double)); b += 9 * n * n;
+    *b++ = m->profile;
+    *b++ = m->coupling;
+    memcpy(b, m->q, n * sizeof(double)); b += n;
+    memcpy(b, m->v, n * sizeof(double)); b += n;
+    memcpy(b, m->d, 3 * n * sizeof(double)); b += 3 * n;
+    memcpy(b, m->inp, 5 * n * sizeof(double)); b += 5 * n;
+    memcpy(b, m->end_F, 2 * n * sizeof(double)); b += 2 * n;
+    memcpy(b, m->start_F, 2 * n * sizeof(double)); b += 2 * n;
+    *b++ = m->t;
+    *b++ = m->end_t;
+    *b++ = m->start_t;
+    *b++ = m->bad_input;
+    *b++ = m->bad_state;
+    *b++ = m->dirty;
+}
+
+int model_state_restore(Model *m, const double *b, char *msg)
+{
+    const size_t n = m->n;
+    int changed = memcmp(b, m->par, NPAR * sizeof(double)) != 0 ||
+                  memcmp(b + NPAR, m->K_if, n * n * sizeof(double)) != 0 ||
+                  memcmp(b + NPAR + n * n, m->C_if, n * n * sizeof(double)) != 0 ||
+                  memcmp(b + NPAR + 2 * n * n, m->SJ, 9 * n * n * sizeof(double)) != 0 ||
+                  b[NPAR + 11 * n * n] != m->profile || b[NPAR + 11 * n * n + 1] != m->coupling;
+    (void)msg;
+    memcpy(m->par, b, NPAR * sizeof(double)); b += NPAR;
+    memcpy(m->K_if, b, n * n * sizeof(double)); b += n * n;
+    memcpy(m->C_if, b, n * n * sizeof(double)); b += n * n;
+    memcpy(m->SJ, b, 9 * n * n * sizeof(double)); b += 9 * n * n;
+    m->profile = (int)*b++;
+    m->coupling = (int)*b++;
+    memcpy(m->q, b, n * sizeof(double)); b += n;
+    memcpy(m->v, b, n * sizeof(double)); b += n;
+    memcpy(m->d, b, 3 * n * sizeof(double)); b += 3 * n;
+    memcpy(m->inp, b, 5 * n * sizeof(double)); b += 5 * n;
+    memcpy(m->end_F, b, 2 * n * sizeof(double)); b += 2 * n;
+    memcpy(m->start_F, b, 2 * n * sizeof(double)); b += 2 * n;
+    m->t = *b++;
+    m->end_t = *b++;
+    m->start_t = *b++;
+    m->bad_input = *b++ != 0.0;
+    m->bad_state = *b++ != 0.0;
+    if (changed || *b != 0.0) m->dirty = 1;
+    if (m->dirty) {
+        /* rebuilt lazily (keeps the restored force caches: rebuild would clear them) */
+        const double et = m->end_t, st = m->start_t;
+        char tmp[MODEL_MSG];
+        if (rebuild(m, tmp) == 0) {
+            m->end_t = et;
+            m->start_t = st;
+        }
+    }
+    return 0;
+}

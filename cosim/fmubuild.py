@@ -34,53 +34,17 @@ import rotor_fmu
 import soil_fmu
 import ssi_kernel
 from soil_fmu.model import SoilModel
-from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.constants import DOF_OF_PORT, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
-from ssi_kernel.platform import PLATFORM_PARAMETERS
+
+from .units import BASE_UNITS, rotor_unit, soil_unit
 
 KERNEL_DIR = Path(ssi_kernel.__file__).parent
 ROTOR_DIR = Path(rotor_fmu.__file__).parent
 SOIL_DIR = Path(soil_fmu.__file__).parent
 
-# SI base-unit exponents (kg, m, s, rad) of the units the FMUs use
-UNITS = {
-    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "m/s3": {"m": 1, "s": -3}, "N": {"kg": 1, "m": 1, "s": -2},
-    "N/s": {"kg": 1, "m": 1, "s": -3}, "N/s2": {"kg": 1, "m": 1, "s": -4},
-    "N/m": {"kg": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1}, "N/m2": {"kg": 1, "m": -1, "s": -2},
-    "N.s/m2": {"kg": 1, "m": -1, "s": -1}, "1/s": {"s": -1}, "s": {"s": 1}, "kg": {"kg": 1},
-    "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
-}
-
-
 class FMUBuildError(SSIError, RuntimeError):
     """Building or completing an FMU failed."""
-
-
-# ---------------------------------------------------------------------------- units
-def soil_unit(name: str) -> str | None:
-    base = name.split("[")[0]
-    if base in DOF_ORDER:
-        return "m"
-    prefix = base.split("_")[0] if "_" in base else base
-    return {"v": "m/s", "a": "m/s2", "j": "m/s3", "f": "N", "m": "N", "dm": "N/s",
-            "pf0": "N", "pf1": "N/s", "pf2": "N/s2", "interface": "s", "D0": "N/m",
-            "D1": "N.s/m", "work": "J"}.get(prefix)
-
-
-def rotor_unit(name: str) -> str | None:
-    units = {p[0]: p[2] for p in PLATFORM_PARAMETERS}
-    base = name.split("[")[0]
-    if base in units:
-        return units[base]
-    if base in DOF_ORDER:
-        return "m"
-    prefix = base.split("_")[0]
-    return {"v": "m/s", "f": "N", "df": "N/s", "pf0": "N", "pf1": "N/s", "pf2": "N/s2",
-            "fr": "N", "pv0": "m/s", "pv1": "m/s2", "pv2": "m/s3", "omega": "rad/s",
-            "psi": "rad", "K": "N/m", "C": "N.s/m"}.get(prefix)
 
 
 # ---------------------------------------------------------------------------- build
@@ -165,6 +129,8 @@ def complete_model_description(root: ET.Element, unit_of, depends_on) -> None:
     used = set()
     for sv in svs:
         unit = unit_of(sv.get("name"))
+        if unit is None and sv.find("Real") is not None:
+            raise FMUBuildError(f"no unit for the FMU variable {sv.get('name')!r}")
         real = sv.find("Real")
         if unit is not None and real is not None:
             real.set("unit", unit)
@@ -176,7 +142,7 @@ def complete_model_description(root: ET.Element, unit_of, depends_on) -> None:
     units = ET.Element("UnitDefinitions")
     for name in sorted(used):
         u = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()})
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in BASE_UNITS[name].items()})
     children = list(root)
     pos = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
     root.insert(pos, units)
@@ -200,22 +166,54 @@ def complete_model_description(root: ET.Element, unit_of, depends_on) -> None:
 
 
 def _soil_dependencies(name: str, inputs: list[str]) -> list[str]:
-    pos = [i for i in inputs if i in DOF_ORDER]
+    pos = [i for i in inputs if i in DOF_OF_PORT]
     vel = [i for i in inputs if i.startswith("v_")]
     prefix = name.split("_")[0]
     return {"f": pos + vel, "m": [], "dm": pos, "pf0": pos, "pf1": pos, "pf2": pos,
             "work": []}[prefix]
 
 
-def build_soil_fmu(model: SoilModel, dest) -> Path:
+BACKENDS = ("auto", "native", "python")
+
+
+def resolve_backend(backend: str = "auto") -> tuple[str, str | None]:
+    """``(backend, note)``: ``auto`` is ``native`` when a C compiler is found, else
+    ``python`` with a one-line note for the user."""
+    from .nativebuild import find_compiler
+
+    if backend not in BACKENDS:
+        raise FMUBuildError(f"unknown FMU backend {backend!r}; choose one of "
+                            f"{', '.join(BACKENDS)}")
+    if backend != "auto":
+        if backend == "native" and find_compiler() is None:
+            raise FMUBuildError("--backend native needs a C compiler (cc, gcc or clang on the "
+                                "PATH, or CC); none was found. Install one, or use "
+                                "--backend python")
+        return backend, None
+    if find_compiler() is not None:
+        return "native", None
+    return "python", ("note: no C compiler found (cc, gcc, clang or $CC): building Python "
+                      "FMUs (pythonfmu; they need Python with numpy in the importing tool)")
+
+
+def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | None = None,
+                   default_step: float | None = None) -> Path:
     """Build the soil FMU of ``model``.
 
     Parameters
     ----------
     model : SoilModel
-        Stable; it travels as ``resources/model.json`` (the contract).
+        Stable; it travels as ``resources/model.json`` (the contract; the native FMU also
+        as ``model.dat`` in the physical ports).
     dest : path
         ``.../SoilImpedance.fmu``; its folder is created.
+    backend : str
+        ``native`` (C, :mod:`cosim.nativebuild`), ``python`` (pythonfmu) or ``auto``
+        (native when a C compiler is found).
+    name : str, optional
+        modelIdentifier of a native FMU (default ``SoilImpedance_<model hash>``).
+    default_step : float, optional
+        DefaultExperiment stepSize [s] of a native FMU.
 
     Returns
     -------
@@ -224,26 +222,46 @@ def build_soil_fmu(model: SoilModel, dest) -> Path:
     """
     if not model.is_stable():
         raise FMUBuildError("the soil model is unstable; an FMU of it would diverge")
+    backend, _ = resolve_backend(backend)
+    if backend == "native":
+        from .nativebuild import build_native_soil_fmu
+
+        return build_native_soil_fmu(model, dest, name,
+                                     **({} if default_step is None else
+                                        {"default_step": default_step}))
     template = SOIL_DIR / "fmu_resources" / "soil_slave.py"
+    ports = [PORT_OF_DOF[d] for d in model.dofs]
 
     def complete(root):
-        complete_model_description(root, soil_unit, _soil_dependencies)
+        complete_model_description(root, lambda nm: soil_unit(nm, ports), _soil_dependencies)
 
     return _build(template, "soilimpedance", {"model.json": model.to_json()},
                   Path(dest), complete)
 
 
-def build_rotor_fmu(dofs, dest, parameters: dict | None = None) -> Path:
-    """``dest`` (``.../RotorPlatform.fmu``) for the DOFs ``dofs``; ``parameters`` override
-    the start values (m_r, ..., L, profile, beta0, t_E, omega0, t_hold, max_substep)."""
-    dofs = [d for d in DOF_ORDER if d in dofs]
-    if not dofs:
-        raise FMUBuildError("the platform needs at least one DOF of w, u, phiL")
+def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "auto",
+                    name: str | None = None, default_step: float | None = None) -> Path:
+    """``dest`` (``.../RotorPlatform.fmu``) for the DOFs ``dofs`` (w, u, phiL or the ports
+    w, u, phi); ``parameters`` override the start values (m_r, ..., h_f, profile, beta0,
+    t_E, omega0, t_hold, max_substep; ``L`` is ignored: the ports are physical).
+    ``backend``, ``name``, ``default_step`` as for :func:`build_soil_fmu`."""
+    ports = [PORT_OF_DOF[d] for d in DOF_ORDER if d in dofs or PORT_OF_DOF[d] in dofs]
+    if not ports:
+        raise FMUBuildError("the platform needs at least one DOF of w, u, phi")
+    par = {k: v for k, v in (parameters or {}).items() if k != "L"}
+    backend, _ = resolve_backend(backend)
+    if backend == "native":
+        from .nativebuild import build_native_rotor_fmu
+
+        return build_native_rotor_fmu(ports, dest, par, name,
+                                      **({} if default_step is None else
+                                         {"default_step": default_step}))
     template = ROTOR_DIR / "fmu_resources" / "rotor_slave.py"
-    cfg = {"dofs": dofs, **(parameters or {})}
+    cfg = {"dofs": ports, **par}
 
     def complete(root):
-        complete_model_description(root, rotor_unit, lambda name, inputs: [])
+        complete_model_description(root, lambda nm: rotor_unit(nm, ports),
+                                   lambda nm, inputs: [])
 
     return _build(template, "rotorplatform", {"platform.json": json.dumps(cfg)},
                   Path(dest), complete)

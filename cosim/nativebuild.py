@@ -24,19 +24,28 @@ import subprocess
 import sys
 import uuid
 import zipfile
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-import ssi_kernel
+import numpy as np
+
+import rotor_fmu
 import soil_fmu
-from ssi_kernel.constants import DEFAULT_STEP, DOF_ORDER
+import ssi_kernel
+from ssi_kernel.constants import DEFAULT_STEP, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
+
+from . import units
 
 CORE_DIR = Path(ssi_kernel.__file__).parent / "c"
 SOIL_NATIVE_DIR = Path(soil_fmu.__file__).parent / "native"
-SOIL_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "linalg.h",
-                CORE_DIR / "model.h", SOIL_NATIVE_DIR / "soil_model.c")
+ROTOR_NATIVE_DIR = Path(rotor_fmu.__file__).parent / "native"
+CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "linalg.h",
+                CORE_DIR / "model.h")
+#: the engines: kind -> (sources, libraries)
+ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",), ()),
+           "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",), ("-lm",))}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared")
 
 
@@ -74,7 +83,7 @@ def _shared_suffix() -> str:
     return {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 
 
-def engine_version(sources=SOIL_SOURCES) -> str:
+def engine_version(sources=ENGINES["soil"][0]) -> str:
     """Digest of the engine's sources and the FMI headers (the cache key)."""
     h = hashlib.sha256()
     for p in [*sources, *(fmi_include_dir() / n for n in ("fmi2Functions.h",
@@ -91,14 +100,14 @@ def cache_dir() -> Path:
     return Path(base) / "ssi-cosim"
 
 
-def compile_engine(sources=SOIL_SOURCES, *, compiler: str | None = None,
+def compile_engine(kind: str = "soil", *, compiler: str | None = None,
                    extra_flags=(), cache: bool = True) -> Path:
-    """Compile the engine (cached per engine version, platform and flags).
+    """Compile an engine (cached per engine version, platform and flags).
 
     Parameters
     ----------
-    sources : sequence of Path
-        C sources and headers (the headers only enter the cache key).
+    kind : str
+        ``soil`` or ``platform`` (:data:`ENGINES`).
     compiler : str, optional
         Path of the C compiler (default :func:`find_compiler`).
     extra_flags : sequence of str
@@ -111,12 +120,13 @@ def compile_engine(sources=SOIL_SOURCES, *, compiler: str | None = None,
     Path
         The shared library.
     """
+    sources, libs = ENGINES[kind]
     cc = compiler or find_compiler()
     if cc is None:
         raise NativeBuildError("no C compiler found (cc, gcc or clang; or set CC)")
     key = engine_version(sources) + "-" + hashlib.sha256(
         (cc + " ".join(extra_flags)).encode()).hexdigest()[:6]
-    out = cache_dir() / "engines" / platform_folder() / key / ("soil" + _shared_suffix())
+    out = cache_dir() / "engines" / platform_folder() / key / (kind + _shared_suffix())
     if cache and out.exists():
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -124,7 +134,7 @@ def compile_engine(sources=SOIL_SOURCES, *, compiler: str | None = None,
     includes = {str(p.parent) for p in sources} | {str(fmi_include_dir())}
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     cmd = [cc, *CFLAGS, *extra_flags, *(f"-I{d}" for d in sorted(includes)), *c_files,
-           "-o", str(tmp)]
+           "-o", str(tmp), *libs]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or not tmp.exists():
         tmp.unlink(missing_ok=True)
@@ -138,17 +148,19 @@ def compile_engine(sources=SOIL_SOURCES, *, compiler: str | None = None,
 
 
 # ---------------------------------------------------------------------------- resources
-def model_dat(model, guid: str) -> str:
+def model_dat(matrices, guid: str) -> str:
     """The soil model as ``resources/model.dat`` (read by soil_model.c).
 
     Plain text: ``ssi-soil-model 1``, ``guid G``, ``n N``, ``nx NX``, then ``A``, ``B``,
     ``C``, ``D0``, ``D1`` each followed by its entries row-major (``repr`` of the doubles:
-    exact round trip), then ``end``.
+    exact round trip), then ``end``.  ``matrices`` = ``(A, B, C, D0, D1)`` in the physical
+    ports (:func:`ssi_kernel.contract.physical_matrices`).
     """
-    n, nx = len(model.dofs), model.A.shape[0]
+    A, B, C, D0, D1 = matrices
+    n, nx = D0.shape[0], A.shape[0]
     lines = ["ssi-soil-model 1", f"guid {guid}", f"n {n}", f"nx {nx}"]
-    for name in ("A", "B", "C", "D0", "D1"):
-        values = getattr(model, name).ravel()
+    for name, mat in zip(("A", "B", "C", "D0", "D1"), matrices):
+        values = np.asarray(mat, float).ravel()
         lines.append(name)
         lines += [" ".join(repr(float(v)) for v in values[i:i + 6])
                   for i in range(0, len(values), 6)]
@@ -160,98 +172,152 @@ def model_hash(model) -> str:
     return hashlib.sha256(model.to_json().encode()).hexdigest()[:10]
 
 
+
+
+def platform_dat(ports, parameters: dict, guid: str) -> str:
+    """The platform's start values as ``resources/platform.dat`` (platform_model.c):
+    ``ssi-platform-model 1``, ``guid G``, ``dofs w u phi ;``, ``name value`` lines, ``end``."""
+    lines = ["ssi-platform-model 1", f"guid {guid}", "dofs " + " ".join(ports) + " ;"]
+    for k, v in parameters.items():
+        lines.append(f"{k} {int(v)}" if k in ("profile", "coupling") else f"{k} {float(v)!r}")
+    lines.append("end")
+    return "\n".join(lines) + "\n"
+
+
 # ---------------------------------------------------------------------------- variables
-INPUT_DOC = {"": "displacement", "v_": "velocity", "a_": "acceleration", "j_": "jerk"}
-OUTPUT_DOC = (("f", "soil force (the platform applies it; it feels -f)"),
-              ("m", "memory force C x"), ("dm", "rate of the memory force"),
-              ("pf0", "projected force over the next interface_step (motion held), value"),
-              ("pf1", "projected force over the next interface_step (motion held), rate"),
-              ("pf2", "projected force over the next interface_step (motion held), 2nd rate"))
+class _Vars:
+    """The variables of one FMU in value-reference order (the C model's layout)."""
+
+    def __init__(self, unit_of):
+        self.items: list[dict] = []
+        self.unit_of = unit_of
+
+    def add(self, name, causality, variability, description, kind, *, type_="Real",
+            unit=None, **kw):
+        self.items.append({"name": name, "causality": causality, "variability": variability,
+                           "description": description, "kind": kind, "type": type_,
+                           "unit": (unit if unit is not None else
+                                    (self.unit_of(name) if type_ == "Real" else None)), **kw})
 
 
-def soil_variables(dofs, nx: int) -> list[dict]:
-    """The native soil FMU's variables in value-reference order (soil_model.c's layout).
+SOIL_OUTPUT_DOC = (
+    ("f", "soil force (the platform applies it; it feels -f)"),
+    ("m", "memory force C x"), ("dm", "rate of the memory force"),
+    ("pf0", "projected force over the next interface_step (motion held), value"),
+    ("pf1", "projected force over the next interface_step (motion held), rate"),
+    ("pf2", "projected force over the next interface_step (motion held), 2nd rate"))
 
-    Each is a dict with ``name, causality, variability, description, unit`` and optional
-    ``initial, start, derivative`` (the name of the state), ``kind`` (input, output,
-    state_output, parameter, calculated, state, derivative).
-    """
-    from .fmubuild import soil_unit
 
-    n = len(dofs)
-    out = []
-
-    def add(name, causality, variability, description, kind, unit=None, **kw):
-        out.append({"name": name, "causality": causality, "variability": variability,
-                    "description": description, "kind": kind,
-                    "unit": unit if unit is not None else soil_unit(name), **kw})
-
-    for prefix, doc in INPUT_DOC.items():
-        for d in dofs:
-            add(f"{prefix}{d}", "input", "continuous",
-                f"{doc} of {d} at the start of the step", "input", start=0.0)
-    for prefix, doc in OUTPUT_DOC:
-        for d in dofs:
-            add(f"{prefix}_{d}", "output", "continuous", f"{doc}, {d}", "output")
-    add("work", "output", "continuous", "work done on the soil since the start, int f . dq "
-        "(exact in co-simulation; a state in model exchange)", "state_output", initial="exact",
-        start=0.0)
-    add("work_memory", "output", "continuous", "part of the work done by the memory force "
-        "C x", "state_output", initial="exact", start=0.0)
-    add("interface_step", "parameter", "tunable", "communication step of the projected-force "
-        "outputs and SJ", "parameter", start=DEFAULT_STEP)
+def soil_variables(ports, nx: int) -> list[dict]:
+    """The native soil FMU's variables in value-reference order (soil_model.c)."""
+    n = len(ports)
+    v = _Vars(lambda name: units.soil_unit(name, ports))
+    for prefix, doc in (("", "displacement"), ("v_", "velocity"), ("a_", "acceleration"),
+                        ("j_", "jerk")):
+        for d in ports:
+            v.add(f"{prefix}{d}", "input", "continuous",
+                  f"{doc} of {d} at the start of the step", "input", start=0.0)
+    for prefix, doc in SOIL_OUTPUT_DOC:
+        for d in ports:
+            v.add(f"{prefix}_{d}", "output", "continuous", f"{doc}, {d}", "output")
+    v.add("work", "output", "continuous", "work done on the soil since the start, int f . dq "
+          "(exact in co-simulation; a state in model exchange)", "state_output",
+          initial="exact", start=0.0)
+    v.add("work_memory", "output", "continuous", "part of the work done by the memory force "
+          "C x", "state_output", initial="exact", start=0.0)
+    v.add("interface_step", "parameter", "tunable", "communication step of the "
+          "projected-force outputs and SJ", "parameter", start=DEFAULT_STEP)
     for name in ("D0", "D1"):
         for i in range(n):
             for j in range(n):
-                add(f"{name}[{i + 1},{j + 1}]", "calculatedParameter", "fixed",
-                    f"{name} entry (f_{dofs[i]}, {dofs[j]})", "calculated", initial="calculated")
-    rows = [f"pf{k}_{d}" for k in range(3) for d in dofs]
-    cols = [f"{p}_{d}" for p in ("v", "a", "j") for d in dofs]
+                v.add(f"{name}[{i + 1},{j + 1}]", "calculatedParameter", "fixed",
+                      f"{name} entry (f_{ports[i]}, {ports[j]})", "calculated",
+                      initial="calculated")
+    rows = [f"pf{k}_{d}" for k in range(3) for d in ports]
+    cols = [f"{p}_{d}" for p in ("v", "a", "j") for d in ports]
     for r in range(3 * n):
         for c in range(3 * n):
-            # d pf_k / d (v, a, j)_l: N/s^k per m/s^(l+1)
-            k, lvl = r // n, c // n
-            unit = _ratio_unit(k, lvl)
-            add(f"SJ[{r + 1},{c + 1}]", "calculatedParameter", "tunable",
-                f"d {rows[r]} / d {cols[c]} (follows interface_step)", "calculated",
-                unit=unit, initial="calculated")
+            v.add(f"SJ[{r + 1},{c + 1}]", "calculatedParameter", "tunable",
+                  f"d {rows[r]} / d {cols[c]} (follows interface_step)", "calculated",
+                  initial="calculated")
     for k in range(nx):
-        add(f"x[{k + 1}]", "local", "continuous", f"internal soil state {k + 1}", "state",
-            unit="m.s", initial="exact", start=0.0)
+        v.add(f"x[{k + 1}]", "local", "continuous", f"internal soil state {k + 1}", "state",
+              initial="exact", start=0.0)
     for k in range(nx):
-        add(f"der(x[{k + 1}])", "local", "continuous", f"rate of internal soil state {k + 1}",
-            "derivative", unit="m", derivative=f"x[{k + 1}]")
-    add("der(work)", "local", "continuous", "power into the soil, f . v", "derivative",
-        unit="W", derivative="work")
-    add("der(work_memory)", "local", "continuous", "power of the memory force, (C x) . v",
-        "derivative", unit="W", derivative="work_memory")
-    return out
+        v.add(f"der(x[{k + 1}])", "local", "continuous", f"rate of internal soil state {k + 1}",
+              "derivative", derivative=f"x[{k + 1}]")
+    v.add("der(work)", "local", "continuous", "power into the soil, f . v", "derivative",
+          derivative="work")
+    v.add("der(work_memory)", "local", "continuous", "power of the memory force, (C x) . v",
+          "derivative", derivative="work_memory")
+    return v.items
 
 
-def _ratio_unit(k: int, lvl: int) -> str:
-    """Unit of d pf_k [N/s^k] / d (v, a, j)_lvl [m/s^(lvl+1)] = N.s^(lvl+1-k)/m."""
-    p = lvl + 1 - k
-    return {-2: "N/(m.s2)", -1: "N/(m.s)", 0: "N/m", 1: "N.s/m", 2: "N.s2/m",
-            3: "N.s3/m"}[p]
+def platform_variables(ports, parameters: dict) -> list[dict]:
+    """The native platform FMU's variables in value-reference order (platform_model.c)."""
+    from ssi_kernel.platform import PLATFORM_PARAMETERS
+
+    n = len(ports)
+    v = _Vars(lambda name: units.rotor_unit(name, ports))
+    for name, default, _unit, doc in PLATFORM_PARAMETERS:
+        if name != "L":
+            v.add(name, "parameter", "fixed", doc, "parameter",
+                  start=float(parameters.get(name, default)))
+    for mname, doc in (("K_if", "interface stiffness carried by the platform"),
+                       ("C_if", "interface damping carried by the platform")):
+        for i in range(n):
+            for j in range(n):
+                v.add(f"{mname}[{i + 1},{j + 1}]", "parameter", "fixed",
+                      f"{doc} (f_{ports[i]}, {ports[j]})", "parameter", start=0.0)
+    for r in range(3 * n):
+        for c in range(3 * n):
+            v.add(f"SJ[{r + 1},{c + 1}]", "parameter", "fixed",
+                  "interface matrix of the soil (coupling = 1)", "parameter", start=0.0)
+    for prefix, doc in (("f", "force the platform applies to the soil"),
+                        ("df", "rate of that force"), ("pf0", "projected soil force, value"),
+                        ("pf1", "projected soil force, rate"),
+                        ("pf2", "projected soil force, second rate")):
+        for d in ports:
+            v.add(f"{prefix}_{d}", "input", "continuous", f"{doc}, {d}", "input", start=0.0)
+    for prefix, doc, kind in (("", "displacement", "state_output"),
+                              ("v_", "velocity", "state_output"),
+                              ("fr_", "unbalance force", "output"),
+                              ("pv0_", "projected velocity of the last step, value", "output"),
+                              ("pv1_", "projected velocity of the last step, rate", "output"),
+                              ("pv2_", "projected velocity of the last step, second rate",
+                               "output")):
+        for d in ports:
+            extra = {"initial": "exact", "start": 0.0} if kind == "state_output" else {}
+            v.add(f"{prefix}{d}", "output", "continuous", f"{doc} {d}", kind, **extra)
+    v.add("omega_r", "output", "continuous", "rotor speed", "output")
+    v.add("psi", "output", "continuous", "rotor angle", "output")
+    for d in ports:
+        v.add(f"der({d})", "local", "continuous", f"rate of {d}", "derivative", derivative=d)
+    for d in ports:
+        v.add(f"der(v_{d})", "local", "continuous", f"acceleration of {d}", "derivative",
+              derivative=f"v_{d}")
+    v.add("profile", "parameter", "fixed", "speed profile: 0 run-up, 1 coast-down, 2 constant",
+          "parameter", type_="Integer", start=int(parameters.get("profile", 0)))
+    v.add("coupling", "parameter", "fixed", "soil-force representation: 0 f + df tau, 1 the "
+          "energy-conserving projection with the soil's SJ", "parameter", type_="Integer",
+          start=int(parameters.get("coupling", 0)))
+    return v.items
 
 
-NATIVE_UNITS = {"m.s": {"m": 1, "s": 1}, "W": {"kg": 1, "m": 2, "s": -3},
-                "N/(m.s2)": {"kg": 1, "s": -4}, "N/(m.s)": {"kg": 1, "s": -3},
-                "N.s2/m": {"kg": 1}, "N.s3/m": {"kg": 1, "s": 1}}
+def model_description(variables: list[dict], model_name: str, model_identifier: str,
+                      guid: str, sources: list[str], description: str, dependencies,
+                      default_step: float = DEFAULT_STEP, stop_time: float = 250.0) -> bytes:
+    """modelDescription.xml of a native FMU (Model Exchange and Co-Simulation, one binary).
 
-
-def soil_model_description(dofs, nx: int, model_identifier: str, guid: str,
-                           sources: list[str], description: str) -> bytes:
-    """modelDescription.xml of the native soil FMU (ME and CS, one binary)."""
-    from .fmubuild import UNITS
-
-    variables = soil_variables(dofs, nx)
+    ``dependencies(variable, index)`` gives the indices (1-based) an output or derivative
+    depends on; ``index`` maps names to indices.
+    """
     index = {v["name"]: k + 1 for k, v in enumerate(variables)}
     root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": "SoilImpedance", "guid": guid,
+        "fmiVersion": "2.0", "modelName": model_name, "guid": guid,
         "description": description, "author": "ssi-cosim",
         "generationTool": f"ssi-cosim native engine {engine_version()}",
-        "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "generationDateAndTime": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
     common = {"modelIdentifier": model_identifier, "canGetAndSetFMUstate": "true",
               "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
@@ -265,17 +331,16 @@ def soil_model_description(dofs, nx: int, model_identifier: str, guid: str,
         sf = ET.SubElement(el, "SourceFiles")
         for name in sources:
             ET.SubElement(sf, "File", {"name": name})
-    all_units = {**UNITS, **NATIVE_UNITS}
-    units = ET.SubElement(root, "UnitDefinitions")
+    ud = ET.SubElement(root, "UnitDefinitions")
     for name in sorted({v["unit"] for v in variables if v["unit"]}):
-        u = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in all_units[name].items()})
+        u = ET.SubElement(ud, "Unit", {"name": name})
+        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in units.BASE_UNITS[name].items()})
     cats = ET.SubElement(root, "LogCategories")
     for name, doc in (("logStatusError", "errors: misuse and refused calls"),
                       ("logAll", "everything (with logging on)")):
         ET.SubElement(cats, "Category", {"name": name, "description": doc})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "250.0",
-                                              "stepSize": repr(DEFAULT_STEP)})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": repr(stop_time),
+                                              "stepSize": repr(float(default_step))})
     mv = ET.SubElement(root, "ModelVariables")
     for vr, v in enumerate(variables):
         attrs = {"name": v["name"], "valueReference": str(vr),
@@ -284,49 +349,74 @@ def soil_model_description(dofs, nx: int, model_identifier: str, guid: str,
         if "initial" in v:
             attrs["initial"] = v["initial"]
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
-        real = {}
+        typ = {}
         if v["unit"]:
-            real["unit"] = v["unit"]
+            typ["unit"] = v["unit"]
         if "start" in v:
-            real["start"] = repr(float(v["start"]))
+            typ["start"] = str(v["start"]) if v["type"] == "Integer" else repr(float(v["start"]))
         if "derivative" in v:
-            real["derivative"] = str(index[v["derivative"]])
-        ET.SubElement(sv, "Real", real)
+            typ["derivative"] = str(index[v["derivative"]])
+        ET.SubElement(sv, v["type"], typ)
     ms = ET.SubElement(root, "ModelStructure")
-    q = [index[d] for d in dofs]
-    vel = [index[f"v_{d}"] for d in dofs]
-    xs = [index[f"x[{k + 1}]"] for k in range(nx)]
-    deps_of = {"f": q + vel + xs, "m": xs, "dm": q + xs, "pf0": q + xs, "pf1": q + xs,
-               "pf2": q + xs}
 
-    def unknown(parent, name, deps=None):
-        attrs = {"index": str(index[name])}
+    def unknown(parent, v, deps=None):
+        attrs = {"index": str(index[v["name"]])}
         if deps is not None:
-            attrs["dependencies"] = " ".join(map(str, sorted(deps)))
+            deps = sorted(set(deps))
+            attrs["dependencies"] = " ".join(map(str, deps))
             attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
         ET.SubElement(parent, "Unknown", attrs)
 
     outs = ET.SubElement(ms, "Outputs")
     for v in variables:
-        if v["kind"] == "output":
-            unknown(outs, v["name"], deps_of[v["name"].split("_")[0]])
-        elif v["kind"] == "state_output":
-            unknown(outs, v["name"], [index[v["name"]]])
+        if v["kind"] in ("output", "state_output"):
+            unknown(outs, v, dependencies(v, index))
     ders = ET.SubElement(ms, "Derivatives")
     for v in variables:
         if v["kind"] == "derivative":
-            deps = {"work": q + vel + xs, "work_memory": vel + xs}.get(v["derivative"], q + xs)
-            unknown(ders, v["name"], deps)
+            unknown(ders, v, dependencies(v, index))
     init = ET.SubElement(ms, "InitialUnknowns")
     for v in variables:
         if v["kind"] in ("output", "calculated", "derivative"):
-            unknown(init, v["name"])
+            unknown(init, v)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_native_soil_fmu(model, dest, name: str | None = None, *, engine: Path | None = None
-                          ) -> Path:
+def _write_fmu(dest: Path, md: bytes, engine: Path, ident: str, resources: dict,
+               sources) -> Path:
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", md)
+            z.write(engine, f"binaries/{platform_folder()}/{ident}{_shared_suffix()}")
+            for name, text in resources.items():
+                z.writestr(f"resources/{name}", text)
+            for p in sources:
+                z.write(p, f"sources/{p.name}")
+            for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+                z.write(fmi_include_dir() / h, f"sources/{h}")
+        tmp.replace(dest)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return dest
+
+
+def _identifier(name: str | None, default: str) -> str:
+    ident = name or default
+    if not (ident.isidentifier() and ident.isascii()):
+        raise NativeBuildError(f"FMU name {ident!r} must be a C identifier (letters, digits, _)")
+    return ident
+
+
+def _guid(*parts) -> str:
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, ":".join(["ssi-cosim", *parts]))) + "}"
+
+
+def build_native_soil_fmu(model, dest, name: str | None = None, *,
+                          default_step: float = DEFAULT_STEP) -> Path:
     """Write the native soil FMU of ``model`` (see module docstring).
 
     Parameters
@@ -337,41 +427,98 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *, engine: Path 
         The ``.fmu`` to write (its folder is created; written through a temporary file).
     name : str, optional
         modelIdentifier (a C identifier); default ``SoilImpedance_<model hash>``.
-    engine : Path, optional
-        A compiled engine (default :func:`compile_engine`).
+    default_step : float
+        DefaultExperiment stepSize [s].
 
     Returns
     -------
     Path
     """
-    dofs = [d for d in DOF_ORDER if d in model.dofs]
-    if list(model.dofs) != dofs:
-        raise NativeBuildError(f"the model's DOFs {model.dofs} are not in the order {DOF_ORDER}")
-    ident = name or f"SoilImpedance_{model_hash(model)}"
-    if not (ident.isidentifier() and ident.isascii()):
-        raise NativeBuildError(f"FMU name {ident!r} must be a C identifier (letters, digits, _)")
-    engine = engine or compile_engine()
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ssi-cosim:{ident}:{model_hash(model)}:"
-                                f"{engine_version()}")) + "}"
-    description = ("Frequency-dependent soil impedance of a pile group as a rational model "
-                   "with internal states (Cazzani & Ruge 2013); exact stepping in "
-                   "co-simulation, its states for the importer's solver in model exchange")
-    md = soil_model_description(dofs, model.A.shape[0], ident, guid,
-                                [p.name for p in SOIL_SOURCES if p.suffix == ".c"], description)
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", md)
-            z.write(engine, f"binaries/{platform_folder()}/{ident}{_shared_suffix()}")
-            z.writestr("resources/model.dat", model_dat(model, guid))
-            z.writestr("resources/model.json", model.to_json())
-            for p in SOIL_SOURCES:
-                z.write(p, f"sources/{p.name}")
-            for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
-                z.write(fmi_include_dir() / h, f"sources/{h}")
-        tmp.replace(dest)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return dest
+    from ssi_kernel.contract import parse_model, physical_matrices
+
+    data = parse_model(model.to_dict(), "model")
+    ports, A, B, C, D0, D1 = physical_matrices(data)
+    ident = _identifier(name, f"SoilImpedance_{model_hash(model)}")
+    sources, _ = ENGINES["soil"]
+    engine = compile_engine("soil")
+    guid = _guid(ident, model_hash(model), engine_version(sources))
+    nx = A.shape[0]
+    variables = soil_variables(ports, nx)
+
+    def deps(v, index):
+        q = [index[d] for d in ports]
+        vel = [index[f"v_{d}"] for d in ports]
+        xs = [index[f"x[{k + 1}]"] for k in range(nx)]
+        name = v["name"]
+        if v["kind"] == "state_output":
+            return [index[name]]
+        if v["kind"] == "derivative":
+            return {"work": q + vel + xs, "work_memory": vel + xs}.get(v["derivative"], q + xs)
+        return {"f": q + vel + xs, "m": xs, "dm": q + xs}.get(name.split("_")[0], q + xs)
+
+    md = model_description(
+        variables, "SoilImpedance", ident, guid, [p.name for p in sources if p.suffix == ".c"],
+        "Frequency-dependent soil impedance of a pile group as a rational model with internal "
+        "states (Cazzani & Ruge 2013); exact stepping in co-simulation, its states for the "
+        "importer's solver in model exchange; ports w, u [m], phi [rad]", deps, default_step)
+    return _write_fmu(dest, md, engine, ident,
+                      {"model.dat": model_dat((A, B, C, D0, D1), guid),
+                       "model.json": model.to_json()}, sources)
+
+
+def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
+                           name: str | None = None, *,
+                           default_step: float = DEFAULT_STEP) -> Path:
+    """Write the native rotor-platform FMU for the ports ``ports`` (w, u, phi).
+
+    Parameters
+    ----------
+    ports : sequence of str
+        The platform's ports, a subset of ``w, u, phi``.
+    dest : path
+        The ``.fmu`` to write.
+    parameters : dict, optional
+        Start values of the parameters (m_r, ..., h_f, profile, beta0, t_E, omega0, t_hold,
+        max_substep); the scaling length ``L`` is ignored (the ports are physical).
+    name : str, optional
+        modelIdentifier; default ``RotorPlatform_<hash of the ports and start values>``.
+    default_step : float
+        DefaultExperiment stepSize [s].
+
+    Returns
+    -------
+    Path
+    """
+    order = [PORT_OF_DOF[d] for d in DOF_ORDER]
+    ports = [p for p in order if p in ports]
+    if not ports:
+        raise NativeBuildError("the platform needs at least one port of w, u, phi")
+    par = {k: v for k, v in (parameters or {}).items() if k != "L"}
+    digest = hashlib.sha256(repr((ports, sorted(par.items()))).encode()).hexdigest()[:10]
+    ident = _identifier(name, f"RotorPlatform_{digest}")
+    sources, _ = ENGINES["platform"]
+    engine = compile_engine("platform")
+    guid = _guid(ident, digest, engine_version(sources))
+    variables = platform_variables(ports, par)
+    known = {v["name"] for v in variables}
+    bad = sorted(set(par) - known)
+    if bad:
+        raise NativeBuildError(f"unknown platform parameters: {', '.join(bad)}")
+
+    def deps(v, index):
+        states = [index[d] for d in ports] + [index[f"v_{d}"] for d in ports]
+        f_in = [index[f"f_{d}"] for d in ports]
+        if v["kind"] == "state_output":
+            return [index[v["name"]]]
+        if v["kind"] == "derivative":
+            return states + (f_in if v["derivative"].startswith("v_") else [])
+        return []  # q, v are states; fr, pv, omega_r, psi depend on time and the past
+
+    md = model_description(
+        variables, "RotorPlatform", ident, guid, [p.name for p in sources if p.suffix == ".c"],
+        "Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced rotor "
+        "running up; exact stepping; ports w, u [m], phi [rad]", deps, default_step)
+    start = {v["name"]: v["start"] for v in variables if v["kind"] == "parameter"
+             and "[" not in v["name"]}
+    return _write_fmu(dest, md, engine, ident, {"platform.dat": platform_dat(ports, start, guid)},
+                      sources)

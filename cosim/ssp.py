@@ -5,7 +5,7 @@
 
     platform.q   -> soil.q,      platform.v_q -> soil.v_q,      soil.f_q -> platform.f_q
 
-(``q`` = the DOFs of the model), with the platform's parameters (the paper's data and the
+(``q`` = the physical ports w, u [m], phi [rad] of the model's DOFs), with the platform's parameters (the paper's data and the
 speed profile) bound as parameter values and the paper's run as default experiment.
 Generic masters (fmpy's ``simulate_ssp``, libcosim) couple these by Jacobi iteration with
 zero-order hold, which the stiff soil feedthrough makes stable only for small steps
@@ -19,6 +19,8 @@ import shutil
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
+
+from ssi_kernel.constants import PORT_OF_DOF
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -57,7 +59,8 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
     soil_fmu, rotor_fmu : path
         The FMUs (copied into the archive).
     dofs : list of str
-        The interface DOFs (connections platform motion -> soil, soil force -> platform).
+        The interface DOFs (w, u, phiL or their ports w, u, phi: connections platform
+        motion -> soil, soil force -> platform).
     platform_parameters : dict
         Parameter bindings of the platform (:func:`cosim.master.platform_parameters`).
     stop_time : float
@@ -67,6 +70,7 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
     -------
     Path
     """
+    dofs = [PORT_OF_DOF.get(d, d) for d in dofs]
     ET.register_namespace("ssd", SSD)
     ET.register_namespace("ssc", SSC)
     ET.register_namespace("ssv", SSV)

@@ -4,6 +4,11 @@ the numerical constants of the steppers (one definition each)."""
 #: generalized DOFs in their fixed order: vertical w, horizontal u, rocking phiL = phi L [m]
 DOF_ORDER = ("w", "u", "phiL")
 
+#: the FMUs' physical port of each DOF: w, u [m] and the rocking angle phi [rad] (its
+#: force f_phi is the moment [N m]); the scaled phiL = phi L stays inside the models
+PORT_OF_DOF = {"w": "w", "u": "u", "phiL": "phi"}
+DOF_OF_PORT = {v: k for k, v in PORT_OF_DOF.items()}
+
 #: the paper's rotor platform (Cazzani & Ruge 2013, section 4): name -> (value, unit, meaning)
 PAPER_PLATFORM = {
     "m_r": (6000.0, "kg", "rotor mass"),

@@ -187,3 +187,25 @@ def read_model(path, allow_unstable: bool = False) -> ModelData:
     except json.JSONDecodeError as exc:
         raise ModelError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
     return parse_model(data, source=path, allow_unstable=allow_unstable)
+
+
+def physical_matrices(data: ModelData):
+    """The model in the physical ports (w, u [m], phi [rad]; forces N, N and N m).
+
+    With ``phiL = L phi`` and ``f_phiL = M / L``, ``q = T q_p`` and ``f_p = T f`` for
+    ``T = diag(1, .., L)`` (L on the rocking DOF), so
+    ``K_p(s) = T K(s) T``: ``B_p = B T``, ``C_p = T C``, ``D0_p = T D0 T``, ``D1_p = T D1 T``
+    (``A`` unchanged).
+
+    Returns
+    -------
+    ports : list of str
+        The port names (``constants.PORT_OF_DOF``), in the model's DOF order.
+    A, B, C, D0, D1 : ndarray
+    """
+    from .constants import PORT_OF_DOF
+
+    t = np.array([data.scaling_length if d == "phiL" else 1.0 for d in data.dofs])
+    return ([PORT_OF_DOF[d] for d in data.dofs], data.A.copy(), data.B * t[None, :],
+            t[:, None] * data.C, t[:, None] * data.D0 * t[None, :],
+            t[:, None] * data.D1 * t[None, :])

@@ -73,11 +73,17 @@ class Books:
         Stop when ``|energy residual|`` exceeds this fraction of the rotor's work.
     max_displacement : float
         Stop when a displacement exceeds this [m].
+    scale : array_like, shape (n,), optional
+        The sides exchange physical ports (w, u [m], phi [rad]); the rows, peaks and
+        results are in the model's DOFs ``dofs`` with ``q = scale * q_port`` and
+        ``f = f_port / scale`` (``scale = L`` for ``phiL = L phi``, else 1).
     """
 
-    def __init__(self, alg, dofs, h, every, writer, divergence_ratio, max_displacement):
+    def __init__(self, alg, dofs, h, every, writer, divergence_ratio, max_displacement,
+                 scale=None):
         self.alg, self.dofs, self.h, self.every = alg, list(dofs), h, every
         self.n = n = len(dofs)
+        self.qs = np.ones(n) if scale is None else np.asarray(scale, float)
         self.lay = Layout(n)
         self.writer = writer
         self.divergence_ratio, self.max_displacement = divergence_ratio, max_displacement
@@ -126,9 +132,10 @@ class Books:
             self.platform_work += float(np.einsum("kai,ab,kbi->", e, self.W, d))
         soil_work = y[getattr(L, self.alg.soil_work)]
         self.resid = float(soil_work) - self.platform_work
-        absq = np.abs(Pc[1:, L.q])
+        qs = self.qs
+        absq = np.abs(Pc[1:, L.q]) * qs
         if m:
-            self.vpeaks = np.maximum(self.vpeaks, np.abs(Pc[1:, L.v]).max(axis=0))
+            self.vpeaks = np.maximum(self.vpeaks, (np.abs(Pc[1:, L.v]) * qs).max(axis=0))
             imax = np.argmax(absq, axis=0)
             for j in range(n):
                 if absq[imax[j], j] > self.peaks[j]:
@@ -137,8 +144,8 @@ class Books:
         ks = np.arange(k0, k0 + m)
         sel = np.flatnonzero(ks % self.every == 0)
         if sel.size:  # output rows t_k0 .. t_(k0+m-1); the run's end row comes at the end
-            self._rows((ks[sel] * h, Pc[sel, L.q], Pc[sel, L.v], R[sel, :n], Pc[sel, L.fr],
-                        Pc[sel, L.omega_r], Pc[sel, L.psi]))
+            self._rows((ks[sel] * h, Pc[sel, L.q] * qs, Pc[sel, L.v] * qs, R[sel, :n] / qs,
+                        Pc[sel, L.fr] / qs, Pc[sel, L.omega_r], Pc[sel, L.psi]))
         self.history.append(((k0 + m) * h, self.resid))
         if not (np.all(np.isfinite(absq)) and math.isfinite(self.resid)
                 and math.isfinite(self.rotor_work)):
@@ -153,9 +160,9 @@ class Books:
 
     def end_row(self, p, y, t):
         """The run's last row at ``t`` from the platform outputs ``p`` and soil's ``y``."""
-        L = self.lay
-        self._rows(([t], p[None, L.q], p[None, L.v], y[None, L.f], p[None, L.fr],
-                    p[L.omega_r:L.omega_r + 1], p[L.psi:L.psi + 1]))
+        L, qs = self.lay, self.qs
+        self._rows(([t], p[None, L.q] * qs, p[None, L.v] * qs, y[None, L.f] / qs,
+                    p[None, L.fr] / qs, p[L.omega_r:L.omega_r + 1], p[L.psi:L.psi + 1]))
 
     def result(self, seconds, RunResult) -> CosimResult:
         t, q, v, f, fr, w, psi = (np.concatenate(c) for c in self.cols)

@@ -8,7 +8,8 @@ PLATFORM_OUTPUTS = ("", "v_", "fr_", "pv0_", "pv1_", "pv2_")
 
 
 def soil_input_names(dofs) -> list[str]:
-    """The soil FMU's motion inputs in the order of the soil input vector."""
+    """The soil FMU's motion inputs in the order of the soil input vector (``dofs``: the
+    FMU's ports w, u, phi)."""
     return list(dofs) + [f"{p}_{d}" for p in ("v", "a", "j") for d in dofs]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from ssi_kernel.constants import DOF_ORDER, MAX_SUBSTEP, PAPER_PLATFORM
+from ssi_kernel.constants import DOF_ORDER, MAX_SUBSTEP, PLATFORM_INPUTS, PORT_OF_DOF
 from ssi_kernel.speed import SpeedProfile
 
 from ..grid import output_every, step_count
@@ -16,7 +16,7 @@ from .errors import CosimError
 from .fmu_sides import FMUPlatform, FMUSoil
 from .loop import run_loop
 
-PLATFORM_DATA = tuple(PAPER_PLATFORM)  # the platform FMU's data parameters, L included
+PLATFORM_DATA = PLATFORM_INPUTS  # the platform FMU's data parameters (physical ports: no L)
 
 
 def matrix_names(name: str, rows: int, cols: int) -> list[str]:
@@ -112,11 +112,16 @@ def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
     plat = None
     try:
         plat = Slave(rotor_fmu, "platform")
-        sdofs = [d for d in DOF_ORDER if soil.has(d)]
-        pdofs = [d for d in DOF_ORDER if plat.has(d)]
-        if sdofs != pdofs:
-            raise CosimError(f"the soil FMU has DOFs {sdofs} but the platform FMU {pdofs}")
-        dofs = sdofs
+        sports = [PORT_OF_DOF[d] for d in DOF_ORDER if soil.has(PORT_OF_DOF[d])]
+        pports = [PORT_OF_DOF[d] for d in DOF_ORDER if plat.has(PORT_OF_DOF[d])]
+        if sports != pports:
+            raise CosimError(f"the soil FMU has the ports {sports} but the platform FMU "
+                             f"{pports}")
+        if not sports:
+            raise CosimError(f"{soil.path.name} has none of the ports w, u, phi (an FMU of "
+                             "an older version? rebuild it with `cosim build-fmus`)")
+        dofs = [d for d in DOF_ORDER if PORT_OF_DOF[d] in sports]  # the results' DOFs
+        ports = sports
         n = len(dofs)
         soil.initialize(0.0, {"interface_step": step})
         h_if = float(soil.get(["interface_step"])[0])
@@ -143,7 +148,7 @@ def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
         if alg.platform_coupling == 1:
             par.update(zip(matrix_names("SJ", 3 * n, 3 * n), SJ.ravel()))
         plat.initialize(0.0, par)
-        s_side, p_side = FMUSoil(soil, dofs), FMUPlatform(plat, dofs)
+        s_side, p_side = FMUSoil(soil, ports), FMUPlatform(plat, ports)
         # the soil starts at the platform's state (at rest)
         p0, L = p_side.outputs(), alg.lay
         s_side.set_inputs(L.motion(p0[L.q], p0[L.v]))
@@ -151,8 +156,9 @@ def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
             # a diverging run overflows inside the FMUs before they refuse a step; the
             # master reports the divergence itself
             warnings.filterwarnings("ignore", "(overflow|invalid value)", RuntimeWarning)
+            scale = [platform.L if d == "phiL" else 1.0 for d in dofs]
             return run_loop(alg, s_side, p_side, dofs, nsteps, step, every, writer, progress,
-                            divergence_ratio, RunResult, interrupt=interrupt)
+                            divergence_ratio, RunResult, interrupt=interrupt, scale=scale)
     finally:
         soil.close()
         if plat is not None:

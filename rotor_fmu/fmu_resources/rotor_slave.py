@@ -4,14 +4,15 @@ PlatformStepper, built by ``cosim build-fmus`` for the DOFs listed in
 unbalance force, slave base) travels whole and unmodified beside this module as
 ``<module>_kernel``.
 
-Variables (q = w, u, phiL, the DOFs of the build):
-  parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f, L (the paper's data by default); profile
+Variables (physical ports q = w, u [m], phi [rad], the DOFs of the build; the stepper
+runs on them with the scaling length 1, so that phiL = phi and f_phiL = the moment):
+  parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f (the paper's data by default); profile
            (0 run-up eq. 21, 1 coast-down, 2 constant speed), beta0, t_E, omega0, t_hold;
            max_substep [s] of the rotor-force integration; coupling (0: soil force
            f + df tau over the step, 1: energy-conserving projection, see stepper);
            K_if[i,j], C_if[i,j] interface spring-dashpot carried by the platform;
            SJ[r,c] the soil's interface matrix (coupling = 1)
-  inputs   f_q [N] force the platform applies to the soil (it feels -f), df_q [N/s] its
+  inputs   f_q [N; N m for phi] force the platform applies to the soil (it feels -f), df_q [N/s] its
            rate (coupling 0); pf0_q, pf1_q, pf2_q the soil's projected force (coupling 1)
   outputs  q [m], v_q [m/s] (states: no direct feedthrough), omega_r [rad/s], psi [rad],
            fr_q [N] the unbalance force; pv0_q, pv1_q, pv2_q the projected velocity over
@@ -27,6 +28,7 @@ import os
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 try:
     from pythonfmu import DefaultExperiment
@@ -44,6 +46,9 @@ PLATFORM_PARAMETERS, Platform = _platform.PLATFORM_PARAMETERS, _platform.Platfor
 SSIError = importlib.import_module(_KERNEL + ".errors").SSIError
 DOF_ORDER, FOREVER, DEFAULT_STEP = (_constants.DOF_ORDER, _constants.FOREVER,
                                     _constants.DEFAULT_STEP)
+PORT_OF_DOF, DOF_OF_PORT = _constants.PORT_OF_DOF, _constants.DOF_OF_PORT
+#: the parameters of this FMU (no scaling length: its ports are physical)
+FMU_PARAMETERS = tuple(p for p in PLATFORM_PARAMETERS if p[0] != "L")
 
 
 class RotorPlatform(FastSlave):
@@ -55,10 +60,11 @@ class RotorPlatform(FastSlave):
         super().__init__(**kwargs)
         with open(os.path.join(self.resources, "platform.json")) as fh:
             cfg = json.load(fh)
-        self.dofs = [d for d in DOF_ORDER if d in cfg["dofs"]]
+        self.ports = [PORT_OF_DOF[d] for d in DOF_ORDER if PORT_OF_DOF[d] in cfg["dofs"]]
+        self.dofs = [DOF_OF_PORT[p] for p in self.ports]  # the stepper's names
         n = self.n = len(self.dofs)
         self.par = {name: float(cfg.get(name, default)) for name, default, _, _ in
-                    PLATFORM_PARAMETERS}
+                    FMU_PARAMETERS}
         self.iparam = {"profile": int(cfg.get("profile", 0)), "coupling": 0}
         self.K_if = np.zeros((n, n))
         self.C_if = np.zeros((n, n))
@@ -69,7 +75,7 @@ class RotorPlatform(FastSlave):
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
                                                         step_size=DEFAULT_STEP)
-        for name, _default, _unit, doc in PLATFORM_PARAMETERS:
+        for name, _default, _unit, doc in FMU_PARAMETERS:
             self._var(Real(name, causality=Fmi2Causality.parameter,
                            variability=Fmi2Variability.fixed, start=self.par[name],
                            description=doc, getter=lambda: 0.0, setter=lambda v: None),
@@ -80,7 +86,7 @@ class RotorPlatform(FastSlave):
                 for j in range(n):
                     self._var(Real(f"{mname}[{i + 1},{j + 1}]", causality=Fmi2Causality.parameter,
                                    variability=Fmi2Variability.fixed, start=0.0,
-                                   description=f"{doc} (f_{self.dofs[i]}, {self.dofs[j]})",
+                                   description=f"{doc} (f_{self.ports[i]}, {self.ports[j]})",
                                    getter=lambda: 0.0, setter=lambda v: None),
                               (mname, i * n + j))
         for r in range(3 * n):
@@ -94,7 +100,7 @@ class RotorPlatform(FastSlave):
                                            ("pf0", "projected soil force, value"),
                                            ("pf1", "projected soil force, rate"),
                                            ("pf2", "projected soil force, second rate"))):
-            for i, d in enumerate(self.dofs):
+            for i, d in enumerate(self.ports):
                 self._var(Real(f"{prefix}_{d}", causality=Fmi2Causality.input,
                                variability=Fmi2Variability.continuous, start=0.0,
                                description=f"{doc}, {d}", getter=lambda: 0.0,
@@ -105,7 +111,7 @@ class RotorPlatform(FastSlave):
                                            ("pv1_", "projected velocity of the last step, rate"),
                                            ("pv2_", "projected velocity of the last step, "
                                             "second rate"))):
-            for i, d in enumerate(self.dofs):
+            for i, d in enumerate(self.ports):
                 self._var(Real(f"{prefix}{d}", causality=Fmi2Causality.output,
                                variability=Fmi2Variability.continuous,
                                description=f"{doc} {d}", getter=lambda: 0.0), ("out", k * n + i))
@@ -135,7 +141,7 @@ class RotorPlatform(FastSlave):
         p = self.par
         try:
             platform = Platform(p["m_r"], p["J_r"], p["e_r"], p["h_r"], p["m_f"], p["J_f"],
-                                p["h_f"], p["L"])
+                                p["h_f"], 1.0)  # physical ports: phiL = phi
             prof_id = self.iparam["profile"]
             if prof_id == 0:
                 profile = _speed.run_up(p["beta0"], p["t_E"], FOREVER)
@@ -181,6 +187,9 @@ class RotorPlatform(FastSlave):
         return 0.0
 
     def _set_other(self, kind, i, value, name):
+        if self.initialized:  # every parameter is fixed
+            self._fixed_after_init(name, value)
+            return
         if kind == "par":
             self.par[i] = float(value)
         elif kind in ("K_if", "C_if", "SJ"):
@@ -193,7 +202,15 @@ class RotorPlatform(FastSlave):
         return [int(self.iparam[self._kind[vr][1]]) for vr in vrs]
 
 
+    def _fixed_after_init(self, name, value):
+        self.log(f"'{name}' is a fixed parameter: it cannot be set after initialization "
+                 f"(value {value!r} ignored)", Fmi2Status.error)
+
     def set_integer(self, vrs, values):
+        if self.initialized:
+            for vr, val in zip(vrs, values):
+                self._fixed_after_init(self.vars[vr].name, val)
+            return
         for vr, val in zip(vrs, values):
             self.iparam[self._kind[vr][1]] = int(val)
         self._build()

@@ -5,10 +5,11 @@ JSON contract, read by the kernel's loader), the kernel package ``ssi_kernel`` w
 unmodified beside this module under the name ``<module>_kernel`` (unique per code, so
 several different FMUs live in one process).
 
-Variables (only the DOFs of the model; q = w, u, phiL):
-  inputs   q [m], v_q [m/s], a_q [m/s2], j_q [m/s3]: the motion at the start of the step,
+Variables (only the DOFs of the model, in physical ports q = w, u [m], phi [rad]; the
+model's scaled rocking phiL = phi L is converted on loading, see physical_matrices):
+  inputs   q, v_q, a_q, j_q: the motion at the start of the step,
            q(tau) = q + v tau + a tau^2/2 + j tau^3/6 over the step (a = j = 0 by default)
-  outputs  f_q [N] soil force D0 q + D1 v + C x (direct feedthrough); m_q [N] memory
+  outputs  f_q [N; N m for phi] soil force D0 q + D1 v + C x (direct feedthrough); m_q [N] memory
            force C x; dm_q [N/s] its rate C (A x + B q); pf0_q [N], pf1_q [N/s],
            pf2_q [N/s2] the projected force over the next interface_step for the motion
            that stays at q (Taylor coefficients of its L2 projection onto quadratics);
@@ -36,7 +37,8 @@ except ImportError:  # older pythonfmu
 _KERNEL = __name__ + "_kernel"
 FastSlave = importlib.import_module(_KERNEL + ".slavebase").FastSlave
 SoilStepper = importlib.import_module(_KERNEL + ".soil_stepper").SoilStepper
-read_model = importlib.import_module(_KERNEL + ".contract").read_model
+_contract = importlib.import_module(_KERNEL + ".contract")
+read_model, physical_matrices = _contract.read_model, _contract.physical_matrices
 DEFAULT_STEP = importlib.import_module(_KERNEL + ".constants").DEFAULT_STEP
 
 INPUT_DOC = {"q": "displacement", "v": "velocity", "a": "acceleration", "j": "jerk"}
@@ -57,9 +59,9 @@ class SoilImpedance(FastSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         data = read_model(os.path.join(self.resources, "model.json"))  # else: no instance
-        self.dofs = list(data.dofs)
+        self.dofs, A, B, C, D0, D1 = physical_matrices(data)
         n = self.n = len(self.dofs)
-        self.stepper = SoilStepper(data.A, data.B, data.C, data.D0, data.D1, DEFAULT_STEP)
+        self.stepper = SoilStepper(A, B, C, D0, D1, DEFAULT_STEP)
         self.interface_step = DEFAULT_STEP
         self.inp = np.zeros(4 * n)  # q, v, a, j as set
         self.eff = np.zeros(2 * n)  # effective q, v at the current time
@@ -87,7 +89,7 @@ class SoilImpedance(FastSlave):
                        variability=Fmi2Variability.tunable, start=DEFAULT_STEP,
                        description="communication step of the projected-force outputs and SJ",
                        getter=lambda: DEFAULT_STEP, setter=lambda v: None), ("h_if", 0))
-        for name, mat in (("D0", data.D0), ("D1", data.D1)):
+        for name, mat in (("D0", D0), ("D1", D1)):
             for i in range(n):
                 for j in range(n):
                     self._var(Real(f"{name}[{i + 1},{j + 1}]",
@@ -101,7 +103,8 @@ class SoilImpedance(FastSlave):
         for r in range(3 * n):
             for c in range(3 * n):
                 self._var(Real(f"SJ[{r + 1},{c + 1}]", causality=Fmi2Causality.calculatedParameter,
-                               variability=Fmi2Variability.fixed, initial=Fmi2Initial.calculated,
+                               variability=Fmi2Variability.tunable,
+                               initial=Fmi2Initial.calculated,
                                description=f"d {rows[r]} / d {cols[c]}",
                                getter=lambda: 0.0), ("sj", r * 3 * n + c))
 

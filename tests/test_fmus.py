@@ -1,4 +1,5 @@
-"""The soil and rotor-platform FMUs: validation, physics, state, instances, importers, misuse."""
+"""The soil and rotor-platform FMUs of both backends (native C, pythonfmu): validation,
+physics, state, instances, importers, misuse."""
 
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from soil_fmu.fitting import FitOptions, fit_table
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, coast_down, constant, run_up
 
-DOFS = ["w", "u", "phiL"]
+DOFS = ["w", "u", "phi"]  # the FMUs' physical ports
+BACKENDS = ["native", "python"]
 
 
 @pytest.fixture(scope="module")
@@ -34,16 +36,23 @@ def models():
     return out
 
 
-@pytest.fixture(scope="module")
-def fmus(tmp_path_factory, models):
-    d = tmp_path_factory.mktemp("fmus")
-    soil = build_soil_fmu(models["stratum"], d / "SoilImpedance.fmu")
-    soil_hs = build_soil_fmu(models["halfspace"], d / "hs" / "SoilImpedance.fmu")
+@pytest.fixture(scope="module", params=BACKENDS)
+def fmus(request, tmp_path_factory, models):
+    be = request.param
+    d = tmp_path_factory.mktemp(f"fmus_{be}")
+    soil = build_soil_fmu(models["stratum"], d / "SoilImpedance.fmu", backend=be)
+    soil_hs = build_soil_fmu(models["halfspace"], d / "hs" / "SoilImpedance.fmu", backend=be)
     pl = Platform()
     prof = run_up(9.0, 20.0, 20.0)
-    rotor = build_rotor_fmu(DOFS, d / "RotorPlatform.fmu", platform_parameters(pl, prof))
+    rotor = build_rotor_fmu(DOFS, d / "RotorPlatform.fmu", platform_parameters(pl, prof),
+                            backend=be)
     return {"soil": soil, "soil_hs": soil_hs, "rotor": rotor, "dir": d, "platform": pl,
-            "profile": prof}
+            "profile": prof, "backend": be}
+
+
+def port_scale(model):
+    """``t`` with ``q_scaled = t q_port`` and ``f_port = t f_scaled`` (L on phiL)."""
+    return np.array([model.scaling_length if d == "phiL" else 1.0 for d in model.dofs])
 
 
 def soil_ports(s):
@@ -63,18 +72,26 @@ def test_model_description_is_complete(fmus):
 
     md = read_model_description(str(fmus["soil"]))
     units = {u.name for u in md.unitDefinitions}
-    assert {"m", "m/s", "N", "N/m", "N.s/m"} <= units
+    assert {"m", "m/s", "N", "N/m", "N.s/m", "rad", "N.m", "N.m/rad"} <= units
     var = {v.name: v for v in md.modelVariables}
     assert var["f_u"].unit == "N" and var["w"].unit == "m" and var["D1[2,2]"].unit == "N.s/m"
+    assert var["phi"].unit == "rad" and var["f_phi"].unit == "N.m"
+    assert var["D0[3,3]"].unit == "N.m/rad" and var["SJ[3,9]"].unit == "N.m.s3/rad"
+    assert all(v.unit for v in md.modelVariables if v.type == "Real"), "a unit on every real"
+    assert var["SJ[1,1]"].variability == "tunable"  # it follows interface_step
     deps = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
-    assert deps["f_u"] == {"w", "u", "phiL", "v_w", "v_u", "v_phiL"}
-    assert deps["m_u"] == set()
+    assert {"w", "u", "phi", "v_w", "v_u", "v_phi"} <= deps["f_u"]
+    assert not {"w", "v_w"} & deps["m_u"]
     assert md.initialUnknowns and float(md.defaultExperiment.stepSize) == 1e-3
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     mr = read_model_description(str(fmus["rotor"]))
-    assert all(not o.dependencies for o in mr.outputs)  # the platform has no feedthrough
-    assert {v.name for v in mr.modelVariables if v.causality == "parameter"} >= {
-        "m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f", "L", "beta0", "t_E", "profile"}
+    inputs = {v.name for v in mr.modelVariables if v.causality == "input"}
+    # the platform has no feedthrough: no output depends on an input
+    assert all(not {d.name for d in o.dependencies} & inputs for o in mr.outputs)
+    params = {v.name for v in mr.modelVariables if v.causality == "parameter"}
+    assert params >= {"m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f", "beta0", "t_E", "profile"}
+    assert "L" not in params  # physical ports: no scaling length
+    assert all(v.unit for v in mr.modelVariables if v.type == "Real"), "a unit on every real"
 
 
 # ---------------------------------------------------------------- physics
@@ -83,11 +100,13 @@ def test_soil_fmu_harmonic_response_equals_K(fmus, models):
     included: Re(K(iW) Q e^{iWt}) - Re(C e^{At} x_ss(0)), x_ss = (iW - A)^-1 B Q."""
     model = models["stratum"]
     h = 1e-3
-    Q = np.array([1e-4, 2e-4, -5e-5])
+    Q = np.array([1e-4, 2e-4, -5e-5])  # w, u, phiL [m]
+    ts = port_scale(model)  # the FMU's ports: phi = phiL / L, f_phi = L f_phiL
     for W in (40.0, 120.0, 180.0):
         with Slave(fmus["soil"], "soil") as s:
             s.initialize(0.0, {"interface_step": h})
-            t, F = drive_soil_fmu(s, DOFS, Q, W, h, 3000)
+            t, F = drive_soil_fmu(s, DOFS, Q / ts, W, h, 3000)
+        F = F / ts
         exact, transient = closed_form_force(model, Q, W, t)
         assert np.abs(F - exact).max() < 2e-5 * np.abs(exact).max(), W
         # amplitude and phase over the last 0.5 s, transient removed
@@ -103,6 +122,7 @@ def test_rotor_fmu_driven_by_a_prescribed_force_equals_solve_ivp(fmus, h):
     J q'' = f_rotor(t) - f(t) with the analytic rotor force, integrated separately before
     and after t_E.  One substep per step (h = 1 ms) and two (h = 2 ms)."""
     pl = fmus["platform"]
+    ts = np.array([1.0, 1.0, pl.L])  # ports: phi = phiL / L, moment f_phi = L f_phiL
     beta0, t_e, T = 60.0, 1.5, 3.0
     prof = run_up(beta0, t_e, T)
     N = round(T / h)
@@ -114,16 +134,17 @@ def test_rotor_fmu_driven_by_a_prescribed_force_equals_solve_ivp(fmus, h):
         out = p.port(DOFS + [f"v_{d}" for d in DOFS])
         got = np.zeros((N + 1, 6))
         for k in range(N):
-            fin.set(np.concatenate([f[k], (f[k + 1] - f[k]) / h]))
+            fin.set(np.concatenate([f[k] * ts, (f[k + 1] - f[k]) / h * ts]))
             p.do_step(h)
-            got[k + 1] = out.get()
-    J = pl.mass_matrix(DOFS)
+            got[k + 1] = out.get() * np.r_[ts, ts]
+    dofs = ["w", "u", "phiL"]
+    J = pl.mass_matrix(dofs)
     t_nodes = np.arange(N + 1) * h
 
     def rhs(t, z, left):
         k = min(int(t / h), N - 1)
         fk = f[k] + (f[k + 1] - f[k]) * (t - t_nodes[k]) / h
-        fr = pl.forces_and_rates(np.array([t]), prof, DOFS, left=left)[0][0]
+        fr = pl.forces_and_rates(np.array([t]), prof, dofs, left=left)[0][0]
         return np.concatenate([z[3:], np.linalg.solve(J, fr - fk)])
 
     ref, z0 = [], np.zeros(6)
@@ -166,10 +187,11 @@ def test_state_rollback_is_bit_exact(fmus, which):
             s.do_step(1e-3)
             second.append(out.get())
         assert np.array_equal(np.array(first), np.array(second))
-        # serialized state: JSON, exact as well
+        # serialized state (JSON in the Python FMUs), exact as well
         s.restore(t)
         blob = s.serialize()
-        json.loads(blob.decode())
+        if fmus["backend"] == "python":
+            json.loads(blob.decode())
         for k in range(200, 300):
             drive(k)
             s.do_step(1e-3)
@@ -261,6 +283,10 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus, models):
 
 # ---------------------------------------------------------------- misuse
 def test_misuse_gets_an_error_status_with_a_message(fmus):
+    """Python FMUs: misuse is logged and the step refused (fmi2Discard); the native FMUs
+    answer each misuse at once with fmi2Error (tests/test_native.py)."""
+    if fmus["backend"] != "python":
+        pytest.skip("native misuse: tests/test_native.py")
     with Slave(fmus["soil"], "soil") as s:
         with pytest.raises(FMUError, match="before initialization"):
             s.do_step(1e-3)
@@ -282,7 +308,7 @@ def test_misuse_gets_an_error_status_with_a_message(fmus):
             p.do_step(1e-3)
     with Slave(fmus["rotor"], "platform") as p:
         p.initialize(0.0)
-        force = p.port(["f_w", "f_u", "f_phiL"])
+        force = p.port(["f_w", "f_u", "f_phi"])
         force.set([1.0, float("inf"), 2.0])  # one bad value in a call with good ones
         with pytest.raises(FMUError, match="non-finite"):
             p.do_step(1e-3)
@@ -293,6 +319,8 @@ def test_misuse_gets_an_error_status_with_a_message(fmus):
 @pytest.mark.parametrize("content,match", [(None, "not found"), ("{broken", "not valid JSON"),
                                            ('{"dofs": ["w"]}', "missing field")])
 def test_missing_or_malformed_resource_fails_instantiation(fmus, tmp_path, content, match):
+    if fmus["backend"] != "python":
+        pytest.skip("the native FMU reads model.dat: tests/test_native.py")
     d = tmp_path / "unzipped"
     with zipfile.ZipFile(fmus["soil"]) as z:
         z.extractall(d)
@@ -341,8 +369,8 @@ def closed_form_rotor(kind, t, beta0=0.0, t_e=0.0, omega0=0.0, t_hold=0.0):
     ("constant", {"omega0": 120.0}, constant(120.0, 5.0))])
 def test_rotor_fmu_speed_profiles_match_the_closed_form(fmus, kind, par, profile):
     """Every profile the platform FMU offers: speed, angle and unbalance force (eq. 19-20,
-    m_r e_r = 5 kg m, h_r / L = 1) at the communication points equal the closed forms,
-    breakpoints (t_E, t_hold, the stop) included."""
+    m_r e_r = 5 kg m; the moment f_phi = h_r f_u) at the communication points equal the
+    closed forms, breakpoints (t_E, t_hold, the stop) included."""
     pl = fmus["platform"]
     me = pl.m_r * pl.e_r
     with Slave(fmus["rotor"], "platform") as p:
@@ -357,4 +385,4 @@ def test_rotor_fmu_speed_profiles_match_the_closed_form(fmus, kind, par, profile
             got = out.get()
             assert got[0] == pytest.approx(w, abs=1e-9)
             assert got[1] == pytest.approx(psi, abs=1e-8)
-            assert np.allclose(got[2:], [fw, fu, fu * pl.h_r / pl.L], rtol=1e-9, atol=1e-6)
+            assert np.allclose(got[2:], [fw, fu, fu * pl.h_r], rtol=1e-9, atol=1e-6)

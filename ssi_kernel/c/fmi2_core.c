@@ -42,16 +42,24 @@ typedef struct {
 } FmuState;
 
 /* ------------------------------------------------------------------ logging */
+/* The logger's message is a printf format (FMI 2.0): the text goes in with '%' doubled,
+ * no arguments, so hosts that print it as it is (ctypes callbacks) see the text too. */
 static void logf_(Instance *in, fmi2Status status, const char *fmt, ...)
 {
-    char buf[2 * MODEL_MSG];
+    char buf[2 * MODEL_MSG], esc[4 * MODEL_MSG];
+    size_t i, k = 0;
     va_list ap;
     if (!in || !in->logger) return;
     if (status == fmi2OK && !in->logging_on) return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    in->logger(in->env, in->name, status, status == fmi2OK ? "logAll" : "logStatusError", "%s", buf);
+    for (i = 0; buf[i] && k + 2 < sizeof esc; i++) {
+        if (buf[i] == '%') esc[k++] = '%';
+        esc[k++] = buf[i];
+    }
+    esc[k] = '\0';
+    in->logger(in->env, in->name, status, status == fmi2OK ? "logAll" : "logStatusError", esc);
 }
 
 static fmi2Status model_error(Instance *in, const char *fn)

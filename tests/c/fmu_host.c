@@ -1,0 +1,183 @@
+/* A bare FMI 2.0 co-simulation host for the tests: no Python in the process.
+ *
+ *   fmu_host LIBRARY GUID RESOURCE_URI MODE [args]
+ *
+ * MODE harmonic W H STEPS Q1 .. Qn : drive the soil FMU with q = Q cos(W t) (q, v the
+ *     sinusoid's values at the step start, a, j those of the cubic Hermite interpolant of
+ *     its values and rates at both ends of the step) and print
+ *     "t f1 .. fn" at every step start, then "maps: <lines of /proc/self/maps with
+ *     python>" (none expected).
+ * MODE misuse : call the FMU wrongly (doStep before initialization, h <= 0, NaN input,
+ *     value reference out of range, setReal on an output, a null array) and print each
+ *     status, then the force after a state rollback and a step; the
+ *     instance must answer every later call.
+ * MODE steps H N VR_SET VALUE VR_OUT... : initialize, set VR_SET to VALUE, take N steps of
+ *     H and print "t out..." after each; then try to set VR_SET = 0 again (a fixed
+ *     parameter must be refused after initialization) and print that status.
+ * MODE instantiate : instantiate with the given URI and GUID, print the status.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+static int n_errors_logged = 0;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    va_list ap;
+    (void)env; (void)category;
+    if (status >= fmi2Error) n_errors_logged++;
+    fprintf(stderr, "[%s %d] ", name, (int)status);
+    va_start(ap, message);
+    vfprintf(stderr, message, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+}
+
+#define LOAD(name) \
+    name##TYPE *name = (name##TYPE *)dlsym(lib, #name); \
+    if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
+
+static void print_python_maps(void)
+{
+    FILE *f = fopen("/proc/self/maps", "r");
+    char line[1024];
+    int found = 0;
+    if (!f) return;
+    while (fgets(line, sizeof line, f))
+        if (strstr(line, "python") || strstr(line, "libpython")) {
+            printf("maps: %s", line);
+            found = 1;
+        }
+    if (!found) printf("maps: none\n");
+    fclose(f);
+}
+
+int main(int argc, char **argv)
+{
+    void *lib;
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c;
+    if (argc < 5) {
+        fprintf(stderr, "usage: fmu_host LIBRARY GUID RESOURCE_URI MODE ...\n");
+        return 2;
+    }
+    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 2;
+    }
+    {
+        LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment)
+        LOAD(fmi2EnterInitializationMode) LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep)
+        LOAD(fmi2SetReal) LOAD(fmi2GetReal) LOAD(fmi2Terminate) LOAD(fmi2GetFMUstate)
+        LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate)
+        c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2False);
+        if (strcmp(argv[4], "instantiate") == 0) {
+            printf("instantiate: %s\n", c ? "ok" : "null");
+            if (c) fmi2FreeInstance(c);
+            dlclose(lib);
+            return 0;
+        }
+        if (!c) {
+            fprintf(stderr, "instantiation failed\n");
+            return 3;
+        }
+        if (strcmp(argv[4], "harmonic") == 0) {
+            const double W = atof(argv[5]), h = atof(argv[6]);
+            const int steps = atoi(argv[7]);
+            const int n = argc - 8;
+            fmi2ValueReference vr_in[12], vr_out[3];
+            double Q[3], in[12], out[3];
+            int i, k;
+            if (n < 1 || n > 3) return 2;
+            for (i = 0; i < n; i++) Q[i] = atof(argv[8 + i]);
+            for (i = 0; i < 4 * n; i++) vr_in[i] = (fmi2ValueReference)i;
+            for (i = 0; i < n; i++) vr_out[i] = (fmi2ValueReference)(4 * n + i); /* f */
+            if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) ||
+                fmi2EnterInitializationMode(c) || fmi2ExitInitializationMode(c))
+                return 4;
+            for (k = 0; k <= steps; k++) {
+                const double t = k * h, cw = cos(W * t), sw = sin(W * t);
+                const double cw1 = cos(W * (t + h)), sw1 = sin(W * (t + h));
+                for (i = 0; i < n; i++) { /* q = Q cos(Wt): Hermite cubic over the step */
+                    const double y0 = Q[i] * cw, dy0 = -Q[i] * W * sw;
+                    const double y1 = Q[i] * cw1, dy1 = -Q[i] * W * sw1;
+                    const double c3 = (6.0 * h * (dy0 + dy1) - 12.0 * (y1 - y0)) / (h * h * h);
+                    in[i] = y0;
+                    in[n + i] = dy0;
+                    in[2 * n + i] = (dy1 - dy0) / h - 0.5 * c3 * h;
+                    in[3 * n + i] = c3;
+                }
+                if (fmi2SetReal(c, vr_in, (size_t)(4 * n), in)) return 5;
+                if (fmi2GetReal(c, vr_out, (size_t)n, out)) return 5;
+                printf("%.17g", t);
+                for (i = 0; i < n; i++) printf(" %.17g", out[i]);
+                printf("\n");
+                if (k < steps && fmi2DoStep(c, t, h, fmi2True)) return 6;
+            }
+            print_python_maps();
+        } else if (strcmp(argv[4], "steps") == 0 && argc >= 10) {
+            const double h = atof(argv[5]), value = atof(argv[8]);
+            const int steps = atoi(argv[6]), nout = argc - 9;
+            fmi2ValueReference vs = (fmi2ValueReference)atoi(argv[7]), vo[16];
+            double out[16], zero = 0.0;
+            int i, k;
+            if (nout > 16) return 2;
+            for (i = 0; i < nout; i++) vo[i] = (fmi2ValueReference)atoi(argv[9 + i]);
+            if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) ||
+                fmi2EnterInitializationMode(c) || fmi2SetReal(c, &vs, 1, &value) ||
+                fmi2ExitInitializationMode(c))
+                return 4;
+            for (k = 0; k < steps; k++) {
+                if (fmi2DoStep(c, k * h, h, fmi2True) || fmi2GetReal(c, vo, (size_t)nout, out))
+                    return 6;
+                printf("%.17g", (k + 1) * h);
+                for (i = 0; i < nout; i++) printf(" %.17g", out[i]);
+                printf("\n");
+            }
+            printf("set after init: %d\n", (int)fmi2SetReal(c, &vs, 1, &zero));
+            print_python_maps();
+        } else if (strcmp(argv[4], "misuse") == 0) {
+            fmi2ValueReference vr0 = 0, bad = 99999, out_vr = 12;
+            double v = 1.0, nan = NAN, got = 0.0;
+            fmi2FMUstate st = NULL;
+            printf("doStep before init: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+            fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+            fmi2EnterInitializationMode(c);
+            printf("exit init: %d\n", (int)fmi2ExitInitializationMode(c));
+            printf("h = 0: %d\n", (int)fmi2DoStep(c, 0.0, 0.0, fmi2True));
+            printf("h < 0: %d\n", (int)fmi2DoStep(c, 0.0, -1e-3, fmi2True));
+            printf("h = nan: %d\n", (int)fmi2DoStep(c, 0.0, nan, fmi2True));
+            printf("nan input: %d\n", (int)fmi2SetReal(c, &vr0, 1, &nan));
+            printf("step after nan: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+            printf("finite input: %d\n", (int)fmi2SetReal(c, &vr0, 1, &v));
+            printf("vr out of range get: %d\n", (int)fmi2GetReal(c, &bad, 1, &got));
+            printf("vr out of range set: %d\n", (int)fmi2SetReal(c, &bad, 1, &v));
+            printf("set output: %d\n", (int)fmi2SetReal(c, &out_vr, 1, &v));
+            printf("null array: %d\n", (int)fmi2GetReal(c, &vr0, 1, NULL));
+            printf("get state: %d\n", (int)fmi2GetFMUstate(c, &st));
+            printf("step: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+            printf("set state: %d\n", (int)fmi2SetFMUstate(c, st));
+            printf("free state: %d\n", (int)fmi2FreeFMUstate(c, &st));
+            printf("step: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+            {
+                const int status = (int)fmi2GetReal(c, &out_vr, 1, &got);
+                printf("get: %d %.17g\n", status, got);
+            }
+            printf("terminate: %d\n", (int)fmi2Terminate(c));
+            printf("step after terminate: %d\n", (int)fmi2DoStep(c, 1e-3, 1e-3, fmi2True));
+            printf("errors logged: %d\n", n_errors_logged);
+        }
+        fmi2FreeInstance(c);
+    }
+    dlclose(lib);
+    return 0;
+}

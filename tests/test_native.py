@@ -1,0 +1,408 @@
+"""The native (C) FMUs: conformance, a bare C host without Python, model exchange with
+fmpy's CVode, misuse, sanitizers, the source FMU rebuilt by fmpy, and agreement with the
+Python FMUs over the paper's run-up."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from cosim.fmi import FMUError, Slave
+from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, validate
+from cosim.harmonic import closed_form_force
+from cosim.master import platform_parameters, simulate_cosim
+from cosim.master.run import matrix_names
+from cosim.nativebuild import (
+    ENGINES,
+    NativeBuildError,
+    compile_engine,
+    find_compiler,
+    fmi_include_dir,
+)
+from soil_fmu.model import SoilModel
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import constant, run_up
+
+PORTS = ["w", "u", "phi"]
+HOST_SRC = Path(__file__).parent / "c" / "fmu_host.c"
+SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g")
+
+
+def port_scale(model):
+    return np.array([model.scaling_length if d == "phiL" else 1.0 for d in model.dofs])
+
+
+@pytest.fixture(scope="module")
+def native(tmp_path_factory, stratum_vf):
+    model, _ = stratum_vf
+    d = tmp_path_factory.mktemp("native")
+    pl = Platform()
+    prof = run_up()
+    return {"model": model, "dir": d, "platform": pl, "profile": prof,
+            "soil": build_soil_fmu(model, d / "SoilImpedance.fmu", backend="native"),
+            "rotor": build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu",
+                                     platform_parameters(pl, prof), backend="native")}
+
+
+def unzip(fmu, dest: Path) -> Path:
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(dest)
+    return dest
+
+
+def binary_of(unzipped: Path) -> Path:
+    (so,) = (unzipped / "binaries").glob("*/*.so")
+    return so
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory):
+    """The bare C host (tests/c/fmu_host.c) compiled by the test, and its sanitized twin."""
+    cc = find_compiler()
+    d = tmp_path_factory.mktemp("host")
+    out = {}
+    for tag, flags in (("plain", ("-O1",)), ("sanitized", SANITIZE)):
+        exe = d / f"fmu_host_{tag}"
+        subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", *flags, f"-I{fmi_include_dir()}",
+                        str(HOST_SRC), "-o", str(exe), "-ldl", "-lm"], check=True)
+        out[tag] = exe
+    return out
+
+
+def run_host(exe, lib, guid, uri, *args, env=None):
+    return subprocess.run([str(exe), str(lib), guid, uri, *map(str, args)],
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+# ---------------------------------------------------------------- conformance
+def test_native_fmus_pass_fmpy_validation_and_fmutool_check(native):
+    fmutool = Path(sys.executable).with_name("fmutool")
+    for key in ("soil", "rotor"):
+        assert validate(native[key]) == [], key
+        res = subprocess.run([str(fmutool), "-input", str(native[key]), "-check"],
+                             capture_output=True, text=True, timeout=120)
+        log = res.stdout + res.stderr
+        assert res.returncode == 0, log
+        assert "compliant with FMI-2.0" in log and "No semantic error" in log, log
+        md = read_model_description(str(native[key]))
+        assert md.modelExchange and md.coSimulation  # both interfaces in one FMU
+        assert md.coSimulation.canInterpolateInputs
+        with zipfile.ZipFile(native[key]) as z:
+            names = z.namelist()
+        assert any(n.startswith("sources/") and n.endswith(".c") for n in names)
+        assert md.buildConfigurations  # declared source files (a source FMU)
+
+
+def test_engine_links_nothing_but_libc_and_libm(native, tmp_path):
+    so = binary_of(unzip(native["soil"], tmp_path / "s"))
+    res = subprocess.run(["ldd", str(so)], capture_output=True, text=True)
+    libs = {ln.split()[0] for ln in res.stdout.splitlines() if ln.strip()}
+    assert not {lb for lb in libs if "python" in lb or "stdc++" in lb}, libs
+    assert libs <= {"linux-vdso.so.1", "libc.so.6", "libm.so.6",
+                    "/lib64/ld-linux-x86-64.so.2"}, libs
+
+
+def test_model_identifiers_are_unique_per_model_and_can_be_named(native, tmp_path):
+    other = SoilModel(native["model"].A * 1.01, native["model"].B, native["model"].C,
+                      native["model"].D0, native["model"].D1, native["model"].dofs,
+                      native["model"].scaling_length)
+    a = read_model_description(str(native["soil"])).coSimulation.modelIdentifier
+    b = read_model_description(str(build_soil_fmu(other, tmp_path / "o.fmu",
+                                                  backend="native"))).coSimulation
+    assert a != b.modelIdentifier and a.startswith("SoilImpedance_")
+    named = build_soil_fmu(other, tmp_path / "n.fmu", backend="native", name="PileGroupA")
+    assert read_model_description(str(named)).coSimulation.modelIdentifier == "PileGroupA"
+    with pytest.raises(NativeBuildError, match="C identifier"):
+        build_soil_fmu(other, tmp_path / "x.fmu", backend="native", name="no spaces")
+
+
+# ---------------------------------------------------------------- a bare C host
+def test_bare_c_host_without_python_gets_the_force_K_Q(native, host, tmp_path):
+    """The soil FMU's binary in a C program (no libpython in /proc/self/maps), driven by
+    q = Re(Q e^{iWt}) as a cubic Hermite interpolant per step (error (W h)^4 / 384 =
+    3.4e-8 of the motion at W = 60 rad/s, h = 1 ms), gives the closed-form force
+    Re(K(iW) Q e^{iWt}) - Re(C e^{At} x_ss(0)) of the model JSON."""
+    model = native["model"]
+    d = unzip(native["soil"], tmp_path / "with space")
+    guid = read_model_description(str(native["soil"])).guid
+    uri = "file://" + str(d / "resources").replace(" ", "%20")
+    Qs = np.array([1e-4, 2e-4, -5e-5])  # w, u, phiL [m]
+    ts = port_scale(model)
+    W, h, N = 60.0, 1e-3, 3000
+    res = run_host(host["plain"], binary_of(d), guid, uri, "harmonic", W, h, N, *(Qs / ts))
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[-1] == "maps: none"  # no Python in the process
+    data = np.array([[float(x) for x in ln.split()] for ln in lines[:-1]])
+    t, F = data[:, 0], data[:, 1:] / ts
+    exact, _ = closed_form_force(model, Qs, W, t)
+    err = np.abs(F - exact).max() / np.abs(exact).max()
+    assert err < 2e-7, err  # the input's interpolation error
+
+
+@pytest.mark.parametrize("form", ["file:///{p}", "file:/{p}", "file://localhost/{p}",
+                                  "file:///{p}/"])
+def test_resource_uri_forms_are_accepted(native, host, tmp_path, form):
+    d = unzip(native["soil"], tmp_path / "a b%c")
+    guid = read_model_description(str(native["soil"])).guid
+    p = str(d / "resources").lstrip("/").replace("%", "%25").replace(" ", "%20")
+    res = run_host(host["plain"], binary_of(d), guid, form.format(p=p), "instantiate")
+    assert res.stdout.strip() == "instantiate: ok", res.stderr
+
+
+def test_wrong_guid_and_bad_uri_are_refused_with_a_message(native, host, tmp_path):
+    d = unzip(native["soil"], tmp_path / "u")
+    guid = read_model_description(str(native["soil"])).guid
+    lib = binary_of(d)
+    res = run_host(host["plain"], lib, "{wrong}", "file://" + str(d / "resources"),
+                   "instantiate")
+    assert res.stdout.strip() == "instantiate: null" and "does not match" in res.stderr
+    res = run_host(host["plain"], lib, guid, "http://example.com/resources", "instantiate")
+    assert res.stdout.strip() == "instantiate: null" and "not a local" in res.stderr
+    (d / "resources" / "model.dat").write_text("ssi-soil-model 1\nguid x\nn 3\nnx 2\nA 1 2\n")
+    res = run_host(host["plain"], lib, guid, "file://" + str(d / "resources"), "instantiate")
+    assert res.stdout.strip() == "instantiate: null" and "model.dat" in res.stderr
+
+
+EXPECTED_MISUSE = {"doStep before init": 3, "exit init": 0, "h = 0": 3, "h < 0": 3,
+                   "h = nan": 3, "nan input": 3, "step after nan": 3, "finite input": 0,
+                   "vr out of range get": 3, "vr out of range set": 3, "set output": 3,
+                   "null array": 3, "get state": 0, "set state": 0, "free state": 0,
+                   "terminate": 0, "step after terminate": 3}
+
+
+def test_misuse_is_answered_with_fmi2Error_and_the_instance_keeps_answering(native, host,
+                                                                             tmp_path):
+    d = unzip(native["soil"], tmp_path / "m")
+    guid = read_model_description(str(native["soil"])).guid
+    res = run_host(host["plain"], binary_of(d), guid, "file://" + str(d / "resources"),
+                   "misuse")
+    assert res.returncode == 0, res.stderr
+    got = dict(ln.rsplit(": ", 1) for ln in res.stdout.splitlines() if ": " in ln)
+    for key, status in EXPECTED_MISUSE.items():
+        assert int(got[key]) == status, (key, got[key])
+    assert int(got["step"]) == 0 and int(got["get"].split()[0]) == 0
+    assert float(got["get"].split()[1]) != 0.0  # the force after w = 1 m
+    # every fmi2Error came with a logged message
+    assert int(got["errors logged"]) == sum(v == 3 for v in EXPECTED_MISUSE.values())
+
+
+def test_fixed_platform_parameters_are_refused_after_initialization(native):
+    with Slave(native["rotor"], "platform") as p:
+        p.initialize(0.0)
+        with pytest.raises(FMUError, match="fixed parameter"):
+            p.set({"m_f": 1000.0})
+        with pytest.raises(FMUError, match="fixed parameter"):
+            p.set({"profile": 2})
+        assert p.get(["m_f"])[0] == 18000.0
+        p.do_step(1e-3)  # still answering
+    with Slave(native["rotor"], "platform") as p:
+        with pytest.raises(FMUError, match="m_r = -5 must be positive"):
+            p.initialize(0.0, {"m_r": -5.0})
+
+
+def test_sanitizers_find_nothing(native, host, tmp_path):
+    """The engines and the host under AddressSanitizer and UBSan: the harmonic drive, the
+    misuse sequence (soil) and a run-up with a parameter set after initialization
+    (platform) run clean."""
+    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1", "PATH": "/usr/bin:/bin"}
+    for key, kind, args in (("soil", "soil", ("harmonic", 60, 1e-3, 500, 1e-4, 2e-4, 1e-5)),
+                            ("soil", "soil", ("misuse",)),
+                            ("rotor", "platform", ("steps", 1e-3, 500, 0, 6000.0, 126))):
+        d = unzip(native[key], tmp_path / f"{kind}{len(args)}")
+        lib = compile_engine(kind, extra_flags=SANITIZE)
+        guid = read_model_description(str(native[key])).guid
+        res = run_host(host["sanitized"], lib, guid, "file://" + str(d / "resources"), *args,
+                       env=env)
+        assert res.returncode == 0, res.stderr[-3000:]
+        assert "runtime error" not in res.stderr and "AddressSanitizer" not in res.stderr
+
+
+# ---------------------------------------------------------------- interface matrix
+@pytest.mark.parametrize("backend", ["native", "python"])
+def test_interface_matrix_follows_interface_step_closed_form(backend, tmp_path):
+    """For K(s) = D0 + s D1 (the one state does not reach the force) the projection of
+    D0 q + D1 q' onto quadratics is known: with tau^3 -> 3h/2 tau^2 - 3h^2/5 tau + h^3/20,
+    SJ = [[D1, 0, D0 h^3/120], [D0, D1, -D0 h^2/10], [0, D0, D1 + D0 h/2]] (blocks by
+    value, rate, 2nd rate x v, a, j), in the physical ports."""
+    rng = np.random.default_rng(3)
+    R = rng.normal(size=(3, 3))
+    D0 = 1e8 * (R @ R.T + np.eye(3))
+    D1 = 1e6 * np.eye(3)
+    model = SoilModel([[-5.0]], [[1.0, 0.0, 0.0]], np.zeros((3, 1)), D0, D1,
+                      ["w", "u", "phiL"], scaling_length=4.0)
+    t = np.array([1.0, 1.0, 4.0])
+    D0p, D1p = t[:, None] * D0 * t, t[:, None] * D1 * t
+    fmu = build_soil_fmu(model, tmp_path / "k.fmu", backend=backend)
+    Z = np.zeros((3, 3))
+    with Slave(fmu, "soil") as s:
+        s.initialize(0.0)
+        for h in (1e-3, 4e-3):
+            s.set({"interface_step": h})
+            SJ = s.get(matrix_names("SJ", 9, 9)).reshape(9, 9)
+            exact = np.block([[D1p, Z, D0p * h ** 3 / 120], [D0p, D1p, -D0p * h * h / 10],
+                              [Z, D0p, D1p + D0p * h / 2]])
+            assert np.abs(SJ - exact).max() < 1e-9 * np.abs(exact).max(), h
+
+
+# ---------------------------------------------------------------- model exchange
+def cvode_drive(fmu_path, inputs, names, outputs, t_out, rtol):
+    """Model exchange with fmpy's CVode wrapper, the inputs ``inputs(t)`` set inside every
+    right-hand-side evaluation (fmpy's ``simulate_fmu`` sets them at the output points
+    only and holds them in between); returns the outputs at ``t_out``."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.sundials import CVodeSolver
+
+    md = read_model_description(str(fmu_path))
+    d = extract(str(fmu_path))
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=d,
+                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    vin, vout = [vr[n] for n in names], [vr[n] for n in outputs]
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal(vin, list(inputs(0.0)))
+    fmu.exitInitializationMode()
+    fmu.newDiscreteStates()
+    fmu.enterContinuousTimeMode()
+
+    def set_time(t):
+        fmu.setTime(t)
+        fmu.setReal(vin, list(inputs(t)))
+
+    solver = CVodeSolver(nx=md.numberOfContinuousStates, nz=0, get_x=fmu.getContinuousStates,
+                         set_x=fmu.setContinuousStates, get_dx=fmu.getDerivatives,
+                         get_z=fmu.getEventIndicators,
+                         get_nominals=fmu.getNominalsOfContinuousStates, set_time=set_time,
+                         input=None, startTime=0.0, maxStep=1e-3, relativeTolerance=rtol,
+                         maxNumSteps=100000)
+    rows = [fmu.getReal(vout)]
+    time = 0.0
+    for t1 in t_out[1:]:
+        _, _, time = solver.step(time, t1)
+        set_time(time)
+        fmu.completedIntegratorStep()
+        rows.append(fmu.getReal(vout))
+    fmu.terminate()
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+    return np.array(rows)
+
+
+def test_model_exchange_cvode_soil_gives_K_Q(native):
+    """fmpy's CVode integrates the soil FMU's states (model exchange) driven by
+    q = Re(Q e^{iWt}), v = q': the force equals the closed form
+    Re(K(iW) Q e^{iWt}) - Re(C e^{At} x_ss(0)) of the model JSON."""
+    model = native["model"]
+    ts = port_scale(model)
+    Qs = np.array([1e-4, 2e-4, -5e-5])
+    Qp = Qs / ts
+    W = 60.0
+    t = np.arange(0.0, 1.0 + 1e-9, 1e-3)
+
+    def inputs(tk):
+        z = Qp * np.exp(1j * W * tk)
+        return np.concatenate([z.real, (1j * W * z).real])
+
+    F = cvode_drive(native["soil"], inputs, PORTS + [f"v_{p}" for p in PORTS],
+                    [f"f_{p}" for p in PORTS], t, 1e-10) / ts
+    exact, _ = closed_form_force(model, Qs, W, t)
+    err = np.abs(F - exact).max() / np.abs(exact).max()
+    assert err < 2e-7, err  # measured 1.7e-8 at rtol 1e-10 (2026-12-16)
+
+
+def test_model_exchange_cvode_platform_closed_form(native):
+    """The platform alone (no soil force) at constant speed: J q'' = Re(F e^{i W t}), at
+    rest at t = 0, so q = Re(J^-1 F (1 + i W t - e^{i W t})) / W^2 (ports w, u, phi)."""
+    import dataclasses
+
+    from fmpy import simulate_fmu
+
+    W, T = 50.0, 2.0
+    pl1 = dataclasses.replace(native["platform"], L=1.0)  # the ports: phiL is phi
+    par = platform_parameters(native["platform"], constant(W, T))
+    res = simulate_fmu(str(native["rotor"]), fmi_type="ModelExchange", solver="CVode",
+                       stop_time=T, start_values=par, output=PORTS,
+                       output_interval=1e-3, relative_tolerance=1e-10)
+    t = res["time"]
+    got = np.column_stack([res[p] for p in PORTS])
+    J = pl1.mass_matrix(["w", "u", "phiL"])
+    a = np.linalg.solve(J, pl1.harmonic_force(W, ["w", "u", "phiL"]))
+    exact = ((a[None] * (1 + 1j * W * t[:, None] - np.exp(1j * W * t[:, None]))) / W ** 2).real
+    err = np.abs(got - exact).max(axis=0) / np.abs(exact).max(axis=0)
+    assert err.max() < 1e-6, err  # measured 3.7e-7 (u, phi), 3e-9 (w) (2026-12-16)
+
+
+# ---------------------------------------------------------------- the two backends agree
+def test_native_and_python_fmus_agree_over_the_paper_run_up(native, tmp_path):
+    """The master on native and on Python FMUs (ecp, h = 1 ms, the paper's 250 s run-up on
+    the stratum fit): the same histories to 1e-12 of their peaks."""
+    model, pl, prof = native["model"], native["platform"], native["profile"]
+    py_soil = build_soil_fmu(model, tmp_path / "py" / "S.fmu", backend="python")
+    py_rotor = build_rotor_fmu(model.dofs, tmp_path / "py" / "R.fmu",
+                               platform_parameters(pl, prof), backend="python")
+    a = simulate_cosim(native["soil"], native["rotor"], pl, prof, 1e-3, output_step=0.01).run
+    b = simulate_cosim(py_soil, py_rotor, pl, prof, 1e-3, output_step=0.01).run
+    for j, d in enumerate(model.dofs):
+        err = np.abs(a.q[:, j] - b.q[:, j]).max() / np.abs(b.q[:, j]).max()
+        assert err < 1e-12, (d, err)  # measured <= 1.4e-14 (2026-12-16)
+        assert a.peaks[d] == pytest.approx(b.peaks[d], rel=1e-12)
+
+
+# ---------------------------------------------------------------- source FMU
+def test_source_fmu_rebuilt_by_fmpy_gives_the_same_results(native, tmp_path):
+    """Remove the binary, rebuild it with fmpy.build.build_platform_binary (cmake), and
+    the FMU gives the same forces."""
+    from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None and not Path(sys.executable).with_name("cmake").exists():
+        pytest.fail("cmake (pip package 'cmake', a test dependency) is missing")
+    d = unzip(native["soil"], tmp_path / "src")
+    shutil.rmtree(d / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp_path / "build")
+    assert binary_of(d).exists()
+
+    def forces(unzipped):
+        with Slave(native["soil"], "s", unzip_dir=unzipped) as s:
+            s.initialize(0.0)
+            inp = s.port(PORTS + [f"v_{p}" for p in PORTS])
+            out = s.port([f"f_{p}" for p in PORTS])
+            rows = []
+            for k in range(300):
+                inp.set(1e-4 * np.sin(0.05 * k + np.arange(6)))
+                s.do_step(1e-3)
+                rows.append(out.get())
+        return np.array(rows)
+
+    orig = forces(unzip(native["soil"], tmp_path / "orig"))
+    rebuilt = forces(d)
+    assert np.abs(rebuilt - orig).max() <= 1e-12 * np.abs(orig).max()
+
+
+# ---------------------------------------------------------------- no compiler
+def test_without_a_compiler_the_python_backend_is_used_with_a_note(monkeypatch, tmp_path,
+                                                                  native):
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    assert find_compiler() is None
+    backend, note = resolve_backend("auto")
+    assert backend == "python" and "no C compiler" in note
+    fmu = build_soil_fmu(native["model"], tmp_path / "p.fmu", backend="auto")
+    assert "pythonfmu" in read_model_description(str(fmu)).generationTool.lower()
+    from cosim.fmubuild import FMUBuildError
+
+    with pytest.raises(FMUBuildError, match="needs a C compiler"):
+        build_soil_fmu(native["model"], tmp_path / "n.fmu", backend="native")
+    with pytest.raises(NativeBuildError, match="no C compiler"):
+        compile_engine("soil", cache=False)
+    assert set(ENGINES) == {"soil", "platform"}

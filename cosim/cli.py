@@ -300,6 +300,24 @@ def _add_platform_args(p):
                    help="CSV with columns t [s], omega [rad/s] for --profile table")
 
 
+def _add_backend_arg(p):
+    p.add_argument("--backend", choices=["auto", "native", "python"], default="auto",
+                   help="FMU implementation: native (C, ME and CS, no Python needed by the "
+                   "importing tool; needs a C compiler to build), python (pythonfmu; the "
+                   "importer must embed Python with numpy) or auto (native when a C "
+                   "compiler is found, else python with a note)")
+
+
+def backend_from_args(args) -> str:
+    """The FMU backend of ``--backend``; prints the note when auto falls back to python."""
+    from .fmubuild import resolve_backend
+
+    backend, note = resolve_backend(getattr(args, "backend", "auto"))
+    if note:
+        print(note, file=sys.stderr)
+    return backend
+
+
 def platform_from_args(args, L: float):
     from ssi_kernel.platform import Platform
 
@@ -347,6 +365,7 @@ def _add_simulate(sub):
     p.add_argument("--fmus", metavar="DIR", default=None,
                    help="--mode cosim: use SoilImpedance.fmu and RotorPlatform.fmu from DIR "
                    "(default: build them from MODEL.json into a temporary folder)")
+    _add_backend_arg(p)
     p.add_argument("--step", type=float, default=1e-3, help="time step h [s]")
     p.add_argument("--output-step", type=float, default=None,
                    help="interval of the rows written [s], a multiple of the step (default: "
@@ -422,9 +441,10 @@ def cmd_simulate(args) -> int:
             d = Path(args.fmus) if args.fmus else Path(tmp)
             soil_path, rotor_path = d / "SoilImpedance.fmu", d / "RotorPlatform.fmu"
             if not args.fmus:
-                build_soil_fmu(model, soil_path)
+                backend = backend_from_args(args)
+                build_soil_fmu(model, soil_path, backend=backend)
                 build_rotor_fmu(model.dofs, rotor_path,
-                                platform_parameters(platform, profile))
+                                platform_parameters(platform, profile), backend=backend)
             writer = ResultWriter(args.output, model.dofs, notes)
             with _keeping_rows(writer):
                 cres = simulate_cosim(soil_path, rotor_path, platform, profile, args.step,
@@ -506,12 +526,20 @@ def _add_build_fmus(sub):
         description="Write DIR/SoilImpedance.fmu (the soil model with its internal states, "
         "from MODEL.json), DIR/RotorPlatform.fmu (the rigid rotor platform; the platform "
         "options below become its parameters' start values) and DIR/system.ssp (SSP 1.0: both "
-        "FMUs, their connections and parameters). The FMUs are FMI 2.0 co-simulation FMUs "
-        "built with pythonfmu: the host must run them inside a Python 3 process that has "
-        "numpy (fmpy and libcosim do).",
+        "FMUs, their connections and parameters). The native FMUs (the default when a C "
+        "compiler is found) are FMI 2.0 Model Exchange and Co-Simulation FMUs in C that any "
+        "importer loads (Dymola, OpenModelica, Simulink, a C++ master): ports w, u [m], "
+        "phi [rad], forces f_w, f_u [N] and the moment f_phi [N m]; they carry their C "
+        "sources. The default experiment's step and the SSP's step annotation are the "
+        "largest step at which a plain Jacobi importer with zero-order hold (fmpy "
+        "simulate_ssp, libcosim) is stable for this model, with a margin.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--soil", metavar="MODEL.json", required=True)
     p.add_argument("-o", "--output", metavar="DIR", required=True)
+    _add_backend_arg(p)
+    p.add_argument("--name", default=None, metavar="NAME",
+                   help="modelIdentifier of the native soil FMU (a C identifier; the "
+                   "platform gets NAME_Platform); default: SoilImpedance_<hash of the model>")
     _add_platform_args(p)
     p.set_defaults(func=cmd_build_fmus)
 
@@ -521,19 +549,38 @@ def cmd_build_fmus(args) -> int:
     from .fmubuild import build_rotor_fmu, build_soil_fmu, validate
     from .master import platform_parameters
     from .ssp import write_ssp
+    from .stability import critical_step, plain_importer_step
 
     model, platform, profile = load_case(args, args.soil)
     warn_if_not_passive(model, args.soil)
+    if args.name is not None and not (args.name.isidentifier() and args.name.isascii()):
+        raise SSIError(f"--name {args.name!r} must be a C identifier (letters, digits, _)")
+    backend = backend_from_args(args)
     par = platform_parameters(platform, profile)
+    h_c = critical_step(model, platform, "jacobi-importer")
+    h_plain = plain_importer_step(model, platform) or None
     out = Path(args.output)
-    soil = build_soil_fmu(model, out / "SoilImpedance.fmu")
-    rotor = build_rotor_fmu(model.dofs, out / "RotorPlatform.fmu", par)
-    ssp = write_ssp(out / "system.ssp", soil, rotor, model.dofs, par, profile.t_end)
+    soil = build_soil_fmu(model, out / "SoilImpedance.fmu", backend=backend, name=args.name,
+                          default_step=h_plain)
+    rotor = build_rotor_fmu(model.dofs, out / "RotorPlatform.fmu", par, backend=backend,
+                            name=f"{args.name}_Platform" if args.name else None,
+                            default_step=h_plain)
+    ssp = write_ssp(out / "system.ssp", soil, rotor, model.dofs, par, profile.t_end,
+                    step_size=h_plain)
     for path in (soil, rotor):
         problems = validate(path)
         state = "valid" if not problems else "PROBLEMS: " + "; ".join(problems)
-        print(f"wrote {path} (fmpy.validate_fmu: {state})")
+        print(f"wrote {path} ({backend}; fmpy.validate_fmu: {state})")
     print(f"wrote {ssp}")
+    if h_plain:
+        print(f"plain importers (Jacobi, zero-order hold: fmpy simulate_ssp, libcosim) are "
+              f"stable up to h = {h_c * 1e3:.3g} ms on this model; the default experiment and "
+              f"the SSP recommend h = {h_plain * 1e3:g} ms (`cosim simulate --mode cosim` "
+              "is stable at any step)")
+    else:
+        print("WARNING: plain Jacobi importers are unstable on this model at any step down "
+              "to 1 us; use `cosim simulate --mode cosim` (stable at any step)",
+              file=sys.stderr)
     return 0
 
 
@@ -598,6 +645,7 @@ def _add_run(sub):
                    help="interval of the time-history rows written [s]")
     p.add_argument("--no-cosim", action="store_true",
                    help="skip the FMUs and their co-simulation")
+    _add_backend_arg(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -612,7 +660,8 @@ def cmd_run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"cosim run: the paper's study, results in {out}/")
     study = run_study(out, step=args.step, output_step=args.output_step,
-                      cosim=None if args.no_cosim else "vf")
+                      cosim=None if args.no_cosim else "vf",
+                      backend=backend_from_args(args))
     page = write_report(study, out)
     print(f"wrote {page} ({time.perf_counter() - t0:.1f} s)")
     return 0

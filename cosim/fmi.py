@@ -182,6 +182,16 @@ class Slave:
         t0, h0, k = self._grid
         self._grid = (t0, h, k + 1) if h == h0 else (t0 + k * h0, h, 1)
 
+    def step_times(self, h: float, m: int) -> list[float]:
+        """The start times of the next ``m`` steps of ``h`` on the grid ``t0 + k h``, and
+        the grid advanced past them (for callers that call fmi2DoStep themselves)."""
+        t0, h0, k = self._grid
+        if h != h0:
+            t0, k = t0 + k * h0, 0
+        times = [t0 + (k + i) * h for i in range(m)]
+        self._grid = (t0, h, k + m)
+        return times
+
     def save(self):
         """Snapshot of the FMU state, replacing the previous one.
 

@@ -173,6 +173,12 @@ def _soil_dependencies(name: str, inputs: list[str]) -> list[str]:
             "work": []}[prefix]
 
 
+def _set_default_step(root: ET.Element, step: float | None) -> None:
+    de = root.find("DefaultExperiment")
+    if step and de is not None:
+        de.set("stepSize", repr(float(step)))
+
+
 BACKENDS = ("auto", "native", "python")
 
 
@@ -213,7 +219,7 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
     name : str, optional
         modelIdentifier of a native FMU (default ``SoilImpedance_<model hash>``).
     default_step : float, optional
-        DefaultExperiment stepSize [s] of a native FMU.
+        DefaultExperiment stepSize [s] (default 1 ms).
 
     Returns
     -------
@@ -234,6 +240,7 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
 
     def complete(root):
         complete_model_description(root, lambda nm: soil_unit(nm, ports), _soil_dependencies)
+        _set_default_step(root, default_step)
 
     return _build(template, "soilimpedance", {"model.json": model.to_json()},
                   Path(dest), complete)
@@ -262,6 +269,7 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "
     def complete(root):
         complete_model_description(root, lambda nm: rotor_unit(nm, ports),
                                    lambda nm, inputs: [])
+        _set_default_step(root, default_step)
 
     return _build(template, "rotorplatform", {"platform.json": json.dumps(cfg)},
                   Path(dest), complete)

@@ -5,8 +5,9 @@
 
     platform.q   -> soil.q,      platform.v_q -> soil.v_q,      soil.f_q -> platform.f_q
 
-(``q`` = the physical ports w, u [m], phi [rad] of the model's DOFs), with the platform's parameters (the paper's data and the
-speed profile) bound as parameter values and the paper's run as default experiment.
+(``q`` = the physical ports w, u [m], phi [rad] of the model's DOFs), with the platform's
+parameters (the paper's data and the speed profile) bound as parameter values and the
+paper's run as default experiment.
 Generic masters (fmpy's ``simulate_ssp``, libcosim) couple these by Jacobi iteration with
 zero-order hold, which the stiff soil feedthrough makes stable only for small steps
 (about 0.2 ms for the paper's cases, see ``cosim stability``); our own master's default
@@ -25,6 +26,7 @@ from ssi_kernel.constants import PORT_OF_DOF
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+STEP_ANNOTATION = "org.ssi-cosim.step"
 
 
 def _connectors(parent, variables):
@@ -49,7 +51,7 @@ def _parameters(parent, values: dict, name: str):
 
 
 def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
-              stop_time: float = 250.0) -> Path:
+              stop_time: float = 250.0, step_size: float | None = None) -> Path:
     """Write ``path`` (``system.ssp``, SSP 1.0) with copies of the two FMUs.
 
     Parameters
@@ -65,6 +67,10 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
         Parameter bindings of the platform (:func:`cosim.master.platform_parameters`).
     stop_time : float
         The default experiment's stop time [s].
+    step_size : float, optional
+        The communication step [s] for plain importers (Jacobi with zero-order hold,
+        :func:`cosim.stability.plain_importer_step`), written as an annotation of the
+        default experiment (``org.ssi-cosim.step``: SSP 1.0 has no step size of its own).
 
     Returns
     -------
@@ -98,8 +104,13 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
         ET.SubElement(conns, f"{{{SSD}}}Connection",
                       {"startElement": "soil", "startConnector": f"f_{d}",
                        "endElement": "platform", "endConnector": f"f_{d}"})
-    ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
-                  {"startTime": "0.0", "stopTime": repr(float(stop_time))})
+    de = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
+                       {"startTime": "0.0", "stopTime": repr(float(stop_time))})
+    if step_size:
+        ann = ET.SubElement(ET.SubElement(de, f"{{{SSC}}}Annotations"), f"{{{SSC}}}Annotation",
+                            {"type": STEP_ANNOTATION})
+        ET.SubElement(ann, "step", {"size": repr(float(step_size)), "unit": "s",
+                                    "algorithm": "Jacobi, zero-order hold"})
     ET.indent(root)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -119,3 +130,13 @@ def extract_ssp(path, dest) -> Path:
     with zipfile.ZipFile(path) as z:
         z.extractall(dest)
     return dest
+
+
+def recommended_step(path) -> float | None:
+    """The step of :func:`write_ssp`'s annotation (None if there is none)."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    for ann in root.iter(f"{{{SSC}}}Annotation"):
+        if ann.get("type") == STEP_ANNOTATION:
+            return float(ann.find("step").get("size"))
+    return None

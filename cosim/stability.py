@@ -159,3 +159,51 @@ def plot_stability(maps: dict, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def critical_step(model: SoilModel, platform: Platform, algorithm: str = "jacobi",
+                  h_min: float = 1e-6, h_max: float = 0.1, tol: float = 0.01) -> float:
+    """The largest step ``h_c`` [s] below which ``algorithm`` is stable from ``h_min`` up:
+    the first crossing of ``rho(T(h)) = 1``, bracketed on a log grid and bisected to a
+    relative width ``tol``.  ``h_max`` if it is stable up to there; 0 if not even at
+    ``h_min``."""
+    def stable(h):
+        return spectral_radius(model, platform, algorithm, h) < 1.0
+
+    if not stable(h_min):
+        return 0.0
+    grid = np.geomspace(h_min, h_max, 21)
+    lo = h_min
+    for h in grid[1:]:
+        if not stable(h):
+            hi = h
+            break
+        lo = h
+    else:
+        return float(h_max)
+    while hi / lo > 1 + tol:
+        mid = np.sqrt(lo * hi)
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return float(lo)
+
+
+def plain_importer_step(model: SoilModel, platform: Platform, margin: float = 0.8) -> float:
+    """The step [s] for plain importers (Jacobi with zero-order hold in the order of calls
+    of fmpy's ``simulate_ssp`` and libcosim, ``jacobi-importer``): the largest of
+    1, 2, 2.5, 4, 5 x 10^k at most ``margin`` times its :func:`critical_step`, so that runs of
+    whole seconds take whole numbers of steps.  0 if it is never stable."""
+    h_c = critical_step(model, platform, "jacobi-importer")
+    if h_c <= 0:
+        return 0.0
+    target = margin * h_c
+    k = int(np.floor(np.log10(target)))
+    best = 0.0
+    for e in (k - 1, k):
+        for m in (1.0, 2.0, 2.5, 4.0, 5.0):
+            h = m * 10.0 ** e
+            if h <= target * (1 + 1e-12) and h > best:
+                best = h
+    return float(best)

@@ -86,10 +86,11 @@ class StudyResult:
 def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: float = 5e-3,
               methods=("pade", "vf"), cases=datasets.PAPER_CASES, platform: Platform | None =
               None, profile: SpeedProfile | None = None, cosim: str | None = "vf",
-              log=print) -> StudyResult:
+              log=print, backend: str = "auto") -> StudyResult:
     """Fit, modal tables and monolithic run-up for every case and method; with ``cosim``
-    (a method name), also the FMUs of that fit, their co-simulation with the default
-    algorithm at the same step, and the stability map of every algorithm."""
+    (a method name), also the FMUs of that fit (``backend``: native, python or auto),
+    their co-simulation with the default algorithm at the same step, and the stability
+    map of every algorithm."""
     t_start = time.perf_counter()
     platform = platform or Platform()
     profile = profile or run_up()
@@ -127,25 +128,30 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
         study.cosim_method = cosim
         for case, res in out.items():
             _cosimulate(res.methods[cosim], platform, profile, step, output_step,
-                        Path(outdir), log)
+                        Path(outdir), log, backend)
             study.stability[case] = stability_map(res.methods[cosim].fit.model, platform)
     study.seconds = time.perf_counter() - t_start
     return study
 
 
-def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Path, log):
-    """FMUs of the fit under ``outdir/fmus/<case>/``, co-simulation, errors."""
+def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Path, log,
+                backend: str = "auto"):
+    """FMUs of the fit under ``outdir/fmus/<case>/`` (``backend``: native, python or
+    auto), co-simulation, errors."""
     from .fmubuild import build_rotor_fmu, build_soil_fmu
     from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
     from .reference import converged_reference
     from .ssp import write_ssp
+    from .stability import plain_importer_step
 
     model = cm.fit.model
     d = outdir / "fmus" / cm.case
     par = platform_parameters(platform, profile)
-    soil = build_soil_fmu(model, d / "SoilImpedance.fmu")
-    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par)
-    write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end)
+    h_plain = plain_importer_step(model, platform) or None
+    soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, default_step=h_plain)
+    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend,
+                            default_step=h_plain)
+    write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end, step_size=h_plain)
     with ResultWriter(outdir / f"{cm.case}_{cm.method}_cosim.csv", model.dofs) as w:
         r = simulate_cosim(soil, rotor, platform, profile, step, output_step=output_step,
                            writer=w)
@@ -163,7 +169,8 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
                 "peaks": r.run.peaks, "peak_errors": errors, "history_errors": hist,
                 "seconds": r.seconds, "us_per_step": r.seconds / round(profile.t_end / step)
                 * 1e6, "energy_residual_J": r.energy_residual, "rotor_work_J": r.rotor_work,
-                "fmus": str(d), "reference_q": ref.q[::every], "reference_peaks":
+                "fmus": str(d), "backend": backend, "plain_importer_step": h_plain,
+                "reference_q": ref.q[::every], "reference_peaks":
                 {d_: float(np.abs(ref.q[:, i]).max()) for i, d_ in enumerate(model.dofs)}}
     log(f"  {cm.case:<10} co-simulation ({DEFAULT_ALGORITHM}, h = {step:g} s) "
         f"{r.seconds:5.1f} s: peak errors " + ", ".join(f"{k} {v:.1e}" for k, v in

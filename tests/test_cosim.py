@@ -97,26 +97,33 @@ def test_default_algorithm_against_a_converged_reference(accuracy_cases, case):
 
 
 def test_fmu_cosim_equals_the_stepper_cosim(setup):
-    """The FMUs are thin wrappers: the master on the FMUs and on the numpy steppers agree."""
+    """The FMUs are thin wrappers: the master on the FMUs and on the numpy steppers agree
+    (the steppers on the FMUs' physical ports: the model's matrices converted, the
+    platform with L = 1)."""
+    import dataclasses
+
+    from ssi_kernel.contract import parse_model, physical_matrices
+
     model, soil, rotor = setup["full"]
     pl, prof = setup["platform"], setup["profile"]
     h, N = 1e-3, 400
     from cosim.fmi import Slave
 
     n = model.n_dofs
+    ports, A, B, C, D0, D1 = physical_matrices(parse_model(model.to_dict()))
     with Slave(soil, "soil") as s, Slave(rotor, "platform") as p:
         s.initialize(0.0, {"interface_step": h})
-        st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h)
+        st = SoilStepper(A, B, C, D0, D1, h)
         alg = make_algorithm("ecp", n, h, st.interface_jacobian)
         par = platform_parameters(pl, prof)
         par["coupling"] = 1
         par.update({f"SJ[{i + 1},{j + 1}]": st.interface_jacobian[i, j]
                     for i in range(3 * n) for j in range(3 * n)})
         p.initialize(0.0, par)
-        fs, fp = FMUSoil(s, model.dofs), FMUPlatform(p, model.dofs)
+        fs, fp = FMUSoil(s, ports), FMUPlatform(p, ports)
         ns = StepperSoil(st)
-        npl = StepperPlatform(PlatformStepper(pl, prof, model.dofs, SJ=st.interface_jacobian),
-                              1)
+        npl = StepperPlatform(PlatformStepper(dataclasses.replace(pl, L=1.0), prof, model.dofs,
+                                              SJ=st.interface_jacobian), 1)
         rec = np.zeros(4 * n)
         a = b = np.zeros(2 * n)
         for _ in range(N):
@@ -217,7 +224,7 @@ def test_bad_cosim_input(setup):
     pl, prof = setup["platform"], setup["profile"]
     with pytest.raises(CosimError, match="unknown algorithm"):
         simulate_cosim(soil, rotor, pl, prof, 1e-3, algorithm="magic")
-    with pytest.raises(CosimError, match="DOFs"):
+    with pytest.raises(CosimError, match="ports"):
         simulate_cosim(soil, rotor_full, pl, prof, 1e-3)
 
 

@@ -279,6 +279,13 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus, models):
     ours = simulate_cosim(fmus["soil"], fmus["rotor"], pl, short, h, algorithm="jacobi").run
     e_ours = np.abs(ours.q[:, 1] - ref.q[:, 1]).max() / peak
     assert e_fmpy < 5e-4 and e_ours < 5e-4, (e_fmpy, e_ours)  # measured 1.8e-4, 1.7e-4
+    # our master in the importers' order of calls (the scheme whose stability gives the
+    # SSP's step) reproduces fmpy's histories to round-off
+    imp = simulate_cosim(fmus["soil"], fmus["rotor"], pl, short, h,
+                         algorithm="jacobi-importer").run
+    m = min(len(u_fmpy) - 1, len(imp.q) - 1)
+    d_imp = np.abs(imp.q[1:m + 1, 1] - u_fmpy[:m]).max()
+    assert d_imp < 1e-9 * scale, d_imp / scale
 
 
 # ---------------------------------------------------------------- misuse

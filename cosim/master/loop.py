@@ -41,18 +41,27 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
     y = soil.outputs()
     stop_msg = None
     k0 = 0
+    # two FMUs and an algorithm with a chunk loop through the C functions: that loop
+    fast = getattr(alg, "run_chunk", None) if hasattr(soil, "slave") and hasattr(
+        plat, "slave") else None
     try:
         while k0 < nsteps and stop_msg is None:
             m = min(chunk, nsteps - k0)
             P[0] = p
-            i = 0
-            try:
-                for i in range(m):
-                    p = alg.step(soil, plat, p[L.qv], R[i])
-                    P[i + 1] = p
-            except FMUError as exc:  # an FMU refused a step: usually the run blew up
-                m, p = i, P[i]
-                stop_msg = f"an FMU refused the step ({exc})"
+            if fast is not None:
+                done, err = fast(soil, plat, m, P, R)
+                if err is not None:
+                    stop_msg = f"an FMU refused the step ({err})"
+                m, p = done, P[done]
+            else:
+                i = 0
+                try:
+                    for i in range(m):
+                        p = alg.step(soil, plat, p[L.qv], R[i])
+                        P[i + 1] = p
+                except FMUError as exc:  # an FMU refused a step: usually the run blew up
+                    m, p = i, P[i]
+                    stop_msg = f"an FMU refused the step ({exc})"
             y = soil.outputs()  # at the chunk's end: its work closes the energy balance
             with np.errstate(all="ignore"):  # a diverging run is reported, not warned about
                 stop_msg = books.chunk(P, R, y, k0, m) or stop_msg

@@ -22,12 +22,19 @@ void la_matmul(size_t m, size_t k, size_t n, const double *A, const double *B, d
 
 void la_matvec(size_t m, size_t n, const double *A, const double *x, double *y)
 {
+    /* four independent partial sums: the products do not wait for each other */
     size_t i, j;
     for (i = 0; i < m; i++) {
         const double *a = A + i * n;
-        double s = 0.0;
-        for (j = 0; j < n; j++) s += a[j] * x[j];
-        y[i] = s;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (j = 0; j + 4 <= n; j += 4) {
+            s0 += a[j] * x[j];
+            s1 += a[j + 1] * x[j + 1];
+            s2 += a[j + 2] * x[j + 2];
+            s3 += a[j + 3] * x[j + 3];
+        }
+        for (; j < n; j++) s0 += a[j] * x[j];
+        y[i] = (s0 + s1) + (s2 + s3);
     }
 }
 

@@ -6,13 +6,14 @@ from ..errors import CosimError
 from .base import Algorithm
 from .ecp import ECP
 from .gauss_seidel import GaussSeidel
+from .importer import ImporterJacobi
 from .iterative import Iterative
 from .jacobi import Jacobi
 from .jacobi_extrapolated import JacobiExtrapolated
 from .splitting import Splitting
 
 ALGORITHM_CLASSES = {c.name: c for c in (ECP, Jacobi, GaussSeidel, JacobiExtrapolated,
-                                         Splitting, Iterative)}
+                                         Splitting, Iterative, ImporterJacobi)}
 ALGORITHMS = tuple(ALGORITHM_CLASSES)
 DEFAULT_ALGORITHM = ECP.name
 
@@ -31,5 +32,5 @@ def make_algorithm(name: str, n: int, h: float, SJ=None) -> Algorithm:
 
 
 __all__ = ["ALGORITHMS", "ALGORITHM_CLASSES", "DEFAULT_ALGORITHM", "Algorithm", "ECP",
-           "GaussSeidel", "Iterative", "Jacobi", "JacobiExtrapolated", "Splitting",
-           "make_algorithm"]
+           "GaussSeidel", "ImporterJacobi", "Iterative", "Jacobi", "JacobiExtrapolated",
+           "Splitting", "make_algorithm"]

@@ -406,3 +406,22 @@ def test_without_a_compiler_the_python_backend_is_used_with_a_note(monkeypatch, 
     with pytest.raises(NativeBuildError, match="no C compiler"):
         compile_engine("soil", cache=False)
     assert set(ENGINES) == {"soil", "platform"}
+
+
+@pytest.mark.parametrize("algorithm", ["ecp", "jacobi", "jacobi-importer"])
+def test_chunk_loops_through_the_c_functions_equal_the_step_loop(native, algorithm,
+                                                                 monkeypatch):
+    """The master's chunk loops (FMI calls on addresses, rows in place) give bit for bit
+    the histories of the algorithms' plain step loops on the same FMUs."""
+    from cosim.master.algorithms import ALGORITHM_CLASSES
+
+    pl = native["platform"]
+    prof = run_up(9.0, 2.0, 2.0)
+    fast = simulate_cosim(native["soil"], native["rotor"], pl, prof, 2.5e-4,
+                          algorithm=algorithm)
+    monkeypatch.delattr(ALGORITHM_CLASSES[algorithm], "run_chunk")
+    plain = simulate_cosim(native["soil"], native["rotor"], pl, prof, 2.5e-4,
+                           algorithm=algorithm)
+    assert np.array_equal(fast.run.q, plain.run.q)
+    assert np.array_equal(fast.run.f_soil, plain.run.f_soil)
+    assert fast.energy_residual == plain.energy_residual

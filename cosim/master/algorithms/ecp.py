@@ -72,54 +72,34 @@ class ECP(Algorithm):
 
 
 class _EcpFast:
-    """The C functions and buffers of :meth:`ECP.run_chunk` for two FMU sides.
+    """The calls and buffers of :meth:`ECP.run_chunk` for two FMU sides.
 
-    The FMI functions are called through prototypes that take plain addresses, so the
-    soil's outputs land straight in the chunk's row ``S[i]``, the platform reads its
-    ``pf`` inputs from there, and the platform's outputs land in ``Q[i]`` in the order
-    ``[pv0, pv1, pv2, q, v, fr, omega_r, psi]``; the soil's input motion ``[q_n, d]`` is
-    assembled in a small buffer by two memory moves.
+    Through :class:`~cosim.master.fmu_calls.Calls` the soil's outputs land straight in
+    the chunk's row ``S[i]``, the platform reads its ``pf`` inputs from there, and the
+    platform's outputs land in ``Q[i]`` in the order ``[pv0, pv1, pv2, q, v, fr, omega_r,
+    psi]``; the soil's input motion ``[q_n, d]`` is assembled in a small buffer by two
+    memory moves.
     """
 
     def __init__(self, soil, plat):
-        import ctypes
-        from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_void_p
+        from ..fmu_calls import Calls
 
-        s, p = soil.slave, plat.slave
         n = self.n = soil.n
-        self.s, self.p = s, p
-        vec = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
-        step = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
-
-        def fn(slave, name, proto):
-            return proto(ctypes.cast(getattr(slave.fmu.dll, name), c_void_p).value)
-
-        self.s_get, self.s_set = fn(s, "fmi2GetReal", vec), fn(s, "fmi2SetReal", vec)
-        self.p_get, self.p_set = fn(p, "fmi2GetReal", vec), fn(p, "fmi2SetReal", vec)
-        self.s_step, self.p_step = fn(s, "fmi2DoStep", step), fn(p, "fmi2DoStep", step)
-        self.sc, self.pc = ctypes.c_void_p(s._c).value, ctypes.c_void_p(p._c).value
-        out = soil._out  # [f, m, dm, pf0..2, work, work_memory] (the Layout order)
-        self.s_n = out.n
-        self._keep = [out._vr]
-        self.s_vr = ctypes.addressof(out._vr)
-        self.proj_vr = ctypes.addressof(plat._proj._vr)
-        self._keep.append(plat._proj._vr)
+        self.s, self.p = Calls(soil.slave), Calls(plat.slave)
+        self.s_vr, self.s_n = self.s.refs(soil._out.names)  # the Layout order
+        self.proj_vr, _ = self.p.refs(plat._proj.names)
         names = plat._out.names  # [q, v, fr, pv0..2, omega_r, psi] (the Layout order)
         order = (list(range(3 * n, 6 * n)) + list(range(0, 3 * n))
                  + [6 * n, 6 * n + 1])  # -> [pv, q, v, fr, omega_r, psi]
-        self.p_n = len(order)
-        pvr = (ctypes.c_uint * self.p_n)(*[p.vr(names[i]) for i in order])
-        self._keep.append(pvr)
-        self.p_vr = ctypes.addressof(pvr)
+        self.p_vr, self.p_n = self.p.refs([names[i] for i in order])
         self.perm = np.argsort(order)  # back to the Layout order
-        self.in_vr = ctypes.addressof(soil._in._vr)  # [q, v, a, j] = [q, d0, d1, d2]
-        self._keep.append(soil._in._vr)
+        self.in_vr, _ = self.s.refs(soil._in.names)  # [q, v, a, j] = [q, d0, d1, d2]
         self.B = np.zeros(4 * n)  # [q_n, d]
 
     @classmethod
     def of(cls, soil, plat):
         fast = getattr(soil, "_ecp_fast", None)
-        if fast is None or fast.p is not plat.slave:
+        if fast is None or fast.p.slave is not plat.slave:
             fast = soil._ecp_fast = cls(soil, plat)
         return fast
 
@@ -127,9 +107,9 @@ class _EcpFast:
         import ctypes
 
         n, h, L = self.n, alg.h, alg.lay
-        sc, pc = self.sc, self.pc
-        s_get, s_set, s_step = self.s_get, self.s_set, self.s_step
-        p_get, p_set, p_step = self.p_get, self.p_set, self.p_step
+        sc, pc = self.s.c, self.p.c
+        s_get, s_set, s_step = self.s._get, self.s._set, self.s._step
+        p_get, p_set, p_step = self.p._get, self.p._set, self.p._step
         s_vr, s_n, p_vr, p_n = self.s_vr, self.s_n, self.p_vr, self.p_n
         proj_vr, in_vr, n3, n4 = self.proj_vr, self.in_vr, 3 * n, 4 * n
         move = ctypes.memmove
@@ -141,8 +121,8 @@ class _EcpFast:
         b_d, d_bytes, q_bytes = b0 + n * 8, n3 * 8, n * 8
         s0, s_row, pf_off = S.ctypes.data, s_n * 8, n3 * 8
         q0, q_row, q_off = Q.ctypes.data, p_n * 8, n3 * 8
-        times = self.s.step_times(h, m)
-        self.p.step_times(h, m)
+        times = self.s.slave.step_times(h, m)
+        self.p.slave.step_times(h, m)
         done, err = m, None
         for i in range(m):
             t = times[i]
@@ -160,12 +140,17 @@ class _EcpFast:
                 break
             move(b0, qrow + q_off, q_bytes)
         if err is not None:
-            for sl in (self.s, self.p):  # the grids end at the last step done
-                t0, hh, k = sl._grid
-                sl._grid = (t0, hh, k - (m - done))
-            log = " | ".join((self.s.messages + self.p.messages)[-4:]) or "no log message"
-            err = f"{err} at t = {times[done]:.6g} s: {log}"
+            err = rewind(self.s, self.p, m, done, times, err)
         P[1:done + 1] = Q[:done, self.perm]
         R[:done, :n] = S[:done, L.f]
         R[:done, n:] = S[:done, L.pf] + Q[:done, :n3] @ alg.SJ.T
         return done, err
+
+
+def rewind(soil_calls, plat_calls, m, done, times, err) -> str:
+    """After a refused step of a chunk: the slaves' grids end at the last step done; the
+    message with the FMUs' last log lines."""
+    for calls in (soil_calls, plat_calls):
+        t0, hh, k = calls.slave._grid
+        calls.slave._grid = (t0, hh, k - (m - done))
+    return f"{err} at t = {times[done]:.6g} s: {soil_calls.log()} | {plat_calls.log()}"

@@ -38,6 +38,13 @@ class ImporterJacobi(Algorithm):
         rec[:n] = rec[n:2 * n] = f
         return plat.outputs()
 
+    def run_chunk(self, soil, plat, m, P, R):
+        """``m`` steps on two FMU sides through their C functions
+        (:class:`.jacobi.JacobiFast`)."""
+        from .jacobi import JacobiFast
+
+        return JacobiFast.of(soil, plat).run(self, m, P, R, importer=True)
+
     def get_memory(self):
         return np.zeros(self.n) if self.f is None else self.f.copy()
 

@@ -1,0 +1,39 @@
+"""The FMI functions of an FMU side as plain C calls on addresses (the chunk loops).
+
+:class:`cosim.fmi.Port` calls go through fmpy's prototypes, which convert ctypes arrays
+on every call.  The chunk loops of the algorithms (``run_chunk``) call the same
+functions through prototypes that take plain addresses, so outputs land straight in the
+rows of a chunk's arrays and inputs are read from there: about 0.55 us per call
+against 0.85 us (``bench/cosim_speed.py``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_uint, c_void_p
+
+_VEC = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
+_STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+
+
+class Calls:
+    """``get(vr, n, address)``, ``set(vr, n, address)`` and ``step(t, h)`` of one FMU
+    instance (:class:`cosim.fmi.Slave`), returning the fmi2Status (0: OK)."""
+
+    def __init__(self, slave):
+        dll = slave.fmu.dll
+        self.slave = slave
+        self.c = ctypes.c_void_p(slave._c).value
+        self._get = _VEC(ctypes.cast(dll.fmi2GetReal, c_void_p).value)
+        self._set = _VEC(ctypes.cast(dll.fmi2SetReal, c_void_p).value)
+        self._step = _STEP(ctypes.cast(dll.fmi2DoStep, c_void_p).value)
+        self._keep = []
+
+    def refs(self, names) -> tuple[int, int]:
+        """``(address, count)`` of a value-reference array for ``names`` (kept alive)."""
+        arr = (c_uint * len(names))(*[self.slave.vr(nm) for nm in names])
+        self._keep.append(arr)
+        return ctypes.addressof(arr), len(names)
+
+    def log(self) -> str:
+        return " | ".join(self.slave.messages[-3:]) or "no log message"

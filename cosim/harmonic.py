@@ -8,6 +8,8 @@ in closed form, ``f(t) = Re(K(iW) Q e^{iWt}) - Re(C e^{At} x_ss(0))`` [N, N m] w
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 from scipy import linalg
 
@@ -53,3 +55,69 @@ def harmonic_amplitude(t, F, transient, W: float, t_from: float):
     c = np.linalg.lstsq(np.column_stack([E.real, -E.imag]), F[sel] + transient[sel],
                         rcond=None)[0]
     return c[0] + 1j * c[1]
+
+
+def drive_me_fmu(fmu_path, inputs, names, outputs, t_out, rtol: float = 1e-10):
+    """Integrate a model-exchange FMU with fmpy's CVode wrapper, the inputs set inside
+    every right-hand-side evaluation.
+
+    fmpy's ``simulate_fmu`` sets inputs at its output points only and holds them in
+    between (a zero-order hold of the input at the output interval); here ``inputs(t)``
+    is evaluated at every time CVode asks for.
+
+    Parameters
+    ----------
+    fmu_path : path
+        An FMU with model exchange.
+    inputs : callable
+        ``inputs(t)`` -> values of the input variables ``names`` at ``t`` [s].
+    names, outputs : list of str
+        Input and output variable names.
+    t_out : array_like
+        Output times [s], starting at 0.
+    rtol : float
+        CVode's relative tolerance (absolute: rtol times the states' nominal values).
+
+    Returns
+    -------
+    ndarray, shape (len(t_out), len(outputs))
+    """
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.sundials import CVodeSolver
+
+    md = read_model_description(str(fmu_path))
+    d = extract(str(fmu_path))
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=d,
+                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    vin, vout = [vr[n] for n in names], [vr[n] for n in outputs]
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal(vin, list(inputs(0.0)))
+    fmu.exitInitializationMode()
+    fmu.newDiscreteStates()
+    fmu.enterContinuousTimeMode()
+
+    def set_time(t):
+        fmu.setTime(t)
+        fmu.setReal(vin, list(inputs(t)))
+
+    solver = CVodeSolver(nx=md.numberOfContinuousStates, nz=0, get_x=fmu.getContinuousStates,
+                         set_x=fmu.setContinuousStates, get_dx=fmu.getDerivatives,
+                         get_z=fmu.getEventIndicators,
+                         get_nominals=fmu.getNominalsOfContinuousStates, set_time=set_time,
+                         input=None, startTime=0.0, maxStep=1e-3, relativeTolerance=rtol,
+                         maxNumSteps=100000)
+    rows = [fmu.getReal(vout)]
+    time = 0.0
+    for t1 in t_out[1:]:
+        _, _, time = solver.step(time, t1)
+        set_time(time)
+        fmu.completedIntegratorStep()
+        rows.append(fmu.getReal(vout))
+    fmu.terminate()
+    fmu.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+    return np.array(rows)

@@ -200,7 +200,8 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
          "coupled by the fmpy master with fixed steps, default algorithm (energy-conserving "
          "projection), against a converged reference on the same communication points: "
          "the monolithic solution at a step of about 40 us, which shares nothing with the "
-         "co-simulation's discretization (<code>cosim.reference</code>).</p>",
+         "co-simulation's discretization (<code>cosim.reference</code>).  "
+         + _fmu_note(study) + "</p>",
          "<table><tr><th>case</th><th>algorithm</th><th>h [ms]</th><th>peak w</th>"
          "<th>peak u</th><th>peak phi L</th><th>rel. peak error w / u / phi L</th>"
          "<th>max history error / peak</th><th>wall [s]</th><th>us/step</th>"
@@ -222,6 +223,25 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
              "map of each algorithm against the communication step (below 1: stable), from "
              "the model matrices (<code>cosim stability</code>).</p>" + _img(stab))
     return "\n".join(h)
+
+
+def _fmu_note(study) -> str:
+    """Which FMUs ran, and the step plain importers get in the SSP."""
+    parts = []
+    for case, res in study.cases.items():
+        c = res.methods[study.cosim_method].cosim
+        if not c:
+            continue
+        be = c.get("backend", "auto")
+        kind = {"native": "native (C; Model Exchange and Co-Simulation, ports w, u [m], "
+                "phi [rad]; no Python needed by the importing tool)",
+                "python": "Python (pythonfmu; the importer must embed Python with numpy)"
+                }.get(be, be)
+        hp = c.get("plain_importer_step")
+        step = (f"; a plain Jacobi importer (fmpy simulate_ssp, libcosim) is given "
+                f"h = {hp * 1e3:g} ms in the SSP and the default experiment" if hp else "")
+        parts.append(f"{case}: {kind} FMUs{step}")
+    return html.escape("; ".join(parts) + ".") if parts else ""
 
 
 def _img(path: Path) -> str:

@@ -107,7 +107,7 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
     de = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
                        {"startTime": "0.0", "stopTime": repr(float(stop_time))})
     if step_size:
-        ann = ET.SubElement(ET.SubElement(de, f"{{{SSC}}}Annotations"), f"{{{SSC}}}Annotation",
+        ann = ET.SubElement(ET.SubElement(de, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
                             {"type": STEP_ANNOTATION})
         ET.SubElement(ann, "step", {"size": repr(float(step_size)), "unit": "s",
                                     "algorithm": "Jacobi, zero-order hold"})

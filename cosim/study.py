@@ -138,7 +138,7 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
                 backend: str = "auto"):
     """FMUs of the fit under ``outdir/fmus/<case>/`` (``backend``: native, python or
     auto), co-simulation, errors."""
-    from .fmubuild import build_rotor_fmu, build_soil_fmu
+    from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend
     from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
     from .reference import converged_reference
     from .ssp import write_ssp
@@ -146,6 +146,7 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
 
     model = cm.fit.model
     d = outdir / "fmus" / cm.case
+    backend, _ = resolve_backend(backend)
     par = platform_parameters(platform, profile)
     h_plain = plain_importer_step(model, platform) or None
     soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, default_step=h_plain)

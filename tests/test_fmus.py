@@ -289,11 +289,10 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus, models):
 
 
 # ---------------------------------------------------------------- misuse
+@pytest.mark.parametrize("fmus", ["python"], indirect=True)
 def test_misuse_gets_an_error_status_with_a_message(fmus):
     """Python FMUs: misuse is logged and the step refused (fmi2Discard); the native FMUs
     answer each misuse at once with fmi2Error (tests/test_native.py)."""
-    if fmus["backend"] != "python":
-        pytest.skip("native misuse: tests/test_native.py")
     with Slave(fmus["soil"], "soil") as s:
         with pytest.raises(FMUError, match="before initialization"):
             s.do_step(1e-3)
@@ -323,11 +322,11 @@ def test_misuse_gets_an_error_status_with_a_message(fmus):
         p.do_step(1e-3)
 
 
+@pytest.mark.parametrize("fmus", ["python"], indirect=True)
 @pytest.mark.parametrize("content,match", [(None, "not found"), ("{broken", "not valid JSON"),
                                            ('{"dofs": ["w"]}', "missing field")])
 def test_missing_or_malformed_resource_fails_instantiation(fmus, tmp_path, content, match):
-    if fmus["backend"] != "python":
-        pytest.skip("the native FMU reads model.dat: tests/test_native.py")
+    """Python FMUs read model.json (the native ones model.dat: tests/test_native.py)."""
     d = tmp_path / "unzipped"
     with zipfile.ZipFile(fmus["soil"]) as z:
         z.extractall(d)

@@ -16,7 +16,7 @@ from fmpy import read_model_description
 
 from cosim.fmi import FMUError, Slave
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, validate
-from cosim.harmonic import closed_form_force
+from cosim.harmonic import closed_form_force, drive_me_fmu
 from cosim.master import platform_parameters, simulate_cosim
 from cosim.master.run import matrix_names
 from cosim.nativebuild import (
@@ -254,51 +254,6 @@ def test_interface_matrix_follows_interface_step_closed_form(backend, tmp_path):
 
 
 # ---------------------------------------------------------------- model exchange
-def cvode_drive(fmu_path, inputs, names, outputs, t_out, rtol):
-    """Model exchange with fmpy's CVode wrapper, the inputs ``inputs(t)`` set inside every
-    right-hand-side evaluation (fmpy's ``simulate_fmu`` sets them at the output points
-    only and holds them in between); returns the outputs at ``t_out``."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model
-    from fmpy.sundials import CVodeSolver
-
-    md = read_model_description(str(fmu_path))
-    d = extract(str(fmu_path))
-    fmu = FMU2Model(guid=md.guid, unzipDirectory=d,
-                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    vin, vout = [vr[n] for n in names], [vr[n] for n in outputs]
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.setReal(vin, list(inputs(0.0)))
-    fmu.exitInitializationMode()
-    fmu.newDiscreteStates()
-    fmu.enterContinuousTimeMode()
-
-    def set_time(t):
-        fmu.setTime(t)
-        fmu.setReal(vin, list(inputs(t)))
-
-    solver = CVodeSolver(nx=md.numberOfContinuousStates, nz=0, get_x=fmu.getContinuousStates,
-                         set_x=fmu.setContinuousStates, get_dx=fmu.getDerivatives,
-                         get_z=fmu.getEventIndicators,
-                         get_nominals=fmu.getNominalsOfContinuousStates, set_time=set_time,
-                         input=None, startTime=0.0, maxStep=1e-3, relativeTolerance=rtol,
-                         maxNumSteps=100000)
-    rows = [fmu.getReal(vout)]
-    time = 0.0
-    for t1 in t_out[1:]:
-        _, _, time = solver.step(time, t1)
-        set_time(time)
-        fmu.completedIntegratorStep()
-        rows.append(fmu.getReal(vout))
-    fmu.terminate()
-    fmu.freeInstance()
-    shutil.rmtree(d, ignore_errors=True)
-    return np.array(rows)
-
-
 def test_model_exchange_cvode_soil_gives_K_Q(native):
     """fmpy's CVode integrates the soil FMU's states (model exchange) driven by
     q = Re(Q e^{iWt}), v = q': the force equals the closed form
@@ -314,7 +269,7 @@ def test_model_exchange_cvode_soil_gives_K_Q(native):
         z = Qp * np.exp(1j * W * tk)
         return np.concatenate([z.real, (1j * W * z).real])
 
-    F = cvode_drive(native["soil"], inputs, PORTS + [f"v_{p}" for p in PORTS],
+    F = drive_me_fmu(native["soil"], inputs, PORTS + [f"v_{p}" for p in PORTS],
                     [f"f_{p}" for p in PORTS], t, 1e-10) / ts
     exact, _ = closed_form_force(model, Qs, W, t)
     err = np.abs(F - exact).max() / np.abs(exact).max()
@@ -425,3 +380,39 @@ def test_chunk_loops_through_the_c_functions_equal_the_step_loop(native, algorit
     assert np.array_equal(fast.run.q, plain.run.q)
     assert np.array_equal(fast.run.f_soil, plain.run.f_soil)
     assert fast.energy_residual == plain.energy_residual
+
+
+def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native, tmp_path,
+                                                                          capsys):
+    """`cosim build-fmus`: native FMUs by default, named ones with --name, the step of the
+    plain Jacobi importer (0.8 x its stability limit, a round number) in the SSP's
+    annotation and both FMUs' default experiment; fmpy's simulate_ssp validates the SSP
+    and at that step stays bounded, at 1.25 x the limit it diverges."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    from cosim.cli import main
+    from cosim.ssp import recommended_step
+    from cosim.stability import critical_step
+
+    model_json = tmp_path / "m.json"
+    native["model"].to_json(model_json)
+    out = tmp_path / "fmus"
+    assert main(["build-fmus", "--soil", str(model_json), "-o", str(out),
+                 "--name", "PileGroupB"]) == 0
+    printed = capsys.readouterr().out
+    assert "(native; fmpy.validate_fmu: valid)" in printed
+    ssp = out / "system.ssp"
+    h = recommended_step(ssp)
+    h_c = critical_step(native["model"], native["platform"], "jacobi-importer")
+    assert 0.4 * h_c < h <= 0.8 * h_c
+    for fmu, ident in (("SoilImpedance.fmu", "PileGroupB"),
+                       ("RotorPlatform.fmu", "PileGroupB_Platform")):
+        md = read_model_description(str(out / fmu))
+        assert md.coSimulation.modelIdentifier == ident
+        assert float(md.defaultExperiment.stepSize) == h
+    for step, bounded in ((h, True), (1.25 * h_c, False)):
+        res = simulate_ssp(str(ssp), stop_time=3.0, step_size=step)
+        u = np.abs(res["platform.u"])
+        grows = np.nanmax(u[len(u) // 2:]) > 1e3 * np.nanmax(u[: len(u) // 4]) or not \
+            np.all(np.isfinite(u))
+        assert grows != bounded, (step, np.nanmax(u))

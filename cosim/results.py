@@ -33,7 +33,8 @@ def units_line(dofs) -> str:
     """The units of the result columns, for the CSV's first (comment) line."""
     dofs = [d for d in DOF_ORDER if d in dofs]
     rot = ("phiL = phi L is in m (the paper's scaled rocking), v_phiL in m/s, f_phiL = M/L "
-           "in N, fr_phiL = fr_u h_r / L (equal to fr_u when h_r = L)")
+           "in N, fr_phiL = fr_u h_r / L (equal to fr_u when h_r = L); the FMUs' ports are "
+           "phi = phiL / L [rad] and the moment f_phi = L f_phiL [N m]")
     return (f"t [s]; {', '.join(dofs)} [m]; v_* [m/s]; f_* soil force [N]; fr_* rotor force "
             f"[N]; omega_r [rad/s]; psi [rad]" + (f"; {rot}" if "phiL" in dofs else ""))
 

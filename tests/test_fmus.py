@@ -39,6 +39,11 @@ def models():
 @pytest.fixture(scope="module", params=BACKENDS)
 def fmus(request, tmp_path_factory, models):
     be = request.param
+    if be == "native":
+        from cosim.nativebuild import find_compiler
+
+        if find_compiler() is None:
+            pytest.skip("no C compiler: the native FMUs are not built")
     d = tmp_path_factory.mktemp(f"fmus_{be}")
     soil = build_soil_fmu(models["stratum"], d / "SoilImpedance.fmu", backend=be)
     soil_hs = build_soil_fmu(models["halfspace"], d / "hs" / "SoilImpedance.fmu", backend=be)

@@ -31,6 +31,8 @@ from ssi_kernel.platform import Platform
 from ssi_kernel.speed import constant, run_up
 
 PORTS = ["w", "u", "phi"]
+needs_cc = pytest.mark.skipif(find_compiler() is None,
+                              reason="no C compiler: the Python backend is tested alone")
 HOST_SRC = Path(__file__).parent / "c" / "fmu_host.c"
 SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g")
 
@@ -82,6 +84,7 @@ def run_host(exe, lib, guid, uri, *args, env=None):
 
 
 # ---------------------------------------------------------------- conformance
+@needs_cc
 def test_native_fmus_pass_fmpy_validation_and_fmutool_check(native):
     fmutool = Path(sys.executable).with_name("fmutool")
     for key in ("soil", "rotor"):
@@ -100,6 +103,7 @@ def test_native_fmus_pass_fmpy_validation_and_fmutool_check(native):
         assert md.buildConfigurations  # declared source files (a source FMU)
 
 
+@needs_cc
 def test_engine_links_nothing_but_libc_and_libm(native, tmp_path):
     so = binary_of(unzip(native["soil"], tmp_path / "s"))
     res = subprocess.run(["ldd", str(so)], capture_output=True, text=True)
@@ -109,6 +113,7 @@ def test_engine_links_nothing_but_libc_and_libm(native, tmp_path):
                     "/lib64/ld-linux-x86-64.so.2"}, libs
 
 
+@needs_cc
 def test_model_identifiers_are_unique_per_model_and_can_be_named(native, tmp_path):
     other = SoilModel(native["model"].A * 1.01, native["model"].B, native["model"].C,
                       native["model"].D0, native["model"].D1, native["model"].dofs,
@@ -124,6 +129,7 @@ def test_model_identifiers_are_unique_per_model_and_can_be_named(native, tmp_pat
 
 
 # ---------------------------------------------------------------- a bare C host
+@needs_cc
 def test_bare_c_host_without_python_gets_the_force_K_Q(native, host, tmp_path):
     """The soil FMU's binary in a C program (no libpython in /proc/self/maps), driven by
     q = Re(Q e^{iWt}) as a cubic Hermite interpolant per step (error (W h)^4 / 384 =
@@ -149,6 +155,7 @@ def test_bare_c_host_without_python_gets_the_force_K_Q(native, host, tmp_path):
 
 @pytest.mark.parametrize("form", ["file:///{p}", "file:/{p}", "file://localhost/{p}",
                                   "file:///{p}/"])
+@needs_cc
 def test_resource_uri_forms_are_accepted(native, host, tmp_path, form):
     d = unzip(native["soil"], tmp_path / "a b%c")
     guid = read_model_description(str(native["soil"])).guid
@@ -157,6 +164,7 @@ def test_resource_uri_forms_are_accepted(native, host, tmp_path, form):
     assert res.stdout.strip() == "instantiate: ok", res.stderr
 
 
+@needs_cc
 def test_wrong_guid_and_bad_uri_are_refused_with_a_message(native, host, tmp_path):
     d = unzip(native["soil"], tmp_path / "u")
     guid = read_model_description(str(native["soil"])).guid
@@ -178,6 +186,7 @@ EXPECTED_MISUSE = {"doStep before init": 3, "exit init": 0, "h = 0": 3, "h < 0":
                    "terminate": 0, "step after terminate": 3}
 
 
+@needs_cc
 def test_misuse_is_answered_with_fmi2Error_and_the_instance_keeps_answering(native, host,
                                                                              tmp_path):
     d = unzip(native["soil"], tmp_path / "m")
@@ -194,6 +203,7 @@ def test_misuse_is_answered_with_fmi2Error_and_the_instance_keeps_answering(nati
     assert int(got["errors logged"]) == sum(v == 3 for v in EXPECTED_MISUSE.values())
 
 
+@needs_cc
 def test_fixed_platform_parameters_are_refused_after_initialization(native):
     with Slave(native["rotor"], "platform") as p:
         p.initialize(0.0)
@@ -208,6 +218,7 @@ def test_fixed_platform_parameters_are_refused_after_initialization(native):
             p.initialize(0.0, {"m_r": -5.0})
 
 
+@needs_cc
 def test_sanitizers_find_nothing(native, host, tmp_path):
     """The engines and the host under AddressSanitizer and UBSan: the harmonic drive, the
     misuse sequence (soil) and a run-up with a parameter set after initialization
@@ -227,7 +238,7 @@ def test_sanitizers_find_nothing(native, host, tmp_path):
 
 
 # ---------------------------------------------------------------- interface matrix
-@pytest.mark.parametrize("backend", ["native", "python"])
+@pytest.mark.parametrize("backend", [pytest.param("native", marks=needs_cc), "python"])
 def test_interface_matrix_follows_interface_step_closed_form(backend, tmp_path):
     """For K(s) = D0 + s D1 (the one state does not reach the force) the projection of
     D0 q + D1 q' onto quadratics is known: with tau^3 -> 3h/2 tau^2 - 3h^2/5 tau + h^3/20,
@@ -254,6 +265,7 @@ def test_interface_matrix_follows_interface_step_closed_form(backend, tmp_path):
 
 
 # ---------------------------------------------------------------- model exchange
+@needs_cc
 def test_model_exchange_cvode_soil_gives_K_Q(native):
     """fmpy's CVode integrates the soil FMU's states (model exchange) driven by
     q = Re(Q e^{iWt}), v = q': the force equals the closed form
@@ -276,6 +288,7 @@ def test_model_exchange_cvode_soil_gives_K_Q(native):
     assert err < 2e-7, err  # measured 1.7e-8 at rtol 1e-10 (2026-12-16)
 
 
+@needs_cc
 def test_model_exchange_cvode_platform_closed_form(native):
     """The platform alone (no soil force) at constant speed: J q'' = Re(F e^{i W t}), at
     rest at t = 0, so q = Re(J^-1 F (1 + i W t - e^{i W t})) / W^2 (ports w, u, phi)."""
@@ -299,6 +312,7 @@ def test_model_exchange_cvode_platform_closed_form(native):
 
 
 # ---------------------------------------------------------------- the two backends agree
+@needs_cc
 def test_native_and_python_fmus_agree_over_the_paper_run_up(native, tmp_path):
     """The master on native and on Python FMUs (ecp, h = 1 ms, the paper's 250 s run-up on
     the stratum fit): the same histories to 1e-12 of their peaks."""
@@ -314,7 +328,38 @@ def test_native_and_python_fmus_agree_over_the_paper_run_up(native, tmp_path):
         assert a.peaks[d] == pytest.approx(b.peaks[d], rel=1e-12)
 
 
+@needs_cc
+def test_input_derivatives_set_the_motion_polynomial(native):
+    """canInterpolateInputs: fmi2SetRealInputDerivatives of q (orders 1-3) and of v_q
+    (orders 1-2) give the same step as setting v_q, a_q, j_q; beyond the cubic is refused
+    with fmi2Error and a message."""
+    rng = np.random.default_rng(5)
+    q, v, a, j = (rng.normal(scale=1e-4, size=3) for _ in range(4))
+
+    def run(use_derivatives):
+        with Slave(native["soil"], "s") as s:
+            s.initialize(0.0)
+            f = s.fmu
+            vr = {nm: s.vr(nm) for nm in PORTS + [f"{p}_{d}" for p in "vaj" for d in PORTS]}
+            f.setReal([vr[p] for p in PORTS], list(q))
+            if use_derivatives:
+                f.setRealInputDerivatives([vr[p] for p in PORTS], [1, 1, 1], list(v))
+                f.setRealInputDerivatives([vr[f"v_{p}"] for p in PORTS], [1, 1, 1], list(a))
+                f.setRealInputDerivatives([vr[p] for p in PORTS], [3, 3, 3], list(j))
+                with pytest.raises(Exception):
+                    f.setRealInputDerivatives([vr["w"]], [4], [1.0])
+                assert "beyond the cubic" in s.messages[-1]
+            else:
+                f.setReal([vr[f"{p}_{d}"] for p in "vaj" for d in PORTS],
+                          list(np.concatenate([v, a, j])))
+            s.do_step(2e-3)
+            return s.get([f"f_{p}" for p in PORTS] + ["work"])
+
+    assert np.array_equal(run(True), run(False))
+
+
 # ---------------------------------------------------------------- source FMU
+@needs_cc
 def test_source_fmu_rebuilt_by_fmpy_gives_the_same_results(native, tmp_path):
     """Remove the binary, rebuild it with fmpy.build.build_platform_binary (cmake), and
     the FMU gives the same forces."""
@@ -347,22 +392,29 @@ def test_source_fmu_rebuilt_by_fmpy_gives_the_same_results(native, tmp_path):
 
 # ---------------------------------------------------------------- no compiler
 def test_without_a_compiler_the_python_backend_is_used_with_a_note(monkeypatch, tmp_path,
-                                                                  native):
+                                                                  stratum_vf, capsys):
+    from cosim.cli import main
+
+    model, model_json = stratum_vf
     monkeypatch.setenv("CC", "/nonexistent/cc")
     assert find_compiler() is None
     backend, note = resolve_backend("auto")
     assert backend == "python" and "no C compiler" in note
-    fmu = build_soil_fmu(native["model"], tmp_path / "p.fmu", backend="auto")
+    assert main(["build-fmus", "--soil", str(model_json), "-o", str(tmp_path / "f")]) == 0
+    out = capsys.readouterr()
+    assert "no C compiler found" in out.err and "(python; fmpy.validate_fmu: valid)" in out.out
+    fmu = build_soil_fmu(model, tmp_path / "p.fmu", backend="auto")
     assert "pythonfmu" in read_model_description(str(fmu)).generationTool.lower()
     from cosim.fmubuild import FMUBuildError
 
     with pytest.raises(FMUBuildError, match="needs a C compiler"):
-        build_soil_fmu(native["model"], tmp_path / "n.fmu", backend="native")
+        build_soil_fmu(model, tmp_path / "n.fmu", backend="native")
     with pytest.raises(NativeBuildError, match="no C compiler"):
         compile_engine("soil", cache=False)
     assert set(ENGINES) == {"soil", "platform"}
 
 
+@needs_cc
 @pytest.mark.parametrize("algorithm", ["ecp", "jacobi", "jacobi-importer"])
 def test_chunk_loops_through_the_c_functions_equal_the_step_loop(native, algorithm,
                                                                  monkeypatch):
@@ -382,6 +434,7 @@ def test_chunk_loops_through_the_c_functions_equal_the_step_loop(native, algorit
     assert fast.energy_residual == plain.energy_residual
 
 
+@needs_cc
 def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native, tmp_path,
                                                                           capsys):
     """`cosim build-fmus`: native FMUs by default, named ones with --name, the step of the

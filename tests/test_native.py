@@ -346,7 +346,9 @@ def test_input_derivatives_set_the_motion_polynomial(native):
                 f.setRealInputDerivatives([vr[p] for p in PORTS], [1, 1, 1], list(v))
                 f.setRealInputDerivatives([vr[f"v_{p}"] for p in PORTS], [1, 1, 1], list(a))
                 f.setRealInputDerivatives([vr[p] for p in PORTS], [3, 3, 3], list(j))
-                with pytest.raises(Exception):
+                from fmpy.fmi1 import FMICallException
+
+                with pytest.raises(FMICallException):
                     f.setRealInputDerivatives([vr["w"]], [4], [1.0])
                 assert "beyond the cubic" in s.messages[-1]
             else:

@@ -41,8 +41,8 @@ from . import units
 CORE_DIR = Path(ssi_kernel.__file__).parent / "c"
 SOIL_NATIVE_DIR = Path(soil_fmu.__file__).parent / "native"
 ROTOR_NATIVE_DIR = Path(rotor_fmu.__file__).parent / "native"
-CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "linalg.h",
-                CORE_DIR / "model.h")
+CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "resource.c",
+                CORE_DIR / "linalg.h", CORE_DIR / "model.h", CORE_DIR / "resource.h")
 #: the engines: kind -> (sources, libraries)
 ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",), ()),
            "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",), ("-lm",))}

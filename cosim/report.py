@@ -227,21 +227,24 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
 
 def _fmu_note(study) -> str:
     """Which FMUs ran, and the step plain importers get in the SSP."""
-    parts = []
+    kinds, steps = set(), []
     for case, res in study.cases.items():
         c = res.methods[study.cosim_method].cosim
-        if not c:
-            continue
-        be = c.get("backend", "auto")
-        kind = {"native": "native (C; Model Exchange and Co-Simulation, ports w, u [m], "
-                "phi [rad]; no Python needed by the importing tool)",
-                "python": "Python (pythonfmu; the importer must embed Python with numpy)"
-                }.get(be, be)
-        hp = c.get("plain_importer_step")
-        step = (f"; a plain Jacobi importer (fmpy simulate_ssp, libcosim) is given "
-                f"h = {hp * 1e3:g} ms in the SSP and the default experiment" if hp else "")
-        parts.append(f"{case}: {kind} FMUs{step}")
-    return html.escape("; ".join(parts) + ".") if parts else ""
+        if c:
+            kinds.add(c.get("backend", "auto"))
+            if c.get("plain_importer_step"):
+                steps.append(f"{c['plain_importer_step'] * 1e3:g} ms ({case})")
+    if not kinds:
+        return ""
+    names = {"native": "native FMUs (C; Model Exchange and Co-Simulation, ports w, u [m], "
+             "phi [rad]; the importing tool needs no Python)",
+             "python": "Python FMUs (pythonfmu; the importer must embed Python with numpy)"}
+    text = "They are " + " and ".join(names.get(k, k) for k in sorted(kinds)) + "."
+    if steps:
+        text += (" A plain Jacobi importer (fmpy simulate_ssp, libcosim) is given the step "
+                 + ", ".join(steps) + " in the SSP and the FMUs' default experiment, "
+                 "0.8 times its stability limit.")
+    return html.escape(text)
 
 
 def _img(path: Path) -> str:

@@ -42,6 +42,7 @@
 #include <string.h>
 
 #include "linalg.h"
+#include "resource.h"
 
 #define MAP_CACHE 8
 #define NPAR 12
@@ -87,41 +88,6 @@ struct Model {
 };
 
 /* ------------------------------------------------------------------ reading */
-static char *token(char **p)
-{
-    char *s = *p, *t;
-    while (*s == ' ' || *s == '\n' || *s == '\r' || *s == '\t') s++;
-    if (!*s) return NULL;
-    t = s;
-    while (*s && *s != ' ' && *s != '\n' && *s != '\r' && *s != '\t') s++;
-    if (*s) *s++ = '\0';
-    *p = s;
-    return t;
-}
-
-static char *read_file(const char *path, char *msg)
-{
-    FILE *f = fopen(path, "rb");
-    char *text = NULL;
-    long size;
-    if (!f) {
-        snprintf(msg, MODEL_MSG, "cannot open the platform resource %.400s", path);
-        return NULL;
-    }
-    if (fseek(f, 0, SEEK_END) == 0 && (size = ftell(f)) >= 0 && fseek(f, 0, SEEK_SET) == 0) {
-        text = (char *)malloc((size_t)size + 1);
-        if (text && fread(text, 1, (size_t)size, f) == (size_t)size) {
-            text[size] = '\0';
-        } else {
-            free(text);
-            text = NULL;
-        }
-    }
-    fclose(f);
-    if (!text) snprintf(msg, MODEL_MSG, "cannot read the platform resource %.400s", path);
-    return text;
-}
-
 /* ------------------------------------------------------------------ profile */
 static int segment(const Model *m, double t, int left)
 {
@@ -581,7 +547,7 @@ Model *model_load(const char *dir, char *msg)
         snprintf(msg, MODEL_MSG, "the resource path is too long");
         return NULL;
     }
-    text = read_file(path, msg);
+    text = res_read_file(path, msg);
     if (!text) return NULL;
     m = (Model *)calloc(1, sizeof(Model));
     if (!m) {
@@ -590,19 +556,19 @@ Model *model_load(const char *dir, char *msg)
         return NULL;
     }
     p = text;
-    t = token(&p);
-    if (!t || strcmp(t, "ssi-platform-model") != 0 || !(t = token(&p)) || strcmp(t, "1") != 0) {
+    t = res_token(&p);
+    if (!t || strcmp(t, "ssi-platform-model") != 0 || !(t = res_token(&p)) || strcmp(t, "1") != 0) {
         snprintf(msg, MODEL_MSG, "platform.dat: not a platform resource (version 1)");
         goto fail;
     }
     m->profile = 0;
     m->coupling = 0;
     m->par[P_MAXSUB] = 1e-3;
-    while ((t = token(&p)) != NULL) {
+    while ((t = res_token(&p)) != NULL) {
         char *val = NULL, *end;
         if (strcmp(t, "end") == 0) break;
         if (strcmp(t, "dofs") == 0) {
-            while ((val = token(&p)) != NULL && strcmp(val, ";") != 0) {
+            while ((val = res_token(&p)) != NULL && strcmp(val, ";") != 0) {
                 if (n >= 3) break;
                 if (strcmp(val, "w") == 0) m->code[n++] = 0;
                 else if (strcmp(val, "u") == 0) m->code[n++] = 1;
@@ -614,7 +580,7 @@ Model *model_load(const char *dir, char *msg)
             }
             continue;
         }
-        val = token(&p);
+        val = res_token(&p);
         if (!val) {
             snprintf(msg, MODEL_MSG, "platform.dat: no value for '%.40s'", t);
             goto fail;

@@ -42,6 +42,7 @@
 #include <string.h>
 
 #include "linalg.h"
+#include "resource.h"
 
 #define MAP_CACHE 8
 #define DEFAULT_STEP 1e-3
@@ -76,48 +77,10 @@ struct Model {
 };
 
 /* ------------------------------------------------------------------ reading the model */
-static char *read_file(const char *path, char *msg)
-{
-    FILE *f = fopen(path, "rb");
-    char *text;
-    long size;
-    if (!f) {
-        snprintf(msg, MODEL_MSG, "cannot open the model resource %.400s", path);
-        return NULL;
-    }
-    if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        snprintf(msg, MODEL_MSG, "cannot read the model resource %.400s", path);
-        return NULL;
-    }
-    text = (char *)malloc((size_t)size + 1);
-    if (!text || fread(text, 1, (size_t)size, f) != (size_t)size) {
-        free(text);
-        fclose(f);
-        snprintf(msg, MODEL_MSG, "cannot read the model resource %.400s", path);
-        return NULL;
-    }
-    text[size] = '\0';
-    fclose(f);
-    return text;
-}
-
 /* next whitespace-separated token of *p, NUL-terminated in place */
-static char *token(char **p)
-{
-    char *s = *p, *t;
-    while (*s == ' ' || *s == '\n' || *s == '\r' || *s == '\t') s++;
-    if (!*s) return NULL;
-    t = s;
-    while (*s && *s != ' ' && *s != '\n' && *s != '\r' && *s != '\t') s++;
-    if (*s) *s++ = '\0';
-    *p = s;
-    return t;
-}
-
 static int expect(char **p, const char *word, char *msg)
 {
-    const char *t = token(p);
+    const char *t = res_token(p);
     if (!t || strcmp(t, word) != 0) {
         snprintf(msg, MODEL_MSG, "model.dat: expected '%s', found '%s'", word, t ? t : "end of file");
         return -1;
@@ -130,7 +93,7 @@ static int read_count(char **p, const char *word, size_t *value, char *msg)
     char *t, *end;
     long v;
     if (expect(p, word, msg)) return -1;
-    t = token(p);
+    t = res_token(p);
     v = t ? strtol(t, &end, 10) : -1;
     if (!t || *end || v < 0 || v > 100000) {
         snprintf(msg, MODEL_MSG, "model.dat: bad count for '%s'", word);
@@ -151,7 +114,7 @@ static double *read_matrix(char **p, const char *word, size_t count, char *msg)
         return NULL;
     }
     for (i = 0; i < count; i++) {
-        char *t = token(p), *end;
+        char *t = res_token(p), *end;
         double v = t ? strtod(t, &end) : 0.0;
         if (!t || *end || !isfinite(v)) {
             snprintf(msg, MODEL_MSG, "model.dat: %s needs %lu finite numbers, entry %lu is '%s'",
@@ -361,7 +324,7 @@ Model *model_load(const char *dir, char *msg)
         snprintf(msg, MODEL_MSG, "the resource path is too long");
         return NULL;
     }
-    text = read_file(path, msg);
+    text = res_read_file(path, msg);
     if (!text) return NULL;
     p = text;
     m = (Model *)calloc(1, sizeof(Model));
@@ -372,7 +335,7 @@ Model *model_load(const char *dir, char *msg)
     }
     if (expect(&p, "ssi-soil-model", msg) || expect(&p, "1", msg) || expect(&p, "guid", msg))
         goto fail;
-    t = token(&p);
+    t = res_token(&p);
     if (!t || strlen(t) >= sizeof m->guid) {
         snprintf(msg, MODEL_MSG, "model.dat: bad guid");
         goto fail;

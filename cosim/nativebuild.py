@@ -21,7 +21,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-import sys
 import uuid
 import zipfile
 from datetime import UTC, datetime
@@ -79,8 +78,28 @@ def platform_folder() -> str:
     return fmpy.platform
 
 
-def _shared_suffix() -> str:
-    return {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
+#: cross compilers: FMI 2.0 binaries folder -> compiler names tried on the PATH
+CROSS_COMPILERS = {"win64": ("x86_64-w64-mingw32-gcc",)}
+
+
+def find_cross_compilers() -> dict[str, str]:
+    """The cross compilers present, ``{binaries folder: compiler path}`` (not for the
+    platform we run on: that binary comes from :func:`find_compiler`)."""
+    out = {}
+    for folder, names in CROSS_COMPILERS.items():
+        if folder == platform_folder():
+            continue
+        for name in names:
+            path = shutil.which(name)
+            if path:
+                out[folder] = path
+                break
+    return out
+
+
+def _shared_suffix(folder: str | None = None) -> str:
+    folder = folder or platform_folder()
+    return {"win64": ".dll", "win32": ".dll", "darwin64": ".dylib"}.get(folder, ".so")
 
 
 def engine_version(sources=ENGINES["soil"][0]) -> str:
@@ -101,7 +120,7 @@ def cache_dir() -> Path:
 
 
 def compile_engine(kind: str = "soil", *, compiler: str | None = None,
-                   extra_flags=(), cache: bool = True) -> Path:
+                   extra_flags=(), cache: bool = True, target: str | None = None) -> Path:
     """Compile an engine (cached per engine version, platform and flags).
 
     Parameters
@@ -114,6 +133,9 @@ def compile_engine(kind: str = "soil", *, compiler: str | None = None,
         More compiler flags (e.g. ``-fsanitize=address``); part of the cache key.
     cache : bool
         Reuse a binary compiled before.
+    target : str, optional
+        FMI binaries folder to build for (default this platform; ``win64`` with a
+        mingw-w64 cross compiler, :func:`find_cross_compilers`).
 
     Returns
     -------
@@ -121,19 +143,24 @@ def compile_engine(kind: str = "soil", *, compiler: str | None = None,
         The shared library.
     """
     sources, libs = ENGINES[kind]
-    cc = compiler or find_compiler()
+    target = target or platform_folder()
+    cc = compiler or (find_compiler() if target == platform_folder()
+                      else find_cross_compilers().get(target))
     if cc is None:
-        raise NativeBuildError("no C compiler found (cc, gcc or clang; or set CC)")
+        raise NativeBuildError(f"no C compiler found for {target} (cc, gcc or clang; or set "
+                               "CC)")
+    flags = CFLAGS if target == platform_folder() else tuple(
+        f for f in CFLAGS if f != "-fPIC") + ("-static-libgcc",)
     key = engine_version(sources) + "-" + hashlib.sha256(
         (cc + " ".join(extra_flags)).encode()).hexdigest()[:6]
-    out = cache_dir() / "engines" / platform_folder() / key / (kind + _shared_suffix())
+    out = cache_dir() / "engines" / target / key / (kind + _shared_suffix(target))
     if cache and out.exists():
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
     c_files = [str(p) for p in sources if p.suffix == ".c"]
     includes = {str(p.parent) for p in sources} | {str(fmi_include_dir())}
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    cmd = [cc, *CFLAGS, *extra_flags, *(f"-I{d}" for d in sorted(includes)), *c_files,
+    cmd = [cc, *flags, *extra_flags, *(f"-I{d}" for d in sorted(includes)), *c_files,
            "-o", str(tmp), *libs]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or not tmp.exists():
@@ -383,7 +410,7 @@ def model_description(variables: list[dict], model_name: str, model_identifier: 
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _write_fmu(dest: Path, md: bytes, engine: Path, ident: str, resources: dict,
+def _write_fmu(dest: Path, md: bytes, engines: dict, ident: str, resources: dict,
                sources) -> Path:
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -391,7 +418,8 @@ def _write_fmu(dest: Path, md: bytes, engine: Path, ident: str, resources: dict,
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", md)
-            z.write(engine, f"binaries/{platform_folder()}/{ident}{_shared_suffix()}")
+            for folder, engine in engines.items():
+                z.write(engine, f"binaries/{folder}/{ident}{_shared_suffix(folder)}")
             for name, text in resources.items():
                 z.writestr(f"resources/{name}", text)
             for p in sources:
@@ -402,6 +430,21 @@ def _write_fmu(dest: Path, md: bytes, engine: Path, ident: str, resources: dict,
     finally:
         tmp.unlink(missing_ok=True)
     return dest
+
+
+def engines_for(kind: str, engine: Path) -> dict:
+    """``{binaries folder: library}``: this platform's engine, and one per cross compiler
+    found (a cross build that fails is left out with a warning, the FMU still works on
+    the platforms it has)."""
+    import warnings
+
+    out = {platform_folder(): engine}
+    for folder in find_cross_compilers():
+        try:
+            out[folder] = compile_engine(kind, target=folder)
+        except NativeBuildError as exc:
+            warnings.warn(f"no {folder} binary: {exc}", stacklevel=2)
+    return out
 
 
 def _identifier(name: str | None, default: str) -> str:
@@ -461,7 +504,7 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
         "Frequency-dependent soil impedance of a pile group as a rational model with internal "
         "states (Cazzani & Ruge 2013); exact stepping in co-simulation, its states for the "
         "importer's solver in model exchange; ports w, u [m], phi [rad]", deps, default_step)
-    return _write_fmu(dest, md, engine, ident,
+    return _write_fmu(dest, md, engines_for("soil", engine), ident,
                       {"model.dat": model_dat((A, B, C, D0, D1), guid),
                        "model.json": model.to_json()}, sources)
 
@@ -520,5 +563,5 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
         "running up; exact stepping; ports w, u [m], phi [rad]", deps, default_step)
     start = {v["name"]: v["start"] for v in variables if v["kind"] == "parameter"
              and "[" not in v["name"]}
-    return _write_fmu(dest, md, engine, ident, {"platform.dat": platform_dat(ports, start, guid)},
-                      sources)
+    return _write_fmu(dest, md, engines_for("platform", engine), ident,
+                      {"platform.dat": platform_dat(ports, start, guid)}, sources)

@@ -471,3 +471,29 @@ def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native,
         grows = np.nanmax(u[len(u) // 2:]) > 1e3 * np.nanmax(u[: len(u) // 4]) or not \
             np.all(np.isfinite(u))
         assert grows != bounded, (step, np.nanmax(u))
+
+
+@needs_cc
+@pytest.mark.skipif("win64" not in __import__("cosim.nativebuild").nativebuild
+                    .find_cross_compilers(), reason="no mingw-w64 cross compiler")
+def test_win64_binary_when_a_mingw_cross_compiler_is_present(native):
+    """With x86_64-w64-mingw32-gcc on the PATH each native FMU also carries
+    binaries/win64/<modelIdentifier>.dll: a PE DLL that exports every FMI 2.0 function and
+    imports only the Windows C runtime and KERNEL32."""
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    for key in ("soil", "rotor"):
+        ident = read_model_description(str(native[key])).coSimulation.modelIdentifier
+        with zipfile.ZipFile(native[key]) as z:
+            dll = z.read(f"binaries/win64/{ident}.dll")
+        assert dll[:2] == b"MZ"
+        if objdump:
+            path = native["dir"] / f"{key}.dll"
+            path.write_bytes(dll)
+            info = subprocess.run([objdump, "-p", str(path)], capture_output=True,
+                                  text=True).stdout
+            for fn in ("fmi2Instantiate", "fmi2DoStep", "fmi2GetDerivatives",
+                       "fmi2SerializeFMUstate"):
+                assert f"] {fn}\n" in info, fn
+            dlls = {ln.split(":")[1].strip().lower() for ln in info.splitlines()
+                    if "DLL Name:" in ln}
+            assert dlls <= {"kernel32.dll", "msvcrt.dll"}, dlls

@@ -101,12 +101,21 @@ def _add_fit(sub):
                    help="vf: vector fitting, stable by construction, passivity enforced; "
                    "pade: the paper's Q^-1 P least squares with deflation of unstable modes "
                    "(not passive in general: the model is refused unless --force)")
-    p.add_argument("--order", type=int, default=None,
-                   help="order M (denominator degree; M states per DOF). Default: the paper's "
-                   "order for built-in paper cases (8 vertical half-space, else 7), else 7")
-    p.add_argument("--order-vertical", type=int, default=None, help="order of the zz block")
-    p.add_argument("--order-horizontal", type=int, default=None,
+    p.add_argument("--order", type=_order_arg, default=None, metavar="M|auto",
+                   help="order M (denominator degree; M states per DOF), or auto (vf: per "
+                   "block the smallest order whose passive fit reaches --tolerance, up to "
+                   "--max-order; else the passive fit with the smallest error). Default: the "
+                   "paper's order for built-in paper cases (8 vertical half-space, else 7), "
+                   "else 7")
+    p.add_argument("--order-vertical", type=_order_arg, default=None, metavar="M|auto",
+                   help="order of the zz block")
+    p.add_argument("--order-horizontal", type=_order_arg, default=None, metavar="M|auto",
                    help="order of the horizontal-rocking block")
+    p.add_argument("--tolerance", type=float, default=0.005, metavar="FRACTION",
+                   help="--order auto: the worst relative RMS error over a block's entries "
+                   "to reach (0.005 = 0.5 %%)")
+    p.add_argument("--max-order", type=int, default=16,
+                   help="--order auto: the highest order tried")
     p.add_argument("--scaling-length", type=float, default=5.0, metavar="L",
                    help="selective scaling length L [m] (eq. 10)")
     p.add_argument("--es", type=float, default=None, help="soil Young's modulus Es [Pa] "
@@ -138,6 +147,19 @@ def _add_fit(sub):
     p.set_defaults(func=cmd_fit)
 
 
+def _order_arg(text: str):
+    """``--order`` values: a non-negative integer or ``auto``."""
+    if text == "auto":
+        return "auto"
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither an integer nor 'auto'") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"order {value} must be >= 0")
+    return value
+
+
 def fit_from_args(args):
     from soil_fmu.fitting import FitOptions, fit_table
 
@@ -160,7 +182,13 @@ def fit_from_args(args):
         order["u"] = order["phiL"] = args.order_horizontal
     order.setdefault("phiL", order.get("u", 7))
     checks = check_table(table)
+    if "auto" in order.values() and args.method != "vf":
+        raise SSIError("--order auto needs --method vf (the paper's Q^-1 P has a fixed order)")
+    if not (0 < args.tolerance < 1) or args.max_order < 1:
+        raise SSIError(f"--tolerance {args.tolerance!r} must be in (0, 1) and --max-order "
+                       f"{args.max_order!r} at least 1")
     opts = FitOptions(method=args.method, order=order, scaling_length=args.scaling_length,
+                      tolerance=args.tolerance, max_order=args.max_order,
                       symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,
                       enforce_passivity=not args.no_passivity_enforcement,
                       allow_unstable=args.allow_unstable, refit_after_deflation=args.refit)
@@ -177,6 +205,11 @@ def model_problems(result, max_error: float, allow_unstable: bool = False) -> li
     m = result.model
     if not all(np.all(np.isfinite(a)) for a in (m.A, m.B, m.C, m.D0, m.D1)):
         return ["non-finite numbers in the model (check the table for extreme values)"]
+    bad = [f"{'/'.join(b.dofs)} {k}" for b in result.blocks for k, e in b.errors.items()
+           if not np.isfinite(e["rel_rms"])]
+    if bad:
+        return [f"non-finite fit error for {', '.join(bad)} (check the table for extreme "
+                "values)"]
     out = []
     if not m.is_stable():
         if not allow_unstable:
@@ -195,17 +228,25 @@ def model_problems(result, max_error: float, allow_unstable: bool = False) -> li
 
 def print_response_check(result, args) -> None:
     """The steady-state unbalance response of the paper's platform from the table and
-    from the model (:func:`cosim.spectra.response_check`), in the fit report."""
+    from the model (:func:`cosim.spectra.response_check`), in the fit report; with
+    ``--plot FIG.png`` also its figure ``FIG_response.png``."""
     from ssi_kernel.platform import Platform
 
-    from .spectra import response_check
+    from .spectra import plot_response_check, response_check
 
     if set(result.model.dofs) != {"w", "u", "phiL"}:
         return  # the platform response needs all three DOFs
     conv = result.conversion or {}
     si = result.table if result.table.frequency_name == "omega" else \
         result.table.to_si(conv.get("es"), conv.get("diameter"), conv.get("cs"))
-    check = response_check(si, result.model, Platform(L=result.options.scaling_length))
+    platform = Platform(L=result.options.scaling_length)
+    check = response_check(si, result.model, platform)
+    if getattr(args, "plot", None):
+        path = Path(args.plot)
+        fig = path.with_name(path.stem + "_response" + path.suffix)
+        plot_response_check(si, result.model, platform, fig,
+                            "steady-state unbalance response of the paper's platform")
+        print(f"wrote {fig}")
     print("\nresponse check (the paper's platform, steady-state unbalance response over the "
           "table's band, model against table):")
     for d, c in check.items():

@@ -125,6 +125,35 @@ def envelope(t, q, omega_r, window: float = 0.5):
     return tm, om, env
 
 
+def plot_response_check(table_si: ImpedanceTable, model: SoilModel, platform: Platform,
+                        path, title: str = "response check") -> None:
+    """Figure of :func:`response_check`: per DOF the steady-state unbalance amplitude [m]
+    over the rotor speed [rad/s], straight from the table (line, the table's frequencies
+    as dots) and from the model (dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    omega, dofs, amp_t, om_d, amp_d = steady_state_from_table(table_si, platform)
+    amp_m = steady_state_from_model(model, platform, omega)
+    fig, axes = plt.subplots(1, len(dofs), figsize=(4.2 * len(dofs), 3.4), squeeze=False)
+    for i, (ax, d) in enumerate(zip(axes[0], dofs)):
+        ax.plot(omega, amp_t[:, i], color="k", lw=1.2, label="from the table")
+        ax.plot(om_d, amp_d[:, i], "k.", ms=4)
+        ax.plot(omega, amp_m[:, i], "--", color="tab:red", lw=1.2, label="from the model")
+        pk_t, pk_m = amp_t[:, i].max(), amp_m[:, i].max()
+        ax.set_title(f"{d}: peaks {pk_m / pk_t - 1:+.2%}")
+        ax.set_xlabel("rotor speed [rad/s]")
+        ax.set_ylabel(f"amplitude of {d} [m]")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def response_check(table_si: ImpedanceTable, model: SoilModel, platform: Platform,
                    points: int = 2000) -> dict:
     """The steady-state unbalance response from the table and from the model, compared.

@@ -14,6 +14,7 @@ entries (all N/m) divided by ``Es d`` when the table came with Es and d, otherwi
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,14 +45,23 @@ class FitOptions:
     allow_unstable: bool = False
     refit_after_deflation: bool = False
     vf_iterations: int = 40
+    tolerance: float = 0.005  # order "auto": worst relative RMS error to reach
+    max_order: int = 16  # order "auto": the highest order tried
 
-    def order_for(self, dofs) -> int:
+    def order_for(self, dofs):
+        """The order of the block ``dofs``: an int, or ``"auto"``."""
         if isinstance(self.order, dict):
             for d in dofs:
                 if d in self.order:
-                    return int(self.order[d])
+                    return _order_value(self.order[d])
             raise FitError(f"no order given for block {dofs} in {self.order}")
-        return int(self.order)
+        return _order_value(self.order)
+
+
+def _order_value(order):
+    if order == "auto":
+        return "auto"
+    return int(order)
 
 
 @dataclass
@@ -153,6 +163,8 @@ def split_blocks(dofs) -> list[list[str]]:
 
 def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     M = opts.order_for(dofs)
+    if M == "auto":
+        return _auto_order(omega, Kb, dofs, opts, unit)
     if M < 0:
         raise FitError(f"order M = {M} for block {dofs} must be >= 0")
     L = opts.scaling_length
@@ -194,7 +206,28 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
         blk.passivity = check_passivity(model, omega).to_dict() if model.is_stable() else None
         return blk
     if opts.method == "vf":
-        vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations)
+        return _vf_block(omega, Kb, dofs, M, opts, unit)
+    raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
+
+
+def worst_error(errors: dict) -> float:
+    """The worst relative RMS error over a block's entries."""
+    return max(e["rel_rms"] for e in errors.values())
+
+
+def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
+    """The vector fit of one block at order M, passive if it can be made so.
+
+    Two candidates — the vector fit with its poles refined by variable projection, and
+    the plain vector fit — each made passive (residue perturbation); the passive one with
+    the smaller worst error is kept (a passive one before a non-passive one).
+    """
+    L = opts.scaling_length
+    candidates = []
+    for refine in (True, False):
+        vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations, refine=refine)
+        if candidates and np.array_equal(vf.poles, candidates[-1][0].poles):
+            continue  # the refinement was not taken: the same fit
         rep = check_passivity(vf, omega)
         before = rep.to_dict()
         notes = []
@@ -204,10 +237,46 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
                          + ("" if rep.passive else " (NOT fully achieved)"))
         model = vf.to_model(dofs, L)
         errs = component_errors(Kb, model.frequency_response(omega), dofs, unit)
-        blk = BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
-                       passivity_before=before, notes=notes)
-        return blk
-    raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
+        candidates.append((vf, rep, before, notes, model, errs,
+                           "poles refined by variable projection" if refine and
+                           any(h["iteration"] == "refined" for h in vf.history) else None))
+    vf, rep, before, notes, model, errs, how = min(
+        candidates, key=lambda c: (not c[1].passive, worst_error(c[5])))
+    if how:
+        notes = [how] + notes
+    return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
+                    passivity_before=before, notes=notes)
+
+
+def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
+    """The smallest order whose passive fit reaches ``opts.tolerance`` (worst relative RMS
+    error over the block's entries), trying 1 .. ``opts.max_order``; if none does, the
+    passive fit with the smallest error.  The block's notes say which order and why."""
+    if opts.method != "vf":
+        raise FitError("order 'auto' needs method 'vf' (the paper's Q^-1 P has a fixed "
+                       "order: give --order)")
+    best, tried = None, []
+    for M in range(1, opts.max_order + 1):
+        blk = _vf_block(omega, Kb, dofs, M, opts, unit)
+        err, passive = worst_error(blk.errors), bool(blk.passivity["passive"])
+        tried.append((M, err, passive))
+        if passive and (best is None or err < worst_error(best.errors)):
+            best = blk
+        if passive and err <= opts.tolerance:
+            blk.notes.insert(0, f"order {M} chosen automatically: the smallest whose passive "
+                             f"fit reaches the tolerance {opts.tolerance:.2%} (worst relative "
+                             f"RMS error {err:.3%})")
+            return blk
+    if best is None:  # nothing passive: the smallest error, reported as not passive
+        best = min((_vf_block(omega, Kb, dofs, M, opts, unit) for M, _, _ in tried[-1:]),
+                   key=lambda b: worst_error(b.errors))
+    best.notes.insert(0, f"order {best.order} chosen automatically: no order up to "
+                      f"{opts.max_order} reaches the tolerance {opts.tolerance:.2%}; this is "
+                      f"the passive fit with the smallest worst relative RMS error "
+                      f"({worst_error(best.errors):.3%}); tried: "
+                      + ", ".join(f"{M}: {e:.2%}{'' if p else ' (not passive)'}"
+                                  for M, e, p in tried))
+    return best
 
 
 def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=None,
@@ -247,6 +316,10 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     blocks = []
     for bd in split_blocks(dofs):
         M = opts.order_for(bd)
+        bopts = opts
+        if M == "auto":  # the data bound the orders tried
+            M = max(1, min(opts.max_order, 2 * len(omega) - 5))
+            bopts = dataclasses.replace(opts, max_order=M)
         need = minimum_samples(M) if opts.method == "pade" else (M + 3) // 2 + 1
         if len(omega) < need:
             raise FitError(
@@ -254,7 +327,7 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
                 f"{opts.method} fit of order {M} needs; lower `order`")
         idx = [dofs.index(d) for d in bd]
         Kb = K[:, idx][:, :, idx]
-        blocks.append(_fit_block(omega, Kb, bd, opts, unit[0]))
+        blocks.append(_fit_block(omega, Kb, bd, bopts, unit[0]))
     meta = {
         "method": opts.method,
         "source": table.source,

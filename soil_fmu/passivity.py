@@ -16,14 +16,17 @@ positive semidefinite too, ``sym K(0) >= 0``: ``K(s)/s`` (force per velocity) ha
 
 :func:`check_passivity` evaluates the smallest eigenvalue of ``G`` on a dense
 logarithmic grid from ``omega_min / 100`` to ``100 omega_max`` (plus the data grid) and
-reports the margin ``min lambda_min(G) / max |K|`` and the frequency bands where it is
-negative.  :func:`enforce_passivity` perturbs the residues and ``D1`` of a vector fit
+reports the margin ``min_Omega lambda_min(G(Omega)) / |K(i Omega)|`` — relative to the
+*local* size of the impedance (its largest entry at that frequency), so that a violation
+at 1 rad/s is not hidden by ``|K| ~ Omega D1`` at 2e4 rad/s — and the frequency bands
+where it is negative.  :func:`enforce_passivity` perturbs the residues and ``D1`` of a vector fit
 (poles kept) by the smallest weighted change of the response on the data grid that makes
 ``G`` non-negative at the violating frequencies (linearized constraints, iterated).
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +40,7 @@ class PassivityReport:
     """Outcome of :func:`check_passivity` (attributes as commented, SI units)."""
 
     passive: bool
-    margin: float  # min over the grid of lambda_min(G) / max|K| (negative: violation)
+    margin: float  # min over the grid of lambda_min(G) / |K| local (negative: violation)
     worst_omega: float  # rad/s where lambda_min(G) is smallest
     d1_min_eig: float  # smallest eigenvalue of sym(D1), N s/m
     static_min_eig: float  # smallest eigenvalue of sym K(0), N/m
@@ -95,7 +98,8 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
     points : int
         Grid points.
     tol : float
-        Allowed negative margin (relative to ``max |K|``).
+        Allowed negative margin (relative to the local ``|K(i Omega)|``, and to
+        ``|K(0)|`` for the static stiffness).
 
     Returns
     -------
@@ -110,8 +114,10 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
         K = model_or_response(grid)
         K0 = model_or_response(np.array([0.0]))[0].real
     lam = dissipation_eigenvalues(K)[:, 0]
-    kmax = float(np.abs(K).max())
-    rel = lam / kmax
+    local = np.abs(K).max(axis=(1, 2))
+    local[local == 0] = 1.0
+    kmax = float(local.max())
+    rel = lam / local
     neg = rel < -tol
     bands = []
     if np.any(neg):
@@ -124,7 +130,8 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
         bands.append((float(grid[start]), float(grid[idx[-1]])))
     d1 = float(np.linalg.eigvalsh(0.5 * (D1 + D1.T))[0]) if D1 is not None else float("nan")
     k0 = float(np.linalg.eigvalsh(0.5 * (K0 + K0.T))[0])
-    passive = (not bands and (D1 is None or d1 >= -tol * kmax) and k0 >= -tol * kmax)
+    k0_size = max(float(np.abs(K0).max()), 1e-300)
+    passive = (not bands and (D1 is None or d1 >= -tol * kmax) and k0 >= -tol * k0_size)
     k = int(np.argmin(rel))
     return PassivityReport(bool(passive), float(rel[k]), float(grid[k]), d1, k0, bands,
                            (float(grid[0]), float(grid[-1]), int(len(grid))))
@@ -171,15 +178,24 @@ def _response_matrix(fit: VectorFit, omega, rebuild, x0):
     return np.stack(cols, axis=1)  # complex (nf*n*n, npar)
 
 
-def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
+def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,
                       margin: float = 1e-6) -> tuple[VectorFit, PassivityReport]:
     """Smallest weighted residue/D1 perturbation that makes the vector fit passive.
 
     Minimizes ``sum |Delta K(i Omega_j)|^2 / rms_e^2`` over the data, subject to
-    ``v^T Delta G(Omega_k) v >= -lambda_min(Omega_k) + margin * max|K|`` at the local
-    minima of the violation (``v`` its eigenvector), iterated until the model is passive.
-    Poles, hence stability, are unchanged.
+    ``v^T Delta G(Omega_k) v >= -lambda_min(Omega_k) + margin |K(i Omega_k)|`` at the local
+    minima of the violation (``v`` its eigenvector; the margin relative to the local size
+    of K), iterated until the model is passive (at most ``max_iter`` times; the returned
+    report says whether it is).  Poles, hence stability, are unchanged.
     """
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        # SLSQP and the linearization on nearly singular steps: the outcome is checked
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", optimize.OptimizeWarning)
+        return _enforce(fit, omega_data, K_data, max_iter, margin)
+
+
+def _enforce(fit, omega_data, K_data, max_iter, margin):
     x0, rebuild = _param_vector(fit)
     omega_data = np.asarray(omega_data, dtype=float)
     rms = np.sqrt(np.mean(np.abs(K_data) ** 2, axis=0))
@@ -197,12 +213,12 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
         grid = passivity_grid(omega_data)
         Kg = current.evaluate(grid)
         lam = dissipation_eigenvalues(Kg)[:, 0]
-        kmax = float(np.abs(Kg).max())
-        # local minima of lambda_min below the margin
-        target = margin * kmax
+        local = np.abs(Kg).max(axis=(1, 2))
+        rel = lam / np.where(local > 0, local, 1.0)
+        # local minima of the relative dissipation below the margin
         idx = [i for i in range(len(grid))
-               if lam[i] < target and (i == 0 or lam[i] <= lam[i - 1])
-               and (i == len(grid) - 1 or lam[i] <= lam[i + 1])]
+               if rel[i] < margin and (i == 0 or rel[i] <= rel[i - 1])
+               and (i == len(grid) - 1 or rel[i] <= rel[i + 1])]
         constraints_omega = sorted(set(constraints_omega) | {float(grid[i]) for i in idx})
         om_c = np.array(constraints_omega)
         Jc = _response_matrix(fit, om_c, rebuild, x)
@@ -212,6 +228,7 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
         for k in range(len(om_c)):
             G = (Kc[k] - Kc[k].conj().T) / 2j
             w, V = np.linalg.eigh(G)
+            target = margin * float(np.abs(Kc[k]).max())
             for j in range(n):
                 if w[j] < target:
                     v = V[:, j]
@@ -234,6 +251,7 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 20,
         # static stiffness sym K(0) >= margin (K(s)/s positive real at s = 0)
         K0 = current.evaluate(np.array([0.0]))[0].real
         w0, V0 = np.linalg.eigh(0.5 * (K0 + K0.T))
+        target = margin * float(np.abs(K0).max())
         J0 = _response_matrix(fit, np.array([0.0]), rebuild, x).real.reshape(n, n, -1)
         for j in range(n):
             if w0[j] < target:

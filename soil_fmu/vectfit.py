@@ -19,7 +19,14 @@ plus the relaxation ``Re sum_j sigma(s_j) = nf`` is solved, and the zeros of ``s
 ``a -> -conj(a)``.  With the poles fixed, residues, ``D0`` and ``D1`` follow from a linear
 least-squares problem.  Frequencies are scaled by ``omega_ref`` (largest data frequency)
 and stiffness by ``k_ref`` so that the problem is well conditioned; each entry is weighted
-by the inverse of its RMS magnitude (relative accuracy per entry).
+by the inverse of its RMS magnitude (:func:`fit_weights`).
+
+Vector fitting converges to a fixed point of the relocation, which is not exactly the
+least-squares optimum; :func:`refine_poles` then minimizes the fit's weighted
+least-squares error over the poles themselves (variable projection: the residues,
+``D0`` and ``D1`` stay the linear least-squares solution for the current poles; poles
+parametrized as ``-exp(p)`` and ``-exp(p) + i exp(q)``, so they stay stable) and keeps the
+result only if it is better and its poles stay within the data band widened 100 times.
 
 The state-space realization has ``n`` states per pole (``B`` = identity blocks): ``n M``
 states for M poles, the same count as the paper's ``Q^-1 P`` of order M.
@@ -154,15 +161,16 @@ def _sort_poles(lam: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return np.array(sorted(out, key=lambda z: (z.imag != 0, abs(z.imag), z.real)), complex)
 
 
-def _relocate(s, F, poles):
-    """One relaxed-VF pole relocation, F: (nf, ne) complex (already weighted)."""
+def _relocate(s, F, poles, Wm):
+    """One relaxed-VF pole relocation, F: (nf, ne) complex, Wm: (nf, ne) row weights."""
     nf, ne = F.shape
     Phi = _basis(s, poles)
     N = Phi.shape[1]
     rows_common = []
     for e in range(ne):
-        left = np.hstack([Phi, np.ones((nf, 1)), s[:, None]])
-        right = -(F[:, e:e + 1] * np.hstack([Phi, np.ones((nf, 1))]))
+        w = Wm[:, e:e + 1]
+        left = w * np.hstack([Phi, np.ones((nf, 1)), s[:, None]])
+        right = -(w * F[:, e:e + 1] * np.hstack([Phi, np.ones((nf, 1))]))
         Ae = np.vstack([np.hstack([left.real, right.real]), np.hstack([left.imag, right.imag])])
         # the s column is purely imaginary and the constant purely real: fine for QR
         _, R = np.linalg.qr(Ae, mode="reduced")
@@ -190,17 +198,20 @@ def _relocate(s, F, poles):
     return _sort_poles(zeros)
 
 
-def _residues(s, F, poles, entries, n, symmetric):
-    """Linear LS for residues, D0 and D1 with fixed poles; returns matrices."""
+def _residues(s, F, poles, entries, n, symmetric, Wm=None):
+    """Linear LS for residues, D0 and D1 with fixed poles (rows weighted by ``Wm``,
+    (nf, ne)); returns matrices."""
     nf, ne = F.shape
     Phi = _basis(s, poles)
     N = Phi.shape[1]
     X = np.hstack([Phi, np.ones((nf, 1)), s[:, None]])
-    Xr = np.vstack([X.real, X.imag])
-    colnorm = np.linalg.norm(Xr, axis=0)
     coef = np.zeros((N + 2, ne))
     for e in range(ne):
-        fe = np.concatenate([F[:, e].real, F[:, e].imag])
+        w = np.ones(nf) if Wm is None else Wm[:, e]
+        Xr = np.vstack([(w[:, None] * X).real, (w[:, None] * X).imag])
+        colnorm = np.linalg.norm(Xr, axis=0)
+        colnorm[colnorm == 0] = 1.0
+        fe = np.concatenate([(w * F[:, e]).real, (w * F[:, e]).imag])
         coef[:, e] = np.linalg.lstsq(Xr / colnorm, fe, rcond=None)[0] / colnorm
     residues = np.zeros((len(poles), n, n), complex)
     D0 = np.zeros((n, n))
@@ -243,8 +254,110 @@ def looks_hysteretic(omega, K) -> bool:
     return False
 
 
+def _pole_parameters(poles):
+    """(theta, kinds): log(-Re a) (and log Im a for a pair) of each pole (scaled)."""
+    theta, kinds = [], []
+    for a in poles:
+        if _is_real(a):
+            theta.append(np.log(max(-a.real, 1e-300)))
+            kinds.append(0)
+        else:
+            theta += [np.log(max(-a.real, 1e-300)), np.log(a.imag)]
+            kinds.append(1)
+    return np.array(theta), kinds
+
+
+def _poles_of(theta, kinds):
+    out, i = [], 0
+    for k in kinds:
+        if k == 0:
+            out.append(complex(-np.exp(theta[i]), 0.0))
+            i += 1
+        else:
+            out.append(complex(-np.exp(theta[i]), np.exp(theta[i + 1])))
+            i += 2
+    return np.array(out, dtype=complex)
+
+
+def _projected_residual(theta, kinds, s, F, Wm):
+    """Weighted residual of the linear least-squares fit for the poles ``theta``."""
+    poles = _poles_of(theta, kinds)
+    if not np.all(np.isfinite(poles)) or np.any(poles == 0):
+        return np.full(2 * F.size, 1e150)  # out of range: a step the solver rejects
+    Phi = _basis(s, poles)
+    X = np.hstack([Phi, np.ones((len(s), 1)), s[:, None]])
+    out = []
+    for e in range(F.shape[1]):
+        w = Wm[:, e]
+        Xr = np.vstack([(w[:, None] * X).real, (w[:, None] * X).imag])
+        colnorm = np.linalg.norm(Xr, axis=0)
+        colnorm[colnorm == 0] = 1.0
+        Xn = Xr / colnorm
+        fr = np.concatenate([(w * F[:, e]).real, (w * F[:, e]).imag])
+        coef = np.linalg.lstsq(Xn, fr, rcond=None)[0]
+        out.append(Xn @ coef - fr)
+    return np.concatenate(out)
+
+
+def refine_poles(s, F, Wm, poles, band=(1e-2, 1e2), max_nfev: int = 400):
+    """Poles that minimize the weighted least-squares error (variable projection).
+
+    Parameters
+    ----------
+    s : ndarray
+        ``i Omega / Omega_ref`` of the data.
+    F : ndarray, shape (nf, ne)
+        Scaled data, one column per fitted entry.
+    Wm : ndarray, shape (nf, ne)
+        Weights of the data (:func:`fit_weights`).
+    poles : ndarray
+        Starting poles (scaled), e.g. vector fitting's.
+    band : (float, float)
+        Allowed ``|a|`` relative to the data band ``[min |s|, max |s|]``: a pole that
+        leaves it (too slow or too fast to be seen by the data) rejects the refinement.
+    max_nfev : int
+        Evaluations of the residual at most.
+
+    Returns
+    -------
+    ndarray or None
+        The refined poles, or None if the refinement did not lower the error or left
+        the band.
+    """
+    from scipy.optimize import least_squares
+
+    if len(poles) == 0:
+        return None
+    theta0, kinds = _pole_parameters(poles)
+    with np.errstate(all="ignore"):
+        r0 = _projected_residual(theta0, kinds, s, F, Wm)
+        try:
+            sol = least_squares(_projected_residual, theta0, args=(kinds, s, F, Wm),
+                                method="lm", max_nfev=max_nfev)
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+    new = _poles_of(sol.x, kinds)
+    lo = band[0] * float(np.abs(s[np.abs(s) > 0]).min())
+    hi = band[1] * float(np.abs(s).max())
+    if (not np.all(np.isfinite(new)) or np.any(np.abs(new) < lo) or np.any(np.abs(new) > hi)
+            or not np.sum(sol.fun ** 2) < np.sum(r0 ** 2)):
+        return None
+    return _sort_poles(new)
+
+
+def fit_weights(F: np.ndarray) -> np.ndarray:
+    """Weights (nf, ne) of the fitted data ``F`` (nf, ne): each entry by the inverse of its
+    RMS magnitude, so that every entry counts (the error is relative to the entry as a
+    whole).  (Weighting each value by its own magnitude, tried on the built-in tables on
+    2026-12-16, did not bring the platform's response closer to the table's.)"""
+    rms = np.sqrt(np.mean(np.abs(F) ** 2, axis=0))
+    rms = np.maximum(rms, 1e-12 * max(float(rms.max()), 1e-300))  # an entry that is zero
+    return np.broadcast_to(1.0 / rms, F.shape).copy()
+
+
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
-               tol: float = 1e-10, static_point: bool = True) -> VectorFit:
+               tol: float = 1e-10, static_point: bool = True, refine: bool = True
+               ) -> VectorFit:
     """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
 
     Parameters
@@ -263,6 +376,8 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         Stop when the poles move less than this (relative to the largest frequency).
     static_point : bool
         Add the causal static limit for hysteretic data (below).
+    refine : bool
+        Refine the converged poles by :func:`refine_poles` (variable projection).
 
     Returns
     -------
@@ -298,36 +413,46 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     k_ref = float(np.max(np.abs(K[np.argmin(omega)])))
     s = 1j * omega / omega_ref
     F = np.stack([K[:, i, j] for (i, j) in entries], axis=1) / k_ref
-    W = 1.0 / np.maximum(np.sqrt(np.mean(np.abs(F) ** 2, axis=0)), 1e-300)
+    Wm = fit_weights(F)
     poles = starting_poles(order, 1.0, float(omega.min() / omega_ref))
     history = []
     best = None
     it = 0
     for it in range(1, iterations + 1 if order > 0 else 1):
-        new = _relocate(s, F * W[None, :], poles)
+        new = _relocate(s, F, poles, Wm)
         if len(new) == len(poles):
             change = float(np.max(np.abs(np.sort_complex(new) - np.sort_complex(poles))))
         else:
             change = np.inf
         poles = new
-        fitted = _residues(s, F, poles, entries, n, symmetric)
-        err = _weighted_error(s, F, W, poles, fitted, entries)
+        fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
+        err = _weighted_error(s, F, Wm, poles, fitted, entries)
         history.append({"iteration": it, "pole_change": change, "weighted_rms": err})
         if best is None or err < best[0]:
             best = (err, poles, fitted)
         if change < tol:
             break
     if best is None:  # order 0: D0 + s D1 only
-        best = (0.0, poles, _residues(s, F, poles, entries, n, symmetric))
+        best = (0.0, poles, _residues(s, F, poles, entries, n, symmetric, Wm))
     # non-smooth data make the poles wander instead of converging: keep the best iterate
-    _, poles, (residues, D0, D1) = best
+    err0, poles, fitted = best
+    if refine and order > 0:
+        better = refine_poles(s, F, Wm, poles)
+        if better is not None:
+            cand = _residues(s, F, better, entries, n, symmetric, Wm)
+            err = _weighted_error(s, F, Wm, better, cand, entries)
+            if err < err0:
+                poles, fitted = better, cand
+                history.append({"iteration": "refined", "pole_change": float("nan"),
+                                "weighted_rms": err})
+    residues, D0, D1 = fitted
     return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
                      D1 * k_ref / omega_ref, it, history)
 
 
-def _weighted_error(s, F, W, poles, fitted, entries) -> float:
+def _weighted_error(s, F, Wm, poles, fitted, entries) -> float:
     residues, D0, D1 = fitted
     probe = VectorFit(poles, residues, D0, D1)
     Km = probe.evaluate(s.imag)
     Fm = np.stack([Km[:, i, j] for (i, j) in entries], axis=1)
-    return float(np.sqrt(np.mean(np.abs((Fm - F) * W[None, :]) ** 2)))
+    return float(np.sqrt(np.mean(np.abs((Fm - F) * Wm) ** 2)))

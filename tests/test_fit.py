@@ -14,6 +14,7 @@ from soil_fmu.model import SoilModel
 from soil_fmu.pade import FitError, fit_pade
 from soil_fmu.passivity import (
     check_passivity,
+    passivity_grid,
     dissipation_eigenvalues,
     enforce_passivity,
     hamiltonian_crossings,
@@ -304,4 +305,41 @@ def test_response_check_vanishes_for_an_exact_fit_and_measures_a_real_one():
     ds = datasets.get("stratum")
     res = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order), **ds.conversion)
     check = response_check(ds.load().to_si(**ds.conversion), res.model, Platform())
-    assert -0.02 < check["u"]["peak_deviation"] < -0.005, check["u"]
+    assert 0.0005 < check["u"]["peak_deviation"] < 0.005, check["u"]
+
+
+def test_auto_order_finds_the_order_of_an_exactly_rational_soil(omega_grid):
+    """A spring-dashpot network with 2 internal masses (McMillan degree 4 per block,
+    exactly rational): order auto stops at the first order whose passive fit reaches the
+    tolerance, which is the true one (4), with the error at round-off; a lower tolerance
+    that no order reaches gives the best passive fit and says so."""
+    from soil_fmu.tables import ImpedanceTable
+
+    model, Kt, Ct, m = network_model(1, 2)
+    K = network_response(Kt, Ct, m, 1, 1j * omega_grid)
+    table = ImpedanceTable(np.asarray(omega_grid, float), "omega", {"zz": K[:, 0, 0]},
+                           source="network")
+    res = fit_table(table, FitOptions(method="vf", order="auto", tolerance=1e-6))
+    (blk,) = res.blocks
+    assert blk.order == 4, blk.notes
+    assert max(e["rel_rms"] for e in blk.errors.values()) < 1e-8
+    assert "chosen automatically" in blk.notes[0] and "smallest whose" in blk.notes[0]
+    assert blk.passivity["passive"]
+
+
+def test_passivity_margin_is_relative_to_the_local_size_of_K():
+    """K(s) = k + s c + r / (s + 1) with r > c: the dissipation
+    G = Omega (c - r / (Omega^2 + 1)) is negative below 1 rad/s.  Against the local size of
+    K there it is a violation of -3e-3 (reported, also with a tolerance of 1e-4); against
+    max |K| over the grid up to 2e4 rad/s it would read -1.5e-5 and slip under that
+    tolerance."""
+    k, c, r = 1e8, 1e6, 2e6
+    model = SoilModel([[-1.0]], [[1.0]], [[r]], [[k - r]], [[c]], ["w"])
+    omega = np.linspace(0.2, 200.0, 50)
+    rep = check_passivity(model, omega, tol=1e-4)
+    assert not rep.passive and rep.violations and rep.violations[0][1] < 1.0
+    grid = passivity_grid(omega)
+    Kg = k - r + 1j * grid * c + r / (1j * grid + 1.0)  # the model in closed form
+    G = grid * (c - r / (grid ** 2 + 1.0))
+    assert rep.margin == pytest.approx((G / np.abs(Kg)).min(), rel=1e-6)
+    assert rep.margin < -1e-3 and (G / np.abs(Kg).max()).min() > -1e-4

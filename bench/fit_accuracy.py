@@ -13,7 +13,11 @@ For the built-in stratum table (selectively scaled, symmetrized) and orders M = 
             or passivity control), fitted on the positive frequencies only: a rational
             function with complex coefficients, which no real time-domain model is;
 * ``aaa-real`` the same fitted on +-i Omega with the conjugate data, i.e. a rational
-            function with (nearly) real coefficients: the fair per-entry baseline.
+            function with (nearly) real coefficients: the fair per-entry baseline;
+* ``skrf``  scikit-rf's ``VectorFitting`` (if installed: ``pip install scikit-rf``) on
+            each block as Z-parameters with M poles (M // 2 pairs, M % 2 real), constant
+            and proportional terms: common poles per block like ours, no passivity
+            enforcement (its passivity test is for S-parameters).
 
 Printed per method and order: the worst relative RMS error over all entries and over the
 diagonal entries zz, hh, rr only (AAA fits only those), the number of
@@ -40,6 +44,40 @@ from soil_fmu.vectfit import fit_vector
 
 def rel_rms(model_K, K):
     return float(np.sqrt(np.sum(np.abs(model_K - K) ** 2) / np.sum(np.abs(K) ** 2)))
+
+
+def skrf_row(om, blocks, M):
+    """scikit-rf's vector fitting of both blocks (Z-parameters), worst diagonal error."""
+    try:
+        import logging
+
+        import skrf
+        from skrf.vectorFitting import VectorFitting
+    except ImportError:
+        return ("skrf", float("nan"), float("nan"), "-", False, False, 0.0, "not installed")
+    logging.getLogger("skrf").setLevel(logging.ERROR)
+    t0 = time.perf_counter()
+    errs, worst_all, unstable = [], [], 0
+    f = om / (2 * np.pi)
+    for Kb in blocks.values():
+        ntw = skrf.Network(frequency=skrf.Frequency.from_f(f, unit="hz"),
+                           s=np.zeros_like(Kb))
+        ntw.z = Kb
+        vf = VectorFitting(ntw)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            vf.vector_fit(n_poles_real=M % 2, n_poles_cmplx=M // 2, parameter_type="z",
+                          fit_constant=True, fit_proportional=True)
+        n = Kb.shape[1]
+        for i in range(n):
+            for j in range(n):
+                e = rel_rms(vf.get_model_response(i, j, f), Kb[:, i, j])
+                worst_all.append(e)
+                if i == j:
+                    errs.append(e)
+        unstable += int(np.sum(vf.poles.real >= 0))
+    return ("skrf", max(worst_all), max(errs), unstable, unstable == 0, False,
+            time.perf_counter() - t0, "scikit-rf VectorFitting, no passivity enforcement")
 
 
 def main():
@@ -110,6 +148,7 @@ def main():
             rows.append((label, float("nan"), max(errs), unstable, unstable == 0, False, dt,
                          "per entry, complex coefficients" if not both else
                          "per entry, real rational"))
+        rows.append(skrf_row(om, blocks, M))
         t_pade = rows[0][6]
         for label, worst, wdiag, raw, stable, passive, dt, note in rows:
             w_all = "n/a" if np.isnan(worst) else f"{worst:.3%}"

@@ -14,11 +14,11 @@ from soil_fmu.model import SoilModel
 from soil_fmu.pade import FitError, fit_pade
 from soil_fmu.passivity import (
     check_passivity,
-    passivity_grid,
     dissipation_eigenvalues,
     enforce_passivity,
     hamiltonian_crossings,
     is_passive_hamiltonian,
+    passivity_grid,
 )
 from soil_fmu.vectfit import fit_vector
 

@@ -69,7 +69,7 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
             if bar is not None:
                 bar.update(m)
             if interrupt is not None and interrupt.requested and stop_msg is None:
-                raise Interrupted(f"interrupted at t = {k0 * h:.4g} s of {nsteps * h:.4g} s "
+                raise Interrupted(f"interrupted at t = {k0 * h:.6g} s of {nsteps * h:.6g} s "
                                   f"(step {k0} of {nsteps}); the FMUs are terminated and "
                                   "freed", time=k0 * h)
     finally:
@@ -79,8 +79,8 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
     if stop_msg is not None:
         tk = k0 * h
         raise CosimDiverged(
-            f"co-simulation diverged at t = {tk:.4g} s (algorithm '{alg.name}', step "
-            f"h = {h:g} s): {stop_msg}. The results up to t = {tk:.4g} s are kept. Try "
+            f"co-simulation diverged at t = {tk:.6g} s (algorithm '{alg.name}', step "
+            f"h = {h:g} s): {stop_msg}. The results up to t = {tk:.6g} s are kept. Try "
             "`algorithm=ecp` (stable for any step with a passive soil model) or a smaller "
             "`step`; the spectral radius of each algorithm's one-step map against h "
             "(`cosim stability`) shows where it is stable.", time=tk, residual=books.resid)

@@ -7,7 +7,9 @@ For the built-in stratum table (selectively scaled, symmetrized) and orders M = 
 
 * ``pade``  the paper's Q^-1 P least squares (M states per DOF), as described: unstable
             modes deflated; ``pade+refit`` with C, D0, D1 refitted after deflation;
-* ``vf``    vector fitting with M common poles, passivity enforced;
+* ``vf``    vector fitting with M common poles, passivity enforced, weighted by the
+            response sensitivity of the paper's platform (the default of ``cosim fit``);
+            ``vf-uniform`` the same with each entry weighted by its RMS only;
 * ``aaa``   scipy's AAA (``scipy.interpolate.AAA``, degree M, M poles) for each scalar
             entry on its own (zz, hh, rr: M states each; no common poles, no stability
             or passivity control), fitted on the positive frequencies only: a rational
@@ -119,15 +121,18 @@ def main():
                 raw += int(np.sum(raw_fit.poles().real >= 0))
             passive = all(check_passivity(b.model, b.omega).passive for b in res.blocks)
             rows.append((label, worst, wdiag, raw, res.model.is_stable(), passive, dt, ""))
-        t0 = time.perf_counter()
-        res = fit_table(table, FitOptions(method="vf", order=M), **ds.conversion)
-        dt = time.perf_counter() - t0
-        worst = max(e["rel_rms"] for b in res.blocks for e in b.errors.values())
-        wdiag = max(e["rel_rms"] for b in res.blocks for k, e in b.errors.items() if k in diag)
-        raw = sum(int(np.sum(fit_vector(b.omega, b.K_data, M).poles.real >= 0))
-                  for b in res.blocks)
-        passive = all(b.passivity["passive"] for b in res.blocks)
-        rows.append(("vf", worst, wdiag, raw, res.model.is_stable(), passive, dt, ""))
+        for label, weighting in (("vf", "response"), ("vf-uniform", "uniform")):
+            t0 = time.perf_counter()
+            res = fit_table(table, FitOptions(method="vf", order=M, weighting=weighting),
+                            **ds.conversion)
+            dt = time.perf_counter() - t0
+            worst = max(e["rel_rms"] for b in res.blocks for e in b.errors.values())
+            wdiag = max(e["rel_rms"] for b in res.blocks for k, e in b.errors.items()
+                        if k in diag)
+            raw = sum(int(np.sum(fit_vector(b.omega, b.K_data, M).poles.real >= 0))
+                      for b in res.blocks)
+            passive = all(b.passivity["passive"] for b in res.blocks)
+            rows.append((label, worst, wdiag, raw, res.model.is_stable(), passive, dt, ""))
         # AAA per scalar entry: zz, hh, rr; one-sided (complex coefficients) and on
         # +-i Omega with conjugate data (a real rational function)
         for label, both in (("aaa", False), ("aaa-real", True)):

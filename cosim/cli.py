@@ -142,8 +142,15 @@ def _add_fit(sub):
     p.add_argument("--allow-unstable", action="store_true",
                    help="write the model even if it is unstable (you will get an unstable "
                    "simulation)")
+    p.add_argument("--weighting", choices=["response", "uniform"], default="response",
+                   help="vf: response weights each frequency by how much an error of K "
+                   "there changes the steady-state unbalance response of the platform "
+                   "below (||D^-1|| |x|, D = K - Omega^2 J, floored at 0.1 of its RMS); "
+                   "uniform weights each entry by its RMS only")
     p.add_argument("--plot", metavar="FIG.png", default=None,
-                   help="figure like the paper's Figs. 3-6 (data lines, model dots)")
+                   help="figure like the paper's Figs. 3-6 (data lines, model dots), and "
+                   "FIG_response.png: the response check")
+    _add_platform_args(p, profile=False)
     p.set_defaults(func=cmd_fit)
 
 
@@ -189,6 +196,8 @@ def fit_from_args(args):
                        f"{args.max_order!r} at least 1")
     opts = FitOptions(method=args.method, order=order, scaling_length=args.scaling_length,
                       tolerance=args.tolerance, max_order=args.max_order,
+                      weighting=args.weighting,
+                      platform=platform_from_args(args, args.scaling_length),
                       symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,
                       enforce_passivity=not args.no_passivity_enforcement,
                       allow_unstable=args.allow_unstable, refit_after_deflation=args.refit)
@@ -227,11 +236,9 @@ def model_problems(result, max_error: float, allow_unstable: bool = False) -> li
 
 
 def print_response_check(result, args) -> None:
-    """The steady-state unbalance response of the paper's platform from the table and
-    from the model (:func:`cosim.spectra.response_check`), in the fit report; with
-    ``--plot FIG.png`` also its figure ``FIG_response.png``."""
-    from ssi_kernel.platform import Platform
-
+    """The steady-state unbalance response of the platform (the paper's, or the platform
+    options given) from the table and from the model (:func:`cosim.spectra.response_check`),
+    in the fit report; with ``--plot FIG.png`` also its figure ``FIG_response.png``."""
     from .spectra import plot_response_check, response_check
 
     if set(result.model.dofs) != {"w", "u", "phiL"}:
@@ -239,7 +246,7 @@ def print_response_check(result, args) -> None:
     conv = result.conversion or {}
     si = result.table if result.table.frequency_name == "omega" else \
         result.table.to_si(conv.get("es"), conv.get("diameter"), conv.get("cs"))
-    platform = Platform(L=result.options.scaling_length)
+    platform = result.options.response_platform()
     check = response_check(si, result.model, platform)
     if getattr(args, "plot", None):
         path = Path(args.plot)
@@ -247,7 +254,7 @@ def print_response_check(result, args) -> None:
         plot_response_check(si, result.model, platform, fig,
                             "steady-state unbalance response of the paper's platform")
         print(f"wrote {fig}")
-    print("\nresponse check (the paper's platform, steady-state unbalance response over the "
+    print("\nresponse check (the platform's steady-state unbalance response over the "
           "table's band, model against table):")
     for d, c in check.items():
         print(f"  {d:<5} peak {c['peak_model']:.4e} m at {c['omega_model']:.1f} rad/s against "
@@ -318,12 +325,14 @@ def cmd_dataset(args) -> int:
 
 
 # ---------------------------------------------------------------------------- simulate
-def _add_platform_args(p):
+def _add_platform_args(p, profile: bool = True):
     g = p.add_argument_group("rotor platform (defaults: the paper's data, section 4)")
     for name in PLATFORM_INPUTS:
         value, unit, doc = PAPER_PLATFORM[name]
         g.add_argument("--" + name.lower().replace("_", "-"), type=float, default=value,
                        help=f"{doc} {name} [{unit}]")
+    if not profile:
+        return
     g = p.add_argument_group("speed profile (default: the paper's run-up, eq. 21)")
     g.add_argument("--profile", choices=["run-up", "coast-down", "constant", "table"],
                    default="run-up", help="run-up: beta0 until t_E then constant; coast-down: "

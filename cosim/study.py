@@ -104,7 +104,7 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
         for method in methods:
             t0 = time.perf_counter()
             opts = FitOptions(method=method, order=ds.paper_order, scaling_length=platform.L,
-                              refit_after_deflation=(method == "pade"))
+                              refit_after_deflation=(method == "pade"), platform=platform)
             fit = fit_table(table, opts, **ds.conversion)
             t1 = time.perf_counter()
             tables = modal_tables(fit.model, platform)

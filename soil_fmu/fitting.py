@@ -47,6 +47,15 @@ class FitOptions:
     vf_iterations: int = 40
     tolerance: float = 0.005  # order "auto": worst relative RMS error to reach
     max_order: int = 16  # order "auto": the highest order tried
+    weighting: str = "response"  # vf: "response" (for the platform below) or "uniform"
+    platform: object = None  # ssi_kernel.platform.Platform of the response weighting
+
+    def response_platform(self):
+        """The platform of the response weighting (the paper's, with this fit's L, if none
+        is given)."""
+        from ssi_kernel.platform import Platform
+
+        return self.platform if self.platform is not None else Platform(L=self.scaling_length)
 
     def order_for(self, dofs):
         """The order of the block ``dofs``: an int, or ``"auto"``."""
@@ -210,6 +219,52 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
 
 
+WEIGHTINGS = ("response", "uniform")
+
+
+def response_weight(omega, Kb, dofs, platform, floor: float = 0.1) -> np.ndarray | None:
+    """Weight per data frequency: how much an error of the block's K there changes the
+    platform's steady-state unbalance response.
+
+    With the dynamic stiffness ``D = K(i Omega) - Omega^2 J`` (J the platform's inertia on
+    the block's DOFs) the response is ``x = D^-1 F(Omega)`` (F the unbalance force) and an
+    error ``dK`` changes it by ``dx = -D^-1 dK x``, so ``|dx| <= ||D^-1|| |x| |dK|``: the
+    weight is ``||D^-1||_2 |x|``, scaled to RMS 1 and floored at ``floor`` so that no
+    frequency is given up (without the floor the fits of the cone tables, whose coupling
+    is zero, drift far from the data away from the resonances; 0.1 measured best on the
+    built-in tables, 2026-12-16).  None if the rotor does not load the block (no
+    unbalance, or a singular D).
+
+    Parameters
+    ----------
+    omega : ndarray, shape (nf,)
+        Frequencies [rad/s].
+    Kb : ndarray, shape (nf, n, n)
+        The block's data [N/m] (scaled DOFs).
+    dofs : list of str
+    platform : ssi_kernel.platform.Platform
+    floor : float
+        Smallest weight relative to the RMS weight.
+
+    Returns
+    -------
+    ndarray, shape (nf,), or None
+    """
+    J = platform.mass_matrix(dofs)
+    F = platform.harmonic_force(omega, dofs)
+    w = np.zeros(len(omega))
+    for k, W in enumerate(omega):
+        D = Kb[k] - W ** 2 * J
+        try:
+            Di = np.linalg.inv(D)
+        except np.linalg.LinAlgError:
+            return None
+        w[k] = np.linalg.norm(Di, 2) * np.linalg.norm(Di @ F[k])
+    if not (np.all(np.isfinite(w)) and w.max() > 0):
+        return None
+    return np.maximum(w / np.sqrt(np.mean(w ** 2)), floor)
+
+
 def worst_error(errors: dict) -> float:
     """The worst relative RMS error over a block's entries."""
     return max(e["rel_rms"] for e in errors.values())
@@ -223,9 +278,15 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
     the smaller worst error is kept (a passive one before a non-passive one).
     """
     L = opts.scaling_length
+    if opts.weighting not in WEIGHTINGS:
+        raise FitError(f"unknown weighting {opts.weighting!r}; choose one of "
+                       f"{', '.join(WEIGHTINGS)}")
+    fw = (response_weight(omega, Kb, dofs, opts.response_platform())
+          if opts.weighting == "response" else None)
     candidates = []
     for refine in (True, False):
-        vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations, refine=refine)
+        vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations, refine=refine,
+                        frequency_weight=fw)
         if candidates and np.array_equal(vf.poles, candidates[-1][0].poles):
             continue  # the refinement was not taken: the same fit
         rep = check_passivity(vf, omega)
@@ -240,10 +301,22 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
         candidates.append((vf, rep, before, notes, model, errs,
                            "poles refined by variable projection" if refine and
                            any(h["iteration"] == "refined" for h in vf.history) else None))
+    def objective(c):  # the fit's own measure: the worst weighted error over the entries
+        if fw is None:
+            return worst_error(c[5])
+        Km = c[4].frequency_response(omega)
+        w2 = fw[:, None, None] ** 2
+        num = np.sum(np.abs(Km - Kb) ** 2 * w2, axis=0)
+        den = np.maximum(np.sum(np.abs(Kb) ** 2 * w2, axis=0), 1e-300)
+        return float(np.sqrt(num / den).max())
+
     vf, rep, before, notes, model, errs, how = min(
-        candidates, key=lambda c: (not c[1].passive, worst_error(c[5])))
+        candidates, key=lambda c: (not c[1].passive, objective(c)))
     if how:
         notes = [how] + notes
+    if fw is not None:
+        notes = ["weighted by the response sensitivity of the platform (||D^-1|| |x|, "
+                 "D = K - Omega^2 J)"] + notes
     return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
                     passivity_before=before, notes=notes)
 
@@ -335,6 +408,7 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         "conversion": {"Es_Pa": es, "d_m": diameter, "cs_m_s": cs,
                        "hysteretic_damping": hysteretic_damping},
         "symmetrized": opts.symmetrize,
+        "weighting": opts.weighting if opts.method == "vf" else None,
         "error_unit": unit[1],
         "blocks": [_block_meta(b) for b in blocks],
     }

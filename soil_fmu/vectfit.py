@@ -345,19 +345,25 @@ def refine_poles(s, F, Wm, poles, band=(1e-2, 1e2), max_nfev: int = 400):
     return _sort_poles(new)
 
 
-def fit_weights(F: np.ndarray) -> np.ndarray:
+def fit_weights(F: np.ndarray, frequency_weight=None) -> np.ndarray:
     """Weights (nf, ne) of the fitted data ``F`` (nf, ne): each entry by the inverse of its
     RMS magnitude, so that every entry counts (the error is relative to the entry as a
-    whole).  (Weighting each value by its own magnitude, tried on the built-in tables on
-    2026-12-16, did not bring the platform's response closer to the table's.)"""
+    whole), times ``frequency_weight`` (nf,) if given (e.g. the response sensitivity,
+    :func:`soil_fmu.fitting.response_weight`).  (Weighting each value by its own
+    magnitude, tried on the built-in tables on 2026-12-16, did not bring the platform's
+    response closer to the table's.)"""
     rms = np.sqrt(np.mean(np.abs(F) ** 2, axis=0))
     rms = np.maximum(rms, 1e-12 * max(float(rms.max()), 1e-300))  # an entry that is zero
-    return np.broadcast_to(1.0 / rms, F.shape).copy()
+    W = np.broadcast_to(1.0 / rms, F.shape).copy()
+    if frequency_weight is not None:
+        fw = np.asarray(frequency_weight, float)
+        W *= (fw / np.sqrt(np.mean(fw ** 2)))[:, None]
+    return W
 
 
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
-               tol: float = 1e-10, static_point: bool = True, refine: bool = True
-               ) -> VectorFit:
+               tol: float = 1e-10, static_point: bool = True, refine: bool = True,
+               frequency_weight=None) -> VectorFit:
     """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
 
     Parameters
@@ -378,6 +384,8 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         Add the causal static limit for hysteretic data (below).
     refine : bool
         Refine the converged poles by :func:`refine_poles` (variable projection).
+    frequency_weight : array_like, shape (nf,), optional
+        A weight per data frequency on top of the entries' (:func:`fit_weights`).
 
     Returns
     -------
@@ -403,17 +411,20 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     if symmetric is None:
         symmetric = bool(np.allclose(K, np.swapaxes(K, 1, 2), rtol=1e-12, atol=0))
     j0 = int(np.argmin(omega))
+    fw = None if frequency_weight is None else np.asarray(frequency_weight, float)
     if (static_point and 0.0 < omega[j0] <= 0.01 * omega.max()
             and looks_hysteretic(omega, K)):
         omega = np.concatenate([[0.0], omega])
         K = np.concatenate([K[j0:j0 + 1].real.astype(complex), K])
         nf += 1
+        if fw is not None:
+            fw = np.concatenate([[fw[j0]], fw])
     entries = [(i, j) for i in range(n) for j in range(n) if (j >= i or not symmetric)]
     omega_ref = float(omega.max())
     k_ref = float(np.max(np.abs(K[np.argmin(omega)])))
     s = 1j * omega / omega_ref
     F = np.stack([K[:, i, j] for (i, j) in entries], axis=1) / k_ref
-    Wm = fit_weights(F)
+    Wm = fit_weights(F, fw)
     poles = starting_poles(order, 1.0, float(omega.min() / omega_ref))
     history = []
     best = None

@@ -92,6 +92,14 @@ def test_unstable_model_not_written_without_flag(tmp_path, capsys):
 
 
 def test_fit_report_has_the_response_check(tmp_path, capsys):
-    assert main(["fit", "stratum", "-o", str(tmp_path / "m.json")]) == 0
+    """The fit report ends with the response check, and --plot writes its figure; the
+    platform options change the platform of the check (and of the fit's weighting)."""
+    fig = tmp_path / "fit.png"
+    assert main(["fit", "stratum", "-o", str(tmp_path / "m.json"), "--plot", str(fig)]) == 0
     out = capsys.readouterr().out
-    assert "response check (the paper's platform" in out and "u     peak" in out
+    assert "response check (the platform's" in out and "u     peak" in out
+    assert (tmp_path / "fit_response.png").stat().st_size > 10000 and fig.exists()
+    assert main(["fit", "stratum", "-o", str(tmp_path / "h.json"), "--m-f", "30000"]) == 0
+    heavy = capsys.readouterr().out
+    line = next(ln for ln in heavy.splitlines() if ln.startswith("  u     peak"))
+    assert line != next(ln for ln in out.splitlines() if ln.startswith("  u     peak"))

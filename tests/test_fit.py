@@ -305,7 +305,7 @@ def test_response_check_vanishes_for_an_exact_fit_and_measures_a_real_one():
     ds = datasets.get("stratum")
     res = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order), **ds.conversion)
     check = response_check(ds.load().to_si(**ds.conversion), res.model, Platform())
-    assert 0.0005 < check["u"]["peak_deviation"] < 0.005, check["u"]
+    assert 1e-5 < abs(check["u"]["peak_deviation"]) < 0.005, check["u"]
 
 
 def test_auto_order_finds_the_order_of_an_exactly_rational_soil(omega_grid):
@@ -343,3 +343,25 @@ def test_passivity_margin_is_relative_to_the_local_size_of_K():
     G = grid * (c - r / (grid ** 2 + 1.0))
     assert rep.margin == pytest.approx((G / np.abs(Kg)).min(), rel=1e-6)
     assert rep.margin < -1e-3 and (G / np.abs(Kg).max()).min() > -1e-4
+
+
+@pytest.mark.parametrize("name", datasets.names())
+def test_default_fits_reproduce_the_response_from_the_table(name):
+    """The default vector fit (weighted by the platform's response sensitivity) of every
+    built-in table, BEM, generator and cones: the peaks of the paper's platform's
+    steady-state unbalance response from the model within 1.5 % of those straight from
+    the table (measured 2026-12-16: at most 1.26 %, cone-layer u; 0.95 % on the BEM
+    tables), the model passive and within --max-error."""
+    from cosim.spectra import response_check
+    from ssi_kernel.platform import Platform
+
+    ds = datasets.get(name)
+    table = ds.load()
+    res = fit_table(table, FitOptions(method="vf", order=ds.paper_order or 7),
+                    **ds.conversion)
+    assert all(b.passivity["passive"] for b in res.blocks)
+    assert max(e["rel_rms"] for b in res.blocks for e in b.errors.values()) < 0.15
+    si = table.to_si(**ds.conversion) if table.frequency_name != "omega" else table
+    check = response_check(si, res.model, Platform(L=res.options.scaling_length))
+    worst = max(abs(c["peak_deviation"]) for c in check.values())
+    assert worst < 0.015, {d: c["peak_deviation"] for d, c in check.items()}

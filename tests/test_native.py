@@ -433,7 +433,9 @@ def test_chunk_loops_through_the_c_functions_equal_the_step_loop(native, algorit
                            algorithm=algorithm)
     assert np.array_equal(fast.run.q, plain.run.q)
     assert np.array_equal(fast.run.f_soil, plain.run.f_soil)
-    assert fast.energy_residual == plain.energy_residual
+    # the books form the force seen per chunk (e = pf + SJ d for all rows at once): the
+    # energy residual agrees to round-off of the rotor work
+    assert abs(fast.energy_residual - plain.energy_residual) <= 1e-12 * abs(plain.rotor_work)
 
 
 @needs_cc

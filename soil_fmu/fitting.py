@@ -273,9 +273,11 @@ def worst_error(errors: dict) -> float:
 def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
     """The vector fit of one block at order M, passive if it can be made so.
 
-    Two candidates — the vector fit with its poles refined by variable projection, and
-    the plain vector fit — each made passive (residue perturbation); the passive one with
-    the smaller worst error is kept (a passive one before a non-passive one).
+    Candidates — the vector fit with its poles refined by variable projection and the
+    plain one, in the weighting asked for, and with response weighting also the uniformly
+    weighted refined fit — each made passive (residue perturbation); kept is a passive
+    one before a non-passive one, then the smallest worst error by the asked weighting's
+    measure.
     """
     L = opts.scaling_length
     if opts.weighting not in WEIGHTINGS:
@@ -284,9 +286,12 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
     fw = (response_weight(omega, Kb, dofs, opts.response_platform())
           if opts.weighting == "response" else None)
     candidates = []
-    for refine in (True, False):
+    # the response-weighted fit, refined and plain; the uniform one as a fallback where
+    # the weighting leads the fit astray (measured at M = 14 on the BEM tables)
+    for weight, refine in ((fw, True), (fw, False)) + (((None, True),) if fw is not None
+                                                         else ()):
         vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations, refine=refine,
-                        frequency_weight=fw)
+                        frequency_weight=weight)
         if candidates and np.array_equal(vf.poles, candidates[-1][0].poles):
             continue  # the refinement was not taken: the same fit
         rep = check_passivity(vf, omega)
@@ -298,9 +303,17 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
                          + ("" if rep.passive else " (NOT fully achieved)"))
         model = vf.to_model(dofs, L)
         errs = component_errors(Kb, model.frequency_response(omega), dofs, unit)
-        candidates.append((vf, rep, before, notes, model, errs,
-                           "poles refined by variable projection" if refine and
-                           any(h["iteration"] == "refined" for h in vf.history) else None))
+        how = []
+        if weight is not None:
+            how.append("weighted by the response sensitivity of the platform (||D^-1|| |x|, "
+                       "D = K - Omega^2 J)")
+        elif fw is not None:
+            how.append("weighted uniformly: the response-weighted fits were worse by the "
+                       "response measure, or not passive")
+        if refine and any(h["iteration"] == "refined" for h in vf.history):
+            how.append("poles refined by variable projection")
+        candidates.append((vf, rep, before, notes, model, errs, how))
+
     def objective(c):  # the fit's own measure: the worst weighted error over the entries
         if fw is None:
             return worst_error(c[5])
@@ -312,11 +325,7 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
 
     vf, rep, before, notes, model, errs, how = min(
         candidates, key=lambda c: (not c[1].passive, objective(c)))
-    if how:
-        notes = [how] + notes
-    if fw is not None:
-        notes = ["weighted by the response sensitivity of the platform (||D^-1|| |x|, "
-                 "D = K - Omega^2 J)"] + notes
+    notes = how + notes
     return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
                     passivity_before=before, notes=notes)
 

@@ -94,6 +94,15 @@ PARAMETER_UNITS = {"m_r": si_unit(kg=1, name="kg"), "J_r": si_unit(kg=1, m=2, na
                    "omega0": si_unit(rad=1, s=-1), "t_hold": SECOND, "max_substep": SECOND}
 
 
+def _matrix_unit(base: str, idx: str, ports, stiffness: str, damping: str) -> str:
+    """Unit of the entry ``idx`` (``"i,j]"``, 1-based) of a stiffness, damping or ``SJ``
+    matrix variable ``base`` over the ports."""
+    r, c = (int(x) - 1 for x in idx.rstrip("]").split(","))
+    if base == "SJ":
+        return interface_matrix_unit(ports, r, c)
+    return ratio(ports[r], ports[c], 0 if base == stiffness else 1)
+
+
 def soil_unit(name: str, ports) -> str | None:
     """Unit of a soil FMU variable (both backends) for the ports ``ports``."""
     ports = list(ports)
@@ -101,10 +110,7 @@ def soil_unit(name: str, ports) -> str | None:
     if base in ports:
         return unit(motion(base))
     if base in ("D0", "D1", "SJ"):
-        r, c = (int(x) - 1 for x in idx.rstrip("]").split(","))
-        if base == "SJ":
-            return interface_matrix_unit(ports, r, c)
-        return ratio(ports[r], ports[c], 0 if base == "D0" else 1)
+        return _matrix_unit(base, idx, ports, "D0", "D1")
     if base in ("work", "work_memory"):
         return JOULE
     if base == "interface_step":
@@ -132,10 +138,7 @@ def rotor_unit(name: str, ports) -> str | None:
     if base in PARAMETER_UNITS:
         return PARAMETER_UNITS[base]
     if base in ("K_if", "C_if", "SJ"):
-        r, c = (int(x) - 1 for x in idx.rstrip("]").split(","))
-        if base == "SJ":
-            return interface_matrix_unit(ports, r, c)
-        return ratio(ports[r], ports[c], 0 if base == "K_if" else 1)
+        return _matrix_unit(base, idx, ports, "K_if", "C_if")
     if base == "omega_r":
         return si_unit(rad=1, s=-1)
     if base == "psi":

@@ -37,3 +37,29 @@ class Calls:
 
     def log(self) -> str:
         return " | ".join(self.slave.messages[-3:]) or "no log message"
+
+
+class ChunkCalls:
+    """Base of an algorithm's chunk-loop state for a pair of FMU sides: :meth:`of` builds
+    it once per pair and keeps it on the soil side; ``self.s``, ``self.p`` are the
+    two sides' :class:`Calls`."""
+
+    s: Calls
+    p: Calls
+
+    @classmethod
+    def of(cls, soil, plat):
+        attr = f"_chunk_{cls.__name__}"
+        fast = getattr(soil, attr, None)
+        if fast is None or fast.p.slave is not plat.slave:
+            fast = cls(soil, plat)
+            setattr(soil, attr, fast)
+        return fast
+
+    def rewind(self, m: int, done: int, times, err: str) -> str:
+        """After a refused step of a chunk of ``m``: the slaves' grids end at the last
+        step done; the message with the FMUs' last log lines."""
+        for calls in (self.s, self.p):
+            t0, hh, k = calls.slave._grid
+            calls.slave._grid = (t0, hh, k - (m - done))
+        return f"{err} at t = {times[done]:.6g} s: {self.s.log()} | {self.p.log()}"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..fmu_calls import Calls, ChunkCalls
 from .base import Algorithm
 
 
@@ -71,7 +72,7 @@ class ECP(Algorithm):
         return fast.run(self, m, P, R)
 
 
-class _EcpFast:
+class _EcpFast(ChunkCalls):
     """The calls and buffers of :meth:`ECP.run_chunk` for two FMU sides.
 
     Through :class:`~cosim.master.fmu_calls.Calls` the soil's outputs land straight in
@@ -82,8 +83,6 @@ class _EcpFast:
     """
 
     def __init__(self, soil, plat):
-        from ..fmu_calls import Calls
-
         n = self.n = soil.n
         self.s, self.p = Calls(soil.slave), Calls(plat.slave)
         self.s_vr, self.s_n = self.s.refs(soil._out.names)  # the Layout order
@@ -95,13 +94,6 @@ class _EcpFast:
         self.perm = np.argsort(order)  # back to the Layout order
         self.in_vr, _ = self.s.refs(soil._in.names)  # [q, v, a, j] = [q, d0, d1, d2]
         self.B = np.zeros(4 * n)  # [q_n, d]
-
-    @classmethod
-    def of(cls, soil, plat):
-        fast = getattr(soil, "_ecp_fast", None)
-        if fast is None or fast.p.slave is not plat.slave:
-            fast = soil._ecp_fast = cls(soil, plat)
-        return fast
 
     def run(self, alg, m, P, R):
         import ctypes
@@ -140,17 +132,9 @@ class _EcpFast:
                 break
             move(b0, qrow + q_off, q_bytes)
         if err is not None:
-            err = rewind(self.s, self.p, m, done, times, err)
+            err = self.rewind(m, done, times, err)
         P[1:done + 1] = Q[:done, self.perm]
         R[:done, :n] = S[:done, L.f]
         R[:done, n:] = S[:done, L.pf] + Q[:done, :n3] @ alg.SJ.T
         return done, err
 
-
-def rewind(soil_calls, plat_calls, m, done, times, err) -> str:
-    """After a refused step of a chunk: the slaves' grids end at the last step done; the
-    message with the FMUs' last log lines."""
-    for calls in (soil_calls, plat_calls):
-        t0, hh, k = calls.slave._grid
-        calls.slave._grid = (t0, hh, k - (m - done))
-    return f"{err} at t = {times[done]:.6g} s: {soil_calls.log()} | {plat_calls.log()}"

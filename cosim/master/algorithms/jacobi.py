@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..fmu_calls import Calls, ChunkCalls
 from .base import Algorithm
 
 
@@ -36,7 +37,7 @@ class Jacobi(Algorithm):
         return JacobiFast.of(soil, plat).run(self, m, P, R, importer=False)
 
 
-class JacobiFast:
+class JacobiFast(ChunkCalls):
     """The calls of the Jacobi chunk loops (:class:`Jacobi`, and with ``importer`` the
     importers' order of :class:`.importer.ImporterJacobi`) on two FMU sides.
 
@@ -47,8 +48,6 @@ class JacobiFast:
     """
 
     def __init__(self, soil, plat):
-        from ..fmu_calls import Calls
-
         n = self.n = soil.n
         self.s, self.p = Calls(soil.slave), Calls(plat.slave)
         self.s_vr, self.s_n = self.s.refs(soil._out.names)
@@ -59,16 +58,7 @@ class JacobiFast:
         self.df_vr, _ = self.p.refs(plat._force.names[n:])
         self.zeros = np.zeros(2 * n)
 
-    @classmethod
-    def of(cls, soil, plat):
-        fast = getattr(soil, "_jacobi_fast", None)
-        if fast is None or fast.p.slave is not plat.slave:
-            fast = soil._jacobi_fast = cls(soil, plat)
-        return fast
-
     def run(self, alg, m, P, R, importer: bool):
-        from .ecp import rewind
-
         n, h, L = self.n, alg.h, alg.lay
         sc, pc = self.s.c, self.p.c
         s_get, s_set, s_step = self.s._get, self.s._set, self.s._step
@@ -80,7 +70,7 @@ class JacobiFast:
         Q[0] = P[0]
         z = self.zeros.ctypes.data
         if s_set(sc, self.aj_vr, n2, z) or p_set(pc, self.df_vr, n, z):
-            return 0, rewind(self.s, self.p, 0, 0, [0.0], "setting a, j, df = 0 failed")
+            return 0, self.rewind(0, 0, [0.0], "setting a, j, df = 0 failed")
         s0, s_row, q0, q_row = S.ctypes.data, s_n * 8, Q.ctypes.data, p_n * 8
         times = self.s.slave.step_times(h, m)
         self.p.slave.step_times(h, m)
@@ -88,7 +78,7 @@ class JacobiFast:
         if importer:
             if alg.f is None:  # the first exchange: the soil force for the start motion
                 if s_set(sc, qv_vr, n2, q0) or s_get(sc, s_vr, s_n, s0):
-                    return 0, rewind(self.s, self.p, m, 0, times, "the soil failed")
+                    return 0, self.rewind(m, 0, times, "the soil failed")
             else:
                 S[0, L.f] = alg.f
         for i in range(m):
@@ -106,7 +96,7 @@ class JacobiFast:
                 done, err = i, "an FMU refused the step"
                 break
         if err is not None:
-            err = rewind(self.s, self.p, m, done, times, err)
+            err = self.rewind(m, done, times, err)
         P[1:done + 1] = Q[1:done + 1]
         R[:done] = 0.0
         R[:done, :n] = R[:done, n:2 * n] = S[:done, L.f]

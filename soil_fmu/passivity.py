@@ -138,32 +138,57 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
 
 
 def _param_vector(fit: VectorFit):
-    """Real parameters (residue entries and D1 entries) and a function to rebuild."""
+    """Real parameters (residue entries, D1 and D0 entries) and a function to rebuild.
+
+    A symmetric fit (every residue, ``D0`` and ``D1`` symmetric) is parametrized by its
+    upper triangles, so that the perturbed model stays symmetric (reciprocal): an
+    antisymmetric perturbation would change the dissipation ``(K - K^H) / 2i`` too and
+    would otherwise be a cheap, unphysical way to meet the constraints.
+    """
     n = fit.n
+    mats = [fit.D0, fit.D1] + [R for R in fit.residues]
+    symmetric = all(np.abs(M - M.T).max() <= 1e-12 * max(np.abs(M).max(), 1e-300)
+                    for M in mats)
+    iu = np.triu_indices(n) if symmetric else np.indices((n, n)).reshape(2, -1)
+    m = len(iu[0])
+
+    def pack(M):
+        return M[iu]
+
+    def unpack(v):
+        M = np.zeros((n, n))
+        M[iu] = v
+        if symmetric:
+            M = M + np.triu(M, 1).T
+        return M
+
     parts = []
     for a, R in zip(fit.poles, fit.residues):
-        parts.append(R.real.ravel())
+        parts.append(pack(R.real))
         if not _is_real(a):
-            parts.append(R.imag.ravel())
-    parts.append(fit.D1.ravel())
-    parts.append(fit.D0.ravel())
+            parts.append(pack(R.imag))
+    parts.append(pack(fit.D1))
+    parts.append(pack(fit.D0))
     x0 = np.concatenate(parts)
 
     def rebuild(x):
         res = np.zeros_like(fit.residues)
         i = 0
         for k, a in enumerate(fit.poles):
-            re = x[i:i + n * n].reshape(n, n)
-            i += n * n
+            re = unpack(x[i:i + m])
+            i += m
             im = np.zeros((n, n))
             if not _is_real(a):
-                im = x[i:i + n * n].reshape(n, n)
-                i += n * n
+                im = unpack(x[i:i + m])
+                i += m
             res[k] = re + 1j * im
-        D1 = x[i:i + n * n].reshape(n, n)
-        D0 = x[i + n * n:i + 2 * n * n].reshape(n, n)
+        D1 = unpack(x[i:i + m])
+        D0 = unpack(x[i + m:i + 2 * m])
         return VectorFit(fit.poles.copy(), res, D0, D1, fit.iterations, list(fit.history))
 
+    rebuild.symmetric = symmetric
+    rebuild.d1_slice = slice(len(x0) - 2 * m, len(x0) - m)
+    rebuild.pack = pack
     return x0, rebuild
 
 
@@ -245,7 +270,10 @@ def _enforce(fit, omega_data, K_data, max_iter, margin):
             if w1[j] < 0:
                 grad = np.zeros(npar)
                 v = V1[:, j]
-                grad[npar - 2 * n * n:npar - n * n] = np.outer(v, v).ravel()
+                # d(v^T D1 v) over the D1 parameters (upper triangle if symmetric)
+                dd = (2 * np.outer(v, v) - np.diag(v * v) if rebuild.symmetric
+                      else np.outer(v, v))
+                grad[rebuild.d1_slice] = rebuild.pack(dd)
                 A_rows.append(grad)
                 b_rows.append(-w1[j] + 1e-12 * abs(D1s).max())
         # static stiffness sym K(0) >= margin (K(s)/s positive real at s = 0)

@@ -26,7 +26,7 @@ least-squares optimum; :func:`refine_poles` then minimizes the fit's weighted
 least-squares error over the poles themselves (variable projection: the residues,
 ``D0`` and ``D1`` stay the linear least-squares solution for the current poles; poles
 parametrized as ``-exp(p)`` and ``-exp(p) + i exp(q)``, so they stay stable) and keeps the
-result only if it is better and its poles stay within the data band widened 100 times.
+result only if it is better and its poles stay within ``POLE_BAND``.
 
 The state-space realization has ``n`` states per pole (``B`` = identity blocks): ``n M``
 states for M poles, the same count as the paper's ``Q^-1 P`` of order M.
@@ -51,6 +51,7 @@ class VectorFit:
     D1: np.ndarray
     iterations: int = 0
     history: list = field(default_factory=list)
+    starts: dict = field(default_factory=dict)  # starting poles tried: weighted error
 
     @property
     def n(self) -> int:
@@ -118,6 +119,124 @@ def starting_poles(order: int, omega_max: float, omega_min: float = 0.0) -> np.n
     if order % 2:
         poles.insert(0, complex(-omega_max, 0.0))
     return np.array(poles, dtype=complex)
+
+
+def log_starting_poles(order: int, omega_max: float, omega_min: float) -> np.ndarray:
+    """Complex pairs with imaginary parts spread logarithmically from ``omega_min`` (at
+    least ``omega_max / 1000``) to ``omega_max``, real parts ``-Im / 100``; one real pole at
+    their geometric mean when the order is odd: a start for data whose features are spread
+    over decades (relaxation at low frequency, resonances high up)."""
+    npairs = order // 2
+    lo = max(omega_min, omega_max / 1000)
+    beta = np.geomspace(lo, omega_max, npairs) if npairs else np.zeros(0)
+    poles = list(-beta / 100 + 1j * beta)
+    if order % 2:
+        poles.insert(0, complex(-np.sqrt(lo * omega_max), 0.0))
+    return np.array(poles, dtype=complex)
+
+
+def aaa_poles(z: np.ndarray, F: np.ndarray, n_poles: int) -> np.ndarray:
+    """Poles of the set-valued AAA approximation of the columns of ``F`` at ``z``.
+
+    One barycentric rational function of type (n_poles, n_poles) per column, all with the
+    same support points and weights (Lietaert, Perez, Vandereycken, Meerbergen, IMA J.
+    Numer. Anal. 42 (2022) 3033): support points are chosen greedily where the worst
+    column's error is largest, the weights ``w`` minimize the stacked Loewner residual
+    ``sum_e ||L_e w||`` (smallest right singular vector), and the common poles are the
+    finite eigenvalues of the arrowhead pencil
+    ``([0, w^T; 1, diag(z_S)], diag(0, 1, ..., 1))``.
+
+    Parameters
+    ----------
+    z : ndarray, shape (nz,)
+        Distinct sample points (here ``+-i Omega`` scaled).
+    F : ndarray, shape (nz, ne)
+        Values, one column per function (scaled to comparable size).
+    n_poles : int
+        Number of poles (``n_poles + 1`` support points).
+
+    Returns
+    -------
+    ndarray, complex, shape (n_poles,)
+        The poles, in no particular order; not necessarily stable.
+    """
+    from scipy.linalg import eigvals
+
+    nz = len(z)
+    R = np.broadcast_to(F.mean(axis=0), F.shape).copy()
+    free = np.ones(nz, bool)
+    support = []
+    w = np.ones(1, complex)
+    for _ in range(min(n_poles + 1, nz - 1)):
+        err = np.where(free, np.abs(F - R).max(axis=1), -1.0)
+        j = int(np.argmax(err))
+        support.append(j)
+        free[j] = False
+        C = 1.0 / (z[free][:, None] - z[support][None, :])
+        L = np.vstack([(F[free, e][:, None] - F[support, e][None, :]) * C
+                       for e in range(F.shape[1])])
+        w = np.linalg.svd(L, full_matrices=False)[2][-1].conj()
+        R[free] = (C @ (w[:, None] * F[support])) / (C @ w)[:, None]
+        R[support] = F[support]
+    m = len(support)
+    E = np.zeros((m + 1, m + 1), complex)
+    E[0, 1:] = w
+    E[1:, 0] = 1.0
+    E[1:, 1:] = np.diag(z[support])
+    Bm = np.eye(m + 1)
+    Bm[0, 0] = 0.0
+    with np.errstate(all="ignore"):
+        ev = eigvals(E, Bm)
+    return ev[np.isfinite(ev)]
+
+
+def stable_pole_set(poles: np.ndarray, order: int, band: tuple[float, float],
+                    tol: float = 1e-3, fill: float = 1.0) -> np.ndarray:
+    """``order`` stable poles (counting conjugates) for vector fitting from any set.
+
+    Unstable poles are reflected (``a -> -conj a``), |a| clipped to ``band``, and every
+    pole folded to ``Im a >= 0`` (a pair kept once: the approximate conjugates of an
+    approximation without exact real symmetry, such as AAA's, fall together); a pole with
+    ``|Im a| <= tol |a|`` is real.  While the count (a pair counts 2) exceeds ``order``,
+    the two closest poles (relative distance) are merged into their mean, or, if that
+    leaves one too many, the pair closest to the axis becomes real; missing poles are
+    added as real poles at ``-fill``.
+    """
+    lo, hi = band
+    out = []
+    for a in np.asarray(poles, complex):
+        if not np.isfinite(a):
+            continue
+        r = min(max(abs(a), lo), hi)
+        a = a / abs(a) * r if abs(a) > 0 else complex(-lo, 0.0)
+        re = -max(abs(a.real), tol * r)
+        im = abs(a.imag)
+        out.append(complex(-r, 0.0) if im <= tol * r else complex(re, im))
+
+    def count(ps):
+        return sum(1 if p.imag == 0 else 2 for p in ps)
+
+    while count(out) > order:
+        if count(out) - order == 1 or len(out) < 2:
+            cplx = [p for p in out if p.imag != 0]
+            if cplx:
+                p = min(cplx, key=lambda p: p.imag / abs(p))
+                out[out.index(p)] = complex(-abs(p), 0.0)
+            else:
+                out.remove(min(out, key=lambda p: p.real))  # the fastest real pole
+            continue
+        best = None
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                d = abs(out[i] - out[j]) / max(abs(out[i]), abs(out[j]))
+                if best is None or d < best[0]:
+                    best = (d, i, j)
+        _, i, j = best
+        m = (out[i] + out[j]) / 2
+        m = complex(-abs(m), 0.0) if abs(m.imag) <= tol * abs(m) else m
+        out = [p for k, p in enumerate(out) if k not in (i, j)] + [m]
+    out += [complex(-fill, 0.0)] * (order - count(out))
+    return _sort_poles(np.array(out, complex))
 
 
 def _basis(s: np.ndarray, poles: np.ndarray) -> np.ndarray:
@@ -299,7 +418,18 @@ def _projected_residual(theta, kinds, s, F, Wm):
     return np.concatenate(out)
 
 
-def refine_poles(s, F, Wm, poles, band=(1e-2, 1e2), max_nfev: int = 400):
+#: allowed pole magnitudes relative to the data band [min Omega > 0, max Omega]: a pole
+#: far above it acts as a constant (D0 does that) and, as a nearly real pair with large
+#: opposite residues, makes the model non-passive out of the band (cone tables, M >= 7)
+POLE_BAND = (1e-2, 10.0)
+
+
+def _in_band(poles, band) -> bool:
+    r = np.abs(poles)
+    return bool(np.all(np.isfinite(r)) and np.all((r >= band[0]) & (r <= band[1])))
+
+
+def refine_poles(s, F, Wm, poles, band=POLE_BAND, max_nfev: int = 400):
     """Poles that minimize the weighted least-squares error (variable projection).
 
     Parameters
@@ -363,7 +493,7 @@ def fit_weights(F: np.ndarray, frequency_weight=None) -> np.ndarray:
 
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
                tol: float = 1e-10, static_point: bool = True, refine: bool = True,
-               frequency_weight=None) -> VectorFit:
+               frequency_weight=None, start_poles=None, nested: bool = True) -> VectorFit:
     """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
 
     Parameters
@@ -403,8 +533,8 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     without the static point the fit buys that last imaginary part with a very slow pole
     whose residue wrecks ``K(0)`` (negative static stiffness: the platform sinks).
     """
-    omega = np.asarray(omega, dtype=float)
-    K = np.asarray(K, dtype=complex)
+    omega = omega0 = np.asarray(omega, dtype=float)
+    K = K0 = np.asarray(K, dtype=complex)
     if K.ndim == 1:
         K = K[:, None, None]
     nf, n, _ = K.shape
@@ -425,11 +555,62 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     s = 1j * omega / omega_ref
     F = np.stack([K[:, i, j] for (i, j) in entries], axis=1) / k_ref
     Wm = fit_weights(F, fw)
-    poles = starting_poles(order, 1.0, float(omega.min() / omega_ref))
-    history = []
-    best = None
-    it = 0
-    for it in range(1, iterations + 1 if order > 0 else 1):
+    wmin = float(omega[omega > 0].min() / omega_ref) if np.any(omega > 0) else 1e-3
+    band = (POLE_BAND[0] * wmin, POLE_BAND[1])
+    starts = []
+    if order > 0:
+        starts = [("linear", starting_poles(order, 1.0, float(omega.min() / omega_ref))),
+                  ("logarithmic", log_starting_poles(order, 1.0, wmin))]
+        pos = omega > 0  # +-i Omega, the static point once
+        z = np.concatenate([s, -s[pos]])
+        Fz = np.concatenate([F, np.conj(F[pos])]) * Wm.mean(axis=0)
+        starts.append(("AAA", stable_pole_set(aaa_poles(z, Fz, order), order, band)))
+        given = list(start_poles or ())
+        if nested and order > 1:  # the fit one order lower, grown by a pole
+            given.append(fit_vector(omega0, K0, order - 1, iterations=iterations,
+                                    symmetric=symmetric, tol=tol, static_point=static_point,
+                                    refine=refine, frequency_weight=frequency_weight,
+                                    nested=True).poles)
+        for p in given:
+            given = np.asarray(p, complex) / omega_ref
+            starts.append(("given", _grow(given, order, s, F, Wm, entries, n, symmetric,
+                                          band)))
+    else:
+        starts = [("none", np.zeros(0, complex))]
+    best, tried = None, {}
+    for label, poles in starts:  # converge from every start, refine the best
+        cand = _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band)
+        for h in cand[3]:
+            h["start"] = label
+        tried[label] = cand[0]
+        if best is None or cand[0] < best[0]:
+            best = cand
+    err0, poles, fitted, history, it = best
+    if refine and order > 0:
+        better = refine_poles(s, F, Wm, poles)
+        if better is not None:
+            fit2 = _residues(s, F, better, entries, n, symmetric, Wm)
+            err = _weighted_error(s, F, Wm, better, fit2, entries)
+            if err < err0:
+                poles, fitted = better, fit2
+                history.append({"iteration": "refined", "pole_change": float("nan"),
+                                "weighted_rms": err, "start": history[-1]["start"]})
+    residues, D0, D1 = fitted
+    return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
+                     D1 * k_ref / omega_ref, it, history, tried)
+
+
+def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band):
+    """Relaxed pole relocations from ``poles`` until they move less than ``tol``; the best
+    iterate, the start included, by the weighted error (non-smooth data make the poles
+    wander instead of converging), among those with every pole in ``band`` (|a|) if any.
+    Returns (error, poles, (residues, D0, D1), history, iterations)."""
+    fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
+    err = _weighted_error(s, F, Wm, poles, fitted, entries)
+    best = (err if _in_band(poles, band) else np.inf, poles, fitted)
+    history, it = [{"iteration": 0, "pole_change": float("nan"),
+                    "weighted_rms": best[0]}], 0
+    for it in range(1, iterations + 1 if len(poles) else 1):
         new = _relocate(s, F, poles, Wm)
         if len(new) == len(poles):
             change = float(np.max(np.abs(np.sort_complex(new) - np.sort_complex(poles))))
@@ -439,26 +620,34 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
         err = _weighted_error(s, F, Wm, poles, fitted, entries)
         history.append({"iteration": it, "pole_change": change, "weighted_rms": err})
-        if best is None or err < best[0]:
+        if err < best[0] and _in_band(poles, band):
             best = (err, poles, fitted)
         if change < tol:
             break
-    if best is None:  # order 0: D0 + s D1 only
-        best = (0.0, poles, _residues(s, F, poles, entries, n, symmetric, Wm))
-    # non-smooth data make the poles wander instead of converging: keep the best iterate
-    err0, poles, fitted = best
-    if refine and order > 0:
-        better = refine_poles(s, F, Wm, poles)
-        if better is not None:
-            cand = _residues(s, F, better, entries, n, symmetric, Wm)
-            err = _weighted_error(s, F, Wm, better, cand, entries)
-            if err < err0:
-                poles, fitted = better, cand
-                history.append({"iteration": "refined", "pole_change": float("nan"),
-                                "weighted_rms": err})
-    residues, D0, D1 = fitted
-    return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
-                     D1 * k_ref / omega_ref, it, history)
+    return best + (history, it)
+
+
+def _grow(poles, order, s, F, Wm, entries, n, symmetric, band):
+    """``poles`` (e.g. a lower order's fit) grown to ``order`` poles: each new pole (a pair
+    ``-W/100 +- i W``, or a real ``-W`` for the last one of an odd count) where the
+    weighted error of the current least-squares fit is largest; truncated by
+    :func:`stable_pole_set` if there are too many."""
+    poles = np.asarray(poles, complex)
+    count = sum(1 if _is_real(p) else 2 for p in poles)
+    if count > order or np.any(poles.real >= 0):
+        poles = stable_pole_set(poles, min(order, count), band)
+        count = sum(1 if _is_real(p) else 2 for p in poles)
+    while count < order:
+        fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
+        probe = VectorFit(poles, *fitted)
+        Km = probe.evaluate(s.imag)
+        Fm = np.stack([Km[:, i, j] for (i, j) in entries], axis=1)
+        e = np.sum(np.abs((Fm - F) * Wm) ** 2, axis=1)
+        W = max(float(np.abs(s[int(np.argmax(e))])), band[0] * 100)
+        new = [complex(-W, 0.0)] if order - count == 1 else [complex(-W / 100, W)]
+        poles = _sort_poles(np.concatenate([poles, new]))
+        count = sum(1 if _is_real(p) else 2 for p in poles)
+    return poles
 
 
 def _weighted_error(s, F, Wm, poles, fitted, entries) -> float:

@@ -215,12 +215,13 @@ def test_hamiltonian_test_finds_the_crossing_a_dense_grid_sees():
 
 
 def test_passivity_enforcement_makes_vector_fit_passive():
-    # stratum data at low order: the plain vector fit violates passivity
+    # stratum data, horizontal block at M = 7: the plain vector fit violates passivity
+    # (relative margin -3.5e-4, 2026-12-16)
     ds = datasets.get("stratum")
     si = ds.load().symmetrized().to_si(**ds.conversion)
     dofs, K = si.scaled_matrix(5.0)
     Kb = K[:, 1:, 1:]
-    vf = fit_vector(si.frequency, Kb, 9)
+    vf = fit_vector(si.frequency, Kb, 7)
     before = check_passivity(vf, si.frequency)
     assert not before.passive
     fixed, after = enforce_passivity(vf, si.frequency, Kb)

@@ -102,18 +102,24 @@ def _add_fit(sub):
                    "pade: the paper's Q^-1 P least squares with deflation of unstable modes "
                    "(not passive in general: the model is refused unless --force)")
     p.add_argument("--order", type=_order_arg, default=None, metavar="M|auto",
-                   help="order M (denominator degree; M states per DOF), or auto (vf: per "
-                   "block the smallest order whose passive fit reaches --tolerance, up to "
-                   "--max-order; else the passive fit with the smallest error). Default: the "
-                   "paper's order for built-in paper cases (8 vertical half-space, else 7), "
-                   "else 7")
+                   help="order M (denominator degree; M states per DOF), or auto: per block "
+                   "the smallest order whose fit is passive (pade: stable), reproduces the "
+                   "platform's response peaks within --response-tolerance and reaches "
+                   "--tolerance, up to --max-order; if none reaches --tolerance, the smallest "
+                   "such order within 1.1x of the smallest error reached. Default: auto for "
+                   "vf; for pade the paper's order for built-in paper cases (8 vertical "
+                   "half-space, else 7), else 7")
     p.add_argument("--order-vertical", type=_order_arg, default=None, metavar="M|auto",
                    help="order of the zz block")
     p.add_argument("--order-horizontal", type=_order_arg, default=None, metavar="M|auto",
                    help="order of the horizontal-rocking block")
     p.add_argument("--tolerance", type=float, default=0.005, metavar="FRACTION",
                    help="--order auto: the worst relative RMS error over a block's entries "
-                   "to reach (0.005 = 0.5 %%)")
+                   "to reach (with --weighting response each frequency weighted by the "
+                   "response sensitivity; 0.005 = 0.5 %%)")
+    p.add_argument("--response-tolerance", type=float, default=0.01, metavar="FRACTION",
+                   help="--order auto: the largest deviation of the steady-state unbalance "
+                   "response peaks (model against table) an order may have (0.01 = 1 %%)")
     p.add_argument("--max-order", type=int, default=16,
                    help="--order auto: the highest order tried")
     p.add_argument("--scaling-length", type=float, default=5.0, metavar="L",
@@ -179,7 +185,9 @@ def fit_from_args(args):
     if ds is not None:
         conv = {k: (v if v is not None else ds.conversion[k]) for k, v in conv.items()}
     order = args.order
-    if order is None:
+    if order is None and args.method == "vf":
+        order = "auto"
+    elif order is None:
         order = dict(ds.paper_order) if ds is not None and ds.paper_order else 7
     if not isinstance(order, dict):
         order = {"w": order, "u": order, "phiL": order}
@@ -189,13 +197,13 @@ def fit_from_args(args):
         order["u"] = order["phiL"] = args.order_horizontal
     order.setdefault("phiL", order.get("u", 7))
     checks = check_table(table)
-    if "auto" in order.values() and args.method != "vf":
-        raise SSIError("--order auto needs --method vf (the paper's Q^-1 P has a fixed order)")
-    if not (0 < args.tolerance < 1) or args.max_order < 1:
-        raise SSIError(f"--tolerance {args.tolerance!r} must be in (0, 1) and --max-order "
+    if not (0 < args.tolerance < 1 and 0 < args.response_tolerance < 1) or args.max_order < 1:
+        raise SSIError(f"--tolerance {args.tolerance!r} and --response-tolerance "
+                       f"{args.response_tolerance!r} must be in (0, 1) and --max-order "
                        f"{args.max_order!r} at least 1")
     opts = FitOptions(method=args.method, order=order, scaling_length=args.scaling_length,
                       tolerance=args.tolerance, max_order=args.max_order,
+                      response_tolerance=args.response_tolerance,
                       weighting=args.weighting,
                       platform=platform_from_args(args, args.scaling_length),
                       symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,

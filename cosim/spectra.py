@@ -18,9 +18,9 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from soil_fmu.model import SoilModel
+from soil_fmu.response import steady_amplitudes, table_interpolant
 from soil_fmu.tables import ImpedanceTable
 from ssi_kernel.platform import Platform
 
@@ -52,12 +52,7 @@ def amplitude_spectrum(t: np.ndarray, x: np.ndarray):
 
 
 def _steady(Kfun, platform: Platform, omega, dofs):
-    J = platform.mass_matrix(dofs)
-    F = platform.harmonic_force(omega, dofs)
-    K = Kfun(omega)
-    Z = K - (omega ** 2)[:, None, None] * J[None]
-    q = np.linalg.solve(Z, F[:, :, None])[:, :, 0]
-    return np.abs(q)
+    return steady_amplitudes(Kfun, platform, omega, dofs)
 
 
 def scaled_table_matrix(table_si: ImpedanceTable, scaling_length: float, symmetrize=True):
@@ -77,13 +72,7 @@ def steady_state_from_table(table_si: ImpedanceTable, platform: Platform, omega=
     if omega is None:
         omega = np.linspace(max(om.min(), 1e-6), om.max(), 2000)
     omega = np.asarray(omega, dtype=float)
-    spl_re = CubicSpline(om, K.real, axis=0)
-    spl_im = CubicSpline(om, K.imag, axis=0)
-
-    def Kfun(w):
-        return spl_re(w) + 1j * spl_im(w)
-
-    amp = _steady(Kfun, platform, omega, dofs)
+    amp = _steady(table_interpolant(om, K), platform, omega, dofs)
     amp_data = _steady(lambda w: K, platform, om, dofs)
     return omega, dofs, amp, om, amp_data
 

@@ -23,8 +23,9 @@ from .deflation import DeflationError, deflate
 from .model import SoilModel
 from .pade import FitError, fit_pade, minimum_samples
 from .passivity import check_passivity, enforce_passivity
+from .response import peak_deviations
 from .tables import ImpedanceTable
-from .vectfit import fit_vector
+from .vectfit import fit_vector, fit_vector_orders
 
 METHODS = ("pade", "vf")
 #: the paper's orders: M = 7, except M = 8 for the vertical half-space case (section 7)
@@ -46,6 +47,7 @@ class FitOptions:
     refit_after_deflation: bool = False
     vf_iterations: int = 40
     tolerance: float = 0.005  # order "auto": worst relative RMS error to reach
+    response_tolerance: float = 0.01  # order "auto": largest deviation of the response peaks
     max_order: int = 16  # order "auto": the highest order tried
     weighting: str = "response"  # vf: "response" (for the platform below) or "uniform"
     platform: object = None  # ssi_kernel.platform.Platform of the response weighting
@@ -89,6 +91,7 @@ class BlockFit:
     passivity_before: dict | None = None
     notes: list[str] = field(default_factory=list)
     condition: float | None = None
+    measure: float | None = None  # the error measure of order "auto" (see _fit_measure)
 
 
 @dataclass
@@ -213,6 +216,7 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
                 f"(max Re {max(p.real for p in bad):.4g} 1/s) and deflation is off; enable "
                 "deflation, change `order`, use `method=vf`, or pass `allow_unstable`")
         blk.passivity = check_passivity(model, omega).to_dict() if model.is_stable() else None
+        blk.measure = worst_error(blk.errors)
         return blk
     if opts.method == "vf":
         return _vf_block(omega, Kb, dofs, M, opts, unit)
@@ -270,30 +274,43 @@ def worst_error(errors: dict) -> float:
     return max(e["rel_rms"] for e in errors.values())
 
 
-def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
-    """The vector fit of one block at order M, passive if it can be made so.
+def _vf_chains(omega, Kb, opts: FitOptions, fw, max_order: int) -> dict:
+    """The nested vector fits (orders 0 .. ``max_order``,
+    :func:`soil_fmu.vectfit.fit_vector_orders`) in the response weighting ``fw`` (if
+    any) and the uniform one: ``{weighting: [fit of order 0, 1, ...]}``."""
+    chains = {}
+    for label, weight in ((("response", fw),) if fw is not None else ()) + (("uniform", None),):
+        zero = fit_vector(omega, Kb, 0, frequency_weight=weight)
+        chains[label] = [zero] + fit_vector_orders(omega, Kb, max_order,
+                                                   iterations=opts.vf_iterations,
+                                                   frequency_weight=weight)
+    return chains
 
-    Candidates — the vector fit with its poles refined by variable projection and the
-    plain one, in the weighting asked for, and with response weighting also the uniformly
-    weighted refined fit — each made passive (residue perturbation); kept is a passive
-    one before a non-passive one, then the smallest worst error by the asked weighting's
-    measure.
-    """
-    L = opts.scaling_length
+
+def _vf_weight(omega, Kb, dofs, opts: FitOptions):
     if opts.weighting not in WEIGHTINGS:
         raise FitError(f"unknown weighting {opts.weighting!r}; choose one of "
                        f"{', '.join(WEIGHTINGS)}")
-    fw = (response_weight(omega, Kb, dofs, opts.response_platform())
-          if opts.weighting == "response" else None)
+    return (response_weight(omega, Kb, dofs, opts.response_platform())
+            if opts.weighting == "response" else None)
+
+
+def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw=None
+              ) -> BlockFit:
+    """The vector fit of one block at order M, passive if it can be made so.
+
+    Candidates — the nested vector fit (:func:`_vf_chains`) in the weighting asked for,
+    and with response weighting also the uniformly weighted one — each made passive
+    (residue perturbation); kept is a passive one before a non-passive one, then the
+    smallest worst error by the asked weighting's measure.
+    """
+    L = opts.scaling_length
+    if chains is None:
+        fw = _vf_weight(omega, Kb, dofs, opts)
+        chains = _vf_chains(omega, Kb, opts, fw, M)
     candidates = []
-    # the response-weighted fit, refined and plain; the uniform one as a fallback where
-    # the weighting leads the fit astray (measured at M = 14 on the BEM tables)
-    for weight, refine in ((fw, True), (fw, False)) + (((None, True),) if fw is not None
-                                                         else ()):
-        vf = fit_vector(omega, Kb, M, iterations=opts.vf_iterations, refine=refine,
-                        frequency_weight=weight)
-        if candidates and np.array_equal(vf.poles, candidates[-1][0].poles):
-            continue  # the refinement was not taken: the same fit
+    for label, fits in chains.items():
+        vf = fits[M]
         rep = check_passivity(vf, omega)
         before = rep.to_dict()
         notes = []
@@ -304,14 +321,17 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
         model = vf.to_model(dofs, L)
         errs = component_errors(Kb, model.frequency_response(omega), dofs, unit)
         how = []
-        if weight is not None:
+        if label == "response":
             how.append("weighted by the response sensitivity of the platform (||D^-1|| |x|, "
                        "D = K - Omega^2 J)")
         elif fw is not None:
-            how.append("weighted uniformly: the response-weighted fits were worse by the "
+            how.append("weighted uniformly: the response-weighted fit was worse by the "
                        "response measure, or not passive")
-        if refine and any(h["iteration"] == "refined" for h in vf.history):
-            how.append("poles refined by variable projection")
+        if M > 0:
+            start = vf.history[-1].get("start", "?") if vf.history else "?"
+            how.append(f"poles from the {start} start"
+                       + (", refined by variable projection"
+                          if any(h["iteration"] == "refined" for h in vf.history) else ""))
         candidates.append((vf, rep, before, notes, model, errs, how))
 
     def objective(c):  # the fit's own measure: the worst weighted error over the entries
@@ -320,44 +340,104 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float) -> BlockFit:
         Km = c[4].frequency_response(omega)
         w2 = fw[:, None, None] ** 2
         num = np.sum(np.abs(Km - Kb) ** 2 * w2, axis=0)
-        den = np.maximum(np.sum(np.abs(Kb) ** 2 * w2, axis=0), 1e-300)
+        den = np.sum(np.abs(Kb) ** 2 * w2, axis=0)
+        zero = den <= 1e-20 * den.mean()  # an entry that is zero: relative to the block
+        den = np.where(zero, den.mean(), den)
         return float(np.sqrt(num / den).max())
 
-    vf, rep, before, notes, model, errs, how = min(
-        candidates, key=lambda c: (not c[1].passive, objective(c)))
+    best = min(candidates, key=lambda c: (not c[1].passive, objective(c)))
+    vf, rep, before, notes, model, errs, how = best
     notes = how + notes
     return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
-                    passivity_before=before, notes=notes)
+                    passivity_before=before, notes=notes, measure=objective(best))
+
+
+#: order "auto" without an order that reaches the tolerance: the smallest order whose
+#: error is within this factor of the smallest error reached
+AUTO_KNEE = 1.1
+
+
+def _measure_name(opts: FitOptions) -> str:
+    if opts.method == "vf" and opts.weighting == "response":
+        return "worst relative RMS error over the entries, weighted by the response sensitivity"
+    return "worst relative RMS error over the entries"
 
 
 def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
-    """The smallest order whose passive fit reaches ``opts.tolerance`` (worst relative RMS
-    error over the block's entries), trying 1 .. ``opts.max_order``; if none does, the
-    passive fit with the smallest error.  The block's notes say which order and why."""
-    if opts.method != "vf":
-        raise FitError("order 'auto' needs method 'vf' (the paper's Q^-1 P has a fixed "
-                       "order: give --order)")
-    best, tried = None, []
+    """The smallest order whose fit is acceptable and reaches ``opts.tolerance`` in the
+    fit's own measure, trying 1 .. ``opts.max_order``; if none does, the smallest
+    acceptable order within ``AUTO_KNEE`` of the smallest error reached.
+
+    Acceptable: vf passive, pade stable after deflation, and the peaks of the platform's
+    steady-state unbalance response from the block's model within
+    ``opts.response_tolerance`` of those straight from the table
+    (:func:`soil_fmu.response.peak_deviations`; if no order meets that, the acceptable
+    orders without it, and the notes say so).  The measure is the worst relative RMS
+    error over the block's entries, with response weighting each frequency weighted by
+    the response sensitivity.  The vector fits are nested (their least-squares error does
+    not rise with the order).  The block's notes say which order and why, with every
+    order's error and response deviation."""
+    platform = opts.response_platform()
+    if opts.method == "vf":
+        fw = _vf_weight(omega, Kb, dofs, opts)
+        chains = _vf_chains(omega, Kb, opts, fw, opts.max_order)
+
+        def fit(M):
+            return _vf_block(omega, Kb, dofs, M, opts, unit, chains, fw)
+
+        def sound(b):
+            return bool(b.passivity["passive"])
+        what = "passive"
+    else:
+        def fit(M):
+            try:
+                return _fit_block(omega, Kb, dofs, dataclasses.replace(opts, order=M), unit)
+            except FitError:  # unstable and not deflatable at this order
+                return None
+
+        def sound(b):
+            return b is not None and b.model.is_stable()
+        what = "stable"
+    name = _measure_name(opts)
+    rows = []  # (block, sound, response deviation)
     for M in range(1, opts.max_order + 1):
-        blk = _vf_block(omega, Kb, dofs, M, opts, unit)
-        err, passive = worst_error(blk.errors), bool(blk.passivity["passive"])
-        tried.append((M, err, passive))
-        if passive and (best is None or err < worst_error(best.errors)):
-            best = blk
-        if passive and err <= opts.tolerance:
-            blk.notes.insert(0, f"order {M} chosen automatically: the smallest whose passive "
-                             f"fit reaches the tolerance {opts.tolerance:.2%} (worst relative "
-                             f"RMS error {err:.3%})")
+        blk = fit(M)
+        ok = sound(blk)
+        dev = (max((abs(v) for v in peak_deviations(
+            omega, Kb, blk.model.frequency_response, dofs, platform).values()), default=0.0)
+            if ok else float("nan"))
+        rows.append((blk, ok, dev))
+        if ok and dev <= opts.response_tolerance and blk.measure <= opts.tolerance:
+            blk.notes.insert(0, f"order {M} chosen automatically: the smallest whose {what} "
+                             f"fit reaches the tolerance {opts.tolerance:.2%} ({name}: "
+                             f"{blk.measure:.3%}) with the response peaks within "
+                             f"{opts.response_tolerance:.2%} ({dev:.2%})")
             return blk
-    if best is None:  # nothing passive: the smallest error, reported as not passive
-        best = min((_vf_block(omega, Kb, dofs, M, opts, unit) for M, _, _ in tried[-1:]),
-                   key=lambda b: worst_error(b.errors))
+    listing = "; ".join(
+        f"{b.order}: {b.measure:.2%}, peaks {d:.2%}" if ok else
+        f"{M + 1}: not {what}" for M, (b, ok, d) in enumerate(rows))
+    rows = [(b, ok and np.isfinite(b.measure), d) for b, ok, d in rows]
+    if not any(ok for _, ok, _ in rows) and any(b is not None and not np.isfinite(b.measure)
+                                                for b, _, _ in rows):
+        raise FitError(f"block {dofs}: non-finite fit errors at every sound order (an "
+                       "extreme or non-finite value in the table?); check the table")
+    good = [(b, d) for b, ok, d in rows if ok and d <= opts.response_tolerance]
+    caveat = ""
+    if not good:
+        good = [(b, d) for b, ok, d in rows if ok]
+        caveat = (f" (no {what} order reproduces the response peaks within "
+                  f"{opts.response_tolerance:.2%})")
+    if not good:
+        raise FitError(f"block {dofs}: no order up to {opts.max_order} gives a {what} "
+                       f"{opts.method} fit; try another method or check the table")
+    smallest = min(b.measure for b, _ in good)
+    best, dev = next((b, d) for b, d in good if b.measure <= AUTO_KNEE * smallest)
     best.notes.insert(0, f"order {best.order} chosen automatically: no order up to "
                       f"{opts.max_order} reaches the tolerance {opts.tolerance:.2%}; this is "
-                      f"the passive fit with the smallest worst relative RMS error "
-                      f"({worst_error(best.errors):.3%}); tried: "
-                      + ", ".join(f"{M}: {e:.2%}{'' if p else ' (not passive)'}"
-                                  for M, e, p in tried))
+                      f"the smallest {what} one with the response peaks within "
+                      f"{opts.response_tolerance:.2%}{caveat} whose error is within "
+                      f"{AUTO_KNEE:g}x of the smallest reached ({smallest:.3%}; {name}): "
+                      f"{best.measure:.3%}, peaks {dev:.2%}; tried: {listing}")
     return best
 
 
@@ -401,6 +481,8 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         bopts = opts
         if M == "auto":  # the data bound the orders tried
             M = max(1, min(opts.max_order, 2 * len(omega) - 5))
+            while opts.method == "pade" and M > 1 and minimum_samples(M) > len(omega):
+                M -= 1
             bopts = dataclasses.replace(opts, max_order=M)
         need = minimum_samples(M) if opts.method == "pade" else (M + 3) // 2 + 1
         if len(omega) < need:

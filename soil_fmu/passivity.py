@@ -187,20 +187,30 @@ def _param_vector(fit: VectorFit):
         return VectorFit(fit.poles.copy(), res, D0, D1, fit.iterations, list(fit.history))
 
     rebuild.symmetric = symmetric
+    rebuild.entries = m
+    rebuild.unpack = unpack
     rebuild.d1_slice = slice(len(x0) - 2 * m, len(x0) - m)
     rebuild.pack = pack
     return x0, rebuild
 
 
-def _response_matrix(fit: VectorFit, omega, rebuild, x0):
-    """Linear map from parameter change to change of K on ``omega`` (real-stacked)."""
-    base = rebuild(x0).evaluate(omega)
-    cols = []
-    for i in range(len(x0)):
-        e = np.zeros_like(x0)
-        e[i] = 1.0
-        cols.append((rebuild(x0 + e).evaluate(omega) - base).ravel())
-    return np.stack(cols, axis=1)  # complex (nf*n*n, npar)
+def _response_matrix(fit: VectorFit, omega, rebuild, x0=None):
+    """Linear map from the parameters to K on ``omega`` (complex, (nf*n*n, npar)).
+
+    ``K`` is linear in the residues, ``D1`` and ``D0``: the column of a parameter is its
+    partial-fraction basis function (``1/(s-a) + 1/(s-conj a)`` for a real part,
+    ``i/(s-a) - i/(s-conj a)`` for an imaginary part, ``s`` for D1, 1 for D0) times the
+    entries it sets (one, or a symmetric pair).  The map does not depend on the point
+    ``x0``.
+    """
+    from .vectfit import _basis
+
+    s = 1j * np.asarray(omega, dtype=float)
+    n, m = fit.n, rebuild.entries
+    funcs = np.hstack([_basis(s, fit.poles), s[:, None], np.ones((len(s), 1))])  # (nf, nb)
+    patterns = np.stack([rebuild.unpack(np.eye(m)[q]) for q in range(m)])  # (m, n, n)
+    J = funcs[:, :, None, None, None] * patterns[None, None]  # (nf, nb, m, n, n)
+    return np.transpose(J, (0, 3, 4, 1, 2)).reshape(len(s) * n * n, funcs.shape[1] * m)
 
 
 def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,

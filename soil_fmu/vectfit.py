@@ -28,6 +28,12 @@ least-squares error over the poles themselves (variable projection: the residues
 parametrized as ``-exp(p)`` and ``-exp(p) + i exp(q)``, so they stay stable) and keeps the
 result only if it is better and its poles stay within ``POLE_BAND``.
 
+The relocation converges to the fixed point nearest its start, and which one that is
+depends on the start: :func:`fit_vector` starts from several pole sets (linear and
+logarithmic spreads, the stabilized poles of a set-valued AAA approximation, the fit one
+order lower grown by a pole) and keeps the best.  The nested start makes the weighted
+error non-increasing in the order (:func:`fit_vector_orders`).
+
 The state-space realization has ``n`` states per pole (``B`` = identity blocks): ``n M``
 states for M poles, the same count as the paper's ``Q^-1 P`` of order M.
 """
@@ -421,7 +427,7 @@ def _projected_residual(theta, kinds, s, F, Wm):
 #: allowed pole magnitudes relative to the data band [min Omega > 0, max Omega]: a pole
 #: far above it acts as a constant (D0 does that) and, as a nearly real pair with large
 #: opposite residues, makes the model non-passive out of the band (cone tables, M >= 7)
-POLE_BAND = (1e-2, 10.0)
+POLE_BAND = (0.1, 3.0)
 
 
 def _in_band(poles, band) -> bool:
@@ -516,11 +522,24 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         Refine the converged poles by :func:`refine_poles` (variable projection).
     frequency_weight : array_like, shape (nf,), optional
         A weight per data frequency on top of the entries' (:func:`fit_weights`).
+    start_poles : sequence of array_like, optional
+        Further starting pole sets [rad/s] (grown or cut to ``order``).
+    nested : bool
+        Also start from the fit one order lower (:func:`fit_vector_orders`), grown by a
+        pole where its error is largest: the error then does not rise with the order.
 
     Returns
     -------
     VectorFit
-        Poles [1/s], residues [N/m / s], ``D0`` [N/m], ``D1`` [N s/m].
+        Poles [1/s], residues [N/m / s], ``D0`` [N/m], ``D1`` [N s/m]; ``starts`` the
+        weighted error reached from each start.
+
+    Starts: Gustavsen's pairs spread linearly over the band (:func:`starting_poles`),
+    pairs spread logarithmically (:func:`log_starting_poles`), the stabilized poles of the
+    set-valued AAA approximation of the entries (:func:`aaa_poles`,
+    :func:`stable_pole_set`), the given and the nested sets.  From each, relaxed
+    relocations to convergence (the best iterate with every pole within ``POLE_BAND``);
+    the best of them is refined by :func:`refine_poles`.
 
     ``symmetric=None`` detects symmetry of the data (then only the upper triangle is fitted
     and the model is exactly symmetric).
@@ -567,10 +586,10 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         starts.append(("AAA", stable_pole_set(aaa_poles(z, Fz, order), order, band)))
         given = list(start_poles or ())
         if nested and order > 1:  # the fit one order lower, grown by a pole
-            given.append(fit_vector(omega0, K0, order - 1, iterations=iterations,
-                                    symmetric=symmetric, tol=tol, static_point=static_point,
-                                    refine=refine, frequency_weight=frequency_weight,
-                                    nested=True).poles)
+            given.append(fit_vector_orders(omega0, K0, order - 1, iterations=iterations,
+                                           symmetric=symmetric, tol=tol,
+                                           static_point=static_point, refine=refine,
+                                           frequency_weight=frequency_weight)[-1].poles)
         for p in given:
             given = np.asarray(p, complex) / omega_ref
             starts.append(("given", _grow(given, order, s, F, Wm, entries, n, symmetric,
@@ -600,16 +619,51 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
                      D1 * k_ref / omega_ref, it, history, tried)
 
 
+def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:
+    """The vector fits of orders 1 .. ``max_order``, each started (among the other starts
+    of :func:`fit_vector`) from the one before grown by a pole.
+
+    The grown start reproduces the lower order's fit exactly (the new pole's residue is
+    zero) and every later step keeps the best iterate, so the weighted least-squares error
+    never rises with the order.
+
+    Parameters
+    ----------
+    omega, K
+        As for :func:`fit_vector`.
+    max_order : int
+        The highest order.
+    **options
+        Keyword options of :func:`fit_vector` (``nested`` and ``start_poles`` excepted).
+
+    Returns
+    -------
+    list of VectorFit
+        ``fits[m - 1]`` has order m.
+    """
+    fits = []
+    for m in range(1, max_order + 1):
+        fits.append(fit_vector(omega, K, m, nested=False,
+                               start_poles=[fits[-1].poles] if fits else None, **options))
+    return fits
+
+
+#: relocations without an improvement of the best weighted error (by 1e-6 of it) after
+#: which :func:`_converge` stops
+STALL = 8
+
+
 def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band):
-    """Relaxed pole relocations from ``poles`` until they move less than ``tol``; the best
+    """Relaxed pole relocations from ``poles`` until they move less than ``tol`` or the
+    best error stalls for ``STALL`` relocations; the best
     iterate, the start included, by the weighted error (non-smooth data make the poles
     wander instead of converging), among those with every pole in ``band`` (|a|) if any.
     Returns (error, poles, (residues, D0, D1), history, iterations)."""
     fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
     err = _weighted_error(s, F, Wm, poles, fitted, entries)
     best = (err if _in_band(poles, band) else np.inf, poles, fitted)
-    history, it = [{"iteration": 0, "pole_change": float("nan"),
-                    "weighted_rms": best[0]}], 0
+    history, it, it_best = [{"iteration": 0, "pole_change": float("nan"),
+                             "weighted_rms": best[0]}], 0, 0
     for it in range(1, iterations + 1 if len(poles) else 1):
         new = _relocate(s, F, poles, Wm)
         if len(new) == len(poles):
@@ -621,8 +675,10 @@ def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band):
         err = _weighted_error(s, F, Wm, poles, fitted, entries)
         history.append({"iteration": it, "pole_change": change, "weighted_rms": err})
         if err < best[0] and _in_band(poles, band):
+            if err < best[0] * (1 - 1e-6):
+                it_best = it
             best = (err, poles, fitted)
-        if change < tol:
+        if change < tol or it - it_best >= STALL:
             break
     return best + (history, it)
 

@@ -58,6 +58,7 @@ class VectorFit:
     iterations: int = 0
     history: list = field(default_factory=list)
     starts: dict = field(default_factory=dict)  # starting poles tried: weighted error
+    weighted_error: float = float("nan")  # the fit's weighted RMS error (fit_weights)
 
     @property
     def n(self) -> int:
@@ -611,12 +612,12 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
             fit2 = _residues(s, F, better, entries, n, symmetric, Wm)
             err = _weighted_error(s, F, Wm, better, fit2, entries)
             if err < err0:
-                poles, fitted = better, fit2
+                err0, poles, fitted = err, better, fit2
                 history.append({"iteration": "refined", "pole_change": float("nan"),
                                 "weighted_rms": err, "start": history[-1]["start"]})
     residues, D0, D1 = fitted
     return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
-                     D1 * k_ref / omega_ref, it, history, tried)
+                     D1 * k_ref / omega_ref, it, history, tried, float(err0))
 
 
 def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:

@@ -229,8 +229,10 @@ def test_passivity_enforcement_makes_vector_fit_passive():
     # independently of the enforcement's own frequency grid: the Hamiltonian test
     assert not is_passive_hamiltonian(vf.to_model(["u", "phiL"], 5.0))
     assert is_passive_hamiltonian(fixed.to_model(["u", "phiL"], 5.0))
-    # poles unchanged, the fit changes little
+    # poles unchanged, the model stays symmetric (reciprocal), the fit changes little
     assert np.array_equal(fixed.poles, vf.poles)
+    for M in [fixed.D0, fixed.D1] + list(fixed.residues):
+        assert np.array_equal(M, M.T)
     e0 = np.abs(vf.evaluate(si.frequency) - Kb).max()
     e1 = np.abs(fixed.evaluate(si.frequency) - Kb).max()
     assert e1 < 1.5 * e0
@@ -328,6 +330,81 @@ def test_auto_order_finds_the_order_of_an_exactly_rational_soil(omega_grid):
     assert blk.passivity["passive"]
 
 
+def test_set_valued_aaa_recovers_common_poles_to_roundoff():
+    """Two entries of an exactly rational function with 5 common poles (a real one, two
+    pairs) on +-i Omega: the set-valued AAA start finds those poles (measured 2026-12-16:
+    error 4e-15 of the largest pole)."""
+    from soil_fmu.vectfit import aaa_poles
+
+    poles = np.array([-3.0, -1 + 5j, -1 - 5j, -0.5 + 2j, -0.5 - 2j])
+    rng = np.random.default_rng(7)
+    res = rng.normal(size=(5, 2)) + 0j
+    res[1] += 1j * rng.normal(size=2)
+    res[2] = np.conj(res[1])
+    res[3] += 1j * rng.normal(size=2)
+    res[4] = np.conj(res[3])
+    om = np.linspace(0.1, 10.0, 60)
+    z = np.concatenate([1j * om, -1j * om])
+    F = 2.0 + (res[None] / (z[:, None, None] - poles[None, :, None])).sum(axis=1)
+    found = np.sort_complex(aaa_poles(z, F, 5))
+    assert np.abs(found - np.sort_complex(poles)).max() < 5e-14 * np.abs(poles).max()
+
+
+def test_nested_vector_fits_do_not_get_worse_with_the_order():
+    """fit_vector_orders starts each order from the one below grown by a pole (its residue
+    zero reproduces the lower fit), so the weighted least-squares error cannot rise: on the
+    stratum's horizontal block it falls from 21 % (M = 1) to 2.05 % (M = 12), measured
+    2026-12-16, never rising."""
+    from soil_fmu.vectfit import fit_vector_orders
+
+    ds = datasets.get("stratum")
+    si = ds.load().symmetrized().to_si(**ds.conversion)
+    dofs, K = si.scaled_matrix(5.0)
+    fits = fit_vector_orders(si.frequency, K[:, 1:, 1:], 12)
+    err = np.array([f.weighted_error for f in fits])
+    assert [f.order for f in fits] == list(range(1, 13))
+    assert np.all(np.diff(err) <= 1e-9 * err[:-1]), err
+    assert err[-1] < 0.025 and err[0] > 0.2
+    assert all(np.all(f.poles.real < 0) for f in fits)
+
+
+def test_vector_fits_converge_with_the_order_on_a_non_rational_impedance():
+    """K = k sqrt(1 + i Omega tau) (positive real, a branch cut on s < -1/tau: not
+    rational) on 0.5..200 rad/s.  The nested fits converge geometrically: relative RMS
+    error 2.1e-2 at M = 1, 6.7e-8 at M = 14, a factor of 2.6 per order on average
+    (measured 2026-12-16), never rising, every fit passive."""
+    from soil_fmu.vectfit import fit_vector_orders
+
+    om = np.linspace(0.5, 200.0, 100)
+    K = 1e8 * np.sqrt(1 + 1j * om / 20.0)
+    fits = fit_vector_orders(om, K, 14)
+    err = np.array([np.sqrt(np.sum(np.abs(f.evaluate(om)[:, 0, 0] - K) ** 2)
+                            / np.sum(np.abs(K) ** 2)) for f in fits])
+    assert np.all(np.diff(err) <= 1e-6 * err[:-1]), err
+    assert err[13] < 5e-7 and err[6] < 3e-4, err
+    assert (err[0] / err[13]) ** (1 / 13) > 2.0
+    assert all(check_passivity(f, om).passive for f in fits)
+
+
+def test_residue_map_of_the_enforcement_is_the_exact_linear_map():
+    """K is linear in residues, D1, D0: the enforcement's analytic map J gives
+    K(x + dx) - K(x) = J dx to round-off, and a symmetric fit has only symmetric
+    parameters."""
+    from soil_fmu.passivity import _param_vector, _response_matrix
+
+    ds = datasets.get("stratum")
+    si = ds.load().symmetrized().to_si(**ds.conversion)
+    dofs, K = si.scaled_matrix(5.0)
+    om = si.frequency
+    vf = fit_vector(om, K[:, 1:, 1:], 5, nested=False)
+    x0, rebuild = _param_vector(vf)
+    assert rebuild.symmetric and len(x0) == 3 * (vf.order + 2)  # 3 entries per matrix
+    J = _response_matrix(vf, om, rebuild, x0)
+    dx = np.random.default_rng(1).normal(size=len(x0)) * np.abs(x0).clip(min=1.0) * 1e-3
+    dK = (rebuild(x0 + dx).evaluate(om) - rebuild(x0).evaluate(om)).ravel()
+    assert np.abs(J @ dx - dK).max() < 1e-9 * np.abs(dK).max()
+
+
 def test_passivity_margin_is_relative_to_the_local_size_of_K():
     """K(s) = k + s c + r / (s + 1) with r > c: the dissipation
     G = Omega (c - r / (Omega^2 + 1)) is negative below 1 rad/s.  Against the local size of
@@ -346,23 +423,25 @@ def test_passivity_margin_is_relative_to_the_local_size_of_K():
     assert rep.margin < -1e-3 and (G / np.abs(Kg).max()).min() > -1e-4
 
 
+@pytest.mark.parametrize("order", ["paper", "auto"])
 @pytest.mark.parametrize("name", datasets.names())
-def test_default_fits_reproduce_the_response_from_the_table(name):
-    """The default vector fit (weighted by the platform's response sensitivity) of every
-    built-in table, BEM, generator and cones: the peaks of the paper's platform's
-    steady-state unbalance response from the model within 1.5 % of those straight from
-    the table (measured 2026-12-16: at most 1.26 %, cone-layer u; 0.95 % on the BEM
-    tables), the model passive and within --max-error."""
+def test_default_fits_reproduce_the_response_from_the_table(name, order):
+    """The vector fit (weighted by the platform's response sensitivity) of every built-in
+    table, BEM, generator and cones, at the paper's orders (as ``cosim run``) and with
+    order auto (the default of ``cosim fit``): the peaks of the paper's platform's
+    steady-state unbalance response from the model within 1 % of those straight from the
+    table (measured 2026-12-16: at most 0.95 % at the paper's orders, half-space phiL;
+    0.82 % with auto, stratum phiL), the model passive and within --max-error."""
     from cosim.spectra import response_check
     from ssi_kernel.platform import Platform
 
     ds = datasets.get(name)
     table = ds.load()
-    res = fit_table(table, FitOptions(method="vf", order=ds.paper_order or 7),
-                    **ds.conversion)
+    M = (ds.paper_order or 7) if order == "paper" else "auto"
+    res = fit_table(table, FitOptions(method="vf", order=M), **ds.conversion)
     assert all(b.passivity["passive"] for b in res.blocks)
     assert max(e["rel_rms"] for b in res.blocks for e in b.errors.values()) < 0.15
     si = table.to_si(**ds.conversion) if table.frequency_name != "omega" else table
     check = response_check(si, res.model, Platform(L=res.options.scaling_length))
     worst = max(abs(c["peak_deviation"]) for c in check.values())
-    assert worst < 0.015, {d: c["peak_deviation"] for d, c in check.items()}
+    assert worst < 0.01, {d: c["peak_deviation"] for d, c in check.items()}

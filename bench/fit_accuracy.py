@@ -1,31 +1,40 @@
-"""Benchmark: fits of the layered-soil BEM table at equal numbers of states.
+"""Benchmark: fits of the built-in impedance tables at equal numbers of states.
 
-Reproduce:  python bench/fit_accuracy.py            (stratum on bedrock, M = 5..12)
-            python bench/fit_accuracy.py --case halfspace
+Reproduce:  python bench/fit_accuracy.py                   (every built-in table, M = 5..14)
+            python bench/fit_accuracy.py --case halfspace --orders 7 9
+            python bench/fit_accuracy.py --markdown fit_table.md   (the README's table)
 
-For the built-in stratum table (selectively scaled, symmetrized) and orders M = 5..12:
+For each built-in table (selectively scaled, symmetrized) and order M:
 
 * ``pade``  the paper's Q^-1 P least squares (M states per DOF), as described: unstable
             modes deflated; ``pade+refit`` with C, D0, D1 refitted after deflation;
-* ``vf``    vector fitting with M common poles, passivity enforced, weighted by the
-            response sensitivity of the paper's platform (the default of ``cosim fit``);
-            ``vf-uniform`` the same with each entry weighted by its RMS only;
+* ``vf``    vector fitting with M common poles (nested fits from several starts),
+            passivity enforced, weighted by the response sensitivity of the paper's
+            platform; ``vf-uniform`` the same with each entry weighted by its RMS only;
 * ``aaa``   scipy's AAA (``scipy.interpolate.AAA``, degree M, M poles) for each scalar
             entry on its own (zz, hh, rr: M states each; no common poles, no stability
             or passivity control), fitted on the positive frequencies only: a rational
             function with complex coefficients, which no real time-domain model is;
-* ``aaa-real`` the same fitted on +-i Omega with the conjugate data, i.e. a rational
-            function with (nearly) real coefficients: the fair per-entry baseline;
+* ``aaa-real`` the same fitted on +-i Omega with the conjugate data.  Its support points
+            are not chosen in conjugate pairs, so it is not a real rational function
+            either (``r(-i Omega)`` differs from ``conj r(i Omega)`` by 0.7-1.5 % of |K| on
+            the half-space zz at M = 7-12, its poles are not conjugate-symmetric) and it
+            has unstable poles: a bound no realizable model has to reach;
+* ``vf-free`` our vector fitting with AAA's freedom: each of zz, hh, rr alone, M poles,
+            unstable poles allowed (not reflected; no refinement): the algorithm compared
+            with AAA at equal freedom, and the gap between it and ``vf`` the price of a
+            stable (causal) model on tables that are not causal;
 * ``skrf``  scikit-rf's ``VectorFitting`` (if installed: ``pip install scikit-rf``) on
             each block as Z-parameters with M poles (M // 2 pairs, M % 2 real), constant
             and proportional terms: common poles per block like ours, no passivity
             enforcement (its passivity test is for S-parameters).
 
 Printed per method and order: the worst relative RMS error over all entries and over the
-diagonal entries zz, hh, rr only (AAA fits only those), the number of
-unstable poles of the raw fit (before any repair), whether the delivered model is stable
-and passive, and the fitting time; the baseline for the time ratio is the paper's fit
-measured in the same run.
+diagonal entries zz, hh, rr only (AAA fits only those), the number of unstable poles of
+the raw fit (Q^-1 P and AAA, before any repair), whether the delivered model is stable and
+passive, and the fitting time (the baseline for the time ratio is the paper's fit measured
+in the same run); per table also the default of ``cosim fit`` (order auto) and the ratio
+of the vf error to AAA's.
 """
 
 from __future__ import annotations
@@ -82,23 +91,32 @@ def skrf_row(om, blocks, M):
             time.perf_counter() - t0, "scikit-rf VectorFitting, no passivity enforcement")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--case", default="stratum", choices=datasets.PAPER_CASES)
-    ap.add_argument("--orders", type=int, nargs="+", default=list(range(5, 13)))
-    args = ap.parse_args()
-    ds = datasets.get(args.case)
+METHODS = ("pade", "pade+refit", "vf", "vf-uniform", "skrf", "vf-free", "aaa-real", "aaa")
+LABELS = {"pade": "Q⁻¹P as described", "pade+refit": "Q⁻¹P + refit",
+          "vf": "vf (passive)", "vf-uniform": "vf uniform (passive)",
+          "skrf": "scikit-rf (not passive)",
+          "vf-free": "vf per entry, unstable poles allowed",
+          "aaa-real": "AAA on ±iΩ, per entry",
+          "aaa": "AAA one-sided, per entry"}
+
+
+def case_rows(name, orders, verbose=True):
+    """Every method at every order on the built-in table ``name``: {(method, M): row}."""
+    ds = datasets.get(name)
     table = ds.load()
     si = table.symmetrized().to_si(**ds.conversion)
     dofs, K = si.scaled_matrix(5.0)
     om = si.frequency
     blocks = {"w": K[:, :1, :1], "u,phiL": K[:, 1:, 1:]}
-    print(f"{args.case}: {len(om)} frequencies up to {om.max():.0f} rad/s; errors: worst "
-          "relative RMS over the entries of both blocks")
-    print(f"{'M':>3} {'method':<11} {'worst, all':>10} {'worst, diag':>11} {'raw unstable':>12} "
-          f"{'stable':>6} {'passive':>7} {'time [ms]':>9} {'t/t_pade':>8}")
+    if verbose:
+        print(f"{name}: {len(om)} frequencies {om.min():.3g}..{om.max():.3g} rad/s; errors: "
+              "worst relative RMS over the entries of both blocks")
+        print(f"{'M':>3} {'method':<11} {'worst, all':>10} {'worst, diag':>11} "
+              f"{'raw unstable':>12} {'stable':>6} {'passive':>7} {'time [ms]':>9} "
+              f"{'t/t_pade':>8}")
     diag = ("zz", "hh", "phiL_phiL")
-    for M in args.orders:
+    out = {}
+    for M in orders:
         rows = []
         # the paper's method, as described and with refit (whole pipeline, both blocks)
         for label, refit in (("pade", False), ("pade+refit", True)):
@@ -129,10 +147,8 @@ def main():
             worst = max(e["rel_rms"] for b in res.blocks for e in b.errors.values())
             wdiag = max(e["rel_rms"] for b in res.blocks for k, e in b.errors.items()
                         if k in diag)
-            raw = sum(int(np.sum(fit_vector(b.omega, b.K_data, M).poles.real >= 0))
-                      for b in res.blocks)
             passive = all(b.passivity["passive"] for b in res.blocks)
-            rows.append((label, worst, wdiag, raw, res.model.is_stable(), passive, dt, ""))
+            rows.append((label, worst, wdiag, 0, res.model.is_stable(), passive, dt, ""))
         # AAA per scalar entry: zz, hh, rr; one-sided (complex coefficients) and on
         # +-i Omega with conjugate data (a real rational function)
         for label, both in (("aaa", False), ("aaa-real", True)):
@@ -152,14 +168,102 @@ def main():
             dt = time.perf_counter() - t0
             rows.append((label, float("nan"), max(errs), unstable, unstable == 0, False, dt,
                          "per entry, complex coefficients" if not both else
-                         "per entry, real rational"))
+                         "per entry, on +-i Omega"))
+        # our vector fitting with AAA's freedom: each scalar entry alone, unstable poles
+        # allowed (not reflected): the algorithm against AAA at equal freedom
+        t0 = time.perf_counter()
+        errs, unstable = [], 0
+        for Kb, i in ((blocks["w"], 0), (blocks["u,phiL"], 0), (blocks["u,phiL"], 1)):
+            f = fit_vector(om, Kb[:, i, i], M, stable=False)
+            errs.append(rel_rms(f.evaluate(om)[:, 0, 0], Kb[:, i, i]))
+            unstable += int(sum(1 if p.imag == 0 else 2 for p in f.poles if p.real >= 0))
+        rows.append(("vf-free", float("nan"), max(errs), unstable, unstable == 0, False,
+                     time.perf_counter() - t0, "per entry, unstable poles allowed"))
         rows.append(skrf_row(om, blocks, M))
         t_pade = rows[0][6]
-        for label, worst, wdiag, raw, stable, passive, dt, note in rows:
-            w_all = "n/a" if np.isnan(worst) else f"{worst:.3%}"
-            print(f"{M:>3} {label:<11} {w_all:>10} {wdiag:>11.3%} {raw!s:>12} "
-                  f"{'yes' if stable else 'NO':>6} {'yes' if passive else 'no':>7} "
-                  f"{dt * 1e3:>9.1f} {dt / t_pade:>8.1f} {note}")
+        for row in rows:
+            label, worst, wdiag, raw, stable, passive, dt, note = row
+            out[(label, M)] = row
+            if verbose:
+                w_all = "n/a" if np.isnan(worst) else f"{worst:.3%}"
+                print(f"{M:>3} {label:<11} {w_all:>10} {wdiag:>11.3%} {raw!s:>12} "
+                      f"{'yes' if stable else 'NO':>6} {'yes' if passive else 'no':>7} "
+                      f"{dt * 1e3:>9.1f} {dt / t_pade:>8.1f} {note}", flush=True)
+    return out
+
+
+def auto_row(name):
+    """The default of ``cosim fit`` (order auto, response weighting): orders, worst
+    diagonal error, passivity, time."""
+    ds = datasets.get(name)
+    t0 = time.perf_counter()
+    res = fit_table(ds.load(), FitOptions(method="vf", order="auto"), **ds.conversion)
+    dt = time.perf_counter() - t0
+    wdiag = max(e["rel_rms"] for b in res.blocks for k, e in b.errors.items()
+                if k in ("zz", "hh", "phiL_phiL"))
+    return ([b.order for b in res.blocks], wdiag,
+            all(b.passivity["passive"] for b in res.blocks), dt)
+
+
+def markdown(results, autos, orders) -> str:
+    """One table: a row per table and method, a column per order, the worst diagonal
+    error (AAA real: with its number of unstable poles; vf: ratio to AAA real)."""
+    head = "| table | method | " + " | ".join(f"M = {M}" for M in orders) + " |"
+    lines = [head, "|" + "---|" * (len(orders) + 2)]
+    for name, rows in results.items():
+        for method in METHODS:
+            cells = []
+            for M in orders:
+                r = rows.get((method, M))
+                if r is None or np.isnan(r[2]):
+                    cells.append("–")
+                    continue
+                cell = f"{r[2]:.2%}".replace("%", " %")
+                if method in ("aaa-real", "aaa", "vf-free") and r[3]:
+                    cell += f" ({r[3]} u)"
+                if method in ("vf", "vf-uniform") and not r[5]:
+                    cell += " NP"
+                if method in ("pade", "pade+refit") and not r[4]:
+                    cell += " US"
+                cells.append(cell)
+            lines.append(f"| {name} | {LABELS[method]} | " + " | ".join(cells) + " |")
+        if name in autos:
+            o, e, p, dt = autos[name]
+            lines.append(f"| {name} | **vf, order auto (default)** | M = {o[0]} / {o[-1]}: "
+                         f"{e:.2%}".replace("%", " %") + f"{'' if p else ' NP'}, {dt:.1f} s"
+                         + " |" * len(orders))
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default="all", choices=["all"] + datasets.names(),
+                    help="a built-in table, or all of them")
+    ap.add_argument("--orders", type=int, nargs="+", default=list(range(5, 15)))
+    ap.add_argument("--markdown", metavar="FILE", default=None,
+                    help="also write the worst diagonal errors as one Markdown table")
+    args = ap.parse_args()
+    names = datasets.names() if args.case == "all" else [args.case]
+    results, autos = {}, {}
+    for name in names:
+        results[name] = case_rows(name, args.orders)
+        autos[name] = auto_row(name)
+        o, e, p, dt = autos[name]
+        print(f"{name}: order auto (the default of cosim fit): M = {o}, worst diagonal "
+              f"{e:.3%}, {'passive' if p else 'NOT passive'}, {dt:.1f} s", flush=True)
+        for M in args.orders:
+            r = {k: results[name][(k, M)][2] for k in ("vf", "vf-uniform", "vf-free",
+                                                       "aaa-real")}
+            print(f"   M = {M}: worst diagonal error over AAA's on +-i Omega: vf "
+                  f"{r['vf'] / r['aaa-real']:.2f}, vf uniform "
+                  f"{r['vf-uniform'] / r['aaa-real']:.2f}, vf with unstable poles allowed "
+                  f"{r['vf-free'] / r['aaa-real']:.2f}", flush=True)
+    if args.markdown:
+        with open(args.markdown, "w", encoding="utf-8") as fh:
+            fh.write(f"<!-- python bench/fit_accuracy.py --markdown {args.markdown} "
+                     f"({time.strftime('%Y-%m-%d')}) -->\n")
+            fh.write(markdown(results, autos, args.orders))
+        print(f"wrote {args.markdown}")
 
 
 if __name__ == "__main__":

@@ -91,7 +91,9 @@ class BlockFit:
     passivity_before: dict | None = None
     notes: list[str] = field(default_factory=list)
     condition: float | None = None
-    measure: float | None = None  # the error measure of order "auto" (see _fit_measure)
+    measure: float | None = None  # the fit's own error measure (order "auto")
+    causality: dict | None = None  # vf: the same order with unstable poles allowed
+    uniform_error: float | None = None  # vf: worst error of the uniformly weighted fit
 
 
 @dataclass
@@ -349,7 +351,8 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
     vf, rep, before, notes, model, errs, how = best
     notes = how + notes
     return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
-                    passivity_before=before, notes=notes, measure=objective(best))
+                    passivity_before=before, notes=notes, measure=objective(best),
+                    uniform_error=worst_error(candidates[-1][5]))
 
 
 #: order "auto" without an order that reaches the tolerance: the smallest order whose
@@ -491,7 +494,10 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
                 f"{opts.method} fit of order {M} needs; lower `order`")
         idx = [dofs.index(d) for d in bd]
         Kb = K[:, idx][:, :, idx]
-        blocks.append(_fit_block(omega, Kb, bd, bopts, unit[0]))
+        blk = _fit_block(omega, Kb, bd, bopts, unit[0])
+        if opts.method == "vf" and blk.order > 0:
+            _causality_note(blk, unit[0])
+        blocks.append(blk)
     meta = {
         "method": opts.method,
         "source": table.source,
@@ -509,6 +515,25 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     return FitResult(model, blocks, unit, table, opts, conv)
 
 
+def _causality_note(blk: BlockFit, unit: float) -> None:
+    """How much of the block's error is the price of a stable (causal) model: the same
+    order fitted with unstable poles allowed (uniform weighting; no time-domain model can
+    have them), its worst relative RMS error and unstable poles, in ``blk.causality`` and
+    a note."""
+    free = fit_vector(blk.omega, blk.K_data, blk.order, stable=False)
+    err = worst_error(component_errors(blk.K_data, free.evaluate(blk.omega), blk.dofs, unit))
+    unstable = int(sum(1 if p.imag == 0 else 2 for p in free.poles if p.real >= 0))
+    stable = blk.uniform_error if blk.uniform_error is not None else worst_error(blk.errors)
+    blk.causality = {"order": blk.order, "worst_rel_rms_unstable_allowed": err,
+                     "unstable_poles": unstable, "worst_rel_rms_stable_uniform": stable}
+    if unstable and err < 0.5 * stable:
+        blk.notes.append(
+            f"causality: the stable fit of this order weighted uniformly reaches {stable:.3%}, "
+            f"with unstable poles allowed {err:.3%} ({unstable} unstable poles, which no "
+            "time-domain model can have): part of the table is not causal (e.g. "
+            "frequency-independent material damping), and no stable model follows it")
+
+
 def _block_meta(b: BlockFit) -> dict:
     return {
         "dofs": b.dofs,
@@ -523,5 +548,6 @@ def _block_meta(b: BlockFit) -> dict:
         "passivity_before_enforcement": b.passivity_before,
         "max_real_pole": b.model.max_real_pole(),
         "ls_condition": b.condition,
+        "causality": b.causality,
         "notes": b.notes,
     }

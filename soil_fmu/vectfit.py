@@ -287,7 +287,7 @@ def _sort_poles(lam: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return np.array(sorted(out, key=lambda z: (z.imag != 0, abs(z.imag), z.real)), complex)
 
 
-def _relocate(s, F, poles, Wm):
+def _relocate(s, F, poles, Wm, flip: bool = True):
     """One relaxed-VF pole relocation, F: (nf, ne) complex, Wm: (nf, ne) row weights."""
     nf, ne = F.shape
     Phi = _basis(s, poles)
@@ -320,7 +320,8 @@ def _relocate(s, F, poles, Wm):
         ctil = np.linalg.lstsq(Acom[:, :N], -Acom[:, N] * dtil, rcond=None)[0]
     Lam, b = _lambda_b(poles)
     zeros = np.linalg.eigvals(Lam - np.outer(b, ctil) / dtil)
-    zeros = np.where(zeros.real > 0, -zeros.real + 1j * zeros.imag, zeros)  # flip unstable
+    if flip:  # unstable zeros reflected into the left half-plane
+        zeros = np.where(zeros.real > 0, -zeros.real + 1j * zeros.imag, zeros)
     return _sort_poles(zeros)
 
 
@@ -500,7 +501,8 @@ def fit_weights(F: np.ndarray, frequency_weight=None) -> np.ndarray:
 
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
                tol: float = 1e-10, static_point: bool = True, refine: bool = True,
-               frequency_weight=None, start_poles=None, nested: bool = True) -> VectorFit:
+               frequency_weight=None, start_poles=None, nested: bool = True,
+               stable: bool = True) -> VectorFit:
     """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
 
     Parameters
@@ -528,6 +530,10 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     nested : bool
         Also start from the fit one order lower (:func:`fit_vector_orders`), grown by a
         pole where its error is largest: the error then does not rise with the order.
+    stable : bool
+        Reflect unstable poles (the default).  ``False`` is for comparisons only: the
+        unconstrained relocation (no reflection, no AAA start, no refinement), a rational
+        fit with the freedom of AAA's, whose unstable poles no time-domain model can have.
 
     Returns
     -------
@@ -584,29 +590,32 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         pos = omega > 0  # +-i Omega, the static point once
         z = np.concatenate([s, -s[pos]])
         Fz = np.concatenate([F, np.conj(F[pos])]) * Wm.mean(axis=0)
-        starts.append(("AAA", stable_pole_set(aaa_poles(z, Fz, order), order, band)))
+        if stable:
+            starts.append(("AAA", stable_pole_set(aaa_poles(z, Fz, order), order, band)))
         given = list(start_poles or ())
         if nested and order > 1:  # the fit one order lower, grown by a pole
             given.append(fit_vector_orders(omega0, K0, order - 1, iterations=iterations,
                                            symmetric=symmetric, tol=tol,
                                            static_point=static_point, refine=refine,
-                                           frequency_weight=frequency_weight)[-1].poles)
+                                           frequency_weight=frequency_weight,
+                                           stable=stable)[-1].poles)
         for p in given:
             given = np.asarray(p, complex) / omega_ref
             starts.append(("given", _grow(given, order, s, F, Wm, entries, n, symmetric,
-                                          band)))
+                                          band, stable)))
     else:
         starts = [("none", np.zeros(0, complex))]
     best, tried = None, {}
     for label, poles in starts:  # converge from every start, refine the best
-        cand = _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band)
+        cand = _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band,
+                         stable)
         for h in cand[3]:
             h["start"] = label
         tried[label] = cand[0]
         if best is None or cand[0] < best[0]:
             best = cand
     err0, poles, fitted, history, it = best
-    if refine and order > 0:
+    if refine and order > 0 and stable:
         better = refine_poles(s, F, Wm, poles)
         if better is not None:
             fit2 = _residues(s, F, better, entries, n, symmetric, Wm)
@@ -654,7 +663,8 @@ def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:
 STALL = 8
 
 
-def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band):
+def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band,
+              flip: bool = True):
     """Relaxed pole relocations from ``poles`` until they move less than ``tol`` or the
     best error stalls for ``STALL`` relocations; the best
     iterate, the start included, by the weighted error (non-smooth data make the poles
@@ -666,7 +676,7 @@ def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band):
     history, it, it_best = [{"iteration": 0, "pole_change": float("nan"),
                              "weighted_rms": best[0]}], 0, 0
     for it in range(1, iterations + 1 if len(poles) else 1):
-        new = _relocate(s, F, poles, Wm)
+        new = _relocate(s, F, poles, Wm, flip)
         if len(new) == len(poles):
             change = float(np.max(np.abs(np.sort_complex(new) - np.sort_complex(poles))))
         else:
@@ -684,14 +694,14 @@ def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band):
     return best + (history, it)
 
 
-def _grow(poles, order, s, F, Wm, entries, n, symmetric, band):
+def _grow(poles, order, s, F, Wm, entries, n, symmetric, band, stable: bool = True):
     """``poles`` (e.g. a lower order's fit) grown to ``order`` poles: each new pole (a pair
     ``-W/100 +- i W``, or a real ``-W`` for the last one of an odd count) where the
     weighted error of the current least-squares fit is largest; truncated by
     :func:`stable_pole_set` if there are too many."""
     poles = np.asarray(poles, complex)
     count = sum(1 if _is_real(p) else 2 for p in poles)
-    if count > order or np.any(poles.real >= 0):
+    if count > order or (stable and np.any(poles.real >= 0)):
         poles = stable_pole_set(poles, min(order, count), band)
         count = sum(1 if _is_real(p) else 2 for p in poles)
     while count < order:

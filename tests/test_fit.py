@@ -386,6 +386,30 @@ def test_vector_fits_converge_with_the_order_on_a_non_rational_impedance():
     assert all(check_passivity(f, om).passive for f in fits)
 
 
+def test_hysteretic_soil_is_not_causal_and_the_fit_report_says_so():
+    """K = k (1 + 2 i zeta) + i Omega c (frequency-independent material damping, the
+    generator tables' model) violates Kramers-Kronig: with ``Im K / Re K`` constant the
+    real part would have to grow like Omega^(2 delta / pi).  Vector fits with unstable
+    poles allowed converge (7.7e-6 at M = 10, measured 2026-12-16); stable ones stay at
+    1.8-2.6 % at every order, and the fit report says why."""
+    from soil_fmu.tables import ImpedanceTable
+    from soil_fmu.vectfit import fit_vector_orders
+
+    om = np.linspace(0.2, 200.0, 60)
+    K = 1e8 * (1 + 0.1j) + 1j * om * 1e6
+
+    def err(f):
+        return np.sqrt(np.sum(np.abs(f.evaluate(om)[:, 0, 0] - K) ** 2) / np.sum(np.abs(K) ** 2))
+    free = [err(f) for f in fit_vector_orders(om, K, 10, stable=False)]
+    stable = [err(f) for f in fit_vector_orders(om, K, 10)]
+    assert free[-1] < 8e-5 and min(stable) > 0.01, (free, stable)
+    table = ImpedanceTable(om, "omega", {"zz": K}, source="hysteretic")
+    (blk,) = fit_table(table, FitOptions(method="vf", order=8)).blocks
+    assert blk.causality["unstable_poles"] > 0
+    assert blk.causality["worst_rel_rms_unstable_allowed"] < 1e-3
+    assert any(n.startswith("causality:") for n in blk.notes)
+
+
 def test_residue_map_of_the_enforcement_is_the_exact_linear_map():
     """K is linear in residues, D1, D0: the enforcement's analytic map J gives
     K(x + dx) - K(x) = J dx to round-off, and a symmetric fit has only symmetric

@@ -16,7 +16,7 @@ from soil_fmu.passivity import passivity_problem
 from ssi_kernel.constants import PAPER_PLATFORM
 
 from .modal import write_tables_csv
-from .spectra import amplitude_spectrum, envelope
+from .spectra import amplitude_spectrum, envelope, plot_response_check, response_check
 from .study import METHOD_LABELS, PAPER_NOTES, PAPER_PEAKS, StudyResult
 
 DOF_LABEL = {"w": "w [m]", "u": "u [m]", "phiL": "phi L [m]"}
@@ -274,6 +274,7 @@ def summary_dict(study: StudyResult) -> dict:
                 "peak_speeds_rad_s": {d: float(study.profile.speed(t))
                                       for d, t in r.peak_times.items()},
                 "fit_blocks": cm.fit.model.metadata["blocks"],
+                "response_check": response_check(res.table_si, cm.fit.model, study.platform),
                 "modal": [{"block": t.name, "rows": [
                     {"j": row.index, "alpha": row.alpha, "beta": row.beta,
                      "abs_lambda": row.abs_lambda, "nu": row.nu,
@@ -302,6 +303,11 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
             plot_fit(cm.fit, p, title=f"{case}: {METHOD_LABELS.get(method)}{flag} (data "
                      "lines, model dots)")
             figs[(case, method, "fit")] = p
+            p = outdir / f"response_{case}_{method}.png"
+            plot_response_check(res.table_si, cm.fit.model, study.platform, p,
+                                f"{case}, {METHOD_LABELS.get(method)}: steady-state unbalance "
+                                "response, model against table")
+            figs[(case, method, "response")] = p
         for kind, fn in (("histories", figure_histories), ("spectra", figure_spectra),
                          ("envelope", figure_envelope)):
             p = outdir / f"{kind}_{case}.png"
@@ -362,6 +368,9 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
             h.append(f"<h3>{html.escape(METHOD_LABELS.get(method, method))}</h3>")
             h.append("<pre>" + html.escape(format_report(cm.fit)) + "</pre>")
             h.append(_img(figs[(case, method, "fit")]))
+            h.append(_response_table(summary["cases"][case]["methods"][method]
+                                     ["response_check"]))
+            h.append(_img(figs[(case, method, "response")]))
             for t in cm.tables:
                 h.append(_markdown_table_html(t.markdown()))
     h.append("<h2>Files</h2><p>Models (<code>*_model.json</code>), modal tables "
@@ -372,6 +381,20 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
     page = outdir / "report.html"
     page.write_text("\n".join(h))
     return page
+
+
+def _response_table(check: dict) -> str:
+    """The response check of a fit (:func:`cosim.spectra.response_check`) as a table."""
+    rows = "".join(
+        f"<tr><td class=l>{d}</td><td>{c['peak_table']:.4e} m at {c['omega_table']:.1f}</td>"
+        f"<td>{c['peak_model']:.4e} m at {c['omega_model']:.1f}</td>"
+        f"<td>{c['peak_deviation']:+.2%}</td><td>{c['curve_deviation']:.2%}</td></tr>"
+        for d, c in check.items())
+    return ("<p>Response check: the platform's steady-state unbalance response over the "
+            "table's band, straight from the table (no fit) and from the model.</p><table>"
+            "<tr><th>DOF</th><th>peak from the table [rad/s]</th><th>peak from the model "
+            "[rad/s]</th><th>peak deviation</th><th>largest deviation of the curve (of the "
+            "peak)</th></tr>" + rows + "</table>")
 
 
 def _inputs_table(study: StudyResult) -> str:

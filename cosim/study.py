@@ -24,7 +24,7 @@ from ssi_kernel.speed import SpeedProfile, run_up
 from .modal import ModalTable, modal_tables
 from .monolithic import simulate_monolithic
 from .results import ResultWriter, RunResult
-from .spectra import steady_state_from_model, steady_state_from_table
+from .spectra import response_check, steady_state_from_model, steady_state_from_table
 from .stability import stability_map
 
 #: the paper's run-up peaks [m] and where they occur (its section 6; docs/theory.md)
@@ -120,8 +120,12 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
             res.methods[method] = CaseMethod(case, method, fit, tables, run, steady,
                                              {"fit": t1 - t0, "modal": t2 - t1,
                                               "monolithic": t3 - t2})
+            dev = {d: c["peak_deviation"] for d, c in
+                   response_check(si, fit.model, platform).items()}
             log(f"  {case:<10} {method:<5} fit {t1 - t0:5.2f} s, run-up {t3 - t2:5.2f} s: "
-                + ", ".join(f"{d} {run.peaks[d]:.3e} m" for d in run.dofs))
+                + ", ".join(f"{d} {run.peaks[d]:.3e} m" for d in run.dofs)
+                + "; steady-state peaks against the table's "
+                + " ".join(f"{d} {v:+.2%}" for d, v in dev.items()))
         out[case] = res
     study = StudyResult(out, platform, profile, step, output_step, 0.0)
     if cosim is not None and outdir is not None:

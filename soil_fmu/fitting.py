@@ -302,18 +302,24 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
     """The vector fit of one block at order M, passive if it can be made so.
 
     Candidates — the nested vector fit (:func:`_vf_chains`) in the weighting asked for,
-    and with response weighting also the uniformly weighted one — each made passive
-    (residue perturbation); kept is a passive one before a non-passive one, then the
-    smallest worst error by the asked weighting's measure.
+    and with response weighting also the uniformly weighted one; of a fit that is not
+    passive also the two best fits from its other starts — each made passive (residue
+    perturbation); kept is a passive one before a non-passive one, then one whose
+    platform response peaks are within ``opts.response_tolerance`` of the table's, then
+    the smallest worst error by the asked weighting's measure.
     """
     L = opts.scaling_length
     if chains is None:
         fw = _vf_weight(omega, Kb, dofs, opts)
         chains = _vf_chains(omega, Kb, opts, fw, M)
     candidates = []
-    for label, fits in chains.items():
-        vf = fits[M]
-        rep = check_passivity(vf, omega)
+    pool = []  # (weighting, fit, report): the best fit, and if it is not passive the
+    for label, fits in chains.items():  # two best of the other starts' fits too
+        pool.append((label, fits[M], check_passivity(fits[M], omega)))
+        if not pool[-1][2].passive:
+            for alt in sorted(fits[M].alternatives, key=lambda f: f.weighted_error)[:2]:
+                pool.append((label, alt, check_passivity(alt, omega)))
+    for label, vf, rep in pool:
         before = rep.to_dict()
         notes = []
         if not rep.passive and opts.enforce_passivity:
@@ -347,12 +353,22 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
         den = np.where(zero, den.mean(), den)
         return float(np.sqrt(num / den).max())
 
-    best = min(candidates, key=lambda c: (not c[1].passive, objective(c)))
+    platform = opts.response_platform()
+
+    def peaks(c):  # the largest deviation of the response peaks from the table's
+        dev = peak_deviations(omega, Kb, c[4].frequency_response, dofs, platform)
+        return max((abs(v) for v in dev.values()), default=0.0)
+
+    best = min(candidates, key=lambda c: (not c[1].passive,
+                                          len(candidates) > 1
+                                          and not peaks(c) <= opts.response_tolerance,
+                                          objective(c)))
     vf, rep, before, notes, model, errs, how = best
     notes = how + notes
     return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
                     passivity_before=before, notes=notes, measure=objective(best),
-                    uniform_error=worst_error(candidates[-1][5]))
+                    uniform_error=min(worst_error(c[5]) for c, (label, _, _) in
+                                      zip(candidates, pool) if label == "uniform"))
 
 
 #: order "auto" without an order that reaches the tolerance: the smallest order whose

@@ -15,7 +15,9 @@ positive semidefinite too, ``sym K(0) >= 0``: ``K(s)/s`` (force per velocity) ha
 ``Im K`` does not vanish at low frequency); coupled to a mass it is statically unstable.
 
 :func:`check_passivity` evaluates the smallest eigenvalue of ``G`` on a dense
-logarithmic grid from ``omega_min / 100`` to ``100 omega_max`` (plus the data grid) and
+logarithmic grid from ``omega_min / 100`` to ``100 omega_max`` (plus the data grid, and
+the model's sign changes of ``G`` found by the Hamiltonian test with the midpoints between
+them, so that narrow violations are not missed) and
 reports the margin ``min_Omega lambda_min(G(Omega)) / |K(i Omega)|`` — relative to the
 *local* size of the impedance (its largest entry at that frequency), so that a violation
 at 1 rad/s is not hidden by ``|K| ~ Omega D1`` at 2e4 rad/s — and the frequency bands
@@ -72,14 +74,39 @@ def dissipation_eigenvalues(K: np.ndarray) -> np.ndarray:
     return np.linalg.eigvalsh(G)
 
 
-def passivity_grid(omega_data, points: int = 4000) -> np.ndarray:
+def passivity_grid(omega_data, points: int = 4000, model=None) -> np.ndarray:
     """Log grid [rad/s] from ``min(omega_data)/100`` to ``100 max(omega_data)`` plus the
-    data frequencies, where :func:`check_passivity` evaluates the dissipation."""
+    data frequencies, where :func:`check_passivity` evaluates the dissipation; with a
+    ``model`` also the frequencies where its dissipation changes sign
+    (:func:`hamiltonian_crossings`, where the test applies) and the geometric midpoints
+    between consecutive ones, so that a violation narrower than the grid's spacing (0.4 %)
+    is not missed."""
     omega_data = np.asarray(omega_data, dtype=float)
     pos = omega_data[omega_data > 0]
     lo = pos.min() / 100.0
     hi = pos.max() * 100.0
-    return np.unique(np.concatenate([np.geomspace(lo, hi, points), pos]))
+    parts = [np.geomspace(lo, hi, points), pos]
+    cross = _crossings_of(model) if model is not None else np.zeros(0)
+    if cross.size:
+        edges = np.concatenate([[cross[0] / 2], cross, [cross[-1] * 2]])
+        parts += [cross, np.sqrt(edges[:-1] * edges[1:])]
+    return np.unique(np.concatenate(parts))
+
+
+def _crossings_of(model) -> np.ndarray:
+    """:func:`hamiltonian_crossings` of a SoilModel or a VectorFit; empty where the test
+    does not apply (``sym(D1)`` not positive definite, ``K(0)`` not symmetric, unstable)."""
+    if isinstance(model, VectorFit):
+        n = model.n
+        model = model.to_model(["w", "u", "phiL"][3 - n:] if n <= 3 else
+                               [f"d{i}" for i in range(n)], 1.0)
+    if not hasattr(model, "A") or model.n_states == 0 or not model.is_stable():
+        return np.zeros(0)
+    try:
+        with np.errstate(all="ignore"):
+            return hamiltonian_crossings(model)
+    except (ValueError, np.linalg.LinAlgError):
+        return np.zeros(0)
 
 
 def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 4000,
@@ -105,8 +132,10 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
     -------
     PassivityReport
     """
-    grid = passivity_grid(omega_data, points)
-    if callable(getattr(model_or_response, "frequency_response", None)):
+    model = (model_or_response if callable(getattr(model_or_response, "frequency_response",
+                                                   None)) else None)
+    grid = passivity_grid(omega_data, points, model)
+    if model is not None:
         K = model_or_response.frequency_response(grid)
         K0 = model_or_response.frequency_response(np.array([0.0]))[0].real
         D1 = model_or_response.D1
@@ -245,7 +274,7 @@ def _enforce(fit, omega_data, K_data, max_iter, margin):
         if report.passive:
             break
         current = rebuild(x)
-        grid = passivity_grid(omega_data)
+        grid = passivity_grid(omega_data, model=current)
         Kg = current.evaluate(grid)
         lam = dissipation_eigenvalues(Kg)[:, 0]
         local = np.abs(Kg).max(axis=(1, 2))

@@ -59,6 +59,7 @@ class VectorFit:
     history: list = field(default_factory=list)
     starts: dict = field(default_factory=dict)  # starting poles tried: weighted error
     weighted_error: float = float("nan")  # the fit's weighted RMS error (fit_weights)
+    alternatives: list = field(default_factory=list)  # the other starts' fits (VectorFit)
 
     @property
     def n(self) -> int:
@@ -539,7 +540,8 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     -------
     VectorFit
         Poles [1/s], residues [N/m / s], ``D0`` [N/m], ``D1`` [N s/m]; ``starts`` the
-        weighted error reached from each start.
+        weighted error reached from each start, ``alternatives`` the fits converged from
+        the other starts (not refined; for a choice by passivity).
 
     Starts: Gustavsen's pairs spread linearly over the band (:func:`starting_poles`),
     pairs spread logarithmically (:func:`log_starting_poles`), the stabilized poles of the
@@ -605,16 +607,24 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
                                           band, stable)))
     else:
         starts = [("none", np.zeros(0, complex))]
-    best, tried = None, {}
+    best, tried, converged = None, {}, []
     for label, poles in starts:  # converge from every start, refine the best
         cand = _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band,
                          stable)
         for h in cand[3]:
             h["start"] = label
         tried[label] = cand[0]
+        converged.append(cand)
         if best is None or cand[0] < best[0]:
             best = cand
     err0, poles, fitted, history, it = best
+
+    def unscaled(poles, fitted, err, history=(), it=0):
+        residues, D0, D1 = fitted
+        return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
+                         D1 * k_ref / omega_ref, it, list(history), {}, float(err))
+    alternatives = [unscaled(c[1], c[2], c[0], c[3], c[4]) for c in converged
+                    if c is not best and np.isfinite(c[0])]
     if refine and order > 0 and stable:
         better = refine_poles(s, F, Wm, poles)
         if better is not None:
@@ -624,9 +634,9 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
                 err0, poles, fitted = err, better, fit2
                 history.append({"iteration": "refined", "pole_change": float("nan"),
                                 "weighted_rms": err, "start": history[-1]["start"]})
-    residues, D0, D1 = fitted
-    return VectorFit(poles * omega_ref, residues * omega_ref * k_ref, D0 * k_ref,
-                     D1 * k_ref / omega_ref, it, history, tried, float(err0))
+    out = unscaled(poles, fitted, err0, history, it)
+    out.starts, out.alternatives = tried, alternatives
+    return out
 
 
 def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:

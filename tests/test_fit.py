@@ -328,6 +328,30 @@ def test_auto_order_finds_the_order_of_an_exactly_rational_soil(omega_grid):
     assert max(e["rel_rms"] for e in blk.errors.values()) < 1e-8
     assert "chosen automatically" in blk.notes[0] and "smallest whose" in blk.notes[0]
     assert blk.passivity["passive"]
+    # the paper's Q^-1 P has the same option: the first order that reaches the tolerance
+    # (and is stable) is the true one, the error at round-off
+    (blk,) = fit_table(table, FitOptions(method="pade", order="auto", tolerance=1e-6)).blocks
+    assert blk.order == 4 and blk.model.is_stable(), blk.notes
+    assert max(e["rel_rms"] for e in blk.errors.values()) < 1e-8
+
+
+def test_passivity_check_finds_a_violation_narrower_than_its_grid():
+    """K = k + s c - r s / (s^2 + 2 zeta w0 s + w0^2) with zeta = 1e-4: the dissipation is
+    negative only on 19.9904-19.9996 rad/s, 0.009 rad/s wide, where the 4000-point
+    log grid has a spacing of 0.08 rad/s.  The grid alone sees nothing; the check adds the
+    Hamiltonian test's sign changes and the midpoints between them, and reports it."""
+    w0, z, r, k, c = 20.0, 1e-4, 4e5, 1e8, 1e6
+    model = SoilModel([[0.0, 1.0], [-w0 ** 2, -2 * z * w0]], [[0.0], [1.0]], [[0.0, -r]],
+                      [[k]], [[c]], ["w"])
+    omega = np.linspace(0.2, 200.0, 50)
+    assert dissipation_eigenvalues(model.frequency_response(passivity_grid(omega))).min() > 0
+    rep = check_passivity(model, omega)
+    assert not rep.passive and len(rep.violations) == 1
+    lo, hi = rep.violations[0]
+    assert 19.990 < lo <= hi < 19.9996
+    w = np.linspace(19.99, 20.01, 200001)  # the closed form on a fine grid
+    G = w * c + np.imag(-r * 1j * w / (w0 ** 2 - w ** 2 + 2j * z * w0 * w))
+    assert abs(w[G < 0].min() - 19.99041) < 1e-5 and abs(w[G < 0].max() - 19.99958) < 1e-5
 
 
 def test_set_valued_aaa_recovers_common_poles_to_roundoff():
@@ -464,6 +488,7 @@ def test_default_fits_reproduce_the_response_from_the_table(name, order):
     M = (ds.paper_order or 7) if order == "paper" else "auto"
     res = fit_table(table, FitOptions(method="vf", order=M), **ds.conversion)
     assert all(b.passivity["passive"] for b in res.blocks)
+    assert is_passive_hamiltonian(res.model)  # no frequency grid involved
     assert max(e["rel_rms"] for b in res.blocks for e in b.errors.values()) < 0.15
     si = table.to_si(**ds.conversion) if table.frequency_name != "omega" else table
     check = response_check(si, res.model, Platform(L=res.options.scaling_length))

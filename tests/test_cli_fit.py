@@ -99,7 +99,8 @@ def test_fit_report_has_the_response_check(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "response check (the platform's" in out and "u     peak" in out
     assert (tmp_path / "fit_response.png").stat().st_size > 10000 and fig.exists()
-    assert main(["fit", "stratum", "-o", str(tmp_path / "h.json"), "--m-f", "30000"]) == 0
+    assert main(["fit", "stratum", "-o", str(tmp_path / "h.json"), "--m-f", "30000",
+                 "--order", "7"]) == 0
     heavy = capsys.readouterr().out
     line = next(ln for ln in heavy.splitlines() if ln.startswith("  u     peak"))
     assert line != next(ln for ln in out.splitlines() if ln.startswith("  u     peak"))

@@ -12,7 +12,9 @@ from cosim.results import read_results
 
 def _fit(tmp_path, case="stratum", method="vf"):
     out = tmp_path / f"{case}.json"
-    assert main(["fit", case, "-o", str(out), "--method", method]) == 0
+    # the paper's orders, as cosim run (order auto, the default, is tested in test_fit.py)
+    order = ["--order", "7"] if method == "vf" else []
+    assert main(["fit", case, "-o", str(out), "--method", method, *order]) == 0
     return out
 
 

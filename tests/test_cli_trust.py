@@ -24,6 +24,7 @@ def table(tmp_path_factory):
 
 
 CONV = ["--es", "2.5e6", "--diameter", "2", "--cs", "400"]
+ORDER = ["--order", "7"]  # the checks here are not about the order (auto is slower)
 
 
 def _run(argv, capsys):
@@ -34,7 +35,7 @@ def _run(argv, capsys):
 
 def test_default_fit_is_passive_and_pade_is_refused_without_force(table, tmp_path, capsys):
     good = tmp_path / "vf.json"
-    code, _, _ = _run(["fit", str(table), *CONV, "-o", str(good)], capsys)
+    code, _, _ = _run(["fit", str(table), *CONV, *ORDER, "-o", str(good)], capsys)
     assert code == 0
     model = SoilModel.from_json(good)
     assert model.metadata["method"] == "vf" and is_passive_hamiltonian(model)
@@ -67,7 +68,7 @@ def test_extreme_value_and_order_zero_are_refused(table, tmp_path, capsys):
 
 def test_refused_simulate_options_leave_the_old_result_alone(table, tmp_path, capsys):
     model = tmp_path / "m.json"
-    assert main(["fit", str(table), *CONV, "-o", str(model)]) == 0
+    assert main(["fit", str(table), *CONV, *ORDER, "-o", str(model)]) == 0
     res = tmp_path / "r.csv"
     res.write_text("an older result, 48 MB in real life\n")
     for bad, msg in ((["--step", "0"], "must be a positive number"),
@@ -82,7 +83,7 @@ def test_refused_simulate_options_leave_the_old_result_alone(table, tmp_path, ca
 
 def test_outputs_that_would_lose_a_file_or_cannot_be_written(table, tmp_path, capsys):
     model = tmp_path / "m.json"
-    assert main(["fit", str(table), *CONV, "-o", str(model)]) == 0
+    assert main(["fit", str(table), *CONV, *ORDER, "-o", str(model)]) == 0
     before = table.read_bytes(), model.read_bytes()
     cases = [
         (["fit", str(table), *CONV, "-o", str(table)], "would overwrite an input"),

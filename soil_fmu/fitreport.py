@@ -48,7 +48,8 @@ def format_report(result: FitResult) -> str:
             p = b.passivity
             state = "passive" if p["passive"] else "NOT passive"
             lines.append(f"  passivity: {state}, margin {p['margin']:.3e} (min eig of "
-                         f"(K-K^H)/2i over max|K|, worst at {p['worst_omega']:.4g} rad/s), grid "
+                         "(K-K^H)/2i over the local max|K(i Omega)|, worst at "
+                         f"{p['worst_omega']:.4g} rad/s), grid "
                          f"{p['grid_rad_s'][0]:.3g}..{p['grid_rad_s'][1]:.3g} rad/s")
             if not p["passive"]:
                 bands = ", ".join(f"{a:.4g}-{c:.4g}" for a, c in p["violations_rad_s"][:5])

@@ -147,10 +147,11 @@ def aaa_poles(z: np.ndarray, F: np.ndarray, n_poles: int) -> np.ndarray:
     """Poles of the set-valued AAA approximation of the columns of ``F`` at ``z``.
 
     One barycentric rational function of type (n_poles, n_poles) per column, all with the
-    same support points and weights (Lietaert, Perez, Vandereycken, Meerbergen, IMA J.
-    Numer. Anal. 42 (2022) 3033): support points are chosen greedily where the worst
-    column's error is largest, the weights ``w`` minimize the stacked Loewner residual
-    ``sum_e ||L_e w||`` (smallest right singular vector), and the common poles are the
+    same support points and weights (the set-valued AAA of Lietaert, Meerbergen, Perez and
+    Vandereycken, IMA J. Numer. Anal. 42 (2022)): support points are chosen greedily where
+    the worst column's error is largest, the weights ``w`` minimize the stacked Loewner
+    residual ``||[L_1; L_2; ...] w||`` with ``||w|| = 1`` (smallest right singular
+    vector), and the common poles are the
     finite eigenvalues of the arrowhead pencil
     ``([0, w^T; 1, diag(z_S)], diag(0, 1, ..., 1))``.
 

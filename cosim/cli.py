@@ -101,7 +101,7 @@ def _add_fit(sub):
                    help="vf: vector fitting, stable by construction, passivity enforced; "
                    "pade: the paper's Q^-1 P least squares with deflation of unstable modes "
                    "(not passive in general: the model is refused unless --force)")
-    p.add_argument("--order", type=_order_arg, default=None, metavar="M|auto",
+    p.add_argument("--order", type=_order_arg, default=argparse.SUPPRESS, metavar="M|auto",
                    help="order M (denominator degree; M states per DOF), or auto: per block "
                    "the smallest order whose fit is passive (pade: stable), reproduces the "
                    "platform's response peaks within --response-tolerance and reaches "
@@ -109,10 +109,11 @@ def _add_fit(sub):
                    "such order within 1.1x of the smallest error reached. Default: auto for "
                    "vf; for pade the paper's order for built-in paper cases (8 vertical "
                    "half-space, else 7), else 7")
-    p.add_argument("--order-vertical", type=_order_arg, default=None, metavar="M|auto",
-                   help="order of the zz block")
-    p.add_argument("--order-horizontal", type=_order_arg, default=None, metavar="M|auto",
-                   help="order of the horizontal-rocking block")
+    p.add_argument("--order-vertical", type=_order_arg, default=argparse.SUPPRESS,
+                   metavar="M|auto", help="order of the zz block (default: --order)")
+    p.add_argument("--order-horizontal", type=_order_arg, default=argparse.SUPPRESS,
+                   metavar="M|auto", help="order of the horizontal-rocking block (default: "
+                   "--order)")
     p.add_argument("--tolerance", type=float, default=0.005, metavar="FRACTION",
                    help="--order auto: the worst relative RMS error over a block's entries "
                    "to reach (with --weighting response each frequency weighted by the "
@@ -184,16 +185,16 @@ def fit_from_args(args):
               "column omega); they convert dimensionless (a0) tables only", file=sys.stderr)
     if ds is not None:
         conv = {k: (v if v is not None else ds.conversion[k]) for k, v in conv.items()}
-    order = args.order
+    order = getattr(args, "order", None)
     if order is None and args.method == "vf":
         order = "auto"
     elif order is None:
         order = dict(ds.paper_order) if ds is not None and ds.paper_order else 7
     if not isinstance(order, dict):
         order = {"w": order, "u": order, "phiL": order}
-    if args.order_vertical is not None:
+    if getattr(args, "order_vertical", None) is not None:
         order["w"] = args.order_vertical
-    if args.order_horizontal is not None:
+    if getattr(args, "order_horizontal", None) is not None:
         order["u"] = order["phiL"] = args.order_horizontal
     order.setdefault("phiL", order.get("u", 7))
     checks = check_table(table)

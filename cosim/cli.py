@@ -205,6 +205,7 @@ def fit_from_args(args):
     opts = FitOptions(method=args.method, order=order, scaling_length=args.scaling_length,
                       tolerance=args.tolerance, max_order=args.max_order,
                       response_tolerance=args.response_tolerance,
+                      progress=sys.stderr.isatty(),
                       weighting=args.weighting,
                       platform=platform_from_args(args, args.scaling_length),
                       symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,

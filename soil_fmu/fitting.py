@@ -51,6 +51,7 @@ class FitOptions:
     max_order: int = 16  # order "auto": the highest order tried
     weighting: str = "response"  # vf: "response" (for the platform below) or "uniform"
     platform: object = None  # ssi_kernel.platform.Platform of the response weighting
+    progress: bool = False  # order "auto": a progress bar per block (tqdm, on stderr)
 
     def response_platform(self):
         """The platform of the response weighting (the paper's, with this fit's L, if none
@@ -276,14 +277,14 @@ def worst_error(errors: dict) -> float:
     return max(e["rel_rms"] for e in errors.values())
 
 
-def _vf_chains(omega, Kb, opts: FitOptions, fw, max_order: int) -> dict:
+def _vf_chains(omega, Kb, opts: FitOptions, fw, max_order: int, callback=None) -> dict:
     """The nested vector fits (orders 0 .. ``max_order``,
     :func:`soil_fmu.vectfit.fit_vector_orders`) in the response weighting ``fw`` (if
     any) and the uniform one: ``{weighting: [fit of order 0, 1, ...]}``."""
     chains = {}
     for label, weight in ((("response", fw),) if fw is not None else ()) + (("uniform", None),):
         zero = fit_vector(omega, Kb, 0, frequency_weight=weight)
-        chains[label] = [zero] + fit_vector_orders(omega, Kb, max_order,
+        chains[label] = [zero] + fit_vector_orders(omega, Kb, max_order, callback,
                                                    iterations=opts.vf_iterations,
                                                    frequency_weight=weight)
     return chains
@@ -382,6 +383,26 @@ def _measure_name(opts: FitOptions) -> str:
     return "worst relative RMS error over the entries"
 
 
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(opts: FitOptions, dofs, total: int):
+    """A tqdm bar over the orders of one block (stderr), or one that does nothing."""
+    if not opts.progress:
+        return _NoBar()
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"order auto, block {'/'.join(dofs)}", unit="fit",
+                leave=False, file=sys.stderr)
+
+
 def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     """The smallest order whose fit is acceptable and reaches ``opts.tolerance`` in the
     fit's own measure, trying 1 .. ``opts.max_order``; if none does, the smallest
@@ -397,9 +418,11 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     not rise with the order).  The block's notes say which order and why, with every
     order's error and response deviation."""
     platform = opts.response_platform()
+    chains_n = (2 if opts.weighting == "response" else 1) if opts.method == "vf" else 0
+    bar = _progress(opts, dofs, (chains_n + 1) * opts.max_order)
     if opts.method == "vf":
         fw = _vf_weight(omega, Kb, dofs, opts)
-        chains = _vf_chains(omega, Kb, opts, fw, opts.max_order)
+        chains = _vf_chains(omega, Kb, opts, fw, opts.max_order, bar.update)
 
         def fit(M):
             return _vf_block(omega, Kb, dofs, M, opts, unit, chains, fw)
@@ -426,12 +449,15 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
             omega, Kb, blk.model.frequency_response, dofs, platform).values()), default=0.0)
             if ok else float("nan"))
         rows.append((blk, ok, dev))
+        bar.update()
         if ok and dev <= opts.response_tolerance and blk.measure <= opts.tolerance:
+            bar.close()
             blk.notes.insert(0, f"order {M} chosen automatically: the smallest whose {what} "
                              f"fit reaches the tolerance {opts.tolerance:.2%} ({name}: "
                              f"{blk.measure:.3%}) with the response peaks within "
                              f"{opts.response_tolerance:.2%} ({dev:.2%})")
             return blk
+    bar.close()
     listing = "; ".join(
         f"{b.order}: {b.measure:.2%}, peaks {d:.2%}" if ok else
         f"{M + 1}: not {what}" for M, (b, ok, d) in enumerate(rows))

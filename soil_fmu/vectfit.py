@@ -640,7 +640,7 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     return out
 
 
-def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:
+def fit_vector_orders(omega, K, max_order: int, callback=None, **options) -> list[VectorFit]:
     """The vector fits of orders 1 .. ``max_order``, each started (among the other starts
     of :func:`fit_vector`) from the one before grown by a pole.
 
@@ -654,6 +654,8 @@ def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:
         As for :func:`fit_vector`.
     max_order : int
         The highest order.
+    callback : callable, optional
+        Called without arguments after each order (progress).
     **options
         Keyword options of :func:`fit_vector` (``nested`` and ``start_poles`` excepted).
 
@@ -666,6 +668,8 @@ def fit_vector_orders(omega, K, max_order: int, **options) -> list[VectorFit]:
     for m in range(1, max_order + 1):
         fits.append(fit_vector(omega, K, m, nested=False,
                                start_poles=[fits[-1].poles] if fits else None, **options))
+        if callback is not None:
+            callback()
     return fits
 
 

@@ -324,7 +324,8 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
         before = rep.to_dict()
         notes = []
         if not rep.passive and opts.enforce_passivity:
-            vf, rep = enforce_passivity(vf, omega, Kb)
+            vf, rep = enforce_passivity(vf, omega, Kb,
+                                        frequency_weight=fw if label == "response" else None)
             notes.append("passivity enforced by residue perturbation"
                          + ("" if rep.passive else " (NOT fully achieved)"))
         model = vf.to_model(dofs, L)
@@ -368,8 +369,15 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
     notes = how + notes
     return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
                     passivity_before=before, notes=notes, measure=objective(best),
-                    uniform_error=min(worst_error(c[5]) for c, (label, _, _) in
-                                      zip(candidates, pool) if label == "uniform"))
+                    uniform_error=_uniform_error(candidates, pool))
+
+
+def _uniform_error(candidates, pool) -> float:
+    """The smallest worst error of the uniformly weighted candidates, passive ones if any
+    (for the causality note)."""
+    uni = [c for c, (label, _, _) in zip(candidates, pool) if label == "uniform"]
+    passive = [c for c in uni if c[1].passive]
+    return min(worst_error(c[5]) for c in (passive or uni))
 
 
 #: order "auto" without an order that reaches the tolerance: the smallest order whose
@@ -570,7 +578,8 @@ def _causality_note(blk: BlockFit, unit: float) -> None:
                      "unstable_poles": unstable, "worst_rel_rms_stable_uniform": stable}
     if unstable and err < 0.5 * stable:
         blk.notes.append(
-            f"causality: the stable fit of this order weighted uniformly reaches {stable:.3%}, "
+            f"causality: the best passive fit of this order weighted uniformly reaches "
+            f"{stable:.3%}, "
             f"with unstable poles allowed {err:.3%} ({unstable} unstable poles, which no "
             "time-domain model can have): part of the table is not causal (e.g. "
             "frequency-independent material damping), and no stable model follows it")

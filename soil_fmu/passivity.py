@@ -243,10 +243,13 @@ def _response_matrix(fit: VectorFit, omega, rebuild, x0=None):
 
 
 def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,
-                      margin: float = 1e-6) -> tuple[VectorFit, PassivityReport]:
+                      margin: float = 1e-6, frequency_weight=None
+                      ) -> tuple[VectorFit, PassivityReport]:
     """Smallest weighted residue/D1 perturbation that makes the vector fit passive.
 
-    Minimizes ``sum |Delta K(i Omega_j)|^2 / rms_e^2`` over the data, subject to
+    Minimizes ``sum w_j^2 |Delta K(i Omega_j)|^2 / rms_e^2`` over the data (``w_j`` the
+    fit's ``frequency_weight``, RMS-normalized, or 1: the fit's own norm, so that the
+    passive model is the one closest to the data in it), subject to
     ``v^T Delta G(Omega_k) v >= -lambda_min(Omega_k) + margin |K(i Omega_k)|`` at the local
     minima of the violation (``v`` its eigenvector; the margin relative to the local size
     of K), iterated until the model is passive (at most ``max_iter`` times; the returned
@@ -256,16 +259,18 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,
         # SLSQP and the linearization on nearly singular steps: the outcome is checked
         warnings.simplefilter("ignore", RuntimeWarning)
         warnings.simplefilter("ignore", optimize.OptimizeWarning)
-        return _enforce(fit, omega_data, K_data, max_iter, margin)
+        return _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight)
 
 
-def _enforce(fit, omega_data, K_data, max_iter, margin):
+def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
     x0, rebuild = _param_vector(fit)
     omega_data = np.asarray(omega_data, dtype=float)
     rms = np.sqrt(np.mean(np.abs(K_data) ** 2, axis=0))
     rms[rms == 0] = 1.0
-    Wd = (1.0 / rms).ravel()
-    Jd = _response_matrix(fit, omega_data, rebuild, x0) * np.tile(Wd, len(omega_data))[:, None]
+    fw = np.ones(len(omega_data)) if frequency_weight is None else np.asarray(
+        frequency_weight, float) / np.sqrt(np.mean(np.asarray(frequency_weight) ** 2))
+    Wd = (fw[:, None] / rms.ravel()[None, :]).ravel()
+    Jd = _response_matrix(fit, omega_data, rebuild, x0) * Wd[:, None]  # rows (nf, n, n)
     H = np.real(Jd.conj().T @ Jd)
     x = x0.copy()
     report = check_passivity(rebuild(x), omega_data)

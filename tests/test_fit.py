@@ -479,7 +479,7 @@ def test_default_fits_reproduce_the_response_from_the_table(name, order):
     order auto (the default of ``cosim fit``): the peaks of the paper's platform's
     steady-state unbalance response from the model within 1 % of those straight from the
     table (measured 2026-12-16: at most 0.95 % at the paper's orders, half-space phiL;
-    0.82 % with auto, stratum phiL), the model passive and within --max-error."""
+    0.52 % with auto, stratum phiL), the model passive and within --max-error."""
     from cosim.spectra import response_check
     from ssi_kernel.platform import Platform
 

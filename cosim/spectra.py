@@ -51,10 +51,6 @@ def amplitude_spectrum(t: np.ndarray, x: np.ndarray):
     return f, amp
 
 
-def _steady(Kfun, platform: Platform, omega, dofs):
-    return steady_amplitudes(Kfun, platform, omega, dofs)
-
-
 def scaled_table_matrix(table_si: ImpedanceTable, scaling_length: float, symmetrize=True):
     t = table_si.symmetrized() if symmetrize else table_si
     return t.scaled_matrix(scaling_length)
@@ -72,8 +68,8 @@ def steady_state_from_table(table_si: ImpedanceTable, platform: Platform, omega=
     if omega is None:
         omega = np.linspace(max(om.min(), 1e-6), om.max(), 2000)
     omega = np.asarray(omega, dtype=float)
-    amp = _steady(table_interpolant(om, K), platform, omega, dofs)
-    amp_data = _steady(lambda w: K, platform, om, dofs)
+    amp = steady_amplitudes(table_interpolant(om, K), platform, omega, dofs)
+    amp_data = steady_amplitudes(lambda w: K, platform, om, dofs)
     return omega, dofs, amp, om, amp_data
 
 
@@ -92,7 +88,8 @@ def steady_state_from_model(model: SoilModel, platform: Platform, omega) -> np.n
     ndarray, shape (m, n)
         Amplitudes ``|q^|`` [m] of ``(K(i Omega) - Omega^2 J) q^ = F^(Omega)``.
     """
-    return _steady(model.frequency_response, platform, np.asarray(omega, float), model.dofs)
+    return steady_amplitudes(model.frequency_response, platform, np.asarray(omega, float),
+                             model.dofs)
 
 
 def envelope(t, q, omega_r, window: float = 0.5):

@@ -122,12 +122,18 @@ def soil_unit(name: str, ports) -> str | None:
     if base == "x":
         return STATE
     prefix, _, port = base.rpartition("_")
-    rates = {"v": 1, "a": 2, "j": 3}
-    if prefix in rates:
-        return unit(motion(port, rates[prefix]))
-    frates = {"f": 0, "m": 0, "dm": 1, "pf0": 0, "pf1": 1, "pf2": 2}
-    if prefix in frates:
-        return unit(force(port, frates[prefix]))
+    return _port_rate_unit(prefix, port, {"v": 1, "a": 2, "j": 3},
+                           {"f": 0, "m": 0, "dm": 1, "pf0": 0, "pf1": 1, "pf2": 2})
+
+
+def _port_rate_unit(prefix: str, port: str, motion_rates: dict, force_rates: dict):
+    """Unit of ``PREFIX_PORT``: the port's motion or force differentiated as often as the
+    prefix says (``motion_rates`` / ``force_rates``: prefix -> number of time
+    derivatives), or None for another prefix."""
+    if prefix in motion_rates:
+        return unit(motion(port, motion_rates[prefix]))
+    if prefix in force_rates:
+        return unit(force(port, force_rates[prefix]))
     return None
 
 
@@ -153,10 +159,5 @@ def rotor_unit(name: str, ports) -> str | None:
     prefix, _, port = base.partition("_")
     if port not in ports:
         return None
-    mrates = {"v": 1, "pv0": 1, "pv1": 2, "pv2": 3}
-    if prefix in mrates:
-        return unit(motion(port, mrates[prefix]))
-    frates = {"f": 0, "df": 1, "pf0": 0, "pf1": 1, "pf2": 2, "fr": 0}
-    if prefix in frates:
-        return unit(force(port, frates[prefix]))
-    return None
+    return _port_rate_unit(prefix, port, {"v": 1, "pv0": 1, "pv1": 2, "pv2": 3},
+                           {"f": 0, "df": 1, "pf0": 0, "pf1": 1, "pf2": 2, "fr": 0})

@@ -95,6 +95,7 @@ class BlockFit:
     measure: float | None = None  # the fit's own error measure (order "auto")
     causality: dict | None = None  # vf: the same order with unstable poles allowed
     uniform_error: float | None = None  # vf: worst error of the uniformly weighted fit
+    response_deviation: float | None = None  # vf: largest deviation of the response peaks
 
 
 @dataclass
@@ -313,13 +314,14 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
     if chains is None:
         fw = _vf_weight(omega, Kb, dofs, opts)
         chains = _vf_chains(omega, Kb, opts, fw, M)
-    candidates = []
     pool = []  # (weighting, fit, report): the best fit, and if it is not passive the
     for label, fits in chains.items():  # two best of the other starts' fits too
         pool.append((label, fits[M], check_passivity(fits[M], omega)))
         if not pool[-1][2].passive:
             for alt in sorted(fits[M].alternatives, key=lambda f: f.weighted_error)[:2]:
                 pool.append((label, alt, check_passivity(alt, omega)))
+    platform = opts.response_platform()
+    candidates = []
     for label, vf, rep in pool:
         before = rep.to_dict()
         notes = []
@@ -329,7 +331,8 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
             notes.append("passivity enforced by residue perturbation"
                          + ("" if rep.passive else " (NOT fully achieved)"))
         model = vf.to_model(dofs, L)
-        errs = component_errors(Kb, model.frequency_response(omega), dofs, unit)
+        Km = model.frequency_response(omega)
+        errs = component_errors(Kb, Km, dofs, unit)
         how = []
         if label == "response":
             how.append("weighted by the response sensitivity of the platform (||D^-1|| |x|, "
@@ -342,42 +345,55 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
             how.append(f"poles from the {start} start"
                        + (", refined by variable projection"
                           if any(h["iteration"] == "refined" for h in vf.history) else ""))
-        candidates.append((vf, rep, before, notes, model, errs, how))
-
-    def objective(c):  # the fit's own measure: the worst weighted error over the entries
-        if fw is None:
-            return worst_error(c[5])
-        Km = c[4].frequency_response(omega)
-        w2 = fw[:, None, None] ** 2
-        num = np.sum(np.abs(Km - Kb) ** 2 * w2, axis=0)
-        den = np.sum(np.abs(Kb) ** 2 * w2, axis=0)
-        zero = den <= 1e-20 * den.mean()  # an entry that is zero: relative to the block
-        den = np.where(zero, den.mean(), den)
-        return float(np.sqrt(num / den).max())
-
-    platform = opts.response_platform()
-
-    def peaks(c):  # the largest deviation of the response peaks from the table's
-        dev = peak_deviations(omega, Kb, c[4].frequency_response, dofs, platform)
-        return max((abs(v) for v in dev.values()), default=0.0)
-
-    best = min(candidates, key=lambda c: (not c[1].passive,
-                                          len(candidates) > 1
-                                          and not peaks(c) <= opts.response_tolerance,
-                                          objective(c)))
-    vf, rep, before, notes, model, errs, how = best
-    notes = how + notes
-    return BlockFit(dofs, "vf", M, omega, Kb, model, errs, passivity=rep.to_dict(),
-                    passivity_before=before, notes=notes, measure=objective(best),
-                    uniform_error=_uniform_error(candidates, pool))
+        candidates.append(_Candidate(label, rep, before, how + notes, model, errs,
+                                     _weighted_worst(Km, Kb, fw, errs),
+                                     peak_deviation(omega, Kb, model, dofs, platform)))
+    several = len(candidates) > 1
+    best = min(candidates, key=lambda c: (not c.report.passive,
+                                          several and not c.peaks <= opts.response_tolerance,
+                                          c.measure))
+    uniform = [c for c in candidates if c.label == "uniform"]
+    passive = [c for c in uniform if c.report.passive]
+    return BlockFit(dofs, "vf", M, omega, Kb, best.model, best.errors,
+                    passivity=best.report.to_dict(), passivity_before=best.before,
+                    notes=best.notes, measure=best.measure,
+                    uniform_error=min(worst_error(c.errors) for c in (passive or uniform)),
+                    response_deviation=best.peaks)
 
 
-def _uniform_error(candidates, pool) -> float:
-    """The smallest worst error of the uniformly weighted candidates, passive ones if any
-    (for the causality note)."""
-    uni = [c for c, (label, _, _) in zip(candidates, pool) if label == "uniform"]
-    passive = [c for c in uni if c[1].passive]
-    return min(worst_error(c[5]) for c in (passive or uni))
+@dataclass
+class _Candidate:
+    """One candidate fit of :func:`_vf_block`."""
+
+    label: str  # its weighting
+    report: object  # PassivityReport
+    before: dict  # the passivity report before enforcement
+    notes: list
+    model: SoilModel
+    errors: dict
+    measure: float  # the fit's own measure (_weighted_worst)
+    peaks: float  # the largest deviation of the response peaks (peak_deviation)
+
+
+def _weighted_worst(Km, Kb, fw, errors) -> float:
+    """The fit's own measure: the worst relative RMS error over the entries, each
+    frequency weighted by ``fw`` (the uniform one, from ``errors``, if None)."""
+    if fw is None:
+        return worst_error(errors)
+    w2 = fw[:, None, None] ** 2
+    num = np.sum(np.abs(Km - Kb) ** 2 * w2, axis=0)
+    den = np.sum(np.abs(Kb) ** 2 * w2, axis=0)
+    zero = den <= 1e-20 * den.mean()  # an entry that is zero: relative to the block
+    den = np.where(zero, den.mean(), den)
+    return float(np.sqrt(num / den).max())
+
+
+def peak_deviation(omega, Kb, model, dofs, platform) -> float:
+    """The largest deviation of the platform's response peaks from the model against
+    those straight from the block's table (:func:`soil_fmu.response.peak_deviations`;
+    0 if the rotor does not load the block)."""
+    dev = peak_deviations(omega, Kb, model.frequency_response, dofs, platform)
+    return max((abs(v) for v in dev.values()), default=0.0)
 
 
 #: order "auto" without an order that reaches the tolerance: the smallest order whose
@@ -453,9 +469,9 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     for M in range(1, opts.max_order + 1):
         blk = fit(M)
         ok = sound(blk)
-        dev = (max((abs(v) for v in peak_deviations(
-            omega, Kb, blk.model.frequency_response, dofs, platform).values()), default=0.0)
-            if ok else float("nan"))
+        dev = float("nan") if not ok else (
+            blk.response_deviation if blk.response_deviation is not None
+            else peak_deviation(omega, Kb, blk.model, dofs, platform))
         rows.append((blk, ok, dev))
         bar.update()
         if ok and dev <= opts.response_tolerance and blk.measure <= opts.tolerance:

@@ -132,6 +132,12 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
     -------
     PassivityReport
     """
+    return _report(*_evaluate(model_or_response, omega_data, points, D1), tol)
+
+
+def _evaluate(model_or_response, omega_data, points: int, D1):
+    """The relative dissipation ``lambda_min(G) / |K|`` on the check's grid:
+    ``(grid, rel, max |K| on the grid, D1, sym K(0))`` (:func:`check_passivity`)."""
     model = (model_or_response if callable(getattr(model_or_response, "frequency_response",
                                                    None)) else None)
     grid = passivity_grid(omega_data, points, model)
@@ -145,8 +151,11 @@ def check_passivity(model_or_response, omega_data, *, D1=None, points: int = 400
     lam = dissipation_eigenvalues(K)[:, 0]
     local = np.abs(K).max(axis=(1, 2))
     local[local == 0] = 1.0
-    kmax = float(local.max())
-    rel = lam / local
+    return grid, lam / local, float(local.max()), D1, K0
+
+
+def _report(grid, rel, kmax, D1, K0, tol) -> PassivityReport:
+    """The :class:`PassivityReport` of an evaluation by :func:`_evaluate`."""
     neg = rel < -tol
     bands = []
     if np.any(neg):
@@ -273,17 +282,14 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
     Jd = _response_matrix(fit, omega_data, rebuild, x0) * Wd[:, None]  # rows (nf, n, n)
     H = np.real(Jd.conj().T @ Jd)
     x = x0.copy()
-    report = check_passivity(rebuild(x), omega_data)
+    evaluation = _evaluate(rebuild(x), omega_data, 4000, None)
+    report = _report(*evaluation, 0.0)
     constraints_omega: list[float] = []
     for _ in range(max_iter):
         if report.passive:
             break
         current = rebuild(x)
-        grid = passivity_grid(omega_data, model=current)
-        Kg = current.evaluate(grid)
-        lam = dissipation_eigenvalues(Kg)[:, 0]
-        local = np.abs(Kg).max(axis=(1, 2))
-        rel = lam / np.where(local > 0, local, 1.0)
+        grid, rel = evaluation[:2]  # of the check just made, on its grid
         # local minima of the relative dissipation below the margin
         idx = [i for i in range(len(grid))
                if rel[i] < margin and (i == 0 or rel[i] <= rel[i - 1])
@@ -345,7 +351,8 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
         res = optimize.minimize(obj, np.zeros(npar), jac=True, constraints=[cons],
                                 method="SLSQP", options={"maxiter": 500, "ftol": 1e-14})
         x = x + res.x / scale
-        report = check_passivity(rebuild(x), omega_data)
+        evaluation = _evaluate(rebuild(x), omega_data, 4000, None)
+        report = _report(*evaluation, 0.0)
     return rebuild(x), report
 
 

@@ -16,7 +16,7 @@ from soil_fmu.passivity import passivity_problem
 from ssi_kernel.constants import PAPER_PLATFORM
 
 from .modal import write_tables_csv
-from .spectra import amplitude_spectrum, envelope, plot_response_check, response_check
+from .spectra import amplitude_spectrum, envelope, plot_response_check
 from .study import METHOD_LABELS, PAPER_NOTES, PAPER_PEAKS, StudyResult
 
 DOF_LABEL = {"w": "w [m]", "u": "u [m]", "phiL": "phi L [m]"}
@@ -274,7 +274,7 @@ def summary_dict(study: StudyResult) -> dict:
                 "peak_speeds_rad_s": {d: float(study.profile.speed(t))
                                       for d, t in r.peak_times.items()},
                 "fit_blocks": cm.fit.model.metadata["blocks"],
-                "response_check": response_check(res.table_si, cm.fit.model, study.platform),
+                "response_check": cm.response,
                 "modal": [{"block": t.name, "rows": [
                     {"j": row.index, "alpha": row.alpha, "beta": row.beta,
                      "abs_lambda": row.abs_lambda, "nu": row.nu,

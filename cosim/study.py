@@ -51,6 +51,7 @@ class CaseMethod:
     run: RunResult
     steady_model: np.ndarray
     seconds: dict
+    response: dict  # the response check of the fit (cosim.spectra.response_check)
     cosim: dict = field(default_factory=dict)  # filled by the co-simulation part
 
 
@@ -117,15 +118,14 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
                                       output_step=output_step, writer=writer)
             t3 = time.perf_counter()
             steady = steady_state_from_model(fit.model, platform, om)
+            check = response_check(si, fit.model, platform)
             res.methods[method] = CaseMethod(case, method, fit, tables, run, steady,
                                              {"fit": t1 - t0, "modal": t2 - t1,
-                                              "monolithic": t3 - t2})
-            dev = {d: c["peak_deviation"] for d, c in
-                   response_check(si, fit.model, platform).items()}
+                                              "monolithic": t3 - t2}, check)
             log(f"  {case:<10} {method:<5} fit {t1 - t0:5.2f} s, run-up {t3 - t2:5.2f} s: "
                 + ", ".join(f"{d} {run.peaks[d]:.3e} m" for d in run.dofs)
                 + "; steady-state peaks against the table's "
-                + " ".join(f"{d} {v:+.2%}" for d, v in dev.items()))
+                + " ".join(f"{d} {c['peak_deviation']:+.2%}" for d, c in check.items()))
         out[case] = res
     study = StudyResult(out, platform, profile, step, output_step, 0.0)
     if cosim is not None and outdir is not None:

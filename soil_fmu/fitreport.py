@@ -12,23 +12,162 @@ def _fmt_c(z) -> str:
     return f"{z.real:.6g}{z.imag:+.6g}i"
 
 
+#: the band "around the first mode": this factor below and above its frequency
+AROUND = 1.25
+
+
+def first_mode(check: dict, dofs) -> float | None:
+    """The frequency [rad/s] of the platform's first resonance on the block ``dofs``: the
+    lowest of its DOFs' response peaks from the table (``check``, the response check),
+    or None if every peak sits at an end of the band (no resonance in it)."""
+    peaks = [check[d] for d in dofs if d in check]
+    inner = [c["omega_table"] for c in peaks
+             if c["band"][0] < c["omega_table"] < c["band"][1]]
+    return min(inner) if inner else None
+
+
+def band_errors(blk, omega1: float | None) -> list[tuple[str, float, float]]:
+    """The worst local relative error (RMS and max over the band's frequencies, worst
+    entry) below the first mode (``Omega < omega1 / AROUND``), around it and above it;
+    the whole band if there is no mode.  Returns ``[(band, rms, max), ...]``."""
+    om = blk.omega
+    Km = blk.model.frequency_response(om)
+    n = len(blk.dofs)
+    d = np.abs(np.diagonal(blk.K_data, axis1=1, axis2=2))
+    scale = np.sqrt(d[:, :, None] * d[:, None, :])
+    local = np.abs(Km - blk.K_data) / np.maximum(scale, 1e-300)  # (nf, n, n)
+    if omega1 is None:
+        bands = [("the whole band (no resonance of the platform in it)",
+                  np.ones(len(om), bool))]
+    else:
+        lo, hi = omega1 / AROUND, omega1 * AROUND
+        bands = [(f"below the first mode ({om.min():.4g}-{lo:.4g} rad/s)", om < lo),
+                 (f"around it ({lo:.4g}-{hi:.4g} rad/s)", (om >= lo) & (om <= hi)),
+                 (f"above it ({hi:.4g}-{om.max():.4g} rad/s)", om > hi)]
+    out = []
+    for name, sel in bands:
+        if not sel.any():
+            continue
+        e = local[sel].reshape(int(sel.sum()), n * n)
+        out.append((name, float(np.sqrt(np.mean(e ** 2, axis=0)).max()), float(e.max())))
+    return out
+
+
+def hysteretic_note(blk) -> str | None:
+    """Why the fit misses the table's lowest frequencies, if it is the table's
+    frequency-independent material damping: a diagonal entry whose lowest row has
+    ``Im K / Re K`` far above a causal model's (``soil_fmu.vectfit.looks_hysteretic``)."""
+    from .vectfit import looks_hysteretic
+
+    if not looks_hysteretic(blk.omega, blk.K_data):
+        return None
+    j = int(np.argmin(blk.omega))
+    Km = blk.model.frequency_response(blk.omega[j:j + 1])[0]
+    parts = []
+    for i, dof in enumerate(blk.dofs):
+        k = blk.K_data[j, i, i]
+        if k.real > 0:
+            parts.append(f"{ENTRY_NAMES[(dof, dof)]} {k.imag / k.real:.3f} (model "
+                         f"{Km[i, i].imag / Km[i, i].real:.3f})")
+    return ("the table's damping at its lowest frequency is hysteretic (frequency "
+            f"independent): Im K / Re K at {blk.omega[j]:.4g} rad/s = {', '.join(parts)}. "
+            "A causal model's Im K vanishes as Omega -> 0 (Kramers-Kronig), so no stable "
+            "model follows the table there: the error below the first mode is mostly this "
+            "missing imaginary part, not the stiffness")
+
+
+def _fmt_matrix_dev(lim: dict, dofs, what: str) -> list[str]:
+    lines = []
+    tab, mod, dev = (np.asarray(lim[k]) for k in ("table", "model", "deviation"))
+    for i, a in enumerate(dofs):
+        for j, b in enumerate(dofs):
+            if j < i:
+                continue
+            lines.append(f"    {ENTRY_NAMES[(a, b)]:<10} table {tab[i, j]:12.5g}  model "
+                         f"{mod[i, j]:12.5g}  {dev[i, j]:+.2e} {what}")
+    return lines
+
+
+def format_response_check(check: dict, platform_name: str) -> list[str]:
+    """The response check as report lines: per DOF the peaks over the band and, apart,
+    over the operating range."""
+    if not check:
+        return []
+    any_c = next(iter(check.values()))
+    lines = [f"response check: the steady-state unbalance response of {platform_name}, "
+             f"model against table (K between the table's rows: cubic splines of Re and Im), "
+             f"peaks refined, band {any_c['band'][0]:.4g}-{any_c['band'][1]:.4g} rad/s:"]
+    for d, c in check.items():
+        lines.append(f"  {d:<5} peak {c['peak_model']:.4e} m at {c['omega_model']:.2f} rad/s "
+                     f"against {c['peak_table']:.4e} m at {c['omega_table']:.2f} rad/s: "
+                     f"{c['peak_deviation']:+.2%}; largest deviation of the curve "
+                     f"{c['curve_deviation']:.2%} of the peak")
+        op = c.get("operating")
+        if op:
+            lines.append(f"        operating range {op['range'][0]:.4g}-{op['range'][1]:.4g} "
+                         f"rad/s: peak {op['peak_model']:.4e} m at {op['omega_model']:.2f} "
+                         f"against {op['peak_table']:.4e} m at {op['omega_table']:.2f}: "
+                         f"{op['peak_deviation']:+.2%}")
+    return lines
+
+
 def format_report(result: FitResult) -> str:
+    """The fit report: per block the errors of every entry (the paper's measures, the
+    relative RMS and the local relative error), the table's static stiffness and
+    high-frequency damping against the model's, the errors per band around the
+    platform's first mode, passivity, notes; then the response check."""
     unit = result.error_unit[1]
-    lines = [f"fit of {result.table.source}: method {result.options.method}, "
-             f"scaling length L = {result.options.scaling_length:g} m, "
-             f"{'symmetrized hr/rh' if result.options.symmetrize else 'hr, rh as given'}"]
+    opts = result.options
+    weighting = ""
+    if opts.method == "vf":
+        weighting = {"relative": "weighting relative (every value against the local size "
+                     "of its entry; independent of any platform)",
+                     "response": "weighting by the response sensitivity of the platform "
+                     "(--weighting response)",
+                     "uniform": "weighting uniform (each entry by its RMS)"}[opts.weighting]
+        weighting = "; " + weighting + ("; K(0) and D1 of the table honoured exactly"
+                                        if opts.limits else "; K(0) and D1 fitted freely")
+    lines = [f"fit of {result.table.source}: method {opts.method}, "
+             f"scaling length L = {opts.scaling_length:g} m, "
+             f"{'symmetrized hr/rh' if opts.symmetrize else 'hr, rh as given'}{weighting}"]
+    check = result.response_check()
+    platform_name = ("the paper's platform" if opts.platform is None
+                     else "the given platform")
     for b in result.blocks:
         lines.append("")
         lines.append(f"block {b.dofs}: order M = {b.order}, {b.model.n_states} internal states, "
                      f"max Re(pole) = {b.model.max_real_pole():.4g} 1/s"
                      + (f", LS condition {b.condition:.2e}" if b.condition else ""))
-        lines.append(f"  errors in {unit} (max abs / discrete L2, real and imaginary part; "
-                     "relative RMS)")
+        lines.append(f"  errors in {unit} (max abs / discrete L2, real and imaginary part), "
+                     "relative RMS, and local relative error |dK| / sqrt(|K_ii| |K_jj|) "
+                     "(RMS / max over the frequencies)")
         lines.append(f"  {'entry':<10} {'Re max':>10} {'Re L2':>10} {'Im max':>10} {'Im L2':>10}"
-                     f" {'rel RMS':>9}")
+                     f" {'rel RMS':>9} {'local RMS':>10} {'local max':>10}")
         for name, e in b.errors.items():
             lines.append(f"  {name:<10} {e['re_max_abs']:10.4g} {e['re_l2']:10.4g} "
-                         f"{e['im_max_abs']:10.4g} {e['im_l2']:10.4g} {e['rel_rms']:9.3%}")
+                         f"{e['im_max_abs']:10.4g} {e['im_l2']:10.4g} {e['rel_rms']:9.3%} "
+                         f"{e['local_rms']:10.3%} {e['local_max']:10.3%}")
+        worst = max(b.errors.items(), key=lambda kv: kv[1]["local_max"])
+        lines.append(f"  worst local relative error over every entry: {worst[1]['local_max']:.2%}"
+                     f" ({worst[0]})")
+        lim = b.limits
+        if lim:
+            state = "honoured exactly" if lim["honoured"] else "not constrained"
+            lines.append(f"  static stiffness K(0) [N/m, scaled], {state}; the table's from "
+                         f"{lim['static']['how']}:")
+            lines += _fmt_matrix_dev(lim["static"], b.dofs, "of sqrt(K_ii K_jj)")
+            lines.append(f"  high-frequency damping D1 [N s/m, scaled], {state}; the table's: "
+                         f"{lim['dashpot']['how']}:")
+            lines += _fmt_matrix_dev(lim["dashpot"], b.dofs, "of sqrt(D_ii D_jj)")
+        omega1 = first_mode(check, b.dofs)
+        lines.append("  local relative error by band" + (
+            f" (the first mode of {platform_name} on this block: {omega1:.4g} rad/s, from the "
+            "table's response)" if omega1 else "") + ", worst entry, RMS / max:")
+        for name, rms, mx in band_errors(b, omega1):
+            lines.append(f"    {name}: {rms:.2%} / {mx:.2%}")
+        hyst = hysteretic_note(b) if b.method == "vf" else None
+        if hyst:
+            lines.append(f"  note: {hyst}")
         if b.deflated:
             lines.append(f"  deflated {len(b.deflated)} unstable eigenvalue(s) (spectral shift, "
                          "eigenvectors kept):")
@@ -46,16 +185,21 @@ def format_report(result: FitResult) -> str:
                              f"{worst_before:.3%} / {worst_after:.3%}")
         if b.passivity is not None:
             p = b.passivity
-            state = "passive" if p["passive"] else "NOT passive"
-            lines.append(f"  passivity: {state}, margin {p['margin']:.3e} (min eig of "
-                         "(K-K^H)/2i over the local max|K(i Omega)|, worst at "
+            state = ("passive (Hamiltonian test, no frequency grid)" if p["passive"]
+                     else "NOT passive")
+            lines.append(f"  passivity: {state}; on the check's grid margin {p['margin']:.3e} "
+                         "(min eig of (K-K^H)/2i over the local max|K(i Omega)|, worst at "
                          f"{p['worst_omega']:.4g} rad/s), grid "
                          f"{p['grid_rad_s'][0]:.3g}..{p['grid_rad_s'][1]:.3g} rad/s")
-            if not p["passive"]:
+            if not p["passive"] and p["violations_rad_s"]:
                 bands = ", ".join(f"{a:.4g}-{c:.4g}" for a, c in p["violations_rad_s"][:5])
                 lines.append(f"    violated at {bands} rad/s")
         for n in b.notes:
             lines.append(f"  note: {n}")
+    resp = format_response_check(check, platform_name)
+    if resp:
+        lines.append("")
+        lines += resp
     return "\n".join(lines)
 
 
@@ -102,9 +246,9 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
         Kd, Km = Kd * scale, Km * scale
         ax.plot(x, Kd.real, "b-", lw=1.5, label="Re data")
         ax.plot(x, Kd.imag, "r-", lw=1.5, label="Im data")
-        ax.plot(x, Km.real, "bo", ms=3.5, label=f"Re {b.method} M={b.order}")
-        ax.plot(x, Km.imag, "ro", ms=3.5, label=f"Im {b.method} M={b.order}")
-        ax.set_title(f"K_{name}")
+        ax.plot(x, Km.real, "bo", ms=3.5, label=f"Re {b.method}")
+        ax.plot(x, Km.imag, "ro", ms=3.5, label=f"Im {b.method}")
+        ax.set_title(f"K_{name} (M = {b.order})")
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)

@@ -4,9 +4,17 @@
       -> per decoupled block (vertical w; horizontal-rocking u, phiL):
            method "pade": Q^-1 P least squares (the paper), realization, deflation of
                           unstable modes (recorded), passivity check;
-           method "vf":   vector fitting with common stable poles, passivity check and
-                          enforcement by residue perturbation;
-      -> block-diagonal SoilModel with metadata (errors, deflation, passivity).
+           method "vf":   vector fitting with common stable poles, the table's static
+                          stiffness K(0) and high-frequency damping D1 honoured exactly
+                          (soil_fmu.limits), passivity check and enforcement by residue
+                          perturbation (the limits kept);
+      -> block-diagonal SoilModel with metadata (errors, limits, deflation, passivity).
+
+The default weighting of vector fitting, ``relative``, judges every value of the table
+relative to the local size of its entry (``sqrt(|K_ii| |K_jj|)`` at that frequency), so
+the model is true at every frequency of the table, not only where one platform looks;
+``response`` (an option) weights each frequency by the sensitivity of a given
+platform's unbalance response, ``uniform`` each entry by its RMS.
 
 Errors are reported like the paper's section 2 in dimensionless terms: the scaled
 entries (all N/m) divided by ``Es d`` when the table came with Es and d, otherwise in N/m.
@@ -20,12 +28,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .deflation import DeflationError, deflate
+from .limits import dashpot_limit, static_limit
 from .model import SoilModel
 from .pade import FitError, fit_pade, minimum_samples
-from .passivity import check_passivity, enforce_passivity
+from .passivity import check_passivity, enforce_passivity, passivity_problem
 from .response import peak_deviations
 from .tables import ImpedanceTable
-from .vectfit import fit_vector, fit_vector_orders
+from .vectfit import fit_vector, fit_vector_orders, fit_weights, local_scale
 
 METHODS = ("pade", "vf")
 #: the paper's orders: M = 7, except M = 8 for the vertical half-space case (section 7)
@@ -35,10 +44,17 @@ ENTRY_NAMES = {("w", "w"): "zz", ("u", "u"): "hh", ("u", "phiL"): "u_phiL",
                ("phiL", "u"): "phiL_u", ("phiL", "phiL"): "phiL_phiL"}
 
 
+#: the rotor's top speed [rad/s] of the paper's run-up: the response check reports the
+#: peaks up to it apart from those over the whole band
+PAPER_OPERATING_SPEED = 180.0
+
+
 @dataclass
 class FitOptions:
-    method: str = "pade"
-    order: int | dict = PAPER_ORDER  # int for all blocks, or {"w": M, "u": M}
+    """Options of :func:`fit_table`; the defaults are those of ``cosim fit``."""
+
+    method: str = "vf"
+    order: int | str | dict = "auto"  # int or "auto" for all blocks, or {"w": M, "u": M}
     scaling_length: float = 5.0
     symmetrize: bool = True
     deflate: bool = True
@@ -46,16 +62,18 @@ class FitOptions:
     allow_unstable: bool = False
     refit_after_deflation: bool = False
     vf_iterations: int = 40
-    tolerance: float = 0.005  # order "auto": worst relative RMS error to reach
-    response_tolerance: float = 0.01  # order "auto": largest deviation of the response peaks
-    max_order: int = 16  # order "auto": the highest order tried
-    weighting: str = "response"  # vf: "response" (for the platform below) or "uniform"
-    platform: object = None  # ssi_kernel.platform.Platform of the response weighting
+    tolerance: float = 0.005  # order "auto": the fit's measure to reach
+    response_tolerance: float = 0.01  # response weighting: largest deviation of the peaks
+    max_order: int = 20  # order "auto": the highest order tried
+    weighting: str = "relative"  # vf: "relative", "response" (for the platform) or "uniform"
+    limits: bool = True  # vf: K(0) and D1 of the table honoured exactly (soil_fmu.limits)
+    platform: object = None  # ssi_kernel.platform.Platform of the response check/weighting
+    operating_speed: float | None = PAPER_OPERATING_SPEED  # rad/s, the response check
     progress: bool = False  # order "auto": a progress bar per block (tqdm, on stderr)
 
     def response_platform(self):
-        """The platform of the response weighting (the paper's, with this fit's L, if none
-        is given)."""
+        """The platform of the response check and weighting (the paper's, with this fit's
+        L, if none is given)."""
         from ssi_kernel.platform import Platform
 
         return self.platform if self.platform is not None else Platform(L=self.scaling_length)
@@ -96,6 +114,7 @@ class BlockFit:
     causality: dict | None = None  # vf: the same order with unstable poles allowed
     uniform_error: float | None = None  # vf: worst error of the uniformly weighted fit
     response_deviation: float | None = None  # vf: largest deviation of the response peaks
+    limits: dict | None = None  # K(0) and D1: the table's, the model's, how (fit_limits)
 
 
 @dataclass
@@ -106,18 +125,39 @@ class FitResult:
     table: ImpedanceTable
     options: FitOptions
     conversion: dict | None = None  # es [Pa], diameter [m], cs [m/s] of a0 tables
+    _response: dict | None = field(default=None, repr=False)
+
+    def response_check(self) -> dict:
+        """The platform's steady-state unbalance response from the table against the
+        model's, per DOF (:func:`soil_fmu.response.response_check`, peaks refined, over
+        the band and the operating range), for the platform of the options (the paper's by
+        default); computed once."""
+        if self._response is None:
+            from .response import response_check
+
+            platform = self.options.response_platform()
+            out = {}
+            for b in self.blocks:
+                out.update(response_check(b.omega, b.K_data, b.model, b.dofs, platform,
+                                          self.options.operating_speed))
+            self._response = out
+        return self._response
 
 
 def component_errors(K_data: np.ndarray, K_model: np.ndarray, dofs, unit: float) -> dict:
     """Per entry: max absolute and discrete L2 error of real and imaginary part.
 
     ``eps_abs = max_j |e_j|``, ``eps_L2 = sqrt(sum_j e_j^2)`` (the paper's measures, in the
-    dimensionless unit ``K / unit``) and the relative RMS error
+    dimensionless unit ``K / unit``), the relative RMS error
     ``sqrt(sum |K_model - K_data|^2 / sum |K_data|^2)`` (for an entry that is zero in
-    the data, relative to the mean square of the block's entries).
+    the data, relative to the mean square of the block's entries), and the *local*
+    relative error ``|K_model - K_data| / sqrt(|K_ii| |K_jj|)`` at each frequency
+    (:func:`soil_fmu.vectfit.local_scale`; for a diagonal entry its own relative error),
+    its RMS ``local_rms`` and maximum ``local_max`` over the frequencies.
     """
     out = {}
     block_ms = float(np.mean(np.sum(np.abs(K_data) ** 2, axis=0)))  # mean over entries
+    scale = local_scale(K_data, [(i, j) for i in range(len(dofs)) for j in range(len(dofs))])
     for i, a in enumerate(dofs):
         for j, b in enumerate(dofs):
             name = ENTRY_NAMES[(a, b)]
@@ -126,12 +166,15 @@ def component_errors(K_data: np.ndarray, K_model: np.ndarray, dofs, unit: float)
             denom = float(np.sum(np.abs(d) ** 2))
             if denom <= 1e-20 * block_ms:  # an entry that is zero: relative to the block
                 denom = block_ms
+            local = np.abs(e * unit) / np.maximum(scale[:, i * len(dofs) + j], 1e-300)
             out[name] = {
                 "re_max_abs": float(np.abs(e.real).max()),
                 "re_l2": float(np.sqrt(np.sum(e.real ** 2))),
                 "im_max_abs": float(np.abs(e.imag).max()),
                 "im_l2": float(np.sqrt(np.sum(e.imag ** 2))),
                 "rel_rms": float(np.sqrt(np.sum(np.abs(e * unit) ** 2) / denom)),
+                "local_rms": float(np.sqrt(np.mean(local ** 2))),
+                "local_max": float(local.max()),
             }
     return out
 
@@ -227,7 +270,7 @@ def _fit_block(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
 
 
-WEIGHTINGS = ("response", "uniform")
+WEIGHTINGS = ("relative", "response", "uniform")
 
 
 def response_weight(omega, Kb, dofs, platform, floor: float = 0.1) -> np.ndarray | None:
@@ -273,47 +316,95 @@ def response_weight(omega, Kb, dofs, platform, floor: float = 0.1) -> np.ndarray
     return np.maximum(w / np.sqrt(np.mean(w ** 2)), floor)
 
 
-def worst_error(errors: dict) -> float:
-    """The worst relative RMS error over a block's entries."""
-    return max(e["rel_rms"] for e in errors.values())
+def worst_error(errors: dict, key: str = "rel_rms") -> float:
+    """The worst error ``key`` (``rel_rms``, ``local_rms`` or ``local_max``, see
+    :func:`component_errors`) over a block's entries."""
+    return max(e[key] for e in errors.values())
 
 
-def _vf_chains(omega, Kb, opts: FitOptions, fw, max_order: int, callback=None) -> dict:
+@dataclass
+class _Weighting:
+    """How one chain of vector fits weights the block: ``name`` (a :data:`WEIGHTINGS`
+    entry), the per-frequency weight ``fw`` (response sensitivity, or None) and the
+    vectfit keywords."""
+
+    name: str
+    fw: np.ndarray | None
+
+    @property
+    def entries(self) -> str:
+        return "relative" if self.name == "relative" else "rms"
+
+    def weights(self, Kb) -> np.ndarray:
+        """The fit's weights (nf, n, n) of every entry and frequency (its own norm)."""
+        nf, n, _ = Kb.shape
+        entries = [(i, j) for i in range(n) for j in range(n)]
+        F = np.stack([Kb[:, i, j] for (i, j) in entries], axis=1)
+        scale = local_scale(Kb, entries) if self.entries == "relative" else None
+        return fit_weights(F, self.fw, scale=scale).reshape(nf, n, n)
+
+
+def _vf_chains(omega, Kb, opts: FitOptions, weightings, limits, max_order: int,
+               callback=None) -> dict:
     """The nested vector fits (orders 0 .. ``max_order``,
-    :func:`soil_fmu.vectfit.fit_vector_orders`) in the response weighting ``fw`` (if
-    any) and the uniform one: ``{weighting: [fit of order 0, 1, ...]}``."""
+    :func:`soil_fmu.vectfit.fit_vector_orders`) in each of ``weightings``:
+    ``{name: [fit of order 0, 1, ...]}``; with ``limits`` (:func:`fit_limits`) the
+    table's K(0) and D1 honoured exactly."""
     chains = {}
-    for label, weight in ((("response", fw),) if fw is not None else ()) + (("uniform", None),):
-        zero = fit_vector(omega, Kb, 0, frequency_weight=weight)
-        chains[label] = [zero] + fit_vector_orders(omega, Kb, max_order, callback,
-                                                   iterations=opts.vf_iterations,
-                                                   frequency_weight=weight)
+    fixed = ({"static": limits["static"].value, "dashpot": limits["dashpot"].value}
+             if limits else {})
+    for wt in weightings:
+        kw = dict(frequency_weight=wt.fw, weighting=wt.entries, **fixed)
+        zero = fit_vector(omega, Kb, 0, **kw)
+        chains[wt.name] = [zero] + fit_vector_orders(omega, Kb, max_order, callback,
+                                                     iterations=opts.vf_iterations, **kw)
     return chains
 
 
-def _vf_weight(omega, Kb, dofs, opts: FitOptions):
+def _vf_weightings(omega, Kb, dofs, opts: FitOptions) -> list[_Weighting]:
+    """The weightings whose fits are candidates: the one asked for, and with response
+    weighting also the uniform one (a fallback where the response-weighted fit is not
+    passive or worse)."""
     if opts.weighting not in WEIGHTINGS:
         raise FitError(f"unknown weighting {opts.weighting!r}; choose one of "
                        f"{', '.join(WEIGHTINGS)}")
-    return (response_weight(omega, Kb, dofs, opts.response_platform())
-            if opts.weighting == "response" else None)
+    if opts.weighting != "response":
+        return [_Weighting(opts.weighting, None)]
+    fw = response_weight(omega, Kb, dofs, opts.response_platform())
+    if fw is None:  # the rotor does not load this block
+        return [_Weighting("uniform", None)]
+    return [_Weighting("response", fw), _Weighting("uniform", None)]
 
 
-def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw=None
-              ) -> BlockFit:
+def fit_limits(omega, Kb) -> dict:
+    """The limits of the block's table a vector fit honours: ``{"static": Limit,
+    "dashpot": Limit}`` (:mod:`soil_fmu.limits`), or None if they are not a valid target
+    (a static stiffness that is not positive definite cannot belong to a passive model;
+    the fit then leaves K(0) free and says so)."""
+    static, dashpot = static_limit(omega, Kb), dashpot_limit(omega, Kb)
+    K0 = static.value
+    if np.linalg.eigvalsh(0.5 * (K0 + K0.T))[0] <= 0:
+        return None
+    return {"static": static, "dashpot": dashpot}
+
+
+def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None,
+              weightings=None, limits=None) -> BlockFit:
     """The vector fit of one block at order M, passive if it can be made so.
 
-    Candidates — the nested vector fit (:func:`_vf_chains`) in the weighting asked for,
-    and with response weighting also the uniformly weighted one; of a fit that is not
-    passive also the two best fits from its other starts — each made passive (residue
-    perturbation); kept is a passive one before a non-passive one, then one whose
-    platform response peaks are within ``opts.response_tolerance`` of the table's, then
-    the smallest worst error by the asked weighting's measure.
+    Candidates — the nested vector fit (:func:`_vf_chains`) in each weighting; of a fit
+    that is not passive also the two best fits from its other starts — each made passive
+    (residue perturbation in the fit's own norm, the limits kept); kept is a passive one
+    before a non-passive one, then (response weighting) one whose platform response peaks
+    are within ``opts.response_tolerance`` of the table's, then the smallest measure
+    (:func:`_measure`).
     """
     L = opts.scaling_length
     if chains is None:
-        fw = _vf_weight(omega, Kb, dofs, opts)
-        chains = _vf_chains(omega, Kb, opts, fw, M)
+        weightings = _vf_weightings(omega, Kb, dofs, opts)
+        limits = fit_limits(omega, Kb) if opts.limits else None
+        chains = _vf_chains(omega, Kb, opts, weightings, limits, M)
+    by_name = {w.name: w for w in weightings}
     pool = []  # (weighting, fit, report): the best fit, and if it is not passive the
     for label, fits in chains.items():  # two best of the other starts' fits too
         pool.append((label, fits[M], check_passivity(fits[M], omega)))
@@ -321,23 +412,34 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
             for alt in sorted(fits[M].alternatives, key=lambda f: f.weighted_error)[:2]:
                 pool.append((label, alt, check_passivity(alt, omega)))
     platform = opts.response_platform()
+    by_response = opts.weighting == "response"
+    asked = weightings[0]
     candidates = []
     for label, vf, rep in pool:
         before = rep.to_dict()
         notes = []
-        if not rep.passive and opts.enforce_passivity:
-            vf, rep = enforce_passivity(vf, omega, Kb,
-                                        frequency_weight=fw if label == "response" else None)
+        wt = by_name[label]
+        if (not rep.passive or passivity_problem(vf.to_model(dofs, L)) is not None) \
+                and opts.enforce_passivity:
+            vf, rep = enforce_passivity(vf, omega, Kb, weights=wt.weights(Kb),
+                                        keep_static=limits is not None,
+                                        keep_dashpot=limits is not None)
             notes.append("passivity enforced by residue perturbation"
+                         + (" (K(0) and D1 kept)" if limits is not None else "")
                          + ("" if rep.passive else " (NOT fully achieved)"))
         model = vf.to_model(dofs, L)
+        passive = rep.passive and passivity_problem(model) is None
+        rep.passive = passive
         Km = model.frequency_response(omega)
         errs = component_errors(Kb, Km, dofs, unit)
         how = []
         if label == "response":
             how.append("weighted by the response sensitivity of the platform (||D^-1|| |x|, "
-                       "D = K - Omega^2 J)")
-        elif fw is not None:
+                       "D = K - Omega^2 J): --weighting response")
+        elif label == "relative":
+            how.append("weighted relative to the local size of each entry "
+                       "(sqrt(|K_ii| |K_jj|) at each frequency)")
+        elif asked.name == "response":
             how.append("weighted uniformly: the response-weighted fit was worse by the "
                        "response measure, or not passive")
         if M > 0:
@@ -345,20 +447,41 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None, fw
             how.append(f"poles from the {start} start"
                        + (", refined by variable projection"
                           if any(h["iteration"] == "refined" for h in vf.history) else ""))
+        peaks = (peak_deviation(omega, Kb, model, dofs, platform) if by_response
+                 else float("nan"))
         candidates.append(_Candidate(label, rep, before, how + notes, model, errs,
-                                     _weighted_worst(Km, Kb, fw, errs),
-                                     peak_deviation(omega, Kb, model, dofs, platform)))
+                                     _measure(Km, Kb, asked, errs), peaks))
     several = len(candidates) > 1
-    best = min(candidates, key=lambda c: (not c.report.passive,
-                                          several and not c.peaks <= opts.response_tolerance,
-                                          c.measure))
+    best = min(candidates, key=lambda c: (
+        not c.report.passive,
+        by_response and several and not c.peaks <= opts.response_tolerance, c.measure))
     uniform = [c for c in candidates if c.label == "uniform"]
     passive = [c for c in uniform if c.report.passive]
-    return BlockFit(dofs, "vf", M, omega, Kb, best.model, best.errors,
-                    passivity=best.report.to_dict(), passivity_before=best.before,
-                    notes=best.notes, measure=best.measure,
-                    uniform_error=min(worst_error(c.errors) for c in (passive or uniform)),
-                    response_deviation=best.peaks)
+    blk = BlockFit(dofs, "vf", M, omega, Kb, best.model, best.errors,
+                   passivity=best.report.to_dict(), passivity_before=best.before,
+                   notes=best.notes, measure=best.measure,
+                   uniform_error=(min(worst_error(c.errors) for c in (passive or uniform))
+                                  if uniform else None),
+                   response_deviation=best.peaks if by_response else None)
+    blk.limits = _limits_meta(limits, best.model, omega, Kb)
+    return blk
+
+
+def _limits_meta(limits, model, omega, Kb) -> dict:
+    """K(0) and D1 of the model against the table's (:mod:`soil_fmu.limits`), per entry
+    (relative deviation), and how the table's were obtained; without honoured limits the
+    table's are still computed, for the report."""
+    honoured = limits is not None
+    limits = limits or {"static": static_limit(omega, Kb), "dashpot": dashpot_limit(omega, Kb)}
+    out = {"honoured": honoured}
+    for key, mine in (("static", model.static_stiffness()), ("dashpot", model.D1)):
+        ref = limits[key].value
+        scale = np.sqrt(np.outer(np.abs(np.diag(ref)), np.abs(np.diag(ref))))
+        dev = (mine - ref) / np.where(scale > 0, scale, 1.0)
+        out[key] = {"table": ref.tolist(), "model": np.asarray(mine).tolist(),
+                    "deviation": dev.tolist(), "how": limits[key].how,
+                    "worst": float(np.abs(dev).max())}
+    return out
 
 
 @dataclass
@@ -371,16 +494,19 @@ class _Candidate:
     notes: list
     model: SoilModel
     errors: dict
-    measure: float  # the fit's own measure (_weighted_worst)
+    measure: float  # the fit's own measure (_measure)
     peaks: float  # the largest deviation of the response peaks (peak_deviation)
 
 
-def _weighted_worst(Km, Kb, fw, errors) -> float:
-    """The fit's own measure: the worst relative RMS error over the entries, each
-    frequency weighted by ``fw`` (the uniform one, from ``errors``, if None)."""
-    if fw is None:
+def _measure(Km, Kb, wt: _Weighting, errors) -> float:
+    """The fit's own measure of the weighting asked for: the worst over the entries of
+    the RMS local relative error (relative), of the relative RMS error weighted by the
+    response sensitivity (response), or of the relative RMS error (uniform)."""
+    if wt.name == "relative":
+        return worst_error(errors, "local_rms")
+    if wt.fw is None:
         return worst_error(errors)
-    w2 = fw[:, None, None] ** 2
+    w2 = wt.fw[:, None, None] ** 2
     num = np.sum(np.abs(Km - Kb) ** 2 * w2, axis=0)
     den = np.sum(np.abs(Kb) ** 2 * w2, axis=0)
     zero = den <= 1e-20 * den.mean()  # an entry that is zero: relative to the block
@@ -392,7 +518,7 @@ def peak_deviation(omega, Kb, model, dofs, platform) -> float:
     """The largest deviation of the platform's response peaks from the model against
     those straight from the block's table (:func:`soil_fmu.response.peak_deviations`;
     0 if the rotor does not load the block)."""
-    dev = peak_deviations(omega, Kb, model.frequency_response, dofs, platform)
+    dev = peak_deviations(omega, Kb, model, dofs, platform)
     return max((abs(v) for v in dev.values()), default=0.0)
 
 
@@ -404,6 +530,9 @@ AUTO_KNEE = 1.1
 def _measure_name(opts: FitOptions) -> str:
     if opts.method == "vf" and opts.weighting == "response":
         return "worst relative RMS error over the entries, weighted by the response sensitivity"
+    if opts.method == "vf" and opts.weighting == "relative":
+        return ("worst RMS over the frequencies of the local relative error, over the "
+                "entries")
     return "worst relative RMS error over the entries"
 
 
@@ -428,33 +557,34 @@ def _progress(opts: FitOptions, dofs, total: int):
 
 
 def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
-    """The smallest order whose fit is acceptable and reaches ``opts.tolerance`` in the
-    fit's own measure, trying 1 .. ``opts.max_order``; if none does, the smallest
-    acceptable order within ``AUTO_KNEE`` of the smallest error reached.
+    """The smallest order whose fit is sound and reaches ``opts.tolerance`` in the fit's
+    own measure, trying 1 .. ``opts.max_order``; if none does, the smallest sound order
+    within ``AUTO_KNEE`` of the smallest error reached.
 
-    Acceptable: vf passive, pade stable after deflation, and the peaks of the platform's
-    steady-state unbalance response from the block's model within
+    Sound: vf passive, pade stable after deflation; with response weighting also the
+    peaks of the platform's steady-state unbalance response from the block's model within
     ``opts.response_tolerance`` of those straight from the table
-    (:func:`soil_fmu.response.peak_deviations`; if no order meets that, the acceptable
-    orders without it, and the notes say so).  The measure is the worst relative RMS
-    error over the block's entries, with response weighting each frequency weighted by
-    the response sensitivity.  The vector fits are nested (their least-squares error does
-    not rise with the order).  The block's notes say which order and why, with every
-    order's error and response deviation."""
+    (:func:`soil_fmu.response.peak_deviations`; if no order meets that, the sound orders
+    without it, and the notes say so).  No platform enters the choice otherwise.  The
+    vector fits are nested (their least-squares error does not rise with the order).  The
+    block's notes say which order and why, with every order's error."""
     platform = opts.response_platform()
-    chains_n = (2 if opts.weighting == "response" else 1) if opts.method == "vf" else 0
-    bar = _progress(opts, dofs, (chains_n + 1) * opts.max_order)
+    by_response = opts.method == "vf" and opts.weighting == "response"
     if opts.method == "vf":
-        fw = _vf_weight(omega, Kb, dofs, opts)
-        chains = _vf_chains(omega, Kb, opts, fw, opts.max_order, bar.update)
+        weightings = _vf_weightings(omega, Kb, dofs, opts)
+        limits = fit_limits(omega, Kb) if opts.limits else None
+        bar = _progress(opts, dofs, (len(weightings) + 1) * opts.max_order)
+        chains = _vf_chains(omega, Kb, opts, weightings, limits, opts.max_order, bar.update)
 
         def fit(M):
-            return _vf_block(omega, Kb, dofs, M, opts, unit, chains, fw)
+            return _vf_block(omega, Kb, dofs, M, opts, unit, chains, weightings, limits)
 
         def sound(b):
             return bool(b.passivity["passive"])
         what = "passive"
     else:
+        bar = _progress(opts, dofs, opts.max_order)
+
         def fit(M):
             try:
                 return _fit_block(omega, Kb, dofs, dataclasses.replace(opts, order=M), unit)
@@ -465,37 +595,46 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
             return b is not None and b.model.is_stable()
         what = "stable"
     name = _measure_name(opts)
-    rows = []  # (block, sound, response deviation)
+    rows = []  # (block, sound, response deviation or nan)
     for M in range(1, opts.max_order + 1):
         blk = fit(M)
         ok = sound(blk)
-        dev = float("nan") if not ok else (
-            blk.response_deviation if blk.response_deviation is not None
-            else peak_deviation(omega, Kb, blk.model, dofs, platform))
+        dev = float("nan")
+        if ok and by_response:
+            dev = (blk.response_deviation if blk.response_deviation is not None
+                   else peak_deviation(omega, Kb, blk.model, dofs, platform))
         rows.append((blk, ok, dev))
         bar.update()
-        if ok and dev <= opts.response_tolerance and blk.measure <= opts.tolerance:
+        peaks_ok = not by_response or dev <= opts.response_tolerance
+        if ok and peaks_ok and blk.measure <= opts.tolerance:
             bar.close()
             blk.notes.insert(0, f"order {M} chosen automatically: the smallest whose {what} "
                              f"fit reaches the tolerance {opts.tolerance:.2%} ({name}: "
-                             f"{blk.measure:.3%}) with the response peaks within "
-                             f"{opts.response_tolerance:.2%} ({dev:.2%})")
+                             f"{blk.measure:.3%})" + (
+                                 f" with the response peaks within "
+                                 f"{opts.response_tolerance:.2%} ({dev:.2%})"
+                                 if by_response else ""))
             return blk
     bar.close()
-    listing = "; ".join(
-        f"{b.order}: {b.measure:.2%}, peaks {d:.2%}" if ok else
-        f"{M + 1}: not {what}" for M, (b, ok, d) in enumerate(rows))
+
+    def row_text(M, b, ok, d):
+        if not ok:
+            return f"{M}: not {what}"
+        return f"{b.order}: {b.measure:.2%}" + (f", peaks {d:.2%}" if by_response else "")
+    listing = "; ".join(row_text(M + 1, b, ok, d) for M, (b, ok, d) in enumerate(rows))
     rows = [(b, ok and np.isfinite(b.measure), d) for b, ok, d in rows]
     if not any(ok for _, ok, _ in rows) and any(b is not None and not np.isfinite(b.measure)
                                                 for b, _, _ in rows):
         raise FitError(f"block {dofs}: non-finite fit errors at every sound order (an "
                        "extreme or non-finite value in the table?); check the table")
-    good = [(b, d) for b, ok, d in rows if ok and d <= opts.response_tolerance]
+    good = [(b, d) for b, ok, d in rows
+            if ok and (not by_response or d <= opts.response_tolerance)]
     caveat = ""
     if not good:
         good = [(b, d) for b, ok, d in rows if ok]
-        caveat = (f" (no {what} order reproduces the response peaks within "
-                  f"{opts.response_tolerance:.2%})")
+        if by_response:
+            caveat = (f" (no {what} order reproduces the response peaks within "
+                      f"{opts.response_tolerance:.2%})")
     if not good:
         raise FitError(f"block {dofs}: no order up to {opts.max_order} gives a {what} "
                        f"{opts.method} fit; try another method or check the table")
@@ -503,11 +642,23 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     best, dev = next((b, d) for b, d in good if b.measure <= AUTO_KNEE * smallest)
     best.notes.insert(0, f"order {best.order} chosen automatically: no order up to "
                       f"{opts.max_order} reaches the tolerance {opts.tolerance:.2%}; this is "
-                      f"the smallest {what} one with the response peaks within "
-                      f"{opts.response_tolerance:.2%}{caveat} whose error is within "
-                      f"{AUTO_KNEE:g}x of the smallest reached ({smallest:.3%}; {name}): "
-                      f"{best.measure:.3%}, peaks {dev:.2%}; tried: {listing}")
+                      f"the smallest {what} one" + (
+                          f" with the response peaks within {opts.response_tolerance:.2%}"
+                          f"{caveat}" if by_response else "")
+                      + f" whose error is within {AUTO_KNEE:g}x of the smallest reached "
+                      f"({smallest:.3%}; {name}): {best.measure:.3%}"
+                      + (f", peaks {dev:.2%}" if by_response else "") + f"; tried: {listing}")
     return best
+
+
+def max_auto_order(n_frequencies: int, n_dofs: int, limit: int) -> int:
+    """The highest order that order "auto" tries on a block of ``n_dofs`` DOFs with
+    ``n_frequencies`` rows: at most half of the data's real values may be parameters of
+    the fit (``n_e`` fitted entries, ``M`` poles with ``n_e M`` residue entries:
+    ``M (n_e + 1) <= n_f n_e``), so that a coarse table is not interpolated by a model
+    that wiggles between its rows; and at most ``limit``."""
+    ne = n_dofs * (n_dofs + 1) // 2
+    return max(1, min(limit, (n_frequencies * ne) // (ne + 1)))
 
 
 def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=None,
@@ -549,9 +700,12 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         M = opts.order_for(bd)
         bopts = opts
         if M == "auto":  # the data bound the orders tried
-            M = max(1, min(opts.max_order, 2 * len(omega) - 5))
-            while opts.method == "pade" and M > 1 and minimum_samples(M) > len(omega):
-                M -= 1
+            if opts.method == "vf":
+                M = max_auto_order(len(omega), len(bd), opts.max_order)
+            else:
+                M = max(1, min(opts.max_order, 2 * len(omega) - 5))
+                while M > 1 and minimum_samples(M) > len(omega):
+                    M -= 1
             bopts = dataclasses.replace(opts, max_order=M)
         need = minimum_samples(M) if opts.method == "pade" else (M + 3) // 2 + 1
         if len(omega) < need:
@@ -562,7 +716,9 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         Kb = K[:, idx][:, :, idx]
         blk = _fit_block(omega, Kb, bd, bopts, unit[0])
         if opts.method == "vf" and blk.order > 0:
-            _causality_note(blk, unit[0])
+            _causality_note(blk, unit[0], opts.weighting)
+        if blk.limits is None:
+            blk.limits = _limits_meta(None, blk.model, omega, Kb)
         blocks.append(blk)
     meta = {
         "method": opts.method,
@@ -572,6 +728,7 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
                        "hysteretic_damping": hysteretic_damping},
         "symmetrized": opts.symmetrize,
         "weighting": opts.weighting if opts.method == "vf" else None,
+        "limits_honoured": bool(opts.method == "vf" and opts.limits),
         "error_unit": unit[1],
         "blocks": [_block_meta(b) for b in blocks],
     }
@@ -581,21 +738,27 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     return FitResult(model, blocks, unit, table, opts, conv)
 
 
-def _causality_note(blk: BlockFit, unit: float) -> None:
+def _causality_note(blk: BlockFit, unit: float, weighting: str) -> None:
     """How much of the block's error is the price of a stable (causal) model: the same
-    order fitted with unstable poles allowed (uniform weighting; no time-domain model can
-    have them), its worst relative RMS error and unstable poles, in ``blk.causality`` and
-    a note."""
-    free = fit_vector(blk.omega, blk.K_data, blk.order, stable=False)
-    err = worst_error(component_errors(blk.K_data, free.evaluate(blk.omega), blk.dofs, unit))
+    order fitted with unstable poles allowed (no time-domain model can have them; the
+    limits free, the entries weighted as the fit's), its error and unstable poles, in
+    ``blk.causality`` and a note."""
+    relative = weighting == "relative"
+    key = "local_rms" if relative else "rel_rms"
+    free = fit_vector(blk.omega, blk.K_data, blk.order, stable=False,
+                      weighting="relative" if relative else "rms")
+    err = worst_error(component_errors(blk.K_data, free.evaluate(blk.omega), blk.dofs,
+                                       unit), key)
     unstable = int(sum(1 if p.imag == 0 else 2 for p in free.poles if p.real >= 0))
-    stable = blk.uniform_error if blk.uniform_error is not None else worst_error(blk.errors)
-    blk.causality = {"order": blk.order, "worst_rel_rms_unstable_allowed": err,
-                     "unstable_poles": unstable, "worst_rel_rms_stable_uniform": stable}
+    stable = (worst_error(blk.errors, key) if relative or blk.uniform_error is None
+              else blk.uniform_error)
+    blk.causality = {"order": blk.order, "measure": key, "unstable_allowed": err,
+                     "unstable_poles": unstable, "stable": stable}
     if unstable and err < 0.5 * stable:
+        what = ("local relative error" if relative else
+                "relative RMS error of the best passive fit weighted uniformly")
         blk.notes.append(
-            f"causality: the best passive fit of this order weighted uniformly reaches "
-            f"{stable:.3%}, "
+            f"causality: at this order the {what} is {stable:.3%} (RMS), "
             f"with unstable poles allowed {err:.3%} ({unstable} unstable poles, which no "
             "time-domain model can have): part of the table is not causal (e.g. "
             "frequency-independent material damping), and no stable model follows it")
@@ -616,5 +779,6 @@ def _block_meta(b: BlockFit) -> dict:
         "max_real_pole": b.model.max_real_pole(),
         "ls_condition": b.condition,
         "causality": b.causality,
+        "limits": b.limits,
         "notes": b.notes,
     }

@@ -32,7 +32,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from .vectfit import VectorFit, _is_real
 
@@ -252,62 +251,89 @@ def _response_matrix(fit: VectorFit, omega, rebuild, x0=None):
 
 
 def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,
-                      margin: float = 1e-6, frequency_weight=None
+                      margin: float = 1e-6, frequency_weight=None, weights=None,
+                      keep_static: bool = False, keep_dashpot: bool = False
                       ) -> tuple[VectorFit, PassivityReport]:
     """Smallest weighted residue/D1 perturbation that makes the vector fit passive.
 
-    Minimizes ``sum w_j^2 |Delta K(i Omega_j)|^2 / rms_e^2`` over the data (``w_j`` the
-    fit's ``frequency_weight``, RMS-normalized, or 1: the fit's own norm, so that the
-    passive model is the one closest to the data in it), subject to
+    Minimizes ``sum_j sum_e W_je^2 |Delta K_e(i Omega_j)|^2`` over the data, with ``W`` the
+    fit's own weights (``weights`` (nf, n, n), or ``frequency_weight`` (nf,) over each
+    entry's RMS, or each entry's RMS alone), so that the passive model is the one closest
+    to the data in the fit's norm, subject to
     ``v^T Delta G(Omega_k) v >= -lambda_min(Omega_k) + margin |K(i Omega_k)|`` at the local
     minima of the violation (``v`` its eigenvector; the margin relative to the local size
-    of K), iterated until the model is passive (at most ``max_iter`` times; the returned
-    report says whether it is).  Poles, hence stability, are unchanged.
+    of K), iterated until the model is passive on the check's grid *and* by the
+    Hamiltonian test with the margin :data:`ENFORCE_MARGIN` (:func:`passivity_problem`;
+    its sign changes become constraint frequencies), at most ``max_iter`` times; the
+    returned report says whether it is.  Poles, hence stability, are unchanged;
+    ``keep_static`` keeps ``K(0)`` and ``keep_dashpot`` keeps ``D1`` exactly (equality
+    constraints: the limits a fit honours, :mod:`soil_fmu.limits`).
     """
     with np.errstate(all="ignore"), warnings.catch_warnings():
-        # SLSQP and the linearization on nearly singular steps: the outcome is checked
+        # the linearization on nearly singular steps: the outcome is checked
         warnings.simplefilter("ignore", RuntimeWarning)
-        warnings.simplefilter("ignore", optimize.OptimizeWarning)
-        return _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight)
+        return _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight,
+                        weights, keep_static, keep_dashpot)
 
 
-def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
+def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None,
+             weights=None, keep_static=False, keep_dashpot=False):
     x0, rebuild = _param_vector(fit)
     omega_data = np.asarray(omega_data, dtype=float)
-    rms = np.sqrt(np.mean(np.abs(K_data) ** 2, axis=0))
-    rms[rms == 0] = 1.0
-    fw = np.ones(len(omega_data)) if frequency_weight is None else np.asarray(
-        frequency_weight, float) / np.sqrt(np.mean(np.asarray(frequency_weight) ** 2))
-    Wd = (fw[:, None] / rms.ravel()[None, :]).ravel()
+    n = fit.n
+    if weights is None:
+        rms = np.sqrt(np.mean(np.abs(K_data) ** 2, axis=0))
+        rms[rms == 0] = 1.0
+        fw = np.ones(len(omega_data)) if frequency_weight is None else np.asarray(
+            frequency_weight, float) / np.sqrt(np.mean(np.asarray(frequency_weight) ** 2))
+        weights = fw[:, None, None] / rms[None]
+    Wd = np.asarray(weights, float).reshape(len(omega_data), n * n).ravel()
     Jd = _response_matrix(fit, omega_data, rebuild, x0) * Wd[:, None]  # rows (nf, n, n)
     H = np.real(Jd.conj().T @ Jd)
+    npar = len(x0)
+    eq_rows = []  # the limits kept exactly: linear in the parameters
+    if keep_static:
+        J0 = _response_matrix(fit, np.array([0.0]), rebuild, x0).real.reshape(n, n, -1)
+        iu = np.triu_indices(n) if rebuild.symmetric else np.indices((n, n)).reshape(2, -1)
+        eq_rows += [J0[i, j] for i, j in zip(*iu)]
+    if keep_dashpot:
+        eye = np.eye(npar)
+        eq_rows += list(eye[rebuild.d1_slice])
     x = x0.copy()
     evaluation = _evaluate(rebuild(x), omega_data, 4000, None)
     report = _report(*evaluation, 0.0)
     constraints_omega: list[float] = []
     for _ in range(max_iter):
-        if report.passive:
-            break
+        crossings = np.zeros(0)
+        if report.passive:  # on the grid; the gate is the Hamiltonian test with a margin
+            crossings = _margin_crossings(rebuild(x), ENFORCE_MARGIN)
+            if crossings is None or not crossings.size:
+                break
         current = rebuild(x)
         grid, rel = evaluation[:2]  # of the check just made, on its grid
         # local minima of the relative dissipation below the margin
         idx = [i for i in range(len(grid))
                if rel[i] < margin and (i == 0 or rel[i] <= rel[i - 1])
                and (i == len(grid) - 1 or rel[i] <= rel[i + 1])]
-        constraints_omega = sorted(set(constraints_omega) | {float(grid[i]) for i in idx})
+        new = {float(grid[i]) for i in idx}
+        if crossings.size:  # the violations between the Hamiltonian's sign changes
+            edges = np.concatenate([[crossings[0] / 2], crossings, [crossings[-1] * 2]])
+            new |= set(np.sqrt(edges[:-1] * edges[1:]).tolist()) | set(crossings.tolist())
+        constraints_omega = sorted(set(constraints_omega) | new)
         om_c = np.array(constraints_omega)
         Jc = _response_matrix(fit, om_c, rebuild, x)
         Kc = current.evaluate(om_c)
-        n = fit.n
+        d1 = float(np.linalg.eigvalsh(0.5 * (current.D1 + current.D1.T))[-1])
         A_rows, b_rows = [], []
         for k in range(len(om_c)):
             G = (Kc[k] - Kc[k].conj().T) / 2j
             w, V = np.linalg.eigh(G)
-            target = margin * float(np.abs(Kc[k]).max())
+            target = (margin * float(np.abs(Kc[k]).max())
+                      + 2 * ENFORCE_MARGIN * om_c[k] * max(d1, 0.0))
             for j in range(n):
                 if w[j] < target:
                     v = V[:, j]
-                    # d(v^H G v)/dx = Im( v^H dK v )... G = (K - K^H)/2i, v^H G v = Im(v^H K v)
+                    # v^H G v = Im(v^H K v): its gradient over the parameters
                     dK = Jc[k * n * n:(k + 1) * n * n].reshape(n, n, -1)
                     grad = np.imag(np.einsum("i,ijp,j->p", v.conj(), dK, v))
                     A_rows.append(grad)
@@ -315,9 +341,8 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
         # D1 symmetric part must stay >= 0 (high-frequency limit)
         D1s = 0.5 * (current.D1 + current.D1.T)
         w1, V1 = np.linalg.eigh(D1s)
-        npar = len(x)
         for j in range(n):
-            if w1[j] < 0:
+            if w1[j] < 0 and not keep_dashpot:
                 grad = np.zeros(npar)
                 v = V1[:, j]
                 # d(v^T D1 v) over the D1 parameters (upper triangle if symmetric)
@@ -332,7 +357,7 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
         target = margin * float(np.abs(K0).max())
         J0 = _response_matrix(fit, np.array([0.0]), rebuild, x).real.reshape(n, n, -1)
         for j in range(n):
-            if w0[j] < target:
+            if w0[j] < target and not keep_static:
                 v = V0[:, j]
                 A_rows.append(np.einsum("i,ijp,j->p", v, J0, v))
                 b_rows.append(target - w0[j])
@@ -341,20 +366,69 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None):
         Acon = np.array(A_rows)
         bcon = np.array(b_rows)
         scale = np.sqrt(np.diag(H)).clip(min=1e-300)
-        Hs = H / np.outer(scale, scale)
-
-        def obj(y, Hs=Hs):
-            return 0.5 * y @ Hs @ y, Hs @ y
-
-        cons = {"type": "ineq", "fun": lambda y, A=Acon / scale, b=bcon: A @ y - b,
-                "jac": lambda y, A=Acon / scale: A}
-        res = optimize.minimize(obj, np.zeros(npar), jac=True, constraints=[cons],
-                                method="SLSQP", options={"maxiter": 500, "ftol": 1e-14})
-        x = x + res.x / scale
+        step = least_distance(H / np.outer(scale, scale), Acon / scale, bcon,
+                              np.array(eq_rows) / scale if eq_rows else None)
+        if step is None:  # the linearized constraints cannot be met: give up
+            break
+        x = x + step / scale
         evaluation = _evaluate(rebuild(x), omega_data, 4000, None)
         report = _report(*evaluation, 0.0)
-    return rebuild(x), report
+    out = rebuild(x)
+    if report.passive and passivity_problem(out.to_model(_dof_names(n), 1.0)) is not None:
+        report.passive = False  # passive on the grid only: the gate below refuses it
+    return out, report
 
+
+def _dof_names(n: int) -> list[str]:
+    return ["w", "u", "phiL"][3 - n:] if n <= 3 else [f"d{i}" for i in range(n)]
+
+
+def least_distance(H, A, b, E=None):
+    """The convex quadratic program ``min y^T H y / 2`` subject to ``A y >= b`` and
+    ``E y = 0`` (``H`` symmetric positive semidefinite), exactly.
+
+    On the null space ``y = N w`` of ``E`` and with ``H_N = N^T H N = L^T L`` (its
+    eigenvalues floored at 1e-12 of the largest), ``u = L w`` turns it into the
+    least-distance problem ``min |u|`` subject to ``G u >= b``, ``G = A N L^-1``, which is
+    solved by non-negative least squares (Lawson & Hanson, *Solving Least Squares
+    Problems*, 1974, ch. 23): with ``z >= 0`` minimizing ``|[G^T; b^T] z - e_last|`` and
+    its residual ``r``, ``u = -r[:-1] / r[-1]`` (each constraint first scaled so that its
+    row of ``[G, b]`` has norm 1, which leaves the solution unchanged).
+
+    Parameters
+    ----------
+    H : ndarray, shape (p, p)
+    A : ndarray, shape (m, p)
+    b : ndarray, shape (m,)
+    E : ndarray, shape (k, p), optional
+
+    Returns
+    -------
+    ndarray, shape (p,), or None if the constraints cannot be met.
+    """
+    from scipy.optimize import nnls
+
+    p = H.shape[0]
+    N = np.eye(p)
+    if E is not None and len(E):
+        _, sv, Vt = np.linalg.svd(E)
+        rank = int(np.sum(sv > 1e-12 * sv.max())) if sv.size else 0
+        N = Vt[rank:].T
+    lam, V = np.linalg.eigh(N.T @ H @ N)
+    lam = np.maximum(lam, 1e-12 * max(float(lam.max()), 1e-300))
+    Linv = V / np.sqrt(lam)
+    G = A @ N @ Linv
+    rows = np.linalg.norm(np.hstack([G, b[:, None]]), axis=1)  # the same problem, rows of
+    rows[rows == 0] = 1.0  # [G, b] scaled to norm 1
+    G, b = G / rows[:, None], b / rows
+    M = np.vstack([G.T, b[None, :]])
+    rhs = np.zeros(M.shape[0])
+    rhs[-1] = 1.0
+    z = nnls(M, rhs, maxiter=50 * M.shape[1])[0]
+    r = M @ z - rhs
+    if not abs(r[-1]) > 1e-12:
+        return None
+    return N @ (Linv @ (-r[:-1] / r[-1]))
 
 
 def hamiltonian_crossings(model) -> np.ndarray:
@@ -410,22 +484,55 @@ def hamiltonian_crossings(model) -> np.ndarray:
     return np.sort(on_axis.imag)
 
 
-def is_passive_hamiltonian(model) -> bool:
+#: the passivity gate's margin: ``G(Omega) >= GATE_MARGIN Omega sym(D1)`` at every
+#: frequency (tested without a grid, :func:`passivity_problem`); the enforcement aims at
+#: ``ENFORCE_MARGIN`` = twice that, so that round-off of another machine's linear algebra
+#: (1e-12 of the model, not 1e-6) cannot flip the gate's verdict on a model it wrote
+GATE_MARGIN = 1e-6
+ENFORCE_MARGIN = 2 * GATE_MARGIN
+
+
+def _margin_crossings(model, margin: float):
+    """:func:`hamiltonian_crossings` of ``model`` with ``D1`` scaled by ``1 - margin``
+    (its dissipation less ``margin Omega sym(D1)``), a SoilModel or a VectorFit; None if
+    the test does not apply (``sym(D1)`` not positive definite, ``K(0)`` not symmetric)."""
+    if isinstance(model, VectorFit):
+        model = model.to_model(_dof_names(model.n), 1.0)
+    try:
+        with np.errstate(all="ignore"):
+            return hamiltonian_crossings(_with_damping(model, 1.0 - margin))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+
+
+def _with_damping(model, factor: float):
+    """A copy of the SoilModel with ``D1`` times ``factor``."""
+    import copy
+
+    out = copy.copy(model)
+    out.D1 = model.D1 * factor
+    return out
+
+
+def is_passive_hamiltonian(model, margin: float = 0.0) -> bool:
     """Passivity by :func:`hamiltonian_crossings` (no frequency grid): ``sym(D1) > 0``,
-    ``sym K(0) >= 0`` and no sign change of the dissipation at any frequency."""
+    ``sym K(0) >= 0`` and no sign change of the dissipation at any frequency; with
+    ``margin``, of the dissipation less ``margin Omega sym(D1)``."""
     R = model.D1 + model.D1.T
     if np.linalg.eigvalsh(R)[0] < 0:
         return False  # G ~ Omega sym(D1) is negative at high frequency
     K0 = model.static_stiffness()
     if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
         return False
-    return hamiltonian_crossings(model).size == 0
+    return hamiltonian_crossings(_with_damping(model, 1.0 - margin)).size == 0
 
 
-def passivity_problem(model, omega_max: float = 2e4) -> str | None:
+def passivity_problem(model, omega_max: float = 2e4, margin: float = GATE_MARGIN
+                      ) -> str | None:
     """Why ``model`` is not passive, or None: the Hamiltonian test where it applies
-    (``sym(D1) > 0``, symmetric ``K(0)``), else the dissipation on a grid from 1e-3 to
-    ``omega_max`` rad/s."""
+    (``sym(D1) > 0``, symmetric ``K(0)``), with the gate's ``margin`` (the dissipation must
+    exceed ``margin Omega sym(D1)`` at every frequency), else the dissipation on a grid
+    from 1e-3 to ``omega_max`` rad/s."""
     K0 = model.static_stiffness()
     if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
         return "negative static stiffness K(0)"
@@ -433,7 +540,7 @@ def passivity_problem(model, omega_max: float = 2e4) -> str | None:
     if np.linalg.eigvalsh(R)[0] < 0:
         return "negative high-frequency damping sym(D1)"
     try:
-        cross = hamiltonian_crossings(model)
+        cross = hamiltonian_crossings(_with_damping(model, 1.0 - margin))
         return (f"the dissipation changes sign at {', '.join(f'{w:.4g}' for w in cross[:4])} "
                 "rad/s") if cross.size else None
     except ValueError:  # outside the Hamiltonian test's assumptions: a dense grid

@@ -327,27 +327,89 @@ def _relocate(s, F, poles, Wm, flip: bool = True):
     return _sort_poles(zeros)
 
 
-def _residues(s, F, poles, entries, n, symmetric, Wm=None):
-    """Linear LS for residues, D0 and D1 with fixed poles (rows weighted by ``Wm``,
-    (nf, ne)); returns matrices."""
-    nf, ne = F.shape
+@dataclass
+class _Problem:
+    """A scaled fitting problem: ``s = i Omega / Omega_ref`` (nf,), data ``F`` (nf, ne)
+    (one column per fitted entry ``entries[e] = (i, j)``, divided by ``k_ref``), row
+    weights ``Wm`` (nf, ne), and the limits the fit honours exactly (scaled; None: free):
+    ``static`` (ne,) the entries of ``K(0)``, ``dashpot`` (ne,) the entries of ``D1``."""
+
+    s: np.ndarray
+    F: np.ndarray
+    Wm: np.ndarray
+    entries: list
+    n: int
+    symmetric: bool
+    static: np.ndarray | None = None
+    dashpot: np.ndarray | None = None
+
+
+def _design(prob: _Problem, poles):
+    """The linear least-squares problem of the residues for fixed ``poles``.
+
+    ``K_e(s) = sum_k c_ek phi_k(s) + d0_e + s d1_e``; with ``K(0)`` fixed,
+    ``d0_e = K0_e - sum_k c_ek phi_k(0)`` is eliminated (columns ``phi_k(s) - phi_k(0)``),
+    with ``D1`` fixed the ``s`` column is dropped; the fixed part moves to the data.
+
+    Returns
+    -------
+    X : ndarray, complex, shape (nf, ncol)
+    known : ndarray, complex, shape (nf, ne)
+        The fixed part of the model at the data.
+    phi0 : ndarray, shape (N,)
+        ``phi_k(0)`` of the partial-fraction basis (real).
+    """
+    s = prob.s
     Phi = _basis(s, poles)
-    N = Phi.shape[1]
-    X = np.hstack([Phi, np.ones((nf, 1)), s[:, None]])
+    phi0 = _basis(np.zeros(1), poles).real[0] if len(poles) else np.zeros(0)
+    cols = [Phi - phi0[None]] if prob.static is not None else [Phi, np.ones((len(s), 1))]
+    if prob.dashpot is None:
+        cols.append(s[:, None])
+    known = np.zeros(prob.F.shape, complex)
+    if prob.static is not None:
+        known += prob.static[None]
+    if prob.dashpot is not None:
+        known += s[:, None] * prob.dashpot[None]
+    return np.hstack(cols), known, phi0
+
+
+def _coefficients(prob: _Problem, poles):
+    """Least-squares coefficients per entry, ``(nf, ncol)``-design solutions stacked as
+    ``(N + 2, ne)``: residue coefficients, then ``d0``, ``d1`` (fixed ones filled in)."""
+    X, known, phi0 = _design(prob, poles)
+    N = len(phi0)
+    nf, ne = prob.F.shape
     coef = np.zeros((N + 2, ne))
     for e in range(ne):
-        w = np.ones(nf) if Wm is None else Wm[:, e]
-        Xr = np.vstack([(w[:, None] * X).real, (w[:, None] * X).imag])
+        w = prob.Wm[:, e]
+        Xw = w[:, None] * X
+        Xr = np.vstack([Xw.real, Xw.imag])
         colnorm = np.linalg.norm(Xr, axis=0)
         colnorm[colnorm == 0] = 1.0
-        fe = np.concatenate([(w * F[:, e]).real, (w * F[:, e]).imag])
-        coef[:, e] = np.linalg.lstsq(Xr / colnorm, fe, rcond=None)[0] / colnorm
+        fe = w * (prob.F[:, e] - known[:, e])
+        c = np.linalg.lstsq(Xr / colnorm, np.concatenate([fe.real, fe.imag]),
+                            rcond=None)[0] / colnorm
+        coef[:N, e] = c[:N]
+        k = N
+        if prob.static is None:
+            coef[N, e] = c[k]
+            k += 1
+        else:
+            coef[N, e] = prob.static[e] - phi0 @ c[:N]
+        coef[N + 1, e] = c[k] if prob.dashpot is None else prob.dashpot[e]
+    return coef
+
+
+def _residues(prob: _Problem, poles):
+    """Linear LS for residues, D0 and D1 with fixed poles; returns matrices."""
+    coef = _coefficients(prob, poles)
+    n, N = prob.n, coef.shape[0] - 2
     residues = np.zeros((len(poles), n, n), complex)
     D0 = np.zeros((n, n))
     D1 = np.zeros((n, n))
-    for e, (i, j) in enumerate(entries):
+    for e, (i, j) in enumerate(prob.entries):
         c = coef[:, e]
-        targets = [(i, j)] + ([(j, i)] if symmetric and i != j else [])
+        targets = [(i, j)] + ([(j, i)] if prob.symmetric and i != j else [])
         for (a, b) in targets:
             col = 0
             for k, p in enumerate(poles):
@@ -408,21 +470,24 @@ def _poles_of(theta, kinds):
     return np.array(out, dtype=complex)
 
 
-def _projected_residual(theta, kinds, s, F, Wm):
+def _projected_residual(theta, kinds, prob: _Problem):
     """Weighted residual of the linear least-squares fit for the poles ``theta``."""
     poles = _poles_of(theta, kinds)
     if not np.all(np.isfinite(poles)) or np.any(poles == 0):
-        return np.full(2 * F.size, 1e150)  # out of range: a step the solver rejects
-    Phi = _basis(s, poles)
-    X = np.hstack([Phi, np.ones((len(s), 1)), s[:, None]])
+        return np.full(2 * prob.F.size, 1e150)  # out of range: a step the solver rejects
+    X, known, _ = _design(prob, poles)
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(known))):
+        return np.full(2 * prob.F.size, 1e150)  # a pole on a data point: rejected too
     out = []
-    for e in range(F.shape[1]):
-        w = Wm[:, e]
-        Xr = np.vstack([(w[:, None] * X).real, (w[:, None] * X).imag])
+    for e in range(prob.F.shape[1]):
+        w = prob.Wm[:, e]
+        Xw = w[:, None] * X
+        Xr = np.vstack([Xw.real, Xw.imag])
         colnorm = np.linalg.norm(Xr, axis=0)
         colnorm[colnorm == 0] = 1.0
         Xn = Xr / colnorm
-        fr = np.concatenate([(w * F[:, e]).real, (w * F[:, e]).imag])
+        fe = w * (prob.F[:, e] - known[:, e])
+        fr = np.concatenate([fe.real, fe.imag])
         coef = np.linalg.lstsq(Xn, fr, rcond=None)[0]
         out.append(Xn @ coef - fr)
     return np.concatenate(out)
@@ -439,17 +504,13 @@ def _in_band(poles, band) -> bool:
     return bool(np.all(np.isfinite(r)) and np.all((r >= band[0]) & (r <= band[1])))
 
 
-def refine_poles(s, F, Wm, poles, band=POLE_BAND, max_nfev: int = 400):
+def refine_poles(prob: _Problem, poles, band=POLE_BAND, max_nfev: int = 400):
     """Poles that minimize the weighted least-squares error (variable projection).
 
     Parameters
     ----------
-    s : ndarray
-        ``i Omega / Omega_ref`` of the data.
-    F : ndarray, shape (nf, ne)
-        Scaled data, one column per fitted entry.
-    Wm : ndarray, shape (nf, ne)
-        Weights of the data (:func:`fit_weights`).
+    prob : _Problem
+        The scaled data, weights and fixed limits.
     poles : ndarray
         Starting poles (scaled), e.g. vector fitting's.
     band : (float, float)
@@ -468,11 +529,12 @@ def refine_poles(s, F, Wm, poles, band=POLE_BAND, max_nfev: int = 400):
 
     if len(poles) == 0:
         return None
+    s = prob.s
     theta0, kinds = _pole_parameters(poles)
     with np.errstate(all="ignore"):
-        r0 = _projected_residual(theta0, kinds, s, F, Wm)
+        r0 = _projected_residual(theta0, kinds, prob)
         try:
-            sol = least_squares(_projected_residual, theta0, args=(kinds, s, F, Wm),
+            sol = least_squares(_projected_residual, theta0, args=(kinds, prob),
                                 method="lm", max_nfev=max_nfev)
         except (ValueError, np.linalg.LinAlgError):
             return None
@@ -485,26 +547,49 @@ def refine_poles(s, F, Wm, poles, band=POLE_BAND, max_nfev: int = 400):
     return _sort_poles(new)
 
 
-def fit_weights(F: np.ndarray, frequency_weight=None) -> np.ndarray:
-    """Weights (nf, ne) of the fitted data ``F`` (nf, ne): each entry by the inverse of its
-    RMS magnitude, so that every entry counts (the error is relative to the entry as a
-    whole), times ``frequency_weight`` (nf,) if given (e.g. the response sensitivity,
-    :func:`soil_fmu.fitting.response_weight`).  (Weighting each value by its own
-    magnitude, tried on the built-in tables on 2026-12-16, did not bring the platform's
-    response closer to the table's.)"""
-    rms = np.sqrt(np.mean(np.abs(F) ** 2, axis=0))
-    rms = np.maximum(rms, 1e-12 * max(float(rms.max()), 1e-300))  # an entry that is zero
-    W = np.broadcast_to(1.0 / rms, F.shape).copy()
+#: weightings of the entries (:func:`fit_weights`)
+ENTRY_WEIGHTINGS = ("relative", "rms")
+
+
+def fit_weights(F: np.ndarray, frequency_weight=None, *, scale=None) -> np.ndarray:
+    """Weights (nf, ne) of the fitted data ``F`` (nf, ne).
+
+    With ``scale`` (nf, ne) — the local size of each entry, e.g.
+    ``sqrt(|K_ii(Omega)| |K_jj(Omega)|)`` for entry (i, j) — each value is weighted by
+    ``1 / scale``: the error is relative at every frequency, so the static range, the
+    resonances and the high-frequency end count alike (the ``relative`` weighting).
+    Without it each entry is weighted by the inverse of its RMS magnitude (``rms``: the
+    error is relative to the entry as a whole, dominated by its largest values).  Either
+    is multiplied by ``frequency_weight`` (nf,) if given (e.g. the response sensitivity,
+    :func:`soil_fmu.fitting.response_weight`)."""
+    if scale is not None:
+        scale = np.asarray(scale, float)
+        W = 1.0 / np.maximum(scale, 1e-12 * max(float(scale.max()), 1e-300))
+    else:
+        rms = np.sqrt(np.mean(np.abs(F) ** 2, axis=0))
+        rms = np.maximum(rms, 1e-12 * max(float(rms.max()), 1e-300))  # an entry that is zero
+        W = np.broadcast_to(1.0 / rms, F.shape).copy()
     if frequency_weight is not None:
         fw = np.asarray(frequency_weight, float)
-        W *= (fw / np.sqrt(np.mean(fw ** 2)))[:, None]
+        W = W * (fw / np.sqrt(np.mean(fw ** 2)))[:, None]
     return W
+
+
+def local_scale(K: np.ndarray, entries) -> np.ndarray:
+    """``sqrt(|K_ii| |K_jj|)`` (nf, ne) of each entry (i, j) of ``K`` (nf, n, n): the size
+    against which an error of the entry is judged at each frequency (for a diagonal entry
+    its own magnitude, for a coupling term the geometric mean of the two diagonal ones it
+    couples: an error there changes the response as much as a relative error of that
+    size on the diagonal)."""
+    d = np.abs(np.diagonal(K, axis1=1, axis2=2))  # (nf, n)
+    return np.stack([np.sqrt(d[:, i] * d[:, j]) for (i, j) in entries], axis=1)
 
 
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
                tol: float = 1e-10, static_point: bool = True, refine: bool = True,
                frequency_weight=None, start_poles=None, nested: bool = True,
-               stable: bool = True) -> VectorFit:
+               stable: bool = True, weighting: str = "rms", static=None,
+               dashpot=None) -> VectorFit:
     """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
 
     Parameters
@@ -536,6 +621,15 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         Reflect unstable poles (the default).  ``False`` is for comparisons only: the
         unconstrained relocation (no reflection, no AAA start, no refinement), a rational
         fit with the freedom of AAA's, whose unstable poles no time-domain model can have.
+    weighting : {"rms", "relative"}
+        How the entries' errors are weighted (:func:`fit_weights`): ``rms`` each entry
+        by its RMS magnitude, ``relative`` each value by the local size of its entry
+        (:func:`local_scale`), so the error is relative at every frequency.
+    static : array_like, shape (n, n), optional
+        ``K(0)`` [N/m] the model must have exactly (``D0`` then follows from the
+        residues: ``D0 = K(0) + sum_k R_k / a_k``, conjugates included).
+    dashpot : array_like, shape (n, n), optional
+        ``D1`` [N s/m] the model must have exactly (its high-frequency damping).
 
     Returns
     -------
@@ -583,7 +677,16 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     k_ref = float(np.max(np.abs(K[np.argmin(omega)])))
     s = 1j * omega / omega_ref
     F = np.stack([K[:, i, j] for (i, j) in entries], axis=1) / k_ref
-    Wm = fit_weights(F, fw)
+    if weighting not in ENTRY_WEIGHTINGS:
+        raise ValueError(f"weighting {weighting!r} is not one of {ENTRY_WEIGHTINGS}")
+    Wm = fit_weights(F, fw, scale=local_scale(K, entries) / k_ref
+                     if weighting == "relative" else None)
+    prob = _Problem(s, F, Wm, entries, n, symmetric,
+                    None if static is None else np.array(
+                        [np.asarray(static, float)[i, j] for (i, j) in entries]) / k_ref,
+                    None if dashpot is None else np.array(
+                        [np.asarray(dashpot, float)[i, j] for (i, j) in entries])
+                    * omega_ref / k_ref)
     wmin = float(omega[omega > 0].min() / omega_ref) if np.any(omega > 0) else 1e-3
     band = (POLE_BAND[0] * wmin, POLE_BAND[1])
     starts = []
@@ -601,17 +704,16 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
                                            symmetric=symmetric, tol=tol,
                                            static_point=static_point, refine=refine,
                                            frequency_weight=frequency_weight,
-                                           stable=stable)[-1].poles)
+                                           stable=stable, weighting=weighting,
+                                           static=static, dashpot=dashpot)[-1].poles)
         for p in given:
             given = np.asarray(p, complex) / omega_ref
-            starts.append(("given", _grow(given, order, s, F, Wm, entries, n, symmetric,
-                                          band, stable)))
+            starts.append(("given", _grow(prob, given, order, band, stable)))
     else:
         starts = [("none", np.zeros(0, complex))]
     best, tried, converged = None, {}, []
     for label, poles in starts:  # converge from every start, refine the best
-        cand = _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band,
-                         stable)
+        cand = _converge(prob, poles, iterations, tol, band, stable)
         for h in cand[3]:
             h["start"] = label
         tried[label] = cand[0]
@@ -627,10 +729,10 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
     alternatives = [unscaled(c[1], c[2], c[0], c[3], c[4]) for c in converged
                     if c is not best and np.isfinite(c[0])]
     if refine and order > 0 and stable:
-        better = refine_poles(s, F, Wm, poles)
+        better = refine_poles(prob, poles)
         if better is not None:
-            fit2 = _residues(s, F, better, entries, n, symmetric, Wm)
-            err = _weighted_error(s, F, Wm, better, fit2, entries)
+            fit2 = _residues(prob, better)
+            err = _weighted_error(prob, better, fit2)
             if err < err0:
                 err0, poles, fitted = err, better, fit2
                 history.append({"iteration": "refined", "pole_change": float("nan"),
@@ -678,27 +780,26 @@ def fit_vector_orders(omega, K, max_order: int, callback=None, **options) -> lis
 STALL = 8
 
 
-def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band,
-              flip: bool = True):
+def _converge(prob: _Problem, poles, iterations, tol, band, flip: bool = True):
     """Relaxed pole relocations from ``poles`` until they move less than ``tol`` or the
     best error stalls for ``STALL`` relocations; the best
     iterate, the start included, by the weighted error (non-smooth data make the poles
     wander instead of converging), among those with every pole in ``band`` (|a|) if any.
     Returns (error, poles, (residues, D0, D1), history, iterations)."""
-    fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
-    err = _weighted_error(s, F, Wm, poles, fitted, entries)
+    fitted = _residues(prob, poles)
+    err = _weighted_error(prob, poles, fitted)
     best = (err if _in_band(poles, band) else np.inf, poles, fitted)
     history, it, it_best = [{"iteration": 0, "pole_change": float("nan"),
                              "weighted_rms": best[0]}], 0, 0
     for it in range(1, iterations + 1 if len(poles) else 1):
-        new = _relocate(s, F, poles, Wm, flip)
+        new = _relocate(prob.s, prob.F, poles, prob.Wm, flip)
         if len(new) == len(poles):
             change = float(np.max(np.abs(np.sort_complex(new) - np.sort_complex(poles))))
         else:
             change = np.inf
         poles = new
-        fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
-        err = _weighted_error(s, F, Wm, poles, fitted, entries)
+        fitted = _residues(prob, poles)
+        err = _weighted_error(prob, poles, fitted)
         history.append({"iteration": it, "pole_change": change, "weighted_rms": err})
         if err < best[0] and _in_band(poles, band):
             if err < best[0] * (1 - 1e-6):
@@ -709,32 +810,48 @@ def _converge(s, F, Wm, poles, entries, n, symmetric, iterations, tol, band,
     return best + (history, it)
 
 
-def _grow(poles, order, s, F, Wm, entries, n, symmetric, band, stable: bool = True):
+def _grow(prob: _Problem, poles, order, band, stable: bool = True):
     """``poles`` (e.g. a lower order's fit) grown to ``order`` poles: each new pole (a pair
     ``-W/100 +- i W``, or a real ``-W`` for the last one of an odd count) where the
     weighted error of the current least-squares fit is largest; truncated by
     :func:`stable_pole_set` if there are too many."""
+    s = prob.s
     poles = np.asarray(poles, complex)
     count = sum(1 if _is_real(p) else 2 for p in poles)
     if count > order or (stable and np.any(poles.real >= 0)):
         poles = stable_pole_set(poles, min(order, count), band)
         count = sum(1 if _is_real(p) else 2 for p in poles)
     while count < order:
-        fitted = _residues(s, F, poles, entries, n, symmetric, Wm)
-        probe = VectorFit(poles, *fitted)
-        Km = probe.evaluate(s.imag)
-        Fm = np.stack([Km[:, i, j] for (i, j) in entries], axis=1)
-        e = np.sum(np.abs((Fm - F) * Wm) ** 2, axis=1)
-        W = max(float(np.abs(s[int(np.argmax(e))])), band[0] * 100)
+        fitted = _residues(prob, poles)
+        e = np.sum(np.abs((_model_entries(prob, poles, fitted) - prob.F) * prob.Wm) ** 2,
+                   axis=1)
+        W = _new_pole_frequency(np.abs(s), e, poles, band[0] * 100)
         new = [complex(-W, 0.0)] if order - count == 1 else [complex(-W / 100, W)]
         poles = _sort_poles(np.concatenate([poles, new]))
         count = sum(1 if _is_real(p) else 2 for p in poles)
     return poles
 
 
-def _weighted_error(s, F, Wm, poles, fitted, entries) -> float:
-    residues, D0, D1 = fitted
-    probe = VectorFit(poles, residues, D0, D1)
-    Km = probe.evaluate(s.imag)
-    Fm = np.stack([Km[:, i, j] for (i, j) in entries], axis=1)
-    return float(np.sqrt(np.mean(np.abs((Fm - F) * Wm) ** 2)))
+def _new_pole_frequency(w, err, poles, lowest: float, apart: float = 0.2) -> float:
+    """Where :func:`_grow` puts a new pole: the frequency ``w`` (scaled) of the largest
+    error ``err`` (at least ``lowest``) that is not within ``apart`` (relative) of an
+    existing pole's frequency (``|Im a|`` of a pair, ``|a|`` of a real pole); a new pole
+    on top of an old one adds a nearly dependent basis function and nothing else."""
+    have = np.array([abs(p.imag) if not _is_real(p) else abs(p) for p in poles])
+    W = lowest
+    for j in np.argsort(err)[::-1]:
+        W = max(float(w[j]), lowest)
+        if not have.size or np.all(np.abs(have - W) > apart * W):
+            return W
+    return W
+
+
+def _model_entries(prob: _Problem, poles, fitted) -> np.ndarray:
+    """The fitted entries (nf, ne) of the model ``(poles, fitted)`` at the data."""
+    Km = VectorFit(poles, *fitted).evaluate(prob.s.imag)
+    return np.stack([Km[:, i, j] for (i, j) in prob.entries], axis=1)
+
+
+def _weighted_error(prob: _Problem, poles, fitted) -> float:
+    return float(np.sqrt(np.mean(np.abs((_model_entries(prob, poles, fitted) - prob.F)
+                                        * prob.Wm) ** 2)))

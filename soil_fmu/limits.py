@@ -1,0 +1,98 @@
+"""The static and high-frequency limits of an impedance table, which a fit must honour.
+
+A soil model dropped into another simulator is used where the table's study did not look:
+a static load case needs ``K(0)``, a wind turbine at 0.3 Hz the quasi-static range, an
+impact the high-frequency end.  Two limits of the table fix those ends:
+
+* **static stiffness** ``K(0)``: the real part of a row at ``Omega = 0`` if the table has
+  one; else of the lowest row if it is *near static* (``Omega_min <= NEAR_STATIC *
+  Omega_max``; its imaginary part, hysteretic damping, is not part of ``K(0)``: a causal
+  model has ``Im K(0) = 0``); else extrapolated to 0 from the two lowest rows with
+  ``Re K = K0 + c Omega^2`` (``Re K`` of a real system is even in ``Omega``).
+* **high-frequency damping** ``D1``: the slope ``d Im K / d Omega`` of the table over its
+  top ``TOP_BAND`` of frequencies (least squares, at least two rows): the dashpot that
+  continues the table beyond its last row (``Im K ~ Omega D1`` as ``Omega -> infinity``);
+  its symmetric part made positive semidefinite (a negative eigenvalue, noise of a
+  coupling term, clipped to zero), as passivity requires.
+
+Shapes: ``omega`` (nf,) [rad/s], ``K`` (nf, n, n) [N/m] (selectively scaled).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: the lowest frequency counts as static if it is at most this fraction of the highest
+NEAR_STATIC = 0.02
+#: the fraction of the band at its top whose slope of Im K gives the dashpot D1
+TOP_BAND = 0.2
+
+
+@dataclass
+class Limit:
+    """A limit of the table: ``value`` (n, n) and how it was obtained (``how``, a phrase
+    for the report)."""
+
+    value: np.ndarray
+    how: str
+
+
+def static_limit(omega, K) -> Limit:
+    """``K(0)`` [N/m] of the table (module docstring).
+
+    Parameters
+    ----------
+    omega : ndarray, shape (nf,)
+        Frequencies [rad/s], ascending or not.
+    K : ndarray, shape (nf, n, n)
+
+    Returns
+    -------
+    Limit
+    """
+    omega = np.asarray(omega, float)
+    K = np.asarray(K, complex)
+    order = np.argsort(omega)
+    j0 = order[0]
+    if omega[j0] == 0.0:
+        return Limit(K[j0].real.copy(), "the table's row at Omega = 0")
+    if omega[j0] <= NEAR_STATIC * omega.max() or len(omega) < 2:
+        return Limit(K[j0].real.copy(),
+                     f"the table's lowest row, Omega = {omega[j0]:.4g} rad/s (near static: "
+                     f"{omega[j0] / omega.max():.2%} of the highest frequency)")
+    j1 = order[1]
+    w0, w1 = omega[j0] ** 2, omega[j1] ** 2
+    value = (w1 * K[j0].real - w0 * K[j1].real) / (w1 - w0)
+    return Limit(value, f"extrapolated to Omega = 0 from the two lowest rows "
+                 f"({omega[j0]:.4g} and {omega[j1]:.4g} rad/s) with Re K = K0 + c Omega^2: "
+                 f"the lowest row is {omega[j0] / omega.max():.1%} of the highest frequency, "
+                 "not near static")
+
+
+def dashpot_limit(omega, K) -> Limit:
+    """``D1`` [N s/m] of the table: ``Im K / Omega`` at its highest frequency, the
+    symmetric part with a negative eigenvalue clipped to zero (module docstring).
+
+    Parameters
+    ----------
+    omega : ndarray, shape (nf,)
+    K : ndarray, shape (nf, n, n)
+
+    Returns
+    -------
+    Limit
+    """
+    omega = np.asarray(omega, float)
+    K = np.asarray(K, complex)
+    j = int(np.argmax(omega))
+    c = K[j].imag / omega[j]
+    sym = 0.5 * (c + c.T)
+    lam, V = np.linalg.eigh(sym)
+    clipped = bool(np.any(lam < 0))
+    value = (V * np.maximum(lam, 0.0)) @ V.T if clipped else sym
+    how = f"Im K / Omega at the table's highest frequency, {omega[j]:.4g} rad/s"
+    if clipped:
+        how += "; its negative part clipped to zero (passivity needs D1 >= 0)"
+    return Limit(value, how)

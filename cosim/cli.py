@@ -103,25 +103,28 @@ def _add_fit(sub):
                    "(not passive in general: the model is refused unless --force)")
     p.add_argument("--order", type=_order_arg, default=argparse.SUPPRESS, metavar="M|auto",
                    help="order M (denominator degree; M states per DOF), or auto: per block "
-                   "the smallest order whose fit is passive (pade: stable), reproduces the "
-                   "platform's response peaks within --response-tolerance and reaches "
-                   "--tolerance, up to --max-order; if none reaches --tolerance, the smallest "
-                   "such order within 1.1x of the smallest error reached. Default: auto for "
-                   "vf; for pade the paper's order for built-in paper cases (8 vertical "
-                   "half-space, else 7), else 7")
+                   "the smallest order whose fit is passive (pade: stable) and reaches "
+                   "--tolerance (with --weighting response also the platform's response "
+                   "peaks within --response-tolerance), up to --max-order and to half the "
+                   "table's real values as parameters; if none reaches --tolerance, the "
+                   "smallest such order within 1.1x of the smallest error reached. Default: "
+                   "auto for vf; for pade the paper's order for built-in paper cases (8 "
+                   "vertical half-space, else 7), else 7")
     p.add_argument("--order-vertical", type=_order_arg, default=argparse.SUPPRESS,
                    metavar="M|auto", help="order of the zz block (default: --order)")
     p.add_argument("--order-horizontal", type=_order_arg, default=argparse.SUPPRESS,
                    metavar="M|auto", help="order of the horizontal-rocking block (default: "
                    "--order)")
     p.add_argument("--tolerance", type=float, default=0.005, metavar="FRACTION",
-                   help="--order auto: the worst relative RMS error over a block's entries "
-                   "to reach (with --weighting response each frequency weighted by the "
-                   "response sensitivity; 0.005 = 0.5 %%)")
+                   help="--order auto: the fit's error to reach, worst entry of the block "
+                   "(--weighting relative: the RMS over the frequencies of the local "
+                   "relative error; response: the relative RMS error weighted by the "
+                   "response sensitivity; uniform: the relative RMS error; 0.005 = 0.5 %%)")
     p.add_argument("--response-tolerance", type=float, default=0.01, metavar="FRACTION",
-                   help="--order auto: the largest deviation of the steady-state unbalance "
-                   "response peaks (model against table) an order may have (0.01 = 1 %%)")
-    p.add_argument("--max-order", type=int, default=16,
+                   help="--order auto with --weighting response: the largest deviation of "
+                   "the steady-state unbalance response peaks (model against table) an "
+                   "order may have (0.01 = 1 %%)")
+    p.add_argument("--max-order", type=int, default=20,
                    help="--order auto: the highest order tried")
     p.add_argument("--scaling-length", type=float, default=5.0, metavar="L",
                    help="selective scaling length L [m] (eq. 10)")
@@ -149,11 +152,23 @@ def _add_fit(sub):
     p.add_argument("--allow-unstable", action="store_true",
                    help="write the model even if it is unstable (you will get an unstable "
                    "simulation)")
-    p.add_argument("--weighting", choices=["response", "uniform"], default="response",
-                   help="vf: response weights each frequency by how much an error of K "
-                   "there changes the steady-state unbalance response of the platform "
-                   "below (||D^-1|| |x|, D = K - Omega^2 J, floored at 0.1 of its RMS); "
-                   "uniform weights each entry by its RMS only")
+    p.add_argument("--weighting", choices=["relative", "response", "uniform"],
+                   default="relative",
+                   help="vf: relative weights every value by the local size of its entry "
+                   "(sqrt(|K_ii| |K_jj|) at that frequency), so the model is true at every "
+                   "frequency of the table whatever it is coupled to; response weights each "
+                   "frequency by how much an error of K there changes the steady-state "
+                   "unbalance response of the platform below (||D^-1|| |x|, D = K - Omega^2 "
+                   "J, floored at 0.1 of its RMS): for that platform only; uniform weights "
+                   "each entry by its RMS")
+    p.add_argument("--free-limits", action="store_true",
+                   help="vf: fit the static stiffness K(0) and the high-frequency damping D1 "
+                   "freely instead of taking them exactly from the table (K(0) from its "
+                   "lowest row, or extrapolated to 0; D1 = Im K / Omega at its highest "
+                   "frequency; see the report)")
+    p.add_argument("--operating-speed", type=float, default=180.0, metavar="OMEGA",
+                   help="the rotor's top speed [rad/s]: the response check reports the peaks "
+                   "up to it apart from those over the table's band")
     p.add_argument("--plot", metavar="FIG.png", default=None,
                    help="figure like the paper's Figs. 3-6 (data lines, model dots), and "
                    "FIG_response.png: the response check")
@@ -202,11 +217,14 @@ def fit_from_args(args):
         raise SSIError(f"--tolerance {args.tolerance!r} and --response-tolerance "
                        f"{args.response_tolerance!r} must be in (0, 1) and --max-order "
                        f"{args.max_order!r} at least 1")
+    if not args.operating_speed > 0:
+        raise SSIError(f"--operating-speed {args.operating_speed!r} must be positive")
     opts = FitOptions(method=args.method, order=order, scaling_length=args.scaling_length,
                       tolerance=args.tolerance, max_order=args.max_order,
                       response_tolerance=args.response_tolerance,
                       progress=sys.stderr.isatty(),
-                      weighting=args.weighting,
+                      weighting=args.weighting, limits=not args.free_limits,
+                      operating_speed=args.operating_speed,
                       platform=platform_from_args(args, args.scaling_length),
                       symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,
                       enforce_passivity=not args.no_passivity_enforcement,
@@ -245,32 +263,22 @@ def model_problems(result, max_error: float, allow_unstable: bool = False) -> li
     return out
 
 
-def print_response_check(result, args) -> None:
-    """The steady-state unbalance response of the platform (the paper's, or the platform
-    options given) from the table and from the model (:func:`cosim.spectra.response_check`),
-    in the fit report; with ``--plot FIG.png`` also its figure ``FIG_response.png``."""
-    from .spectra import plot_response_check, response_check
+def plot_response_check(result, path) -> Path:
+    """The figure of the fit report's response check (the platform's steady-state
+    unbalance response from the table and from the model): ``FIG_response.png`` beside
+    the fit's figure ``path``."""
+    from .spectra import plot_response_check as plot
 
-    if set(result.model.dofs) != {"w", "u", "phiL"}:
-        return  # the platform response needs all three DOFs
     conv = result.conversion or {}
     si = result.table if result.table.frequency_name == "omega" else \
         result.table.to_si(conv.get("es"), conv.get("diameter"), conv.get("cs"))
-    platform = result.options.response_platform()
-    check = response_check(si, result.model, platform)
-    if getattr(args, "plot", None):
-        path = Path(args.plot)
-        fig = path.with_name(path.stem + "_response" + path.suffix)
-        plot_response_check(si, result.model, platform, fig,
-                            "steady-state unbalance response of the paper's platform")
-        print(f"wrote {fig}")
-    print("\nresponse check (the platform's steady-state unbalance response over the "
-          "table's band, model against table):")
-    for d, c in check.items():
-        print(f"  {d:<5} peak {c['peak_model']:.4e} m at {c['omega_model']:.1f} rad/s against "
-              f"{c['peak_table']:.4e} m at {c['omega_table']:.1f} rad/s: "
-              f"{c['peak_deviation']:+.2%}; largest deviation of the curve "
-              f"{c['curve_deviation']:.2%} of the peak")
+    path = Path(path)
+    fig = path.with_name(path.stem + "_response" + path.suffix)
+    plot(si, result.model, result.options.response_platform(), fig,
+         "steady-state unbalance response of the "
+         + ("paper's" if result.options.platform is None else "given") + " platform",
+         check=result.response_check())
+    return fig
 
 
 def cmd_fit(args) -> int:
@@ -291,12 +299,13 @@ def cmd_fit(args) -> int:
     elif problems:
         raise SSIError(f"model not written: {'; '.join(problems)}. Try --method vf, another "
                        "--order, or check the table; --force writes it anyway")
-    print_response_check(result, args)
     result.model.to_json(args.output)
     print(f"\nwrote {args.output} ({result.model.n_states} states, dofs {result.model.dofs})")
     if args.plot:
         plot_fit(result, args.plot)
         print(f"wrote {args.plot}")
+        if set(result.model.dofs) == {"w", "u", "phiL"}:
+            print(f"wrote {plot_response_check(result, args.plot)}")
     return 0
 
 

@@ -35,6 +35,7 @@ class ModalRow:
     significant: list[int]
     deflated: bool = False
     original: complex | None = None
+    repeated: bool = False  # another eigenvalue within REPEATED of this one
 
     @property
     def alpha(self) -> float:
@@ -57,6 +58,9 @@ class ModalRow:
         """A warning for the table: unstable, or lightly damped (nu < 1 %)."""
         if self.alpha >= 0:
             return "UNSTABLE"
+        if self.repeated:
+            return ("repeated eigenvalue (nearly defective: its eigenvectors nearly "
+                    "coincide, y_j is ill-determined)")
         return "lightly damped (nu < 1 %)" if self.nu < 0.01 else ""
 
 
@@ -118,6 +122,11 @@ class ModalTable:
         return "\n".join(lines)
 
 
+#: eigenvalues closer than this (relative) count as repeated: a defective or nearly
+#: defective pencil, whose eigenvectors (and the table's y_j) are ill-determined
+REPEATED = 1e-5
+
+
 def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = False,
                 threshold: float = 0.1) -> ModalTable:
     """Modal table of one decoupled block of the coupled system.
@@ -148,13 +157,16 @@ def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = Fa
             lam[k] = s
             shifted[k] = True
     order = sorted(range(len(lam)), key=lambda k: (round(abs(lam[k]), 9), -lam[k].imag))
+    gap = np.abs(lam[:, None] - lam[None, :]) + np.diag(np.full(len(lam), np.inf))
+    repeated = gap.min(axis=1, initial=np.inf) <= REPEATED * np.maximum(np.abs(lam), 1e-300)
     rows = []
     for i, k in enumerate(order, start=1):
         y = np.abs(vl[:, k])
         big = y.max()
         sig = [int(j) + 1 for j in np.argsort(-y) if y[j] >= threshold * big]
         rows.append(ModalRow(i, complex(lam[k]), sig, bool(shifted[k]),
-                             complex(original[k]) if shifted[k] else None))
+                             complex(original[k]) if shifted[k] else None,
+                             bool(repeated[k])))
     return ModalTable(list(model.dofs), rows, labels)
 
 
@@ -164,7 +176,7 @@ def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = F
     coupled with u and phiL, as the simulator takes it)."""
     tables = []
     blocks_meta = (model.metadata or {}).get("blocks", [])
-    groups = _decoupled_groups(model)
+    groups = decoupled_groups(model)
     for dofs in groups:
         sub = model.submodel(dofs)
         t = modal_table(sub, platform, deflate_coupled)
@@ -177,7 +189,7 @@ def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = F
     return tables
 
 
-def _decoupled_groups(model: SoilModel) -> list[list[str]]:
+def decoupled_groups(model: SoilModel) -> list[list[str]]:
     """The DOF groups of the model's blocks; the platform's inertia couples u and phiL, so
     those stay in one group whatever the soil."""
     groups = [list(b["dofs"]) for b in model.blocks]

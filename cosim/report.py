@@ -306,7 +306,7 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
             p = outdir / f"response_{case}_{method}.png"
             plot_response_check(res.table_si, cm.fit.model, study.platform, p,
                                 f"{case}, {METHOD_LABELS.get(method)}: steady-state unbalance "
-                                "response, model against table")
+                                "response, model against table", check=cm.response)
             figs[(case, method, "response")] = p
         for kind, fn in (("histories", figure_histories), ("spectra", figure_spectra),
                          ("envelope", figure_envelope)):
@@ -384,14 +384,18 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
 
 
 def _response_table(check: dict) -> str:
-    """The response check of a fit (:func:`cosim.spectra.response_check`) as a table."""
+    """The response check of a fit (:meth:`soil_fmu.fitting.FitResult.response_check`) as
+    a table."""
     rows = "".join(
         f"<tr><td class=l>{d}</td><td>{c['peak_table']:.4e} m at {c['omega_table']:.1f}</td>"
         f"<td>{c['peak_model']:.4e} m at {c['omega_model']:.1f}</td>"
         f"<td>{c['peak_deviation']:+.2%}</td><td>{c['curve_deviation']:.2%}</td></tr>"
         for d, c in check.items())
+    band = next(iter(check.values()))["band"] if check else (0, 0)
     return ("<p>Response check: the platform's steady-state unbalance response over the "
-            "table's band, straight from the table (no fit) and from the model.</p><table>"
+            f"table's band ({band[0]:.4g}-{band[1]:.4g} rad/s), straight from the table (no "
+            "fit; cubic splines of K between its rows) and from the model, both peaks "
+            "refined.</p><table>"
             "<tr><th>DOF</th><th>peak from the table [rad/s]</th><th>peak from the model "
             "[rad/s]</th><th>peak deviation</th><th>largest deviation of the curve (of the "
             "peak)</th></tr>" + rows + "</table>")

@@ -112,24 +112,34 @@ def envelope(t, q, omega_r, window: float = 0.5):
 
 
 def plot_response_check(table_si: ImpedanceTable, model: SoilModel, platform: Platform,
-                        path, title: str = "response check") -> None:
+                        path, title: str = "response check", check: dict | None = None
+                        ) -> None:
     """Figure of :func:`response_check`: per DOF the steady-state unbalance amplitude [m]
     over the rotor speed [rad/s], straight from the table (line, the table's frequencies
-    as dots) and from the model (dashed)."""
+    as dots) and from the model (dashed), on the grid refined at both curves' peaks,
+    which are marked; ``check`` the response check if already computed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    omega, dofs, amp_t, om_d, amp_d = steady_state_from_table(table_si, platform)
+    check = check if check is not None else response_check(table_si, model, platform)
+    omega, dofs, _, om_d, amp_d = steady_state_from_table(table_si, platform)
+    extra = [v for c in check.values() for v in (c["omega_table"], c["omega_model"])]
+    omega = np.unique(np.concatenate([omega, extra]))
+    _, _, amp_t, _, _ = steady_state_from_table(table_si, platform, omega)
     amp_m = steady_state_from_model(model, platform, omega)
     fig, axes = plt.subplots(1, len(dofs), figsize=(4.2 * len(dofs), 3.4), squeeze=False)
     for i, (ax, d) in enumerate(zip(axes[0], dofs)):
         ax.plot(omega, amp_t[:, i], color="k", lw=1.2, label="from the table")
         ax.plot(om_d, amp_d[:, i], "k.", ms=4)
         ax.plot(omega, amp_m[:, i], "--", color="tab:red", lw=1.2, label="from the model")
-        pk_t, pk_m = amp_t[:, i].max(), amp_m[:, i].max()
-        ax.set_title(f"{d}: peaks {pk_m / pk_t - 1:+.2%}")
+        c = check.get(d)
+        if c:
+            ax.plot([c["omega_table"]], [c["peak_table"]], "ko", mfc="none", ms=7)
+            ax.plot([c["omega_model"]], [c["peak_model"]], "o", color="tab:red", mfc="none",
+                    ms=7)
+            ax.set_title(f"{d}: peaks {c['peak_deviation']:+.2%}")
         ax.set_xlabel("rotor speed [rad/s]")
         ax.set_ylabel(f"amplitude of {d} [m]")
         ax.grid(alpha=0.3)
@@ -141,28 +151,28 @@ def plot_response_check(table_si: ImpedanceTable, model: SoilModel, platform: Pl
 
 
 def response_check(table_si: ImpedanceTable, model: SoilModel, platform: Platform,
-                   points: int = 2000) -> dict:
-    """The steady-state unbalance response from the table and from the model, compared.
-
-    Over the table's band, the amplitudes of each DOF computed straight from the table
-    (:func:`steady_state_from_table`) and with the model's ``K(i Omega)``.
+                   operating_speed: float | None = None) -> dict:
+    """The steady-state unbalance response from the table and from the model, compared
+    (:func:`soil_fmu.response.response_check`, peaks refined, per group of DOFs that
+    neither the soil nor the platform's inertia couples, the table selectively scaled and
+    symmetrized as the fit is).
 
     Returns
     -------
     dict
         DOF -> ``{"peak_table", "peak_model"}`` [m], ``"omega_table", "omega_model"``
-        [rad/s] where they occur, ``"peak_deviation"`` (model / table - 1) and
-        ``"curve_deviation"`` (largest ``|model - table|`` over the band / table peak;
-        between the table's frequencies the table side is a cubic spline of ``K``).
+        [rad/s], ``"peak_deviation"`` (model / table - 1), ``"curve_deviation"``,
+        ``"band"`` and, with ``operating_speed``, ``"operating"``.
     """
-    omega, dofs, amp_t, _, _ = steady_state_from_table(table_si, platform)
-    amp_m = steady_state_from_model(model, platform, omega)
+    from soil_fmu.response import response_check as check
+
+    from .modal import decoupled_groups
+
+    dofs, K = scaled_table_matrix(table_si, platform.L)
     out = {}
-    for i, d in enumerate(dofs):
-        it, im = int(np.argmax(amp_t[:, i])), int(np.argmax(amp_m[:, i]))
-        pt = float(amp_t[it, i])
-        out[d] = {"peak_table": pt, "peak_model": float(amp_m[im, i]),
-                  "omega_table": float(omega[it]), "omega_model": float(omega[im]),
-                  "peak_deviation": float(amp_m[im, i]) / pt - 1.0,
-                  "curve_deviation": float(np.abs(amp_m[:, i] - amp_t[:, i]).max()) / pt}
+    for group in decoupled_groups(model):
+        bd = [d for d in group if d in dofs]
+        idx = [dofs.index(d) for d in bd]
+        out.update(check(table_si.frequency, K[:, idx][:, :, idx], model.submodel(bd), bd,
+                         platform, operating_speed))
     return out

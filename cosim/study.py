@@ -2,7 +2,10 @@
 
 For each built-in paper case (:data:`soil_fmu.datasets.PAPER_CASES`) and each fit method
 (the paper's ``Q^-1 P`` at the paper's orders, deflated and refitted; vector fitting at
-the same orders), :func:`run_study` fits the table, builds the modal tables of the coupled
+the same orders, weighted by the paper's platform's response sensitivity — the study is
+that platform's, and at the paper's orders this weighting puts the fit's accuracy where
+its response looks; ``cosim fit`` defaults to the platform-independent relative
+weighting), :func:`run_study` fits the table, builds the modal tables of the coupled
 system, runs the monolithic run-up of eq. (21) and computes the steady-state response
 straight from the table.  :mod:`cosim.report` turns the result into figures, CSV/JSON and
 one self-contained HTML page.
@@ -24,7 +27,7 @@ from ssi_kernel.speed import SpeedProfile, run_up
 from .modal import ModalTable, modal_tables
 from .monolithic import simulate_monolithic
 from .results import ResultWriter, RunResult
-from .spectra import response_check, steady_state_from_model, steady_state_from_table
+from .spectra import steady_state_from_model, steady_state_from_table
 from .stability import stability_map
 
 #: the paper's run-up peaks [m] and where they occur (its section 6; docs/theory.md)
@@ -36,9 +39,11 @@ PAPER_NOTES = {
     "halfspace": "w: resonance near 163 rad/s (nu 8.7 %, M = 8); u: near 151 rad/s (nu 13 %)",
     "stratum": "w: no resonance; u: near 152 and 164 rad/s",
 }
+#: the vector fits of the study are weighted by the study platform's response sensitivity
+STUDY_WEIGHTING = "response"
 METHOD_LABELS = {
     "pade": "Q^-1 P (paper), deflated + C/D refit",
-    "vf": "vector fitting, passive",
+    "vf": "vector fitting, passive, weighted by the platform's response",
 }
 
 
@@ -51,7 +56,7 @@ class CaseMethod:
     run: RunResult
     steady_model: np.ndarray
     seconds: dict
-    response: dict  # the response check of the fit (cosim.spectra.response_check)
+    response: dict  # the response check of the fit (FitResult.response_check)
     cosim: dict = field(default_factory=dict)  # filled by the co-simulation part
 
 
@@ -105,7 +110,9 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
         for method in methods:
             t0 = time.perf_counter()
             opts = FitOptions(method=method, order=ds.paper_order, scaling_length=platform.L,
-                              refit_after_deflation=(method == "pade"), platform=platform)
+                              refit_after_deflation=(method == "pade"), platform=platform,
+                              weighting=STUDY_WEIGHTING,
+                              operating_speed=float(profile.max_speed()))
             fit = fit_table(table, opts, **ds.conversion)
             t1 = time.perf_counter()
             tables = modal_tables(fit.model, platform)
@@ -118,7 +125,7 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
                                       output_step=output_step, writer=writer)
             t3 = time.perf_counter()
             steady = steady_state_from_model(fit.model, platform, om)
-            check = response_check(si, fit.model, platform)
+            check = fit.response_check()
             res.methods[method] = CaseMethod(case, method, fit, tables, run, steady,
                                              {"fit": t1 - t0, "modal": t2 - t1,
                                               "monolithic": t3 - t2}, check)

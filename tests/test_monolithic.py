@@ -132,8 +132,9 @@ def test_spring_dashpot_soil_matches_damped_oscillator_closed_form():
 
 
 def _solve_ivp_run_up(sys, pl, prof):
-    """The coupled system with the analytic rotor force, by DOP853, integrated separately
-    before and after the end of the run-up (where beta_r, hence the force, jumps).
+    """The coupled system with the analytic rotor force (eq. 19, written out here), by
+    DOP853, integrated separately before and after the end of the run-up (where beta_r,
+    hence the force, jumps).
     Returns a function of time giving q, shape (len(t), n)."""
     t_e, t_f = float(prof.t[1]), float(prof.t_end)
     me, r = pl.m_r * pl.e_r, pl.h_r / pl.L
@@ -145,7 +146,9 @@ def _solve_ivp_run_up(sys, pl, prof):
             tau = t - t0
             w, psi = w0 + beta * tau, psi0 + w0 * tau + beta * tau * tau / 2
             fu = me * (beta * np.sin(psi) + w * w * np.cos(psi))
-            return sys.Ac @ z + sys.Bc @ np.array([fu, r * fu])
+            fw = me * (beta * np.cos(psi) - w * w * np.sin(psi))
+            f = {"w": fw, "u": fu, "phiL": r * fu}
+            return sys.Ac @ z + sys.Bc @ np.array([f[d] for d in sys.dofs])
 
         sol = solve_ivp(rhs, (t0, t1), z0, method="DOP853", rtol=1e-12, atol=1e-18,
                         dense_output=True)
@@ -181,6 +184,54 @@ def test_monolithic_and_the_converged_reference_match_solve_ivp(fitted):
             assert abs(np.abs(run.q[:, i]).max() - peak) / peak < bound, d
             assert np.abs(run.q[:, i] - q[:, i]).max() < bound * peak, (d, bound)
     assert max(ref.error.values()) < 3e-11  # its own Richardson estimate
+
+
+def jordan_soil(pl: Platform, a: float = 20.0, b: float = 30.0, c: float = 3e6):
+    """A passive soil ``K(s) = k + c s + r / (s + a)^2`` (r < 0: ``Im K >= 0``) whose own A
+    is a Jordan block and whose k, r put a double eigenvalue at ``-b`` into the coupled
+    system with the platform's vertical mass m: the characteristic polynomial
+    ``P(s) = (m s^2 + c s + k)(s + a)^2 + r`` has ``P(-b) = P'(-b) = 0``, and a SISO
+    system's double eigenvalue has one eigenvector (defective)."""
+    m = pl.mass_matrix(["w"])[0, 0]
+    dQ = -2 * m * b + c  # Q(s) = m s^2 + c s + k, Q'(-b)
+    Q = -dQ * (a - b) / 2  # from P'(-b) = 0
+    r = -Q * (a - b) ** 2  # from P(-b) = 0
+    k = Q - m * b * b + c * b
+    A = np.array([[-a, 0.0], [1.0, -a]])  # x1 = q / (s + a), x2 = x1 / (s + a)
+    return SoilModel(A, [[1.0], [0.0]], [[0.0, r]], [[k]], [[c]], ["w"])
+
+
+def test_a_defective_system_runs_and_matches_solve_ivp():
+    """A soil with a Jordan block, coupled into a system with a double eigenvalue (one
+    eigenvector): the monolithic solver (Schur recursion), the converged reference, the
+    modal table and the stability map all run, and the run-up agrees with an adaptive
+    Runge-Kutta solution.  Measured 2026-12-17: eigenvector condition 1.2e11, run (h = 0.1
+    ms) 3.0e-12 and reference 2.5e-12 of the peak."""
+    from cosim.reference import converged_reference
+    from cosim.stability import stability_map
+    from soil_fmu.passivity import is_passive_hamiltonian
+
+    pl = Platform()
+    model = jordan_soil(pl)
+    assert is_passive_hamiltonian(model) and model.static_stiffness()[0, 0] > 0
+    sys = build_coupled(model, pl)
+    lam, X = np.linalg.eig(sys.Ac)
+    assert np.linalg.cond(X) > 1e10 and np.min(np.abs(lam + 30.0)) < 1e-6
+    prof = run_up(30.0, 2.0, 2.5)
+    exact = _solve_ivp_run_up(sys, pl, prof)
+    res = simulate_monolithic(model, pl, prof, 1e-4)
+    assert res.meta["integrator"] == "Schur"
+    ref = converged_reference(model, pl, prof, 1e-3)
+    for run, bound in ((res, 3e-11), (ref.run, 3e-11)):
+        q = exact(run.t)[:, 0]
+        peak = np.abs(q).max()
+        assert np.abs(run.q[:, 0] - q).max() < bound * peak, bound
+    (table,) = modal_tables(model, pl)
+    assert sorted(round(r.abs_lambda, 4) for r in table.rows) == sorted(
+        round(abs(x), 4) for x in lam)
+    assert [r.repeated for r in table.rows] == [round(r.abs_lambda) == 30 for r in table.rows]
+    sm = stability_map(model, pl, ["ecp", "jacobi"], np.array([1e-3, 1e-2]))
+    assert np.all(np.isfinite(sm.rho)) and np.all(sm.rho[0] < 1)
 
 
 @pytest.mark.parametrize("case", datasets.PAPER_CASES)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .fitting import ENTRY_NAMES, FitResult
+from .fitting import BETWEEN_FACTOR, BETWEEN_FLOOR, ENTRY_NAMES, FitResult, between_rows
 
 
 def _fmt_c(z) -> str:
@@ -168,6 +168,21 @@ def format_report(result: FitResult) -> str:
         hyst = hysteretic_note(b) if b.method == "vf" else None
         if hyst:
             lines.append(f"  note: {hyst}")
+        gaps = between_rows(b)
+        if gaps:
+            lines.append(
+                "  between the rows, the table does not resolve what happens in "
+                + "; ".join(f"{g['omega'][0]:.4g}-{g['omega'][1]:.4g} rad/s ({g['entry']}: "
+                            + (f"model and interpolation differ by {g['deviation']:.1%}"
+                               if g["why"].startswith("model") else
+                               f"the table jumps by {g['deviation']:.1%} of the entry")
+                            + ")" for g in gaps)
+                + f" (the model against the table's cubic splines: more than "
+                f"{BETWEEN_FACTOR:g}x the error at the rows and {BETWEEN_FLOOR:.0%}; or a "
+                "change of the table over one interval far larger than over its neighbours): "
+                "a cut-off or resonance between the rows, or the steep rise above a "
+                "near-static row. Where exactly is not in the data; rows in those intervals "
+                "would decide")
         if b.deflated:
             lines.append(f"  deflated {len(b.deflated)} unstable eigenvalue(s) (spectral shift, "
                          "eigenvectors kept):")

@@ -5,9 +5,9 @@
            method "pade": Q^-1 P least squares (the paper), realization, deflation of
                           unstable modes (recorded), passivity check;
            method "vf":   vector fitting with common stable poles, the table's static
-                          stiffness K(0) and high-frequency damping D1 honoured exactly
-                          (soil_fmu.limits), passivity check and enforcement by residue
-                          perturbation (the limits kept);
+                          stiffness K(0) kept to 0.5 % per entry and its high-frequency
+                          damping D1 within a factor 2 (soil_fmu.limits), passivity check
+                          and enforcement by residue perturbation (the bounds kept);
       -> block-diagonal SoilModel with metadata (errors, limits, deflation, passivity).
 
 The default weighting of vector fitting, ``relative``, judges every value of the table
@@ -28,13 +28,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .deflation import DeflationError, deflate
-from .limits import dashpot_limit, static_limit
+from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE, bounds, dashpot_limit, static_limit
 from .model import SoilModel
 from .pade import FitError, fit_pade, minimum_samples
 from .passivity import check_passivity, enforce_passivity, passivity_problem
 from .response import peak_deviations
 from .tables import ImpedanceTable
-from .vectfit import fit_vector, fit_vector_orders, fit_weights, local_scale
+from .vectfit import extend_orders, fit_vector, fit_weights, local_scale
 
 METHODS = ("pade", "vf")
 #: the paper's orders: M = 7, except M = 8 for the vertical half-space case (section 7)
@@ -66,7 +66,7 @@ class FitOptions:
     response_tolerance: float = 0.01  # response weighting: largest deviation of the peaks
     max_order: int = 20  # order "auto": the highest order tried
     weighting: str = "relative"  # vf: "relative", "response" (for the platform) or "uniform"
-    limits: bool = True  # vf: K(0) and D1 of the table honoured exactly (soil_fmu.limits)
+    limits: bool = True  # vf: K(0) and D1 kept near the table's (soil_fmu.limits.bounds)
     platform: object = None  # ssi_kernel.platform.Platform of the response check/weighting
     operating_speed: float | None = PAPER_OPERATING_SPEED  # rad/s, the response check
     progress: bool = False  # order "auto": a progress bar per block (tqdm, on stderr)
@@ -344,21 +344,32 @@ class _Weighting:
         return fit_weights(F, self.fw, scale=scale).reshape(nf, n, n)
 
 
-def _vf_chains(omega, Kb, opts: FitOptions, weightings, limits, max_order: int,
-               callback=None) -> dict:
-    """The nested vector fits (orders 0 .. ``max_order``,
-    :func:`soil_fmu.vectfit.fit_vector_orders`) in each of ``weightings``:
-    ``{name: [fit of order 0, 1, ...]}``; with ``limits`` (:func:`fit_limits`) the
-    table's K(0) and D1 honoured exactly."""
-    chains = {}
-    fixed = ({"static": limits["static"].value, "dashpot": limits["dashpot"].value}
-             if limits else {})
-    for wt in weightings:
-        kw = dict(frequency_weight=wt.fw, weighting=wt.entries, **fixed)
-        zero = fit_vector(omega, Kb, 0, **kw)
-        chains[wt.name] = [zero] + fit_vector_orders(omega, Kb, max_order, callback,
-                                                     iterations=opts.vf_iterations, **kw)
-    return chains
+class _Chains:
+    """The nested vector fits (:func:`soil_fmu.vectfit.fit_vector_orders`) of a block in
+    each of ``weightings``, extended order by order as they are asked for:
+    ``chains.upto(M)`` -> ``{name: fit of order M}``; with ``limits``
+    (:func:`fit_limits`) K(0) and D1 kept within their bounds."""
+
+    def __init__(self, omega, Kb, opts: FitOptions, weightings, limits, callback=None):
+        self.omega, self.Kb, self.opts = omega, Kb, opts
+        self.weightings, self.callback = weightings, callback
+        self.bounds = limits["bounds"] if limits else None
+        self.fits = {wt.name: [] for wt in weightings}  # [m - 1]: order m
+        self.zero = {}
+
+    def upto(self, M: int) -> dict:
+        out = {}
+        for wt in self.weightings:
+            kw = dict(frequency_weight=wt.fw, weighting=wt.entries, bounds=self.bounds)
+            if M == 0:
+                if wt.name not in self.zero:
+                    self.zero[wt.name] = fit_vector(self.omega, self.Kb, 0, **kw)
+                out[wt.name] = self.zero[wt.name]
+                continue
+            fits = extend_orders(self.omega, self.Kb, self.fits[wt.name], M, self.callback,
+                                 iterations=self.opts.vf_iterations, **kw)
+            out[wt.name] = fits[M - 1]
+        return out
 
 
 def _vf_weightings(omega, Kb, dofs, opts: FitOptions) -> list[_Weighting]:
@@ -377,22 +388,22 @@ def _vf_weightings(omega, Kb, dofs, opts: FitOptions) -> list[_Weighting]:
 
 
 def fit_limits(omega, Kb) -> dict:
-    """The limits of the block's table a vector fit honours: ``{"static": Limit,
-    "dashpot": Limit}`` (:mod:`soil_fmu.limits`), or None if they are not a valid target
-    (a static stiffness that is not positive definite cannot belong to a passive model;
-    the fit then leaves K(0) free and says so)."""
+    """The limits of the block's table a vector fit keeps: ``{"static": Limit,
+    "dashpot": Limit, "bounds": ...}`` (:mod:`soil_fmu.limits`), or None if they are not
+    a valid target (a static stiffness that is not positive definite cannot belong to a
+    passive model; the fit then leaves K(0) free and its report says so)."""
     static, dashpot = static_limit(omega, Kb), dashpot_limit(omega, Kb)
     K0 = static.value
     if np.linalg.eigvalsh(0.5 * (K0 + K0.T))[0] <= 0:
         return None
-    return {"static": static, "dashpot": dashpot}
+    return {"static": static, "dashpot": dashpot, "bounds": bounds(static, dashpot)}
 
 
 def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None,
               weightings=None, limits=None) -> BlockFit:
     """The vector fit of one block at order M, passive if it can be made so.
 
-    Candidates — the nested vector fit (:func:`_vf_chains`) in each weighting; of a fit
+    Candidates — the nested vector fit (:class:`_Chains`) in each weighting; of a fit
     that is not passive also the two best fits from its other starts — each made passive
     (residue perturbation in the fit's own norm, the limits kept); kept is a passive one
     before a non-passive one, then (response weighting) one whose platform response peaks
@@ -403,13 +414,13 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None,
     if chains is None:
         weightings = _vf_weightings(omega, Kb, dofs, opts)
         limits = fit_limits(omega, Kb) if opts.limits else None
-        chains = _vf_chains(omega, Kb, opts, weightings, limits, M)
+        chains = _Chains(omega, Kb, opts, weightings, limits)
     by_name = {w.name: w for w in weightings}
     pool = []  # (weighting, fit, report): the best fit, and if it is not passive the
-    for label, fits in chains.items():  # two best of the other starts' fits too
-        pool.append((label, fits[M], check_passivity(fits[M], omega)))
+    for label, fit in chains.upto(M).items():  # two best of the other starts' fits too
+        pool.append((label, fit, check_passivity(fit, omega)))
         if not pool[-1][2].passive:
-            for alt in sorted(fits[M].alternatives, key=lambda f: f.weighted_error)[:2]:
+            for alt in sorted(fit.alternatives, key=lambda f: f.weighted_error)[:2]:
                 pool.append((label, alt, check_passivity(alt, omega)))
     platform = opts.response_platform()
     by_response = opts.weighting == "response"
@@ -422,10 +433,9 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None,
         if (not rep.passive or passivity_problem(vf.to_model(dofs, L)) is not None) \
                 and opts.enforce_passivity:
             vf, rep = enforce_passivity(vf, omega, Kb, weights=wt.weights(Kb),
-                                        keep_static=limits is not None,
-                                        keep_dashpot=limits is not None)
+                                        bounds=limits["bounds"] if limits else None)
             notes.append("passivity enforced by residue perturbation"
-                         + (" (K(0) and D1 kept)" if limits is not None else "")
+                         + (" (K(0) and D1 kept in their bounds)" if limits else "")
                          + ("" if rep.passive else " (NOT fully achieved)"))
         model = vf.to_model(dofs, L)
         passive = rep.passive and passivity_problem(model) is None
@@ -473,11 +483,14 @@ def _limits_meta(limits, model, omega, Kb) -> dict:
     table's are still computed, for the report."""
     honoured = limits is not None
     limits = limits or {"static": static_limit(omega, Kb), "dashpot": dashpot_limit(omega, Kb)}
-    out = {"honoured": honoured}
+    out = {"honoured": honoured, "static_tolerance": STATIC_TOLERANCE,
+           "dashpot_factor": DASHPOT_FACTOR}
     for key, mine in (("static", model.static_stiffness()), ("dashpot", model.D1)):
         ref = limits[key].value
-        scale = np.sqrt(np.outer(np.abs(np.diag(ref)), np.abs(np.diag(ref))))
-        dev = (mine - ref) / np.where(scale > 0, scale, 1.0)
+        diag = np.sqrt(np.outer(np.abs(np.diag(ref)), np.abs(np.diag(ref))))
+        # each entry against its own size (a coupling term: at least 1 % of sqrt(K_ii K_jj))
+        own = np.maximum(np.abs(ref), np.where(np.eye(len(ref), dtype=bool), 0.0, 0.01 * diag))
+        dev = (np.asarray(mine) - ref) / np.where(own > 0, own, 1.0)
         out[key] = {"table": ref.tolist(), "model": np.asarray(mine).tolist(),
                     "deviation": dev.tolist(), "how": limits[key].how,
                     "worst": float(np.abs(dev).max())}
@@ -525,6 +538,9 @@ def peak_deviation(omega, Kb, model, dofs, platform) -> float:
 #: order "auto" without an order that reaches the tolerance: the smallest order whose
 #: error is within this factor of the smallest error reached
 AUTO_KNEE = 1.1
+#: order "auto" stops after this many orders in a row that did not bring the error below
+#: 1 / AUTO_KNEE of the best so far (a plateau: the next orders are no better than it)
+AUTO_PLATEAU = 6
 
 
 def _measure_name(opts: FitOptions) -> str:
@@ -558,8 +574,9 @@ def _progress(opts: FitOptions, dofs, total: int):
 
 def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     """The smallest order whose fit is sound and reaches ``opts.tolerance`` in the fit's
-    own measure, trying 1 .. ``opts.max_order``; if none does, the smallest sound order
-    within ``AUTO_KNEE`` of the smallest error reached.
+    own measure, trying 1 .. ``opts.max_order`` (until ``AUTO_PLATEAU`` orders in a row
+    have not lowered the error by the factor ``AUTO_KNEE``); if none does, the smallest
+    sound order within ``AUTO_KNEE`` of the smallest error reached.
 
     Sound: vf passive, pade stable after deflation; with response weighting also the
     peaks of the platform's steady-state unbalance response from the block's model within
@@ -574,7 +591,7 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
         weightings = _vf_weightings(omega, Kb, dofs, opts)
         limits = fit_limits(omega, Kb) if opts.limits else None
         bar = _progress(opts, dofs, (len(weightings) + 1) * opts.max_order)
-        chains = _vf_chains(omega, Kb, opts, weightings, limits, opts.max_order, bar.update)
+        chains = _Chains(omega, Kb, opts, weightings, limits, bar.update)
 
         def fit(M):
             return _vf_block(omega, Kb, dofs, M, opts, unit, chains, weightings, limits)
@@ -596,9 +613,17 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
         what = "stable"
     name = _measure_name(opts)
     rows = []  # (block, sound, response deviation or nan)
+    best_seen, since = np.inf, 0
     for M in range(1, opts.max_order + 1):
+        if since >= AUTO_PLATEAU:
+            break  # the error has not fallen below 1/AUTO_KNEE of its best for a while
         blk = fit(M)
         ok = sound(blk)
+        since += 1
+        if ok and np.isfinite(blk.measure) and blk.measure < best_seen / AUTO_KNEE:
+            since = 0
+        if ok and np.isfinite(blk.measure):
+            best_seen = min(best_seen, blk.measure)
         dev = float("nan")
         if ok and by_response:
             dev = (blk.response_deviation if blk.response_deviation is not None
@@ -640,8 +665,11 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
                        f"{opts.method} fit; try another method or check the table")
     smallest = min(b.measure for b, _ in good)
     best, dev = next((b, d) for b, d in good if b.measure <= AUTO_KNEE * smallest)
+    tried_to = len(rows)
     best.notes.insert(0, f"order {best.order} chosen automatically: no order up to "
-                      f"{opts.max_order} reaches the tolerance {opts.tolerance:.2%}; this is "
+                      f"{tried_to} reaches the tolerance {opts.tolerance:.2%}"
+                      + (f" (the error stopped falling; --max-order {opts.max_order})"
+                         if tried_to < opts.max_order else "") + "; this is "
                       f"the smallest {what} one" + (
                           f" with the response peaks within {opts.response_tolerance:.2%}"
                           f"{caveat}" if by_response else "")
@@ -649,6 +677,74 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
                       f"({smallest:.3%}; {name}): {best.measure:.3%}"
                       + (f", peaks {dev:.2%}" if by_response else "") + f"; tried: {listing}")
     return best
+
+
+#: between-rows check: an interval is reported where the model and the table's
+#: interpolation differ by more than this factor times the block's local RMS error at the
+#: rows, and by at least BETWEEN_FLOOR (local relative error)
+BETWEEN_FACTOR = 2.0
+BETWEEN_FLOOR = 0.05
+#: ... or where the table itself changes by more than BETWEEN_FLOOR over the interval and
+#: by more than this factor of its change over a neighbouring interval (a jump, a kink)
+BETWEEN_JUMP = 3.0
+
+
+def between_rows(blk: BlockFit, points: int = 3) -> list[dict]:
+    """Where the table does not tell what the model should do: the intervals between
+    consecutive rows in which the model and the table's cubic-spline interpolation (of
+    Re and Im, :func:`soil_fmu.response.table_interpolant`) differ by more than
+    ``BETWEEN_FACTOR`` times the block's local RMS error at the rows and at least
+    ``BETWEEN_FLOOR`` (local relative error, :func:`component_errors`), at ``points``
+    points inside each interval, or over which the table itself jumps (it changes by
+    more than ``BETWEEN_FLOOR`` of the entry's size, and by more than ``BETWEEN_JUMP``
+    times as much as over a neighbouring interval: a kink, where a quiet range ends).  There the table changes faster
+    than its rows resolve
+    (a stratum's cut-off or a resonance between them, the steep rise of the radiation
+    damping above a near-static row): where exactly is not in the data, and rows in that
+    interval would decide.
+
+    Returns
+    -------
+    list of dict
+        ``{"omega": [lo, hi], "entry": name, "deviation": float, "why": str}``, one per
+        interval: the deviation of the model from the interpolation, or the table's jump.
+    """
+    from .response import table_interpolant
+
+    om = np.asarray(blk.omega, float)
+    order = np.argsort(om)
+    om, K = om[order], blk.K_data[order]
+    if len(om) < 4:
+        return []
+    frac = np.arange(1, points + 1) / (points + 1)
+    inner = (om[:-1, None] + np.diff(om)[:, None] * frac[None]).ravel()
+    Kt = table_interpolant(om, K)(inner)
+    Km = blk.model.frequency_response(inner)
+    n = len(blk.dofs)
+    d = np.abs(np.diagonal(Kt, axis1=1, axis2=2))
+    scale = np.sqrt(d[:, :, None] * d[:, None, :])
+    local = (np.abs(Km - Kt) / np.maximum(scale, 1e-300)).reshape(len(om) - 1, points, n, n)
+    limit = max(BETWEEN_FACTOR * worst_error(blk.errors, "local_rms"), BETWEEN_FLOOR)
+    # the table's own change over each interval, relative to the local size (nf - 1, n, n)
+    dr = np.abs(np.diagonal(K, axis1=1, axis2=2))
+    rows_scale = np.sqrt(dr[:, :, None] * dr[:, None, :])
+    step = np.abs(np.diff(K, axis=0)) / np.maximum(rows_scale[:-1], 1e-300)
+    out = []
+    for k in range(len(om) - 1):
+        worst = local[k].max(axis=0)
+        i, j = np.unravel_index(int(np.argmax(worst)), worst.shape)
+        near = [step[m] for m in (k - 1, k + 1) if 0 <= m < len(step)]
+        jump = step[k] * (step[k] > BETWEEN_FLOOR) * np.any(
+            [step[k] > BETWEEN_JUMP * s_ for s_ in near], axis=0)
+        a, b = np.unravel_index(int(np.argmax(jump)), jump.shape)
+        gap = {"omega": [float(om[k]), float(om[k + 1])]}
+        if worst[i, j] > limit:
+            out.append({**gap, "entry": ENTRY_NAMES[(blk.dofs[min(i, j)], blk.dofs[max(i, j)])],
+                        "deviation": float(worst[i, j]), "why": "model and interpolation differ"})
+        elif jump[a, b] > 0:
+            out.append({**gap, "entry": ENTRY_NAMES[(blk.dofs[min(a, b)], blk.dofs[max(a, b)])],
+                        "deviation": float(jump[a, b]), "why": "the table jumps"})
+    return out
 
 
 def max_auto_order(n_frequencies: int, n_dofs: int, limit: int) -> int:
@@ -780,5 +876,6 @@ def _block_meta(b: BlockFit) -> dict:
         "ls_condition": b.condition,
         "causality": b.causality,
         "limits": b.limits,
+        "between_rows": between_rows(b),
         "notes": b.notes,
     }

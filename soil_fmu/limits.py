@@ -4,16 +4,21 @@ A soil model dropped into another simulator is used where the table's study did 
 a static load case needs ``K(0)``, a wind turbine at 0.3 Hz the quasi-static range, an
 impact the high-frequency end.  Two limits of the table fix those ends:
 
-* **static stiffness** ``K(0)``: the real part of a row at ``Omega = 0`` if the table has
+* **static stiffness** ``K(0)``, kept by a fit within ``STATIC_TOLERANCE`` of each
+  entry (:func:`bounds`): the real part of a row at ``Omega = 0`` if the table has
   one; else of the lowest row if it is *near static* (``Omega_min <= NEAR_STATIC *
   Omega_max``; its imaginary part, hysteretic damping, is not part of ``K(0)``: a causal
   model has ``Im K(0) = 0``); else extrapolated to 0 from the two lowest rows with
   ``Re K = K0 + c Omega^2`` (``Re K`` of a real system is even in ``Omega``).
-* **high-frequency damping** ``D1``: the slope ``d Im K / d Omega`` of the table over its
-  top ``TOP_BAND`` of frequencies (least squares, at least two rows): the dashpot that
-  continues the table beyond its last row (``Im K ~ Omega D1`` as ``Omega -> infinity``);
+* **high-frequency damping** ``D1``: ``Im K / Omega`` at the table's highest frequency,
   its symmetric part made positive semidefinite (a negative eigenvalue, noise of a
-  coupling term, clipped to zero), as passivity requires.
+  coupling term, clipped to zero), as passivity requires.  ``Im K / Omega -> D1`` as
+  ``Omega -> infinity``, but a table that stops before that asymptote only brackets it:
+  a rigid disc's rocking cone, exactly rational, has ``D1`` = 1.19 / 1.76 / 4.0 times
+  ``Im K / Omega`` at ``a0 = 2 / 1 / 0.5``.  A fit keeps each diagonal entry of ``D1``
+  within a factor ``DASHPOT_FACTOR`` of the table's (a free fit puts it 2-14 times higher
+  on the built-in BEM tables, 2026-12-17: the model then damps every frequency above the
+  table several times more than the soil does).
 
 Shapes: ``omega`` (nf,) [rad/s], ``K`` (nf, n, n) [N/m] (selectively scaled).
 """
@@ -26,8 +31,10 @@ import numpy as np
 
 #: the lowest frequency counts as static if it is at most this fraction of the highest
 NEAR_STATIC = 0.02
-#: the fraction of the band at its top whose slope of Im K gives the dashpot D1
-TOP_BAND = 0.2
+#: a fit keeps each entry of K(0) within this fraction of the table's (:func:`bounds`)
+STATIC_TOLERANCE = 0.005
+#: a fit keeps each diagonal entry of D1 within this factor of the table's
+DASHPOT_FACTOR = 2.0
 
 
 @dataclass
@@ -96,3 +103,33 @@ def dashpot_limit(omega, K) -> Limit:
     if clipped:
         how += "; its negative part clipped to zero (passivity needs D1 >= 0)"
     return Limit(value, how)
+
+
+def bounds(static: Limit, dashpot: Limit) -> dict:
+    """The bounds a fit keeps ``K(0)`` and ``D1`` in (``soil_fmu.vectfit.fit_vector``'s
+    ``bounds``): each entry of ``K(0)`` within ``STATIC_TOLERANCE`` of the table's (of its
+    own size; for a coupling term at least 1 % of ``sqrt(K_ii K_jj)``, so that a coupling
+    that vanishes has a bound too), each diagonal entry of ``D1`` within a factor
+    ``DASHPOT_FACTOR`` of the table's and each coupling term within
+    ``(DASHPOT_FACTOR - 1) sqrt(D_ii D_jj)`` of it; no bound on ``D1`` where the table's
+    diagonal is not positive (then only ``D1 >= 0`` by passivity).
+
+    Returns
+    -------
+    dict
+        ``{"static": (lo, hi), "dashpot": (lo, hi)}``, (n, n) arrays.
+    """
+    K0 = static.value
+    d = np.sqrt(np.abs(np.outer(np.diag(K0), np.diag(K0))))
+    half = STATIC_TOLERANCE * np.maximum(np.abs(K0), np.where(np.eye(len(K0), dtype=bool),
+                                                              0.0, 0.01 * d))
+    c = dashpot.value
+    cd = np.diag(c)
+    n = len(c)
+    lo, hi = np.full((n, n), -np.inf), np.full((n, n), np.inf)
+    if np.all(cd > 0):
+        dd = np.sqrt(np.outer(cd, cd))
+        lo, hi = c - (DASHPOT_FACTOR - 1) * dd, c + (DASHPOT_FACTOR - 1) * dd
+        lo[np.diag_indices(n)] = cd / DASHPOT_FACTOR
+        hi[np.diag_indices(n)] = cd * DASHPOT_FACTOR
+    return {"static": (K0 - half, K0 + half), "dashpot": (lo, hi)}

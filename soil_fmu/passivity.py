@@ -252,8 +252,7 @@ def _response_matrix(fit: VectorFit, omega, rebuild, x0=None):
 
 def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,
                       margin: float = 1e-6, frequency_weight=None, weights=None,
-                      keep_static: bool = False, keep_dashpot: bool = False
-                      ) -> tuple[VectorFit, PassivityReport]:
+                      bounds=None) -> tuple[VectorFit, PassivityReport]:
     """Smallest weighted residue/D1 perturbation that makes the vector fit passive.
 
     Minimizes ``sum_j sum_e W_je^2 |Delta K_e(i Omega_j)|^2`` over the data, with ``W`` the
@@ -266,18 +265,24 @@ def enforce_passivity(fit: VectorFit, omega_data, K_data, *, max_iter: int = 40,
     Hamiltonian test with the margin :data:`ENFORCE_MARGIN` (:func:`passivity_problem`;
     its sign changes become constraint frequencies), at most ``max_iter`` times; the
     returned report says whether it is.  Poles, hence stability, are unchanged;
-    ``keep_static`` keeps ``K(0)`` and ``keep_dashpot`` keeps ``D1`` exactly (equality
-    constraints: the limits a fit honours, :mod:`soil_fmu.limits`).
+    ``bounds`` (``{"static": (lo, hi), "dashpot": (lo, hi)}``, (n, n) arrays, the limits a
+    fit keeps, :func:`soil_fmu.limits.bounds`) keeps ``K(0)`` and ``D1`` in them.
     """
     with np.errstate(all="ignore"), warnings.catch_warnings():
         # the linearization on nearly singular steps: the outcome is checked
         warnings.simplefilter("ignore", RuntimeWarning)
         return _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight,
-                        weights, keep_static, keep_dashpot)
+                        weights, bounds)
+
+
+#: points of the grid on which the enforcement looks for violations (plus the data, the
+#: model's sign changes and their midpoints, :func:`passivity_grid`); the verdict is the
+#: Hamiltonian test's
+ENFORCE_GRID = 1000
 
 
 def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None,
-             weights=None, keep_static=False, keep_dashpot=False):
+             weights=None, bounds=None):
     x0, rebuild = _param_vector(fit)
     omega_data = np.asarray(omega_data, dtype=float)
     n = fit.n
@@ -291,16 +296,23 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None,
     Jd = _response_matrix(fit, omega_data, rebuild, x0) * Wd[:, None]  # rows (nf, n, n)
     H = np.real(Jd.conj().T @ Jd)
     npar = len(x0)
-    eq_rows = []  # the limits kept exactly: linear in the parameters
-    if keep_static:
+    # the bounds of K(0) and D1: rows of linear functions of the parameters and limits
+    iu = np.triu_indices(n) if rebuild.symmetric else np.indices((n, n)).reshape(2, -1)
+    bound_rows, bound_lo, bound_hi = [], [], []
+    if bounds:
         J0 = _response_matrix(fit, np.array([0.0]), rebuild, x0).real.reshape(n, n, -1)
-        iu = np.triu_indices(n) if rebuild.symmetric else np.indices((n, n)).reshape(2, -1)
-        eq_rows += [J0[i, j] for i, j in zip(*iu)]
-    if keep_dashpot:
-        eye = np.eye(npar)
-        eq_rows += list(eye[rebuild.d1_slice])
+        eye = np.eye(npar)[rebuild.d1_slice]
+        for key, rows in (("static", [J0[i, j] for i, j in zip(*iu)]), ("dashpot", eye)):
+            if key in bounds:
+                lo, hi = (np.asarray(b, float) for b in bounds[key])
+                bound_rows += list(rows)
+                bound_lo += [lo[i, j] for i, j in zip(*iu)]
+                bound_hi += [hi[i, j] for i, j in zip(*iu)]
+    bound_rows, bound_lo, bound_hi = (np.array(v) for v in (bound_rows, bound_lo, bound_hi))
+    keep_static = bool(bounds) and "static" in bounds
+    keep_dashpot = bool(bounds) and "dashpot" in bounds
     x = x0.copy()
-    evaluation = _evaluate(rebuild(x), omega_data, 4000, None)
+    evaluation = _evaluate(rebuild(x), omega_data, ENFORCE_GRID, None)
     report = _report(*evaluation, 0.0)
     constraints_omega: list[float] = []
     for _ in range(max_iter):
@@ -323,13 +335,11 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None,
         om_c = np.array(constraints_omega)
         Jc = _response_matrix(fit, om_c, rebuild, x)
         Kc = current.evaluate(om_c)
-        d1 = float(np.linalg.eigvalsh(0.5 * (current.D1 + current.D1.T))[-1])
         A_rows, b_rows = [], []
         for k in range(len(om_c)):
             G = (Kc[k] - Kc[k].conj().T) / 2j
             w, V = np.linalg.eigh(G)
-            target = (margin * float(np.abs(Kc[k]).max())
-                      + 2 * ENFORCE_MARGIN * om_c[k] * max(d1, 0.0))
+            target = margin * float(np.abs(Kc[k]).max())
             for j in range(n):
                 if w[j] < target:
                     v = V[:, j]
@@ -363,15 +373,20 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None,
                 b_rows.append(target - w0[j])
         if not A_rows:
             break
+        if len(bound_rows):  # lo <= value(x) + rows @ step <= hi
+            now = bound_rows @ x
+            for lim, sign in ((bound_lo, 1.0), (bound_hi, -1.0)):
+                ok = np.isfinite(lim)
+                A_rows += list(sign * bound_rows[ok])
+                b_rows += list(sign * (lim[ok] - now[ok]))
         Acon = np.array(A_rows)
         bcon = np.array(b_rows)
         scale = np.sqrt(np.diag(H)).clip(min=1e-300)
-        step = least_distance(H / np.outer(scale, scale), Acon / scale, bcon,
-                              np.array(eq_rows) / scale if eq_rows else None)
+        step = least_distance(H / np.outer(scale, scale), Acon / scale, bcon)
         if step is None:  # the linearized constraints cannot be met: give up
             break
         x = x + step / scale
-        evaluation = _evaluate(rebuild(x), omega_data, 4000, None)
+        evaluation = _evaluate(rebuild(x), omega_data, ENFORCE_GRID, None)
         report = _report(*evaluation, 0.0)
     out = rebuild(x)
     if report.passive and passivity_problem(out.to_model(_dof_names(n), 1.0)) is not None:
@@ -431,7 +446,7 @@ def least_distance(H, A, b, E=None):
     return N @ (Linv @ (-r[:-1] / r[-1]))
 
 
-def hamiltonian_crossings(model) -> np.ndarray:
+def hamiltonian_crossings(model, tol: float = 1e-9) -> np.ndarray:
     """Frequencies [rad/s] where the dissipation of ``model`` changes sign, without any
     frequency grid (the Hamiltonian-matrix test).
 
@@ -449,11 +464,20 @@ def hamiltonian_crossings(model) -> np.ndarray:
     Since ``Hp(i Omega) -> D1`` for ``Omega -> infinity``, the model is dissipative at every
     frequency iff ``sym(D1) > 0`` and this returns an empty array.
 
+    An eigenvalue counts as imaginary if ``|Re lambda| <= tol |lambda|``; with a ``tol``
+    well above round-off (the gate's :data:`GATE_MARGIN`) also the near-crossings, where
+    the dissipation nearly touches zero, are returned: a verdict that round-off cannot
+    flip (near a tangency two imaginary eigenvalues meet and round-off of 1e-16 moves them
+    by about 1e-8 relative).  Eigenvalues at the origin (no dissipation at Omega = 0, as
+    a causal model has) are not crossings.
+
     Parameters
     ----------
     model : SoilModel
         Stable, with ``A`` invertible, ``sym(D1)`` positive definite and ``K(0)``
         symmetric.
+    tol : float
+        Relative distance from the imaginary axis of the eigenvalues that count.
 
     Returns
     -------
@@ -480,59 +504,53 @@ def hamiltonian_crossings(model) -> np.ndarray:
                   [C.T @ Ri @ C, -A.T + C.T @ Ri @ Bp.T]])
     lam = np.linalg.eigvals(M)
     scale = max(np.abs(lam).max(), 1.0)
-    on_axis = lam[(np.abs(lam.real) <= 1e-9 * scale) & (lam.imag > 0)]
+    on_axis = lam[(np.abs(lam.real) <= tol * np.abs(lam)) & (lam.imag > 1e-9 * scale)]
     return np.sort(on_axis.imag)
 
 
-#: the passivity gate's margin: ``G(Omega) >= GATE_MARGIN Omega sym(D1)`` at every
-#: frequency (tested without a grid, :func:`passivity_problem`); the enforcement aims at
-#: ``ENFORCE_MARGIN`` = twice that, so that round-off of another machine's linear algebra
-#: (1e-12 of the model, not 1e-6) cannot flip the gate's verdict on a model it wrote
+#: the passivity gate's margin: no eigenvalue of the Hamiltonian test within this
+#: relative distance of the imaginary axis (:func:`hamiltonian_crossings`), so that the
+#: model's dissipation does not even nearly touch zero, a verdict that round-off of
+#: another machine's linear algebra cannot flip; the enforcement aims at
+#: ``ENFORCE_MARGIN``, twice that
 GATE_MARGIN = 1e-6
 ENFORCE_MARGIN = 2 * GATE_MARGIN
 
 
 def _margin_crossings(model, margin: float):
-    """:func:`hamiltonian_crossings` of ``model`` with ``D1`` scaled by ``1 - margin``
-    (its dissipation less ``margin Omega sym(D1)``), a SoilModel or a VectorFit; None if
-    the test does not apply (``sym(D1)`` not positive definite, ``K(0)`` not symmetric)."""
+    """:func:`hamiltonian_crossings` of ``model`` (a SoilModel or a VectorFit) with the
+    relative distance ``margin``; None if the test does not apply (``sym(D1)`` not
+    positive definite, ``K(0)`` not symmetric)."""
     if isinstance(model, VectorFit):
         model = model.to_model(_dof_names(model.n), 1.0)
     try:
         with np.errstate(all="ignore"):
-            return hamiltonian_crossings(_with_damping(model, 1.0 - margin))
+            return hamiltonian_crossings(model, tol=margin)
     except (ValueError, np.linalg.LinAlgError):
         return None
 
 
-def _with_damping(model, factor: float):
-    """A copy of the SoilModel with ``D1`` times ``factor``."""
-    import copy
-
-    out = copy.copy(model)
-    out.D1 = model.D1 * factor
-    return out
-
-
-def is_passive_hamiltonian(model, margin: float = 0.0) -> bool:
+def is_passive_hamiltonian(model, margin: float = 1e-9) -> bool:
     """Passivity by :func:`hamiltonian_crossings` (no frequency grid): ``sym(D1) > 0``,
-    ``sym K(0) >= 0`` and no sign change of the dissipation at any frequency; with
-    ``margin``, of the dissipation less ``margin Omega sym(D1)``."""
+    ``sym K(0) >= 0`` and no eigenvalue of the Hamiltonian test within ``margin``
+    (relative) of the imaginary axis: no sign change of the dissipation at any
+    frequency."""
     R = model.D1 + model.D1.T
     if np.linalg.eigvalsh(R)[0] < 0:
         return False  # G ~ Omega sym(D1) is negative at high frequency
     K0 = model.static_stiffness()
     if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
         return False
-    return hamiltonian_crossings(_with_damping(model, 1.0 - margin)).size == 0
+    return hamiltonian_crossings(model, tol=margin).size == 0
 
 
 def passivity_problem(model, omega_max: float = 2e4, margin: float = GATE_MARGIN
                       ) -> str | None:
     """Why ``model`` is not passive, or None: the Hamiltonian test where it applies
-    (``sym(D1) > 0``, symmetric ``K(0)``), with the gate's ``margin`` (the dissipation must
-    exceed ``margin Omega sym(D1)`` at every frequency), else the dissipation on a grid
-    from 1e-3 to ``omega_max`` rad/s."""
+    (``sym(D1) > 0``, symmetric ``K(0)``), with the gate's ``margin`` (no eigenvalue
+    within that relative distance of the imaginary axis: the dissipation neither changes
+    sign nor nearly touches zero at any frequency), else the dissipation on a grid from
+    1e-3 to ``omega_max`` rad/s."""
     K0 = model.static_stiffness()
     if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
         return "negative static stiffness K(0)"
@@ -540,9 +558,9 @@ def passivity_problem(model, omega_max: float = 2e4, margin: float = GATE_MARGIN
     if np.linalg.eigvalsh(R)[0] < 0:
         return "negative high-frequency damping sym(D1)"
     try:
-        cross = hamiltonian_crossings(_with_damping(model, 1.0 - margin))
-        return (f"the dissipation changes sign at {', '.join(f'{w:.4g}' for w in cross[:4])} "
-                "rad/s") if cross.size else None
+        cross = hamiltonian_crossings(model, tol=margin)
+        return (f"the dissipation changes sign (or nearly touches zero) at "
+                f"{', '.join(f'{w:.4g}' for w in cross[:4])} rad/s") if cross.size else None
     except ValueError:  # outside the Hamiltonian test's assumptions: a dense grid
         rep = check_passivity(model, np.geomspace(1e-3, omega_max, 50))
         return None if rep.passive else rep.summary()

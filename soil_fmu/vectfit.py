@@ -331,8 +331,9 @@ def _relocate(s, F, poles, Wm, flip: bool = True):
 class _Problem:
     """A scaled fitting problem: ``s = i Omega / Omega_ref`` (nf,), data ``F`` (nf, ne)
     (one column per fitted entry ``entries[e] = (i, j)``, divided by ``k_ref``), row
-    weights ``Wm`` (nf, ne), and the limits the fit honours exactly (scaled; None: free):
-    ``static`` (ne,) the entries of ``K(0)``, ``dashpot`` (ne,) the entries of ``D1``."""
+    weights ``Wm`` (nf, ne), and the bounds (scaled) the fit keeps its entries' static
+    stiffness ``K0_e`` and high-frequency damping ``D1_e`` in: ``lower``, ``upper`` (ne, 2),
+    ``-inf``/``inf`` where free."""
 
     s: np.ndarray
     F: np.ndarray
@@ -340,63 +341,78 @@ class _Problem:
     entries: list
     n: int
     symmetric: bool
-    static: np.ndarray | None = None
-    dashpot: np.ndarray | None = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
 
 
-def _design(prob: _Problem, poles):
-    """The linear least-squares problem of the residues for fixed ``poles``.
-
-    ``K_e(s) = sum_k c_ek phi_k(s) + d0_e + s d1_e``; with ``K(0)`` fixed,
-    ``d0_e = K0_e - sum_k c_ek phi_k(0)`` is eliminated (columns ``phi_k(s) - phi_k(0)``),
-    with ``D1`` fixed the ``s`` column is dropped; the fixed part moves to the data.
-
-    Returns
-    -------
-    X : ndarray, complex, shape (nf, ncol)
-    known : ndarray, complex, shape (nf, ne)
-        The fixed part of the model at the data.
-    phi0 : ndarray, shape (N,)
-        ``phi_k(0)`` of the partial-fraction basis (real).
-    """
+def _basis_static(prob: _Problem, poles):
+    """The design of the linear least-squares problem of the residues for fixed ``poles``,
+    parametrized by the static stiffness:
+    ``K_e(s) = K0_e + sum_k c_ek (phi_k(s) - phi_k(0)) + s D1_e``, columns
+    ``[phi_k(s) - phi_k(0), 1, s]`` (nf, N + 2), and ``phi_k(0)`` (N,) (real), so that
+    ``D0_e = K0_e - sum_k c_ek phi_k(0)``."""
     s = prob.s
     Phi = _basis(s, poles)
     phi0 = _basis(np.zeros(1), poles).real[0] if len(poles) else np.zeros(0)
-    cols = [Phi - phi0[None]] if prob.static is not None else [Phi, np.ones((len(s), 1))]
-    if prob.dashpot is None:
-        cols.append(s[:, None])
-    known = np.zeros(prob.F.shape, complex)
-    if prob.static is not None:
-        known += prob.static[None]
-    if prob.dashpot is not None:
-        known += s[:, None] * prob.dashpot[None]
-    return np.hstack(cols), known, phi0
+    X = np.hstack([Phi - phi0[None], np.ones((len(s), 1)), s[:, None]])
+    return X, phi0
 
 
-def _coefficients(prob: _Problem, poles):
-    """Least-squares coefficients per entry, ``(nf, ncol)``-design solutions stacked as
-    ``(N + 2, ne)``: residue coefficients, then ``d0``, ``d1`` (fixed ones filled in)."""
-    X, known, phi0 = _design(prob, poles)
-    N = len(phi0)
-    nf, ne = prob.F.shape
-    coef = np.zeros((N + 2, ne))
-    for e in range(ne):
-        w = prob.Wm[:, e]
-        Xw = w[:, None] * X
+def _solve_entry(X, w, f, lower, upper):
+    """Weighted least squares ``min |w (X c - f)|`` with the last two unknowns (``K0``,
+    ``D1``) kept in ``[lower, upper]`` (2,): the free solution, then, while one of them is
+    outside its bounds, the most violated one fixed at its bound and the rest re-solved
+    (for the convex problem with two bounded unknowns this active set ends at the bounded
+    optimum).  Returns ``(c, residual vector)``, the residual weighted and stacked
+    ``[re; im]``."""
+    ncol = X.shape[1]
+    fixed = {}
+    for _ in range(3):
+        free = [j for j in range(ncol) if j not in fixed]
+        known = sum((X[:, j] * v for j, v in fixed.items()), np.zeros(len(f), complex))
+        Xw = w[:, None] * X[:, free]
         Xr = np.vstack([Xw.real, Xw.imag])
         colnorm = np.linalg.norm(Xr, axis=0)
         colnorm[colnorm == 0] = 1.0
-        fe = w * (prob.F[:, e] - known[:, e])
-        c = np.linalg.lstsq(Xr / colnorm, np.concatenate([fe.real, fe.imag]),
-                            rcond=None)[0] / colnorm
+        fe = w * (f - known)
+        fr = np.concatenate([fe.real, fe.imag])
+        sol = np.linalg.lstsq(Xr / colnorm, fr, rcond=None)[0] / colnorm
+        c = np.zeros(ncol)
+        c[free] = sol
+        for j, v in fixed.items():
+            c[j] = v
+        if lower is None:
+            break
+        worst, which = 0.0, None
+        for k, j in enumerate((ncol - 2, ncol - 1)):
+            if j in fixed:
+                continue
+            span = max(upper[k] - lower[k], 1e-300) if np.isfinite(upper[k] - lower[k]) \
+                else max(abs(c[j]), 1e-300)
+            v = max(lower[k] - c[j], c[j] - upper[k], 0.0) / span
+            if v > worst:
+                worst, which = v, (j, min(max(c[j], lower[k]), upper[k]))
+        if which is None:
+            break
+        fixed[which[0]] = which[1]
+    r = w * (X @ c - f)
+    return c, np.concatenate([r.real, r.imag])
+
+
+def _coefficients(prob: _Problem, poles):
+    """Least-squares coefficients per entry (:func:`_solve_entry`), stacked as
+    ``(N + 2, ne)``: residue coefficients, then ``D0``, ``D1``."""
+    X, phi0 = _basis_static(prob, poles)
+    N = len(phi0)
+    ne = prob.F.shape[1]
+    coef = np.zeros((N + 2, ne))
+    for e in range(ne):
+        lo = None if prob.lower is None else prob.lower[e]
+        hi = None if prob.upper is None else prob.upper[e]
+        c, _ = _solve_entry(X, prob.Wm[:, e], prob.F[:, e], lo, hi)
         coef[:N, e] = c[:N]
-        k = N
-        if prob.static is None:
-            coef[N, e] = c[k]
-            k += 1
-        else:
-            coef[N, e] = prob.static[e] - phi0 @ c[:N]
-        coef[N + 1, e] = c[k] if prob.dashpot is None else prob.dashpot[e]
+        coef[N, e] = c[N] - phi0 @ c[:N]  # D0 from K0
+        coef[N + 1, e] = c[N + 1]
     return coef
 
 
@@ -475,21 +491,14 @@ def _projected_residual(theta, kinds, prob: _Problem):
     poles = _poles_of(theta, kinds)
     if not np.all(np.isfinite(poles)) or np.any(poles == 0):
         return np.full(2 * prob.F.size, 1e150)  # out of range: a step the solver rejects
-    X, known, _ = _design(prob, poles)
-    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(known))):
+    X, _ = _basis_static(prob, poles)
+    if not np.all(np.isfinite(X)):
         return np.full(2 * prob.F.size, 1e150)  # a pole on a data point: rejected too
     out = []
     for e in range(prob.F.shape[1]):
-        w = prob.Wm[:, e]
-        Xw = w[:, None] * X
-        Xr = np.vstack([Xw.real, Xw.imag])
-        colnorm = np.linalg.norm(Xr, axis=0)
-        colnorm[colnorm == 0] = 1.0
-        Xn = Xr / colnorm
-        fe = w * (prob.F[:, e] - known[:, e])
-        fr = np.concatenate([fe.real, fe.imag])
-        coef = np.linalg.lstsq(Xn, fr, rcond=None)[0]
-        out.append(Xn @ coef - fr)
+        lo = None if prob.lower is None else prob.lower[e]
+        hi = None if prob.upper is None else prob.upper[e]
+        out.append(_solve_entry(X, prob.Wm[:, e], prob.F[:, e], lo, hi)[1])
     return np.concatenate(out)
 
 
@@ -588,8 +597,7 @@ def local_scale(K: np.ndarray, entries) -> np.ndarray:
 def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | None = None,
                tol: float = 1e-10, static_point: bool = True, refine: bool = True,
                frequency_weight=None, start_poles=None, nested: bool = True,
-               stable: bool = True, weighting: str = "rms", static=None,
-               dashpot=None) -> VectorFit:
+               stable: bool = True, weighting: str = "rms", bounds=None) -> VectorFit:
     """Vector fit of ``K`` with ``order`` common poles (counting conjugates).
 
     Parameters
@@ -625,11 +633,12 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         How the entries' errors are weighted (:func:`fit_weights`): ``rms`` each entry
         by its RMS magnitude, ``relative`` each value by the local size of its entry
         (:func:`local_scale`), so the error is relative at every frequency.
-    static : array_like, shape (n, n), optional
-        ``K(0)`` [N/m] the model must have exactly (``D0`` then follows from the
-        residues: ``D0 = K(0) + sum_k R_k / a_k``, conjugates included).
-    dashpot : array_like, shape (n, n), optional
-        ``D1`` [N s/m] the model must have exactly (its high-frequency damping).
+    bounds : dict, optional
+        Bounds the model's static stiffness and high-frequency damping must keep, per
+        entry: ``{"static": (lo, hi), "dashpot": (lo, hi)}`` with ``lo``, ``hi`` (n, n)
+        arrays [N/m] and [N s/m] (either key may be missing; ``-inf``/``inf`` for none).
+        ``K(0)`` is a parameter of the fit (``D0 = K(0) + sum_k R_k / a_k``, conjugates
+        included); a bound is met exactly where the free fit would leave it.
 
     Returns
     -------
@@ -681,12 +690,15 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
         raise ValueError(f"weighting {weighting!r} is not one of {ENTRY_WEIGHTINGS}")
     Wm = fit_weights(F, fw, scale=local_scale(K, entries) / k_ref
                      if weighting == "relative" else None)
-    prob = _Problem(s, F, Wm, entries, n, symmetric,
-                    None if static is None else np.array(
-                        [np.asarray(static, float)[i, j] for (i, j) in entries]) / k_ref,
-                    None if dashpot is None else np.array(
-                        [np.asarray(dashpot, float)[i, j] for (i, j) in entries])
-                    * omega_ref / k_ref)
+    lower = upper = None
+    if bounds:
+        lower, upper = np.full((len(entries), 2), -np.inf), np.full((len(entries), 2), np.inf)
+        for col, key, unit in ((0, "static", k_ref), (1, "dashpot", k_ref / omega_ref)):
+            if key in bounds:
+                lo, hi = (np.asarray(b, float) for b in bounds[key])
+                lower[:, col] = [lo[i, j] / unit for (i, j) in entries]
+                upper[:, col] = [hi[i, j] / unit for (i, j) in entries]
+    prob = _Problem(s, F, Wm, entries, n, symmetric, lower, upper)
     wmin = float(omega[omega > 0].min() / omega_ref) if np.any(omega > 0) else 1e-3
     band = (POLE_BAND[0] * wmin, POLE_BAND[1])
     starts = []
@@ -705,7 +717,7 @@ def fit_vector(omega, K, order: int, *, iterations: int = 30, symmetric: bool | 
                                            static_point=static_point, refine=refine,
                                            frequency_weight=frequency_weight,
                                            stable=stable, weighting=weighting,
-                                           static=static, dashpot=dashpot)[-1].poles)
+                                           bounds=bounds)[-1].poles)
         for p in given:
             given = np.asarray(p, complex) / omega_ref
             starts.append(("given", _grow(prob, given, order, band, stable)))
@@ -766,9 +778,15 @@ def fit_vector_orders(omega, K, max_order: int, callback=None, **options) -> lis
     list of VectorFit
         ``fits[m - 1]`` has order m.
     """
-    fits = []
-    for m in range(1, max_order + 1):
-        fits.append(fit_vector(omega, K, m, nested=False,
+    return extend_orders(omega, K, [], max_order, callback, **options)
+
+
+def extend_orders(omega, K, fits: list, max_order: int, callback=None, **options) -> list:
+    """:func:`fit_vector_orders` continued: ``fits`` (``fits[m - 1]`` of order m) extended
+    in place up to ``max_order``, each new order started from the one before grown by a
+    pole; returns ``fits``."""
+    while len(fits) < max_order:
+        fits.append(fit_vector(omega, K, len(fits) + 1, nested=False,
                                start_poles=[fits[-1].poles] if fits else None, **options))
         if callback is not None:
             callback()

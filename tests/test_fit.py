@@ -356,8 +356,8 @@ def test_passivity_check_finds_a_violation_narrower_than_its_grid():
 
 def test_set_valued_aaa_recovers_common_poles_to_roundoff():
     """Two entries of an exactly rational function with 5 common poles (a real one, two
-    pairs) on +-i Omega: the set-valued AAA start finds those poles (measured 2026-12-16:
-    error 4e-15 of the largest pole)."""
+    pairs) on +-i Omega: the set-valued AAA start finds those poles (measured 2026-12-17:
+    error 1.6e-14 of the largest pole; 4e-15 on 2026-12-16 with another numpy)."""
     from soil_fmu.vectfit import aaa_poles
 
     poles = np.array([-3.0, -1 + 5j, -1 - 5j, -0.5 + 2j, -0.5 - 2j])
@@ -370,8 +370,12 @@ def test_set_valued_aaa_recovers_common_poles_to_roundoff():
     om = np.linspace(0.1, 10.0, 60)
     z = np.concatenate([1j * om, -1j * om])
     F = 2.0 + (res[None] / (z[:, None, None] - poles[None, :, None])).sum(axis=1)
-    found = np.sort_complex(aaa_poles(z, F, 5))
-    assert np.abs(found - np.sort_complex(poles)).max() < 5e-14 * np.abs(poles).max()
+    found = aaa_poles(z, F, 5)
+    # matched by distance, not by np.sort_complex (which orders -1 +- 5i by the round-off
+    # of the real parts, machine by machine)
+    dist = np.abs(found[:, None] - poles[None, :])
+    assert len(found) == 5 and sorted(np.argmin(dist, axis=1)) == list(range(5))
+    assert dist.min(axis=1).max() < 5e-14 * np.abs(poles).max()
 
 
 def test_nested_vector_fits_do_not_get_worse_with_the_order():

@@ -697,9 +697,9 @@ def between_rows(blk: BlockFit, points: int = 3) -> list[dict]:
     ``BETWEEN_FLOOR`` (local relative error, :func:`component_errors`), at ``points``
     points inside each interval, or over which the table itself jumps (it changes by
     more than ``BETWEEN_FLOOR`` of the entry's size, and by more than ``BETWEEN_JUMP``
-    times as much as over a neighbouring interval: a kink, where a quiet range ends).  There the table changes faster
-    than its rows resolve
-    (a stratum's cut-off or a resonance between them, the steep rise of the radiation
+    times as much as over a neighbouring interval: a kink, where a quiet range ends).
+    There the table changes faster than its rows resolve (a stratum's cut-off or a
+    resonance between them, the steep rise of the radiation
     damping above a near-static row): where exactly is not in the data, and rows in that
     interval would decide.
 

@@ -446,6 +446,10 @@ def least_distance(H, A, b, E=None):
     return N @ (Linv @ (-r[:-1] / r[-1]))
 
 
+#: Hamiltonian eigenvalues within this fraction of the largest one are at the origin
+ORIGIN = 1e-6
+
+
 def hamiltonian_crossings(model, tol: float = 1e-9) -> np.ndarray:
     """Frequencies [rad/s] where the dissipation of ``model`` changes sign, without any
     frequency grid (the Hamiltonian-matrix test).
@@ -469,7 +473,9 @@ def hamiltonian_crossings(model, tol: float = 1e-9) -> np.ndarray:
     the dissipation nearly touches zero, are returned: a verdict that round-off cannot
     flip (near a tangency two imaginary eigenvalues meet and round-off of 1e-16 moves them
     by about 1e-8 relative).  Eigenvalues at the origin (no dissipation at Omega = 0, as
-    a causal model has) are not crossings.
+    a causal model has; round-off splits such a double eigenvalue into a pair about
+    1e-8 of the largest eigenvalue away from it) are not crossings: those within
+    ``ORIGIN`` of the largest.
 
     Parameters
     ----------
@@ -504,7 +510,7 @@ def hamiltonian_crossings(model, tol: float = 1e-9) -> np.ndarray:
                   [C.T @ Ri @ C, -A.T + C.T @ Ri @ Bp.T]])
     lam = np.linalg.eigvals(M)
     scale = max(np.abs(lam).max(), 1.0)
-    on_axis = lam[(np.abs(lam.real) <= tol * np.abs(lam)) & (lam.imag > 1e-9 * scale)]
+    on_axis = lam[(np.abs(lam.real) <= tol * np.abs(lam)) & (lam.imag > ORIGIN * scale)]
     return np.sort(on_axis.imag)
 
 

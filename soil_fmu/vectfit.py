@@ -358,6 +358,15 @@ def _basis_static(prob: _Problem, poles):
     return X, phi0
 
 
+def _lstsq(A, b):
+    """Minimum-norm least squares (LAPACK gelsy, complete orthogonal factorization: about
+    twice as fast as numpy's SVD-based gelsd in the fit's inner loop, the same
+    solutions)."""
+    from scipy.linalg import lstsq
+
+    return lstsq(A, b, lapack_driver="gelsy", check_finite=False)[0]
+
+
 def _solve_entry(X, w, f, lower, upper):
     """Weighted least squares ``min |w (X c - f)|`` with the last two unknowns (``K0``,
     ``D1``) kept in ``[lower, upper]`` (2,): the free solution, then, while one of them is
@@ -376,7 +385,7 @@ def _solve_entry(X, w, f, lower, upper):
         colnorm[colnorm == 0] = 1.0
         fe = w * (f - known)
         fr = np.concatenate([fe.real, fe.imag])
-        sol = np.linalg.lstsq(Xr / colnorm, fr, rcond=None)[0] / colnorm
+        sol = _lstsq(Xr / colnorm, fr) / colnorm
         c = np.zeros(ncol)
         c[free] = sol
         for j, v in fixed.items():
@@ -513,7 +522,7 @@ def _in_band(poles, band) -> bool:
     return bool(np.all(np.isfinite(r)) and np.all((r >= band[0]) & (r <= band[1])))
 
 
-def refine_poles(prob: _Problem, poles, band=POLE_BAND, max_nfev: int = 400):
+def refine_poles(prob: _Problem, poles, band=POLE_BAND, max_nfev: int = 100):
     """Poles that minimize the weighted least-squares error (variable projection).
 
     Parameters

@@ -28,6 +28,17 @@ def stratum_vf(tmp_path_factory):
     return model, path
 
 
+@pytest.fixture(scope="session")
+def default_fits():
+    """The default fit (``FitOptions()``: order auto, relative weighting, K(0) and D1
+    kept) of every built-in table, computed once per test session: {name: FitResult}."""
+    from soil_fmu import datasets
+    from soil_fmu.fitting import fit_table
+
+    return {name: fit_table(datasets.get(name).load(), **datasets.get(name).conversion)
+            for name in datasets.names()}
+
+
 def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e3)):
     """Spring-dashpot network with internal masses, exactly rational of known degree.
 

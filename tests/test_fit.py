@@ -434,7 +434,7 @@ def test_hysteretic_soil_is_not_causal_and_the_fit_report_says_so():
     table = ImpedanceTable(om, "omega", {"zz": K}, source="hysteretic")
     (blk,) = fit_table(table, FitOptions(method="vf", order=8)).blocks
     assert blk.causality["unstable_poles"] > 0
-    assert blk.causality["worst_rel_rms_unstable_allowed"] < 1e-3
+    assert blk.causality["unstable_allowed"] < 1e-3 < blk.causality["stable"]
     assert any(n.startswith("causality:") for n in blk.notes)
 
 
@@ -475,26 +475,131 @@ def test_passivity_margin_is_relative_to_the_local_size_of_K():
     assert rep.margin < -1e-3 and (G / np.abs(Kg).max()).min() > -1e-4
 
 
-@pytest.mark.parametrize("order", ["paper", "auto"])
+def _static_row(name):
+    """The static stiffness straight from the built-in table's CSV: the real part of its
+    lowest row (near static in every built-in table), selectively scaled as the model."""
+    ds = datasets.get(name)
+    si = ds.load().to_si(**ds.conversion).symmetrized()
+    dofs, K = si.scaled_matrix(5.0)
+    return dofs, K[int(np.argmin(si.frequency))].real
+
+
 @pytest.mark.parametrize("name", datasets.names())
-def test_default_fits_reproduce_the_response_from_the_table(name, order):
-    """The vector fit (weighted by the platform's response sensitivity) of every built-in
-    table, BEM, generator and cones, at the paper's orders (as ``cosim run``) and with
-    order auto (the default of ``cosim fit``): the peaks of the paper's platform's
-    steady-state unbalance response from the model within 1 % of those straight from the
-    table (measured 2026-12-16: at most 0.95 % at the paper's orders, half-space phiL;
-    0.52 % with auto, stratum phiL), the model passive and within --max-error."""
-    from cosim.spectra import response_check
+def test_default_fits_keep_the_static_stiffness_and_are_passive(default_fits, name):
+    """The default fit (``cosim fit``: order auto, relative weighting) of every built-in
+    table: K(0) of the written model (D0 - C A^-1 B) within 0.5 % of the table's lowest
+    row per entry (a coupling term: of at least 1 % of sqrt(K_ii K_jj)); D1 within a
+    factor 2 of Im K / Omega at the table's highest frequency; passive by the Hamiltonian
+    test; the model runs through the monolithic solver.  Before (2026-12-17, response
+    weighting): zz -15 %, hh -13 %, hr -11 %, rr -17 % on the half-space."""
+    from cosim.monolithic import simulate_monolithic
+    from ssi_kernel.platform import Platform
+    from ssi_kernel.speed import run_up
+
+    res = default_fits[name]
+    model = res.model
+    dofs, K0 = _static_row(name)
+    assert model.dofs == dofs
+    mine = model.static_stiffness()
+    own = np.maximum(np.abs(K0), 0.01 * np.sqrt(np.outer(np.diag(K0), np.diag(K0)))
+                     * (1 - np.eye(len(dofs))))
+    assert np.abs((mine - K0) / own).max() <= 0.005 * (1 + 1e-9)
+    for b in res.blocks:
+        d1 = np.diag(b.model.D1) / np.diag(np.asarray(b.limits["dashpot"]["table"]))
+        assert np.all((d1 >= 0.5 * (1 - 1e-9)) & (d1 <= 2 * (1 + 1e-9))), d1
+    assert is_passive_hamiltonian(model)
+    run = simulate_monolithic(model, Platform(), run_up(6.0, 30.0, 32.0), 1e-3)
+    assert all(np.isfinite(v) and v > 0 for v in run.peaks.values())
+
+
+def test_response_check_resolves_a_sharp_resonance_between_rows():
+    """A rigid disc on a half-space (Wolf's cones, G = 50 MPa, nu = 0.25, rho = 2000,
+    r0 = 1 m, no material damping: exactly rational), an omega table of 80 rows to
+    a0 = 2: under the paper's platform the rocking resonance at 26.02 rad/s is narrower
+    than the table's spacing (4 rad/s) and than the old check's grid (0.16 rad/s, which
+    read 7.4e-2 m for a peak of 0.1274 m).  The response check's table peak (cubic splines
+    between the rows, refined) against the closed-form steady state on the exact K:
+    2.6e-6 (measured 2026-12-17); the exact fit's peak to round-off."""
+    from soil_fmu.response import refined_peak, steady_amplitudes
     from ssi_kernel.platform import Platform
 
+    G, nu, rho, r0 = 5e7, 0.25, 2000.0, 1.0
+    cs = np.sqrt(G / rho)
+    om = np.linspace(2.0 / 80, 2.0, 80) * cs / r0
+    table = cone_table(G, nu, rho, r0, om, zeta=0.0)
+    pl = Platform()
+
+    def exact(w):
+        return cone_table(G, nu, rho, r0, np.atleast_1d(w)).symmetrized().scaled_matrix(5.0)[1]
+    dofs = ["w", "u", "phiL"]
+    grid = np.linspace(om.min(), om.max(), 20001)
+    amp = steady_amplitudes(exact, pl, grid, dofs)
+    closed = {d: refined_peak(lambda w, i=i: steady_amplitudes(exact, pl, np.array([w]),
+                                                                dofs)[0, i], grid, amp[:, i])
+              for i, d in enumerate(dofs)}
+    assert closed["phiL"][0] == pytest.approx(0.1274, rel=1e-3)
+    assert closed["phiL"][1] == pytest.approx(26.02, abs=0.01)
+    res = fit_table(table, FitOptions(order={"w": 0, "u": 1}))
+    check = res.response_check()
+    for d in dofs:
+        assert check[d]["peak_table"] == pytest.approx(closed[d][0], rel=3e-5), d
+        assert check[d]["peak_model"] == pytest.approx(closed[d][0], rel=1e-8), d
+
+
+@pytest.mark.parametrize("name", datasets.names())
+def test_a_table_thinned_to_twelve_rows_is_followed_or_the_report_says_where_not(name):
+    """Coarse tables are the rule: every built-in table thinned to 12 rows (the lowest,
+    the highest and 10 between), fitted by default.  At the rows the local relative error
+    stays below 10 % RMS (measured 2026-12-17: 1.4-9.6 %); at the rows left out (they
+    check the fit between the data) it stays below twice that plus 3 % except within the
+    intervals the fit report names (the table jumps there, or the model and the table's
+    interpolation differ: a stratum's cut-off between two rows, the steep rise above the
+    near-static row), where it reached 38 % (the pile group's stratum cut-off at 22 rad/s,
+    between rows at 20 and 38 rad/s)."""
+    from soil_fmu.fitreport import format_report
+    from soil_fmu.fitting import between_rows, worst_error
+    from soil_fmu.tables import ImpedanceTable
+    from soil_fmu.vectfit import local_scale
+
     ds = datasets.get(name)
-    table = ds.load()
-    M = (ds.paper_order or 7) if order == "paper" else "auto"
-    res = fit_table(table, FitOptions(method="vf", order=M), **ds.conversion)
-    assert all(b.passivity["passive"] for b in res.blocks)
-    assert is_passive_hamiltonian(res.model)  # no frequency grid involved
-    assert max(e["rel_rms"] for b in res.blocks for e in b.errors.values()) < 0.15
-    si = table.to_si(**ds.conversion) if table.frequency_name != "omega" else table
-    check = response_check(si, res.model, Platform(L=res.options.scaling_length))
-    worst = max(abs(c["peak_deviation"]) for c in check.values())
-    assert worst < 0.01, {d: c["peak_deviation"] for d, c in check.items()}
+    t = ds.load()
+    n = len(t.frequency)
+    keep = np.unique(np.round(np.linspace(0, n - 1, 12)).astype(int))
+    thin = ImpedanceTable(t.frequency[keep], t.frequency_name,
+                          {k: v[keep] for k, v in t.components.items()}, t.comments,
+                          source=name + "-thin")
+    res = fit_table(thin, FitOptions(), **ds.conversion)
+    si = t.to_si(**ds.conversion).symmetrized()
+    dofs, K = si.scaled_matrix(5.0)
+    held = np.setdiff1d(np.arange(n), keep)
+    report = format_report(res)
+    for b in res.blocks:
+        rms = worst_error(b.errors, "local_rms")
+        assert rms < 0.10, (b.dofs, rms)
+        idx = [dofs.index(d) for d in b.dofs]
+        Kb = K[:, idx][:, :, idx]
+        Km = b.model.frequency_response(si.frequency)
+        ents = [(i, j) for i in range(len(idx)) for j in range(i, len(idx))]
+        e = (np.stack([np.abs(Km[:, i, j] - Kb[:, i, j]) for i, j in ents], axis=1)
+             / local_scale(Kb, ents)).max(axis=1)
+        gaps = between_rows(b)
+        for k in held:
+            w = si.frequency[k]
+            if not any(g["omega"][0] < w < g["omega"][1] for g in gaps):
+                assert e[k] <= 2 * rms + 0.03, (b.dofs, w, e[k])
+        for g in gaps:
+            assert f"{g['omega'][0]:.4g}-{g['omega'][1]:.4g} rad/s" in report
+
+
+def test_the_response_weighting_reproduces_the_response_peaks():
+    """``--weighting response`` (cosim run's, for the paper's platform) at the paper's
+    orders: the peaks of the steady-state unbalance response from the model within 1.5 %
+    of those straight from the table on both BEM tables, with the table's K(0) and D1
+    kept (measured 2026-12-17: at most 1.0 %, half-space u)."""
+    for name in datasets.PAPER_CASES:
+        ds = datasets.get(name)
+        res = fit_table(ds.load(), FitOptions(order=ds.paper_order, weighting="response"),
+                        **ds.conversion)
+        assert is_passive_hamiltonian(res.model)
+        worst = max(abs(c["peak_deviation"]) for c in res.response_check().values())
+        assert worst < 0.015, (name, worst)

@@ -144,9 +144,9 @@ def _add_fit(sub):
     p.add_argument("--no-passivity-enforcement", action="store_true",
                    help="vf: only check passivity, do not enforce it")
     p.add_argument("--max-error", type=float, default=0.15, metavar="FRACTION",
-                   help="refuse a model whose worst relative RMS error over the entries "
-                   "exceeds this (0.15 = 15 %%; the default fits of the built-in tables reach "
-                   "4.9-7.3 %%, their noisy coupling terms included)")
+                   help="refuse a model whose worst RMS local relative error over the "
+                   "entries (|dK| / sqrt(|K_ii| |K_jj|), coupling terms included) exceeds "
+                   "this (0.15 = 15 %%)")
     p.add_argument("--force", action="store_true",
                    help="write the model even if it is not passive or exceeds --max-error")
     p.add_argument("--allow-unstable", action="store_true",
@@ -236,7 +236,9 @@ def fit_from_args(args):
 
 def model_problems(result, max_error: float, allow_unstable: bool = False) -> list[str]:
     """What makes a fitted model unfit to be written: non-finite numbers, instability
-    (unless allowed), non-passivity, a worst relative RMS error above ``max_error``."""
+    (unless allowed), non-passivity (the Hamiltonian gate with its margin), a worst RMS
+    local relative error (``|dK| / sqrt(|K_ii| |K_jj|)`` over the frequencies) above
+    ``max_error``."""
     from soil_fmu.passivity import passivity_problem
 
     m = result.model
@@ -255,11 +257,11 @@ def model_problems(result, max_error: float, allow_unstable: bool = False) -> li
         problem = passivity_problem(m)
         if problem:
             out.append(f"not passive: {problem}")
-    worst = max(((e["rel_rms"], f"{'/'.join(b.dofs)} {k}") for b in result.blocks
-                 for k, e in b.errors.items() if np.isfinite(e["rel_rms"])), default=(0, ""))
+    worst = max(((e["local_rms"], f"{'/'.join(b.dofs)} {k}") for b in result.blocks
+                 for k, e in b.errors.items() if np.isfinite(e["local_rms"])), default=(0, ""))
     if worst[0] > max_error:
-        out.append(f"worst relative RMS error {worst[0]:.1%} ({worst[1]}) above --max-error "
-                   f"{max_error:.0%}")
+        out.append(f"worst RMS local relative error {worst[0]:.1%} ({worst[1]}) above "
+                   f"--max-error {max_error:.0%}")
     return out
 
 
@@ -274,9 +276,10 @@ def plot_response_check(result, path) -> Path:
         result.table.to_si(conv.get("es"), conv.get("diameter"), conv.get("cs"))
     path = Path(path)
     fig = path.with_name(path.stem + "_response" + path.suffix)
+    from soil_fmu.fitreport import platform_name
+
     plot(si, result.model, result.options.response_platform(), fig,
-         "steady-state unbalance response of the "
-         + ("paper's" if result.options.platform is None else "given") + " platform",
+         f"steady-state unbalance response of {platform_name(result.options)}",
          check=result.response_check())
     return fig
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .fitting import BETWEEN_FACTOR, BETWEEN_FLOOR, ENTRY_NAMES, FitResult, between_rows
+from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE
 
 
 def _fmt_c(z) -> str:
@@ -34,8 +35,9 @@ def band_errors(blk, omega1: float | None) -> list[tuple[str, float, float]]:
     Km = blk.model.frequency_response(om)
     n = len(blk.dofs)
     d = np.abs(np.diagonal(blk.K_data, axis1=1, axis2=2))
-    scale = np.sqrt(d[:, :, None] * d[:, None, :])
-    local = np.abs(Km - blk.K_data) / np.maximum(scale, 1e-300)  # (nf, n, n)
+    with np.errstate(all="ignore"):  # a table near the float range: refused elsewhere
+        scale = np.sqrt(d[:, :, None]) * np.sqrt(d[:, None, :])
+        local = np.abs(Km - blk.K_data) / np.maximum(scale, 1e-300)  # (nf, n, n)
     if omega1 is None:
         bands = [("the whole band (no resonance of the platform in it)",
                   np.ones(len(om), bool))]
@@ -65,18 +67,21 @@ def hysteretic_note(blk) -> str | None:
     Km = blk.model.frequency_response(blk.omega[j:j + 1])[0]
     parts = []
     for i, dof in enumerate(blk.dofs):
-        k = blk.K_data[j, i, i]
+        k, m = blk.K_data[j, i, i], Km[i, i]
         if k.real > 0:
             parts.append(f"{ENTRY_NAMES[(dof, dof)]} {k.imag / k.real:.3f} (model "
-                         f"{Km[i, i].imag / Km[i, i].real:.3f})")
+                         f"{m.imag / m.real:.3f}; its error there: Re "
+                         f"{abs(m.real - k.real) / abs(k):.1%}, Im "
+                         f"{abs(m.imag - k.imag) / abs(k):.1%} of |K|)")
     return ("the table's damping at its lowest frequency is hysteretic (frequency "
             f"independent): Im K / Re K at {blk.omega[j]:.4g} rad/s = {', '.join(parts)}. "
             "A causal model's Im K vanishes as Omega -> 0 (Kramers-Kronig), so no stable "
-            "model follows the table there: the error below the first mode is mostly this "
-            "missing imaginary part, not the stiffness")
+            "model follows the table there")
 
 
-def _fmt_matrix_dev(lim: dict, dofs, what: str) -> list[str]:
+def _fmt_matrix_dev(lim: dict, dofs) -> list[str]:
+    """The table's and the model's entries of K(0) or D1 and the relative deviation (of
+    the entry's own size; a coupling term: of at least 1 % of sqrt(K_ii K_jj))."""
     lines = []
     tab, mod, dev = (np.asarray(lim[k]) for k in ("table", "model", "deviation"))
     for i, a in enumerate(dofs):
@@ -84,7 +89,7 @@ def _fmt_matrix_dev(lim: dict, dofs, what: str) -> list[str]:
             if j < i:
                 continue
             lines.append(f"    {ENTRY_NAMES[(a, b)]:<10} table {tab[i, j]:12.5g}  model "
-                         f"{mod[i, j]:12.5g}  {dev[i, j]:+.2e} {what}")
+                         f"{mod[i, j]:12.5g}  {dev[i, j]:+.3%}")
     return lines
 
 
@@ -111,6 +116,21 @@ def format_response_check(check: dict, platform_name: str) -> list[str]:
     return lines
 
 
+def platform_name(opts) -> str:
+    """"the paper's platform", or the given one with the parameters that differ."""
+    from dataclasses import asdict
+
+    from ssi_kernel.platform import Platform
+
+    mine = opts.response_platform()
+    paper = Platform(L=mine.L)
+    if mine == paper:
+        return "the paper's platform"
+    diff = ", ".join(f"{k} = {v:g}" for k, v in asdict(mine).items()
+                     if v != getattr(paper, k))
+    return f"the given platform ({diff})"
+
+
 def format_report(result: FitResult) -> str:
     """The fit report: per block the errors of every entry (the paper's measures, the
     relative RMS and the local relative error), the table's static stiffness and
@@ -125,14 +145,15 @@ def format_report(result: FitResult) -> str:
                      "response": "weighting by the response sensitivity of the platform "
                      "(--weighting response)",
                      "uniform": "weighting uniform (each entry by its RMS)"}[opts.weighting]
-        weighting = "; " + weighting + ("; K(0) and D1 of the table honoured exactly"
-                                        if opts.limits else "; K(0) and D1 fitted freely")
+        weighting = "; " + weighting + (
+            f"; K(0) kept within {STATIC_TOLERANCE:.1%} of the table's per entry, D1 "
+            f"within a factor {DASHPOT_FACTOR:g} of its high-frequency damping"
+            if opts.limits else "; K(0) and D1 fitted freely (--free-limits)")
     lines = [f"fit of {result.table.source}: method {opts.method}, "
              f"scaling length L = {opts.scaling_length:g} m, "
              f"{'symmetrized hr/rh' if opts.symmetrize else 'hr, rh as given'}{weighting}"]
     check = result.response_check()
-    platform_name = ("the paper's platform" if opts.platform is None
-                     else "the given platform")
+    pname = platform_name(opts)
     for b in result.blocks:
         lines.append("")
         lines.append(f"block {b.dofs}: order M = {b.order}, {b.model.n_states} internal states, "
@@ -152,16 +173,18 @@ def format_report(result: FitResult) -> str:
                      f" ({worst[0]})")
         lim = b.limits
         if lim:
-            state = "honoured exactly" if lim["honoured"] else "not constrained"
-            lines.append(f"  static stiffness K(0) [N/m, scaled], {state}; the table's from "
-                         f"{lim['static']['how']}:")
-            lines += _fmt_matrix_dev(lim["static"], b.dofs, "of sqrt(K_ii K_jj)")
-            lines.append(f"  high-frequency damping D1 [N s/m, scaled], {state}; the table's: "
-                         f"{lim['dashpot']['how']}:")
-            lines += _fmt_matrix_dev(lim["dashpot"], b.dofs, "of sqrt(D_ii D_jj)")
+            kept = lim["honoured"]
+            lines.append("  static stiffness K(0) [N/m, scaled], "
+                         + (f"kept within {STATIC_TOLERANCE:.1%} per entry" if kept else
+                            "not constrained") + f"; the table's from {lim['static']['how']}:")
+            lines += _fmt_matrix_dev(lim["static"], b.dofs)
+            lines.append("  high-frequency damping D1 [N s/m, scaled], "
+                         + (f"kept within a factor {DASHPOT_FACTOR:g}" if kept else
+                            "not constrained") + f"; the table's: {lim['dashpot']['how']}:")
+            lines += _fmt_matrix_dev(lim["dashpot"], b.dofs)
         omega1 = first_mode(check, b.dofs)
         lines.append("  local relative error by band" + (
-            f" (the first mode of {platform_name} on this block: {omega1:.4g} rad/s, from the "
+            f" (the first mode of {pname} on this block: {omega1:.4g} rad/s, from the "
             "table's response)" if omega1 else "") + ", worst entry, RMS / max:")
         for name, rms, mx in band_errors(b, omega1):
             lines.append(f"    {name}: {rms:.2%} / {mx:.2%}")
@@ -211,7 +234,7 @@ def format_report(result: FitResult) -> str:
                 lines.append(f"    violated at {bands} rad/s")
         for n in b.notes:
             lines.append(f"  note: {n}")
-    resp = format_response_check(check, platform_name)
+    resp = format_response_check(check, pname)
     if resp:
         lines.append("")
         lines += resp

@@ -722,13 +722,15 @@ def between_rows(blk: BlockFit, points: int = 3) -> list[dict]:
     Km = blk.model.frequency_response(inner)
     n = len(blk.dofs)
     d = np.abs(np.diagonal(Kt, axis1=1, axis2=2))
-    scale = np.sqrt(d[:, :, None] * d[:, None, :])
-    local = (np.abs(Km - Kt) / np.maximum(scale, 1e-300)).reshape(len(om) - 1, points, n, n)
+    with np.errstate(all="ignore"):  # a table near the float range: refused elsewhere
+        scale = np.sqrt(d[:, :, None]) * np.sqrt(d[:, None, :])
+        local = (np.abs(Km - Kt) / np.maximum(scale, 1e-300)).reshape(len(om) - 1, points,
+                                                                       n, n)
+        # the table's own change over each interval, relative to the local size
+        dr = np.abs(np.diagonal(K, axis1=1, axis2=2))
+        rows_scale = np.sqrt(dr[:, :, None]) * np.sqrt(dr[:, None, :])
+        step = np.abs(np.diff(K, axis=0)) / np.maximum(rows_scale[:-1], 1e-300)
     limit = max(BETWEEN_FACTOR * worst_error(blk.errors, "local_rms"), BETWEEN_FLOOR)
-    # the table's own change over each interval, relative to the local size (nf - 1, n, n)
-    dr = np.abs(np.diagonal(K, axis1=1, axis2=2))
-    rows_scale = np.sqrt(dr[:, :, None] * dr[:, None, :])
-    step = np.abs(np.diff(K, axis=0)) / np.maximum(rows_scale[:-1], 1e-300)
     out = []
     for k in range(len(om) - 1):
         worst = local[k].max(axis=0)

@@ -92,12 +92,17 @@ def test_unstable_model_not_written_without_flag(tmp_path, capsys):
 
 
 def test_fit_report_has_the_response_check(tmp_path, capsys):
-    """The fit report ends with the response check, and --plot writes its figure; the
-    platform options change the platform of the check (and of the fit's weighting)."""
+    """The fit report tells what an engineer checks first — K(0) against the table per
+    entry, the worst local error over every entry, the errors by band around the first
+    mode — and ends with the response check; --plot writes its figure; the platform
+    options change the platform of the check."""
     fig = tmp_path / "fit.png"
     assert main(["fit", "stratum", "-o", str(tmp_path / "m.json"), "--plot", str(fig)]) == 0
     out = capsys.readouterr().out
-    assert "response check (the platform's" in out and "u     peak" in out
+    assert "response check: the steady-state unbalance response of the paper's" in out
+    assert "u     peak" in out and "operating range" in out
+    assert "static stiffness K(0)" in out and "worst local relative error over every" in out
+    assert "below the first mode" in out and "around it" in out
     assert (tmp_path / "fit_response.png").stat().st_size > 10000 and fig.exists()
     assert main(["fit", "stratum", "-o", str(tmp_path / "h.json"), "--m-f", "30000",
                  "--order", "7"]) == 0

@@ -9,7 +9,6 @@ import zipfile
 import numpy as np
 import pytest
 from conftest import network_model
-from scipy.integrate import solve_ivp
 
 from cosim.fmi import FMUError, Slave
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, validate
@@ -120,12 +119,39 @@ def test_soil_fmu_harmonic_response_equals_K(fmus, models):
         assert np.allclose(measured, KQ, rtol=2e-5, atol=2e-5 * np.abs(KQ).max())
 
 
+def _rigid_platform_exact(pl, prof, f, h, dofs):
+    """The platform ``J q'' = f_rotor(t) - f(t)`` from rest, with ``f`` linear over each
+    step of ``h`` (``f[k]`` at ``t_k``), integrated exactly step by step: over
+    ``[t_k, t_k+1]`` ``v`` gains ``J^-1 int a`` and ``q`` gains ``h v_k + J^-1 int (t_k+1 - tau)
+    a``, the linear force's integrals in closed form and the rotor force's by 8-point
+    Gauss-Legendre quadrature (the force is smooth inside each step, where the run-up's
+    kink at t_E is a step end; error ~ (omega h)^16).  Returns q, v at the step ends."""
+    J = pl.mass_matrix(dofs)
+    N = len(f) - 1
+    x, wq = np.polynomial.legendre.leggauss(8)
+    s = (x + 1) / 2  # nodes on [0, 1]
+    tk = np.arange(N) * h
+    tau = tk[:, None] + h * s[None, :]  # (N, 8)
+    fr = pl.forces_and_rates(tau.ravel(), prof, dofs)[0].reshape(N, 8, len(dofs))
+    int_f = h * np.einsum("g,kgd->kd", wq / 2, fr) - h * (f[:-1] + f[1:]) / 2
+    int_tf = (h * h * np.einsum("g,kgd->kd", wq / 2 * (1 - s), fr)
+              - h * h * (2 * f[:-1] + f[1:]) / 6)
+    dv = np.linalg.solve(J, int_f.T).T
+    dq = np.linalg.solve(J, int_tf.T).T
+    v = np.vstack([np.zeros(len(dofs)), np.cumsum(dv, axis=0)])
+    q = np.vstack([np.zeros(len(dofs)), np.cumsum(h * v[:-1] + dq, axis=0)])
+    return q, v
+
+
 @pytest.mark.parametrize("h", [1e-3, 2e-3])
-def test_rotor_fmu_driven_by_a_prescribed_force_equals_solve_ivp(fmus, h):
+def test_rotor_fmu_driven_by_a_prescribed_force_equals_the_exact_solution(fmus, h):
     """Soil force f(t) = f + df tau per step and a run-up whose acceleration jumps to zero
-    at t_E = 1.5 s (inside the run): the FMU equals solve_ivp of
-    J q'' = f_rotor(t) - f(t) with the analytic rotor force, integrated separately before
-    and after t_E.  One substep per step (h = 1 ms) and two (h = 2 ms)."""
+    at t_E = 1.5 s (inside the run): the FMU against the exact solution of
+    J q'' = f_rotor(t) - f(t) (:func:`_rigid_platform_exact`, quadrature of the analytic
+    rotor force; the solve_ivp reference used before was not converged across the force's
+    kinks at every step: 2.8e-8).  One substep per step (h = 1 ms) and two (h = 2 ms);
+    the error is the FMU's cubic Hermite representation of the rotor force on 1 ms
+    substeps (measured 2026-12-17, see the bound)."""
     pl = fmus["platform"]
     ts = np.array([1.0, 1.0, pl.L])  # ports: phi = phiL / L, moment f_phi = L f_phiL
     beta0, t_e, T = 60.0, 1.5, 3.0
@@ -142,25 +168,15 @@ def test_rotor_fmu_driven_by_a_prescribed_force_equals_solve_ivp(fmus, h):
             fin.set(np.concatenate([f[k] * ts, (f[k + 1] - f[k]) / h * ts]))
             p.do_step(h)
             got[k + 1] = out.get() * np.r_[ts, ts]
-    dofs = ["w", "u", "phiL"]
-    J = pl.mass_matrix(dofs)
-    t_nodes = np.arange(N + 1) * h
+    q, v = _rigid_platform_exact(pl, prof, f, h, ["w", "u", "phiL"])
+    ref = np.hstack([q, v])
+    err = np.abs(ref - got).max(axis=0) / np.abs(ref).max(axis=0)
+    assert err.max() < ERR_ROTOR[h], err
 
-    def rhs(t, z, left):
-        k = min(int(t / h), N - 1)
-        fk = f[k] + (f[k + 1] - f[k]) * (t - t_nodes[k]) / h
-        fr = pl.forces_and_rates(np.array([t]), prof, dofs, left=left)[0][0]
-        return np.concatenate([z[3:], np.linalg.solve(J, fr - fk)])
 
-    ref, z0 = [], np.zeros(6)
-    for (t0, t1), left in (((0.0, t_e), True), ((t_e, T), False)):
-        sel = (t_nodes >= t0) & (t_nodes <= t1) if left else (t_nodes > t0)
-        sol = solve_ivp(rhs, (t0, t1), z0, t_eval=t_nodes[sel], rtol=1e-12, atol=1e-16,
-                        max_step=h / 4, args=(left,), method="DOP853")
-        z0 = sol.y[:, -1] if left else z0
-        ref.append(sol.y.T)
-    err = np.abs(np.vstack(ref) - got).max(axis=0) / np.abs(got).max(axis=0)
-    assert err.max() < 1e-9, err  # measured 1.1e-10 (2026-12-16)
+#: the platform FMU against the exact solution (measured 2026-12-17, both backends: 4.9e-10
+#: at 1 ms, 3.1e-10 at 2 ms)
+ERR_ROTOR = {1e-3: 5e-9, 2e-3: 3e-9}
 
 
 # ---------------------------------------------------------------- state and instances

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import os
 import re
 import sys
@@ -18,6 +19,7 @@ from soil_fmu.tables import TableError, read_table
 from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS
 from ssi_kernel.errors import SSIError
 
+from .budget import check_fit, check_run
 from .grid import SimulationError
 from .interrupt import Interrupted
 from .master import ALGORITHMS, DEFAULT_ALGORITHM
@@ -172,6 +174,10 @@ def _add_fit(sub):
     p.add_argument("--plot", metavar="FIG.png", default=None,
                    help="figure like the paper's Figs. 3-6 (data lines, model dots), and "
                    "FIG_response.png: the response check")
+    p.add_argument("--allow-large", action="store_true",
+                   help="fit even if the estimated time is above an hour (a very long "
+                   "table or a high order); without it such a fit is refused with the "
+                   "estimate")
     _add_platform_args(p, profile=False)
     p.set_defaults(func=cmd_fit)
 
@@ -213,6 +219,9 @@ def fit_from_args(args):
         order["u"] = order["phiL"] = args.order_horizontal
     order.setdefault("phiL", order.get("u", 7))
     checks = check_table(table)
+    orders = [v for v in order.values() if v != "auto"] + (
+        [args.max_order] if "auto" in order.values() else [])
+    check_fit(len(table), max(orders or [1]), 2, allow=args.allow_large)
     if not (0 < args.tolerance < 1 and 0 < args.response_tolerance < 1) or args.max_order < 1:
         raise SSIError(f"--tolerance {args.tolerance!r} and --response-tolerance "
                        f"{args.response_tolerance!r} must be in (0, 1) and --max-order "
@@ -294,6 +303,11 @@ def cmd_fit(args) -> int:
         result, checks = fit_from_args(args)
     for line in checks.lines():
         print(line)
+    if checks.errors and not args.force:
+        raise SSIError(f"model not written: the table fails its checks ({'; '.join(checks.errors)}"
+                       "): no passive model can follow it there. Correct the table (units, "
+                       "sign convention exp(i Omega t): Im K > 0 is dissipation), or --force "
+                       "to fit it anyway")
     print(format_report(result))
     problems = model_problems(result, args.max_error, args.allow_unstable)
     if problems and (args.force and not problems[0].startswith("non-finite")):
@@ -361,7 +375,8 @@ def _add_platform_args(p, profile: bool = True):
                    "omega0 until t_hold then -beta0 to rest; constant: omega0; table: "
                    "--speed-table")
     g.add_argument("--beta0", type=float, default=1.0, help="angular acceleration [rad/s^2]")
-    g.add_argument("--t-e", type=float, default=180.0, help="end of the run-up t_E [s]")
+    g.add_argument("--t-e", type=float, default=None,
+                   help="end of the run-up t_E [s] (default 180, or the end of a shorter run)")
     g.add_argument("--t-end", type=float, default=None,
                    help="end of the run t_F [s] (default 250 for run-up)")
     g.add_argument("--omega0", type=float, default=180.0,
@@ -370,6 +385,13 @@ def _add_platform_args(p, profile: bool = True):
                    help="coast-down: time at omega0 before braking [s]")
     g.add_argument("--speed-table", metavar="FILE.csv", default=None,
                    help="CSV with columns t [s], omega [rad/s] for --profile table")
+
+
+def _add_allow_large(p):
+    p.add_argument("--allow-large", action="store_true",
+                   help="run even if the estimated work is above an hour or the rows above "
+                   "5 GB (or the free disk space); without it such a run is refused with "
+                   "the estimate (see cosim/budget.py)")
 
 
 def _add_backend_arg(p):
@@ -448,6 +470,7 @@ def _add_simulate(sub):
                    "deflation) instead of refusing to run")
     p.add_argument("--allow-unstable-soil", action="store_true",
                    help="accept a soil model with unstable poles (for experiments)")
+    _add_allow_large(p)
     p.add_argument("-o", "--output", metavar="RESULT.csv", required=True)
     _add_platform_args(p)
     p.set_defaults(func=cmd_simulate)
@@ -483,6 +506,31 @@ def warn_if_not_passive(model, source: str) -> list[str]:
     return [msg]
 
 
+def check_fmu_model(soil_fmu_path: Path, model, source: str) -> None:
+    """Refuse a soil FMU whose model (its ``resources/model.json``, which both backends
+    carry) is not ``model``: ``--fmus`` would otherwise run another soil than ``--soil``
+    says, without a word."""
+    import json
+    import zipfile
+
+    from soil_fmu.model import SoilModel
+
+    from .sweep import model_digest
+
+    if not soil_fmu_path.exists():
+        raise SSIError(f"--fmus: {soil_fmu_path} not found (build it with cosim build-fmus)")
+    try:
+        with zipfile.ZipFile(soil_fmu_path) as z:
+            inside = SoilModel.from_dict(json.loads(z.read("resources/model.json")))
+    except (KeyError, ValueError, zipfile.BadZipFile, OSError) as exc:
+        raise SSIError(f"--fmus: {soil_fmu_path} carries no readable model "
+                       f"(resources/model.json: {exc})") from None
+    if model_digest(inside) != model_digest(model):
+        raise SSIError(f"--fmus: {soil_fmu_path} holds another soil model than --soil "
+                       f"{source} (source of the FMU's: {inside.metadata.get('source', '?')});"
+                       " rebuild the FMUs with cosim build-fmus --soil, or leave out --fmus")
+
+
 def cmd_simulate(args) -> int:
     import tempfile
 
@@ -495,8 +543,15 @@ def cmd_simulate(args) -> int:
     output_step = args.output_step
     if output_step is None and args.step > 0:
         output_step = args.step * max(1, round(1e-3 / args.step))
-    step_count(args.step, profile.t_end)  # every option checked before any output exists
+    nsteps = step_count(args.step, profile.t_end)  # every option checked before any output
     output_every(output_step, args.step)
+    kind = "monolithic" if args.mode == "monolithic" else (
+        "python" if getattr(args, "backend", "auto") == "python" else "native")
+    est = check_run("this run", nsteps, kind, rows=profile.t_end / output_step,
+                    output=args.output, allow=args.allow_large)
+    if est["seconds"] > 10:
+        print(f"estimate: {nsteps:.3g} steps, about {est['seconds']:.0f} s, "
+              f"{est['bytes'] / 1e6:.3g} MB of rows", file=sys.stderr)
     notes = warn_if_not_passive(model, args.soil)
     if args.mode == "monolithic":
         writer = ResultWriter(args.output, model.dofs, notes)
@@ -504,7 +559,7 @@ def cmd_simulate(args) -> int:
             res = simulate_monolithic(model, platform, profile, args.step,
                                       output_step=output_step,
                                       deflate_coupled=args.deflate_coupled, writer=writer,
-                                      progress=True)
+                                      progress=sys.stderr.isatty())
     else:
         from .fmubuild import build_rotor_fmu, build_soil_fmu
         from .master import platform_parameters, simulate_cosim
@@ -512,7 +567,9 @@ def cmd_simulate(args) -> int:
         with tempfile.TemporaryDirectory(prefix="cosim_fmus_") as tmp:
             d = Path(args.fmus) if args.fmus else Path(tmp)
             soil_path, rotor_path = d / "SoilImpedance.fmu", d / "RotorPlatform.fmu"
-            if not args.fmus:
+            if args.fmus:
+                check_fmu_model(soil_path, model, args.soil)
+            else:
                 backend = backend_from_args(args)
                 build_soil_fmu(model, soil_path, backend=backend)
                 build_rotor_fmu(model.dofs, rotor_path,
@@ -521,7 +578,7 @@ def cmd_simulate(args) -> int:
             with _keeping_rows(writer):
                 cres = simulate_cosim(soil_path, rotor_path, platform, profile, args.step,
                                       algorithm=args.algorithm, output_step=output_step,
-                                      writer=writer, progress=True)
+                                      writer=writer, progress=sys.stderr.isatty())
         res = cres.run
         print(f"co-simulation '{cres.algorithm}', {cres.seconds:.2f} s wall time "
               f"({cres.seconds / (profile.t_end / args.step) * 1e6:.1f} us per step); interface "
@@ -629,6 +686,11 @@ def cmd_build_fmus(args) -> int:
     if args.name is not None and not (args.name.isidentifier() and args.name.isascii()):
         raise SSIError(f"--name {args.name!r} must be a C identifier (letters, digits, _)")
     backend = backend_from_args(args)
+    if args.name is not None and backend == "python":
+        raise SSIError("--name sets the modelIdentifier of the native FMUs; a Python FMU's "
+                       "is the name of its module (soilimpedance_<hash of its code>; the "
+                       "model travels in its resources, so any number of them coexist): "
+                       "leave out --name, or build native FMUs")
     par = platform_parameters(platform, profile)
     h_c = critical_step(model, platform, "jacobi-importer")
     h_plain = plain_importer_step(model, platform) or None
@@ -748,8 +810,10 @@ def _add_sweep(sub):
         "a Dask cluster (a local cluster of single-threaded worker processes by default, or "
         "the scheduler at --scheduler), and write DIR/sweep.csv (one row per case as it "
         "finishes: the varied values, the peaks of w, u, phiL [m] and phi [rad], the rotor "
-        "speed at each peak, the peak velocities, a status) and DIR/sweep.png (design "
-        "charts). Running again with the same DIR skips the finished cases. NAME is a "
+        "speed at each peak, the peak velocities, a status), DIR/study.json (the study's "
+        "definition) and DIR/sweep.png (design charts). Running the same study again with "
+        "the same DIR skips the finished cases (new values extend it; another soil, base "
+        "case or limits are refused: --fresh starts over). NAME is a "
         "platform or speed-profile parameter (m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_e, "
         "t_end, omega0, t_hold) or soil_stiffness: a factor alpha on the soil's shear "
         "modulus (density and Poisson's ratio kept), applied exactly to the model "
@@ -772,6 +836,11 @@ def _add_sweep(sub):
                    help="mark the cases whose peak velocity of w or u exceeds V [m/s]")
     p.add_argument("--limit-displacement", type=float, default=None, metavar="D",
                    help="mark the cases whose peak displacement w or u exceeds D [m]")
+    _add_allow_large(p)
+    p.add_argument("--fresh", action="store_true",
+                   help="start over: delete the rows, chart and study definition of an "
+                   "earlier study in DIR (without it, DIR must hold nothing or the same "
+                   "study: soil model, base case, varied parameters, limits)")
     p.add_argument("-o", "--output", metavar="DIR", required=True)
     _add_platform_args(p)
     p.set_defaults(func=cmd_sweep)
@@ -797,21 +866,29 @@ def cmd_sweep(args) -> int:
             raise SweepError(f"{name} {lim!r} must be positive")
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers {args.workers} must be at least 1")
+    from .grid import step_count
+
+    base_steps = step_count(args.step, profile_from_args(args).t_end)  # the base case
+    n_all = math.prod(len(v) for v in varied.values())
+    check_run(f"this study of {n_all:.3g} cases", base_steps,
+              "monolithic" if args.mode == "monolithic" else "native", cases=n_all,
+              workers=args.workers or os.cpu_count() or 1, allow=args.allow_large)
     if Path(args.soil).exists() or args.soil.endswith(".json"):
         model = SoilModel.from_json(args.soil)
+        source = args.soil
     else:
         from soil_fmu.fitting import FitOptions, fit_table
 
         ds = datasets.get(args.soil)
         model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
                           **ds.conversion).model
+        source = f"builtin:{ds.name} (vector fit at the paper's orders)"
+    warn_if_not_passive(model, args.soil)
     base = {k: getattr(args, k.lower()) for k in PLATFORM_PARAMS}
     base.update({"profile": args.profile, "beta0": args.beta0, "t_e": args.t_e,
                  "t_end": args.t_end, "omega0": args.omega0, "t_hold": args.t_hold,
                  "step": args.step, "mode": args.mode, "algorithm": args.algorithm})
-    n_cases = 1
-    for v in varied.values():
-        n_cases *= len(v)
+    n_cases = n_all
     where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
     shape = " x ".join(f"{k}: {len(v)}" for k, v in varied.items())
     print(f"cosim sweep: {n_cases} cases ({shape}) on {where}; rows in "
@@ -819,7 +896,8 @@ def cmd_sweep(args) -> int:
     limits = {"velocity": args.limit_velocity, "displacement": args.limit_displacement}
     try:
         res = run_sweep(model, base, varied, args.output, scheduler=args.scheduler,
-                        workers=args.workers, limits=limits, progress=True)
+                        workers=args.workers, limits=limits, progress=sys.stderr.isatty(),
+                        fresh=args.fresh, source=source)
     except SweepInterrupted as exc:
         print(f"cosim sweep: interrupted: {exc}", file=sys.stderr)
         return 130
@@ -992,6 +1070,11 @@ def main(argv=None) -> int:
         print(f"cosim {args.command}: error: {user_message(exc)}" + (
             f" (the rows so far are in {kept})" if kept else ""), file=sys.stderr)
         return 2
+    except np.linalg.LinAlgError as exc:  # the input broke a linear-algebra routine
+        print(f"cosim {args.command}: error: a linear-algebra routine failed on the input "
+              f"({exc}): values near the floating-point range, or a degenerate model; "
+              "check the units and magnitudes of the table or model", file=sys.stderr)
+        return 2
     except OSError as exc:  # a file the system refused (disk full, permissions)
         print(f"cosim {args.command}: error: {exc.filename or ''}: {exc.strerror or exc}",
               file=sys.stderr)
@@ -1000,6 +1083,11 @@ def main(argv=None) -> int:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug of ours: short message, traceback on request
+        from ssi_kernel import sigint
+
+        if sigint.requested():  # Ctrl-C surfaced as another error (an interrupted import)
+            print(f"cosim {args.command}: interrupted", file=sys.stderr)
+            return 130
         if os.environ.get("COSIM_DEBUG"):
             raise
         print(f"cosim {args.command}: internal error: {type(exc).__name__}: {exc}\n"

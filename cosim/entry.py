@@ -17,6 +17,9 @@ import sys
 def main() -> int:
     """Import the command line and run it; see :func:`cosim.cli.main`."""
     try:
+        from ssi_kernel import sigint
+
+        sigint.install()  # Ctrl-C is recorded, so a swallowed one still stops the command
         from cosim.cli import main as cli_main
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)

@@ -31,7 +31,7 @@ from ssi_kernel.speed import SpeedProfile
 from .coupled import build_coupled
 from .discrete import propagator
 from .grid import SimulationError, output_every, step_count
-from .results import ResultWriter, RunResult
+from .results import ResultWriter, RunResult, WindowMax
 
 
 def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProfile,
@@ -102,6 +102,7 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     peaks = np.zeros(n)
     peak_t = np.zeros(n)
     vpeaks = np.zeros(n)
+    windows = WindowMax(t_end, n)
     ctx = writer if writer is not None else _Null()
     it = range(0, nsteps, chunk)
     if progress:
@@ -128,6 +129,7 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
             Yv = (Rv_re @ Pv)[:, 0::2] - (Rv_im @ Pv)[:, 1::2]
             vpeaks = np.maximum(vpeaks, np.abs(Yv).max(axis=1))
             absq = np.abs(Yq)
+            windows.add(tk[1:], absq.T)
             imax = np.argmax(absq, axis=1)
             for d in range(n):
                 if absq[d, imax[d]] > peaks[d]:
@@ -160,7 +162,8 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                      np.concatenate(f_out), np.concatenate(fr_out), profile.speed(t),
                      profile.angle(t), dict(zip(dofs, peaks.tolist())),
                      dict(zip(dofs, peak_t.tolist())), step, meta,
-                     peak_velocities=dict(zip(dofs, vpeaks.tolist())))
+                     peak_velocities=dict(zip(dofs, vpeaks.tolist())),
+                     envelope=windows.result(profile.speed))
 
 
 class _Null:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from soil_fmu.files import write_text_atomic
 from soil_fmu.fitreport import format_report, plot_fit
 from soil_fmu.passivity import passivity_problem
 from ssi_kernel.constants import PAPER_PLATFORM
@@ -38,10 +39,19 @@ def _label(method: str, cm, short: bool = False) -> str:
     return name + (" (NOT passive)" if passivity_problem(cm.fit.model) else "")
 
 
+def run_envelope(run, dof: str):
+    """``(t, omega_r, max |q|)`` per 0.5 s window of ``run`` for ``dof``, over every step
+    of the solver (:class:`cosim.results.WindowMax`; from the output rows only for a run
+    without it)."""
+    if run.envelope is not None:
+        e = run.envelope
+        return e["t"], e["omega_r"], e["env"][:, run.dofs.index(dof)]
+    return envelope(run.t, run.column(dof), run.omega_r, window=0.5)
+
+
 def figure_histories(study: StudyResult, case: str, path: Path) -> None:
-    """Time histories of the run-up as envelopes (running max of |q| over 0.5 s) of each
-    fit, lines not blocks, so that both models stay visible over 250 s."""
-    from .spectra import envelope
+    """Time histories of the run-up as envelopes (max of |q| over every step in 0.5 s
+    windows) of each fit, lines not blocks, so that both models stay visible over 250 s."""
 
     plt = _plt()
     res = study.cases[case]
@@ -51,7 +61,7 @@ def figure_histories(study: StudyResult, case: str, path: Path) -> None:
     for ax, d in zip(np.atleast_1d(axes), dofs):
         for k, (method, cm) in enumerate(res.methods.items()):
             r = cm.run
-            tm, _, env = envelope(r.t, r.column(d), r.omega_r)
+            tm, _, env = run_envelope(r, d)
             ax.plot(tm, env, styles[k % 3], lw=1.2, color=COLORS.get(method),
                     label=f"{_label(method, cm)} (peak {r.peaks[d]:.3g} m)")
         ax.set_ylabel(f"envelope of |{d}| [m]")
@@ -101,7 +111,7 @@ def figure_envelope(study: StudyResult, case: str, path: Path) -> None:
         ax.plot(res.steady_omega_data[md], res.steady_amp_data[md, i], "ko", ms=3)
         for method, cm in res.methods.items():
             r = cm.run
-            tm, om, env = envelope(r.t, r.column(d), r.omega_r, window=0.5)
+            tm, om, env = run_envelope(r, d)
             rising = np.concatenate([[True], np.diff(om) > 1e-9])
             ax.plot(om[rising], env[rising], color=COLORS.get(method), lw=1.0,
                     label=f"run-up envelope, {_label(method, cm, short=True)}")
@@ -134,7 +144,7 @@ def figure_compare(study: StudyResult, path: Path, method: str = "vf") -> None:
             if cm is None:
                 continue
             r = cm.run
-            tm, om, env = envelope(r.t, r.column(d), r.omega_r, window=0.5)
+            tm, om, env = run_envelope(r, d)
             ax.plot(tm, env, color=styles.get(case), lw=1.0,
                     label=f"{case} (peak {r.peaks[d]:.2e} m)")
         ax.set(xlabel="t [s]", ylabel=f"envelope of |{d}| [m]", title=d)
@@ -317,7 +327,7 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
     if len(study.cases) > 1:
         figure_compare(study, compare)
     summary = summary_dict(study)
-    (outdir / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    write_text_atomic(outdir / "summary.json", json.dumps(summary, indent=1, default=str))
 
     h = []
     h.append("<!doctype html><html><head><meta charset='utf-8'><title>Rotor platform on pile "
@@ -325,7 +335,8 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
              "margin:auto;padding:1em;color:#222}table{border-collapse:collapse;margin:.5em 0}"
              "td,th{border:1px solid #bbb;padding:3px 7px;font-size:13px;text-align:right}"
              "th{background:#eee}td.l{text-align:left}img{max-width:100%}pre{background:#f6f6f6;"
-             "padding:.6em;font-size:12px;overflow-x:auto}h2{border-bottom:2px solid #ccc}"
+             "padding:.6em;font-size:12px;white-space:pre-wrap;overflow-wrap:anywhere}"
+             "h2{border-bottom:2px solid #ccc}"
              "</style></head><body>")
     h.append("<h1>Rotor platform on pile groups running through resonance</h1>")
     h.append(f"<p>Cazzani &amp; Ruge (2013) study on the built-in BEM-FEM tables: "
@@ -379,7 +390,7 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
              "SSPs (<code>fmus/</code>) and <code>summary.json</code> in this folder. "
              f"Python {_platform.python_version()}.</p></body></html>")
     page = outdir / "report.html"
-    page.write_text("\n".join(h))
+    write_text_atomic(page, "\n".join(h))
     return page
 
 
@@ -440,9 +451,18 @@ def _conclusions(study: StudyResult, summary: dict) -> str:
     sp_h, sp_s = hs["peak_speeds_rad_s"], st["peak_speeds_rad_s"]
     w_max = study.profile.max_speed()
 
-    def passage(speed):
-        return ("grows to the operating speed" if speed >= 0.99 * w_max
-                else f"passes a resonance at {speed:.0f} rad/s")
+    def passage(speed, case, dof):
+        if speed >= 0.99 * w_max:
+            return "grows to the operating speed"
+        cm = study.cases[case].methods.get("vf") or next(iter(study.cases[case].methods.values()))
+        block = next((t for t in cm.tables if dof in t.dofs), None)
+        modes = [r for r in (block.rows if block else []) if r.beta > 0]
+        mode = min(modes, key=lambda r: abs(r.abs_lambda - speed), default=None)
+        if mode is None or abs(mode.abs_lambda - speed) > 0.2 * speed:
+            return f"peaks at omega_r = {speed:.0f} rad/s"
+        return (f"passes the mode at {mode.abs_lambda:.1f} rad/s (|lambda|, nu = "
+                f"{mode.nu:.1%} in the modal table), peaking at omega_r = {speed:.0f} rad/s "
+                "(a run-up passes a resonance late)")
 
     dev, dev_table = [], []
     for case, m in (("halfspace", hs), ("stratum", st)):
@@ -456,11 +476,12 @@ def _conclusions(study: StudyResult, summary: dict) -> str:
     return (
         "<h2>Conclusions</h2><p>"
         "<b>Does the layer on bedrock change the run-up?</b> In the vertical motion: on the "
-        f"half-space w {passage(sp_h['w'])} and peaks at {pk_h['w']:.2e} m; on the stratum "
-        f"it {passage(sp_s['w'])} and peaks at {pk_s['w']:.2e} m, "
-        f"{pk_s['w'] / pk_h['w']:.0%} of the half-space's.  Horizontally u "
-        f"{passage(sp_h['u'])} ({pk_h['u']:.2e} m) on the half-space and "
-        f"{passage(sp_s['u'])} ({pk_s['u']:.2e} m) on the stratum; the rocking is {rock} on "
+        f"half-space w {passage(sp_h['w'], 'halfspace', 'w')} and peaks at {pk_h['w']:.2e} m; "
+        f"on the stratum it {passage(sp_s['w'], 'stratum', 'w')} and peaks at "
+        f"{pk_s['w']:.2e} m, {pk_s['w'] / pk_h['w']:.0%} of the half-space's.  Horizontally "
+        f"u {passage(sp_h['u'], 'halfspace', 'u')} ({pk_h['u']:.2e} m) on the half-space and "
+        f"{passage(sp_s['u'], 'stratum', 'u')} ({pk_s['u']:.2e} m) on the stratum; the "
+        f"rocking is {rock} on "
         f"the stratum (phi L {pk_s['phiL']:.2e} m against {pk_h['phiL']:.2e} m).  The "
         "modal tables below give the modes behind each passage.</p>"
         "<p><b>Against the paper</b> (run-up peaks of the vector-fitted models): "

@@ -13,12 +13,14 @@ in the partial file.
 from __future__ import annotations
 
 import csv
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ssi_kernel import sigint
 from ssi_kernel.constants import DOF_ORDER
 
 
@@ -39,6 +41,40 @@ def units_line(dofs) -> str:
             f"[N]; omega_r [rad/s]; psi [rad]" + (f"; {rot}" if "phiL" in dofs else ""))
 
 
+#: the window [s] of the run-up envelopes, taken over every step by the solvers
+ENVELOPE_WINDOW = 0.5
+
+
+class WindowMax:
+    """The envelope of a run: ``max |q|`` per DOF in consecutive windows of ``window``
+    seconds, over the values at *every* step (not the output rows: at 5 ms rows a 157
+    rad/s motion is sampled every pi/4 and their maximum misses up to 8 % of the
+    amplitude, which reads as a notch in the envelope).  A step ending at ``t`` counts in
+    window ``floor(t / window)``."""
+
+    def __init__(self, t_end: float, n: int, window: float = ENVELOPE_WINDOW):
+        self.window = float(window)
+        self.nwin = max(1, math.ceil(t_end / self.window - 1e-9))
+        self.env = np.zeros((self.nwin, n))
+
+    def add(self, t: np.ndarray, absq: np.ndarray) -> None:
+        """Step-end times ``t`` (m,), ascending, and ``|q|`` there (m, n)."""
+        if not len(t):
+            return
+        idx = np.minimum((np.asarray(t) / self.window * (1 + 1e-12)).astype(np.int64),
+                         self.nwin - 1)
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(idx)) + 1])
+        seg = np.maximum.reduceat(absq, starts, axis=0)
+        self.env[idx[starts]] = np.maximum(self.env[idx[starts]], seg)
+
+    def result(self, speed) -> dict:
+        """``{"window": s, "t": window centres, "omega_r": speed there, "env": (nwin, n)}``;
+        ``speed`` maps times to the rotor speed."""
+        tm = (np.arange(self.nwin) + 0.5) * self.window
+        return {"window": self.window, "t": tm, "omega_r": np.asarray(speed(tm)),
+                "env": self.env.copy()}
+
+
 @dataclass
 class RunResult:
     """Time histories on the output grid plus peaks taken on the full-resolution grid."""
@@ -56,6 +92,7 @@ class RunResult:
     step: float
     meta: dict = field(default_factory=dict)
     peak_velocities: dict = field(default_factory=dict)  # dof -> max |v| over every step
+    envelope: dict | None = None  # WindowMax.result(): max |q| per window over every step
 
     def column(self, name: str) -> np.ndarray:
         for prefix, arr in (("v_", self.v), ("fr_", self.f_rotor), ("f_", self.f_soil)):
@@ -130,6 +167,8 @@ class ResultWriter:
             return False
         if self._fh:
             self._fh.close()
+        if exc_type is None and sigint.requested():  # a swallowed Ctrl-C: not complete
+            exc_type = KeyboardInterrupt
         if exc_type is None:
             os.replace(self.partial, self.path)
         elif self.rows:

@@ -10,7 +10,12 @@ fitted model (:meth:`soil_fmu.model.SoilModel.scaled_stiffness`, no refit).
 :func:`run_sweep` sends the model to the workers once (``Client.scatter``, broadcast),
 submits one task per case not yet finished, and appends each row to ``sweep.csv`` as it
 completes, so a stopped study keeps its rows and a rerun with the same folder skips the
-cases already done.  A failing case writes its message in the ``status`` column; the
+cases already done.  A folder belongs to one study: its definition (soil model digest,
+base case, varied parameters and the values run, limits) is written beside the rows as
+``study.json``; a resume with another soil, base case, set of varied parameters or limits
+is refused, naming the difference (``fresh`` starts over), while new values of the same
+parameters extend the study.  A failing
+case writes its message in the ``status`` column; the
 others go on.  Without a scheduler address a ``LocalCluster`` of single-threaded worker
 processes runs on this machine.
 """
@@ -19,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -251,9 +257,51 @@ def local_worker_config() -> dict:
             "distributed.worker.memory.monitor-interval": "1s"}
 
 
+#: the study definition beside sweep.csv
+STUDY_FILE = "study.json"
+
+
+def model_digest(model) -> str:
+    """SHA-256 of the soil model's contract JSON (its matrices, DOFs, scaling length)."""
+    import hashlib
+    import json
+
+    d = model.to_dict()
+    core = {k: d[k] for k in ("dofs", "A", "B", "C", "D0", "D1", "scaling_length") if k in d}
+    return hashlib.sha256(json.dumps(core, sort_keys=True).encode()).hexdigest()
+
+
+def study_definition(model, base: dict, varied: dict, limits: dict, source: str) -> dict:
+    """What makes a study: the soil model (its digest and where it came from), the base
+    case (platform, profile, mode, step, algorithm), the varied values and the limits;
+    written as ``DIR/study.json`` and compared on a resume (the values may grow)."""
+    return {"format": "ssi-cosim sweep 1", "soil_sha256": model_digest(model),
+            "soil": source, "base": {k: base[k] for k in sorted(base)},
+            "varied": {k: list(v) for k, v in varied.items()},
+            "limits": {k: limits.get(k) for k in ("displacement", "velocity")}}
+
+
+def definition_differences(old: dict, new: dict) -> list[str]:
+    """What differs between two study definitions, as phrases naming each difference."""
+    out = []
+    if old.get("soil_sha256") != new["soil_sha256"]:
+        out.append(f"the soil model ({old.get('soil', '?')} there, {new['soil']} now)")
+    ob, nb = old.get("base", {}), new["base"]
+    for k in sorted(set(ob) | set(nb)):
+        if ob.get(k) != nb.get(k):
+            out.append(f"{k} ({ob.get(k)!r} there, {nb.get(k)!r} now)")
+    if list(old.get("varied", {})) != list(new["varied"]):
+        out.append(f"the varied parameters ({list(old.get('varied', {}))} there, "
+                   f"{list(new['varied'])} now)")
+    if old.get("limits") != new["limits"]:
+        out.append(f"the limits ({old.get('limits')} there, {new['limits']} now)")
+    return out
+
+
 def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None = None,
               workers: int | None = None, limits: dict | None = None,
-              progress: bool = False) -> SweepResult:
+              progress: bool = False, fresh: bool = False,
+              source: str = "the given model") -> SweepResult:
     """Run the study (module docstring).
 
     Parameters
@@ -274,6 +322,11 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
         ``{"displacement": m, "velocity": m/s}``: cases above are marked.
     progress : bool
         Show a progress bar.
+    fresh : bool
+        Start over: the rows, chart and definition of an earlier study in ``out_dir``
+        are deleted.
+    source : str
+        Where the soil model came from (a file or dataset name), for the definition.
 
     Returns
     -------
@@ -282,7 +335,8 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
     Raises
     ------
     SweepError
-        A malformed study, or a sweep.csv of another study in ``out_dir``.
+        A malformed study, or an ``out_dir`` that holds another study (another soil
+        model, base case, grid or limits: named in the message) without ``fresh``.
     SweepInterrupted
         On Ctrl-C, after the pending cases were cancelled (the rows stay).
     """
@@ -296,11 +350,18 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "sweep.csv"
+    study_path = out / STUDY_FILE
+    definition = study_definition(model, base, varied, limits, source)
+    if fresh:
+        for p in (path, study_path, out / "sweep.png"):
+            p.unlink(missing_ok=True)
+    _check_study(path, study_path, definition)
     columns = ["case", *names, *RESULT_COLUMNS, "over_limit", "status"]
     old = read_rows(path)
     if old and list(old[0].keys()) != columns:
         raise SweepError(f"{path} belongs to a study with the columns {list(old[0].keys())}; "
-                         "use another output folder")
+                         "use another output folder, or --fresh to start over")
+    _write_definition(study_path, definition)
     done = {case_key(r, names) for r in old if r["status"] == "ok"}
     cases = expand(varied)
     todo = [(i, c) for i, c in enumerate(cases) if case_key(c, names) not in done]
@@ -312,8 +373,12 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
         with open(path, "a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=columns)
             if new_file:
+                fh.write(f"# study: soil {source} (sha256 {definition['soil_sha256'][:12]}), "
+                         + ", ".join(f"{k} = {v}" for k, v in definition["base"].items())
+                         + f"; the whole definition in {STUDY_FILE}\n")
                 fh.write("# units: " + ", ".join(f"{c} [{u}]" for c, u in RESULT_UNITS.items())
-                         + "; peak_v_phiL is phi' L; over_limit: 1 above --limit-*\n")
+                         + "; peak_v_phiL is phi' L; over_limit: 1 above --limit-*, empty "
+                         "for a failed case\n")
                 writer.writeheader()
                 fh.flush()
             if todo:
@@ -337,7 +402,8 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
                     for fut in as_completed(futures):
                         row = fut.result()
                         row["case"] = index[fut.key]
-                        row["over_limit"] = int(over_limit(row, limits))
+                        row["over_limit"] = (int(over_limit(row, limits))
+                                             if row["status"] == "ok" else "")
                         writer.writerow({c: row.get(c, "") for c in columns})
                         fh.flush()
                         result.ran += 1
@@ -360,5 +426,40 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
     if result.rows:
         from .sweepplot import plot_sweep
 
-        result.chart = plot_sweep(result.rows, names, out / "sweep.png", limits)
+        result.chart = plot_sweep(result.rows, names, out / "sweep.png", limits,
+                                  title=f"soil {source}, {base.get('mode', 'monolithic')}"
+                                  f", step {base.get('step')} s")
     return result
+
+
+def _write_definition(study_path: Path, definition: dict) -> None:
+    """``study.json``: the definition, its grid the union of the values run so far (a
+    study may grow: its cases are keyed by their values)."""
+    from soil_fmu.files import write_text_atomic
+
+    if study_path.exists():
+        old = json.loads(study_path.read_text())
+        definition = {**definition, "varied": {
+            k: sorted(set(old.get("varied", {}).get(k, [])) | set(v))
+            for k, v in definition["varied"].items()}}
+    write_text_atomic(study_path, json.dumps(definition, indent=1) + "\n")
+
+
+def _check_study(path: Path, study_path: Path, definition: dict) -> None:
+    """Refuse a folder whose rows belong to another study (module docstring)."""
+    if not path.exists():
+        return
+    if not study_path.exists():
+        raise SweepError(f"{path} has no study definition ({STUDY_FILE}) beside it, so its "
+                         "rows cannot be told to belong to this study; use another output "
+                         "folder, or --fresh to start over")
+    try:
+        old = json.loads(study_path.read_text())
+    except (OSError, ValueError) as exc:
+        raise SweepError(f"{study_path} cannot be read ({exc}); use another output folder, "
+                         "or --fresh to start over") from None
+    diff = definition_differences(old, definition)
+    if diff:
+        raise SweepError(f"{path.parent} holds another study: it differs in "
+                         + "; ".join(diff) + ". Use another output folder, or --fresh to "
+                         "start over (its rows are deleted)")

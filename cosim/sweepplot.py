@@ -2,8 +2,9 @@
 
 One varied parameter: each peak against it.  Two: a heat map of each peak over both,
 and each peak against the first with one line per value of the second.  More: each peak
-against each varied parameter (all cases as points).  Cases above a limit are marked
-with red crosses; failed cases are left out.
+against each varied parameter (all cases as points).  On each peak's chart the cases whose
+*that* peak is above its limit (displacement: w, u; velocity: v_w, v_u) are marked with
+red crosses; failed cases are left out; the heat map's axes end at the computed values.
 """
 
 from __future__ import annotations
@@ -28,8 +29,24 @@ def _num(row, key):
         return math.nan
 
 
-def plot_sweep(rows: list[dict], names: list[str], path, limits: dict | None = None) -> Path:
-    """Write the design charts of ``rows`` (sweep.csv rows) over ``names`` to ``path``."""
+def _over(rows, column: str, limits: dict) -> np.ndarray:
+    """Per row: whether its peak ``column`` (peak_w, peak_u, peak_phiL) or its velocity
+    is above the limit that applies to it."""
+    dof = column.removeprefix("peak_")
+    out = np.zeros(len(rows), bool)
+    if dof not in ("w", "u"):
+        return out
+    for kind, key in (("displacement", column), ("velocity", f"peak_v_{dof}")):
+        lim = limits.get(kind)
+        if lim is not None:
+            out |= np.array([_num(r, key) > lim for r in rows], bool)
+    return out
+
+
+def plot_sweep(rows: list[dict], names: list[str], path, limits: dict | None = None,
+               title: str | None = None) -> Path:
+    """Write the design charts of ``rows`` (sweep.csv rows) over ``names`` to ``path``;
+    ``title`` names the study (soil, mode, base case)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -39,6 +56,8 @@ def plot_sweep(rows: list[dict], names: list[str], path, limits: dict | None = N
     peaks = [(c, lab) for c, lab in PEAKS if ok and not all(math.isnan(_num(r, c)) for r in ok)]
     x = {n: np.array([_num(r, n) for r in ok]) for n in names}
     y = {c: np.array([_num(r, c) for r in ok]) * 1e3 for c, _ in peaks}  # mm
+    limits = limits or {}
+    overs = {c: _over(ok, c, limits) for c, _ in peaks}
     over = np.array([str(r.get("over_limit", "0")) == "1" for r in ok], bool)
     limit_mm = None if not limits or limits.get("displacement") is None else \
         1e3 * limits["displacement"]
@@ -54,8 +73,13 @@ def plot_sweep(rows: list[dict], names: list[str], path, limits: dict | None = N
             ax = axes[0, j]
             m = ax.pcolormesh(xa, xb, grid, shading="nearest", cmap="viridis")
             fig.colorbar(m, ax=ax, label=f"peak {lab} [mm]")
-            if over.any():
-                ax.plot(x[a][over], x[b][over], "rx", ms=8, label="over the limit")
+            if len(xa) > 1:  # no cell area beyond the computed values
+                ax.set_xlim(xa.min(), xa.max())
+            if len(xb) > 1:
+                ax.set_ylim(xb.min(), xb.max())
+            if overs[c].any():
+                ax.plot(x[a][overs[c]], x[b][overs[c]], "rx", ms=8, clip_on=False,
+                        label=f"{lab} over the limit")
                 ax.legend(fontsize=7, loc="upper left")
             ax.set(xlabel=LABELS.get(a, a), ylabel=LABELS.get(b, b), title=f"peak {lab}")
             ax = axes[1, j]
@@ -79,15 +103,16 @@ def plot_sweep(rows: list[dict], names: list[str], path, limits: dict | None = N
                     ax.plot(x[n][order], y[c][order], "o-", ms=3)
                 else:
                     ax.plot(x[n], y[c], "o", ms=3, alpha=0.6)
-                if over.any():
-                    ax.plot(x[n][over], y[c][over], "rx", ms=7, label="over the limit")
+                if overs[c].any():
+                    ax.plot(x[n][overs[c]], y[c][overs[c]], "rx", ms=7,
+                            label=f"{lab} over the limit")
                     ax.legend(fontsize=7)
                 if limit_mm is not None and c in ("peak_w", "peak_u"):
                     ax.axhline(limit_mm, color="r", lw=0.8, ls="--")
                 ax.set(xlabel=LABELS.get(n, n), ylabel=f"peak {lab} [mm]")
                 ax.grid(alpha=0.3)
-    fig.suptitle(f"parameter study: {len(ok)} cases" + (
-        f", {int(over.sum())} over the limit" if over.any() else ""), fontsize=10)
+    fig.suptitle(f"parameter study{': ' + title if title else ''}; {len(ok)} cases" + (
+        f", {int(over.sum())} over a limit" if over.any() else ""), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

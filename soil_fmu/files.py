@@ -6,17 +6,31 @@ import os
 import tempfile
 from pathlib import Path
 
+from ssi_kernel import sigint
+
+
+def _umask() -> int:
+    """The process's umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
 
 def write_text_atomic(path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file beside it and an atomic rename,
-    so that ``path`` holds either its old content or the complete new one.  Missing
-    folders are created."""
+    so that ``path`` holds either its old content or the complete new one, with the
+    permissions of any other new file (not mkstemp's 0600).  Missing folders are
+    created."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w") as fh:
+        # mkstemp creates the file 0600; give it the mode of any other new file (0666
+        # less the umask, 0644 under umask 022)
+        os.chmod(tmp, 0o666 & ~_umask())
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        sigint.check()  # a Ctrl-C that a library swallowed: no output after it
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -23,6 +23,7 @@ entries (all N/m) divided by ``Es d`` when the table came with Es and d, otherwi
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -788,6 +789,11 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     if opts.symmetrize:
         si = si.symmetrized()
     dofs, K = si.scaled_matrix(opts.scaling_length)
+    big = float(np.abs(K).max())
+    if not 1e-100 < big < 1e100:
+        raise FitError(f"{table.source}: the table's values reach {big:.3g} N/m (scaled SI): "
+                       "outside what the fit's least squares (which square them) can take; "
+                       "check the units of the table")
     omega = si.frequency
     if es is not None and diameter is not None:
         unit = (float(es) * float(diameter), "Es d")
@@ -805,7 +811,11 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
                 while M > 1 and minimum_samples(M) > len(omega):
                     M -= 1
             bopts = dataclasses.replace(opts, max_order=M)
-        need = minimum_samples(M) if opts.method == "pade" else (M + 3) // 2 + 1
+        if opts.method == "pade":
+            need = minimum_samples(M)
+        else:  # no more parameters (M poles, M residues per entry) than real data values
+            ne = len(bd) * (len(bd) + 1) // 2
+            need = max((M + 3) // 2 + 1, math.ceil(M * (ne + 1) / (2 * ne)))
         if len(omega) < need:
             raise FitError(
                 f"{table.source}: {len(omega)} frequencies are fewer than the {need} the "

@@ -237,7 +237,9 @@ def read_table(path: str | Path, *, text: str | None = None) -> ImpedanceTable:
     path = str(path)
     if text is None:
         try:
-            text = Path(path).read_text()
+            # utf-8-sig: a UTF-8 byte order mark (Excel's "CSV UTF-8") is not a character
+            # of the first column's name
+            text = Path(path).read_text(encoding="utf-8-sig")
         except FileNotFoundError:
             raise TableError(f"{path}: file not found") from None
         except UnicodeDecodeError:
@@ -246,6 +248,7 @@ def read_table(path: str | Path, *, text: str | None = None) -> ImpedanceTable:
     header: list[str] | None = None
     header_line = None
     rows: list[tuple[int, list[str]]] = []
+    text = text.removeprefix("\ufeff")
     for lineno, raw in enumerate(text.splitlines(), start=1):
         stripped = raw.strip()
         if stripped.startswith("#"):

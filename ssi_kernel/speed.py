@@ -184,7 +184,7 @@ PROFILE_KINDS = ("run-up", "coast-down", "constant", "table")
 
 
 def profile_from_options(kind: str = "run-up", *, beta0: float = PAPER_BETA0,
-                         t_e: float = PAPER_T_E, t_end: float | None = None,
+                         t_e: float | None = None, t_end: float | None = None,
                          omega0: float = 180.0, t_hold: float = 20.0,
                          speed_table=None) -> SpeedProfile:
     """The speed profile of the command-line options (one definition of their defaults).
@@ -195,14 +195,19 @@ def profile_from_options(kind: str = "run-up", *, beta0: float = PAPER_BETA0,
         ``run-up`` (eq. 21; ``t_end`` default 250 s), ``coast-down`` (default: 20 s after
         standstill), ``constant`` (default 10 s) or ``table`` (``speed_table`` CSV).
     beta0, t_e, t_end, omega0, t_hold : float
-        [rad/s^2], [s], [s], [rad/s], [s].
+        [rad/s^2], [s], [s], [rad/s], [s].  A run-up without ``t_e`` accelerates until the
+        paper's 180 s, or to the end of a shorter run (``t_end`` < 180 s: the first part
+        of the run-up).
 
     Returns
     -------
     SpeedProfile
     """
     if kind == "run-up":
-        return run_up(beta0, t_e, PAPER_T_F if t_end is None else t_end)
+        t_f = PAPER_T_F if t_end is None else t_end
+        if t_e is None:
+            t_e = min(PAPER_T_E, t_f) if math.isfinite(t_f) and t_f > 0 else PAPER_T_E
+        return run_up(beta0, t_e, t_f)
     if kind == "coast-down":
         return coast_down(omega0, beta0, t_hold, t_end)
     if kind == "constant":

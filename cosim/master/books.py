@@ -10,6 +10,7 @@ import numpy as np
 
 from ssi_kernel.constants import PROJECTION_DEGREE
 
+from ..results import WindowMax
 from .protocols import Layout
 
 
@@ -80,7 +81,7 @@ class Books:
     """
 
     def __init__(self, alg, dofs, h, every, writer, divergence_ratio, max_displacement,
-                 scale=None):
+                 scale=None, t_end=None):
         self.alg, self.dofs, self.h, self.every = alg, list(dofs), h, every
         self.n = n = len(dofs)
         self.qs = np.ones(n) if scale is None else np.asarray(scale, float)
@@ -92,6 +93,7 @@ class Books:
         self.peaks = np.zeros(n)
         self.peak_t = np.zeros(n)
         self.vpeaks = np.zeros(n)
+        self.windows = WindowMax(t_end, n) if t_end else None
         self.platform_work = 0.0  # work the platform did on the soil [J]
         self.resid = 0.0
         self.rotor_work = 0.0
@@ -135,6 +137,8 @@ class Books:
         qs = self.qs
         absq = np.abs(Pc[1:, L.q]) * qs
         if m:
+            if self.windows is not None:
+                self.windows.add((k0 + 1 + np.arange(m)) * h, absq)
             self.vpeaks = np.maximum(self.vpeaks, (np.abs(Pc[1:, L.v]) * qs).max(axis=0))
             imax = np.argmax(absq, axis=0)
             for j in range(n):
@@ -164,7 +168,7 @@ class Books:
         self._rows(([t], p[None, L.q] * qs, p[None, L.v] * qs, y[None, L.f] / qs,
                     p[None, L.fr] / qs, p[L.omega_r:L.omega_r + 1], p[L.psi:L.psi + 1]))
 
-    def result(self, seconds, RunResult) -> CosimResult:
+    def result(self, seconds, RunResult, speed=None) -> CosimResult:
         t, q, v, f, fr, w, psi = (np.concatenate(c) for c in self.cols)
         warnings = []
         scale = max(abs(self.rotor_work), 1e-12)
@@ -177,6 +181,8 @@ class Books:
                         dict(zip(self.dofs, self.peak_t.tolist())), self.h,
                         {"method": f"co-simulation ({self.alg.name})", "step": self.h,
                          "energy_residual_J": self.resid, "rotor_work_J": self.rotor_work},
-                        peak_velocities=dict(zip(self.dofs, self.vpeaks.tolist())))
+                        peak_velocities=dict(zip(self.dofs, self.vpeaks.tolist())),
+                        envelope=(self.windows.result(speed) if self.windows is not None
+                                  and speed is not None else None))
         return CosimResult(run, self.alg.name, self.h, seconds, self.resid, self.rotor_work,
                            self.history, warnings)

@@ -12,7 +12,8 @@ from .errors import CosimDiverged
 
 def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
              progress: bool, divergence_ratio: float, RunResult, chunk: int = 250,
-             max_displacement: float = 10.0, interrupt=None, scale=None) -> CosimResult:
+             max_displacement: float = 10.0, interrupt=None, scale=None,
+             speed=None) -> CosimResult:
     """Advance ``nsteps`` steps of ``h`` [s] with ``alg`` on the sides ``soil``, ``plat``.
 
     An FMU that refuses a step, non-finite values, a displacement above
@@ -20,13 +21,16 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
     rotor's work stop the run with :class:`CosimDiverged`; the rows written so far stay.
     ``interrupt`` (a :class:`cosim.interrupt.DeferredInterrupt`) is checked between
     chunks: a Ctrl-C stops the run there with :class:`cosim.interrupt.Interrupted`.
-    ``scale`` converts the sides' physical ports to the model's DOFs (:class:`.books.Books`).
+    ``scale`` converts the sides' physical ports to the model's DOFs (:class:`.books.Books`);
+    ``speed`` (the profile's ``speed``, a function of time) gives the run its envelope over
+    every step (:class:`cosim.results.WindowMax`).
     """
     from cosim.fmi import FMUError
     from cosim.interrupt import Interrupted
 
     n = len(dofs)
-    books = Books(alg, dofs, h, every, writer, divergence_ratio, max_displacement, scale)
+    books = Books(alg, dofs, h, every, writer, divergence_ratio, max_displacement, scale,
+                  t_end=nsteps * h if speed is not None else None)
     L = books.lay
     P = np.empty((chunk + 1, 6 * n + 2))  # platform outputs at t_k0 .. t_k0+chunk
     R = np.zeros((chunk, 4 * n))  # per step: soil force at the start, force seen (3n)
@@ -86,4 +90,4 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
             "(`cosim stability`) shows where it is stable.", time=tk, residual=books.resid)
     if nsteps % every == 0:
         books.end_row(p, y, nsteps * h)
-    return books.result(seconds, RunResult)
+    return books.result(seconds, RunResult, speed)

@@ -158,7 +158,8 @@ def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
             warnings.filterwarnings("ignore", "(overflow|invalid value)", RuntimeWarning)
             scale = [platform.L if d == "phiL" else 1.0 for d in dofs]
             return run_loop(alg, s_side, p_side, dofs, nsteps, step, every, writer, progress,
-                            divergence_ratio, RunResult, interrupt=interrupt, scale=scale)
+                            divergence_ratio, RunResult, interrupt=interrupt, scale=scale,
+                            speed=profile.speed)
     finally:
         soil.close()
         if plat is not None:

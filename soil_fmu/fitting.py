@@ -849,11 +849,12 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
 def _causality_note(blk: BlockFit, unit: float, weighting: str) -> None:
     """How much of the block's error is the price of a stable (causal) model: the same
     order fitted with unstable poles allowed (no time-domain model can have them; the
-    limits free, the entries weighted as the fit's), its error and unstable poles, in
-    ``blk.causality`` and a note."""
+    limits free, the entries weighted as the fit's; from the linear and logarithmic starts,
+    not the nested ones, which would cost the whole chain of lower orders again), its
+    error and unstable poles, in ``blk.causality`` and a note."""
     relative = weighting == "relative"
     key = "local_rms" if relative else "rel_rms"
-    free = fit_vector(blk.omega, blk.K_data, blk.order, stable=False,
+    free = fit_vector(blk.omega, blk.K_data, blk.order, stable=False, nested=False,
                       weighting="relative" if relative else "rms")
     err = worst_error(component_errors(blk.K_data, free.evaluate(blk.omega), blk.dofs,
                                        unit), key)

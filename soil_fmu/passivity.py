@@ -557,6 +557,11 @@ def passivity_problem(model, omega_max: float = 2e4, margin: float = GATE_MARGIN
     within that relative distance of the imaginary axis: the dissipation neither changes
     sign nor nearly touches zero at any frequency), else the dissipation on a grid from
     1e-3 to ``omega_max`` rad/s."""
+    with np.errstate(all="ignore"):  # a model near the float range: reported below
+        return _passivity_problem(model, omega_max, margin)
+
+
+def _passivity_problem(model, omega_max, margin):
     K0 = model.static_stiffness()
     if np.linalg.eigvalsh((K0 + K0.T) / 2)[0] < 0:
         return "negative static stiffness K(0)"

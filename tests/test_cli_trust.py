@@ -60,7 +60,7 @@ def test_extreme_value_and_order_zero_are_refused(table, tmp_path, capsys):
     big.write_text("\n".join(lines) + "\n")
     out = tmp_path / "m.json"
     code, _, err = _run(["fit", str(big), *CONV, "-o", str(out)], capsys)
-    assert code == 2 and "non-finite" in err and "RuntimeWarning" not in err
+    assert code == 2 and "check the units" in err and "RuntimeWarning" not in err
     assert not out.exists()
     code, _, err = _run(["fit", str(table), *CONV, "--order", "0", "-o", str(out)], capsys)
     assert code == 2 and "above --max-error 15%" in err and not out.exists()

@@ -23,7 +23,8 @@ h = 1e-4 s takes about a second:
   the modal cost.
 
 :func:`propagator` takes the modal one while ``cond(X) <= MODAL_CONDITION`` (round-off
-below about 1e-10 of the response) and the Schur one otherwise.
+below about 1e-10 of the response) and the Schur one otherwise (a defective system has
+``cond(X)`` of 1e11 and more).
 """
 
 from __future__ import annotations
@@ -31,8 +32,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg, signal
 
-#: the largest eigenvector condition number for which the modal propagator is used
-MODAL_CONDITION = 1e6
+#: the largest eigenvector condition number for which the modal propagator is used: its
+#: round-off grows like cond(X) eps; measured 2026-12-17 on the 250 s run-up at 0.1 ms, the
+#: modal and the Schur recursion differ by 6.5e-12 of the peak at cond 2.9e6 (the
+#: half-space's response-weighted fit) and 3.8e-13 at 2.4e7 (the stratum's Q^-1 P), and the
+#: Schur one costs twice as much
+MODAL_CONDITION = 1e8
 
 
 def hermite_weights(T: np.ndarray, h: float):

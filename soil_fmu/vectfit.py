@@ -522,7 +522,7 @@ def _in_band(poles, band) -> bool:
     return bool(np.all(np.isfinite(r)) and np.all((r >= band[0]) & (r <= band[1])))
 
 
-def refine_poles(prob: _Problem, poles, band=POLE_BAND, max_nfev: int = 100):
+def refine_poles(prob: _Problem, poles, band=POLE_BAND, max_nfev: int = 40):
     """Poles that minimize the weighted least-squares error (variable projection).
 
     Parameters

@@ -35,6 +35,8 @@ NEAR_STATIC = 0.02
 STATIC_TOLERANCE = 0.005
 #: a fit keeps each diagonal entry of D1 within this factor of the table's
 DASHPOT_FACTOR = 2.0
+#: the bounds sit this fraction inside the stated tolerances (:func:`bounds`)
+INSIDE = 1e-6
 
 
 @dataclass
@@ -121,15 +123,18 @@ def bounds(static: Limit, dashpot: Limit) -> dict:
     """
     K0 = static.value
     d = np.sqrt(np.abs(np.outer(np.diag(K0), np.diag(K0))))
-    half = STATIC_TOLERANCE * np.maximum(np.abs(K0), np.where(np.eye(len(K0), dtype=bool),
-                                                              0.0, 0.01 * d))
+    # a millionth inside, so that the realization's round-off (1e-11 of K(0)) cannot put
+    # the model's K(0) outside the stated tolerance
+    half = STATIC_TOLERANCE * (1 - INSIDE) * np.maximum(
+        np.abs(K0), np.where(np.eye(len(K0), dtype=bool), 0.0, 0.01 * d))
     c = dashpot.value
     cd = np.diag(c)
     n = len(c)
     lo, hi = np.full((n, n), -np.inf), np.full((n, n), np.inf)
     if np.all(cd > 0):
         dd = np.sqrt(np.outer(cd, cd))
-        lo, hi = c - (DASHPOT_FACTOR - 1) * dd, c + (DASHPOT_FACTOR - 1) * dd
-        lo[np.diag_indices(n)] = cd / DASHPOT_FACTOR
-        hi[np.diag_indices(n)] = cd * DASHPOT_FACTOR
+        f = 1 + (DASHPOT_FACTOR - 1) * (1 - INSIDE)
+        lo, hi = c - (f - 1) * dd, c + (f - 1) * dd
+        lo[np.diag_indices(n)] = cd / f
+        hi[np.diag_indices(n)] = cd * f
     return {"static": (K0 - half, K0 + half), "dashpot": (lo, hi)}

@@ -373,9 +373,11 @@ def _enforce(fit, omega_data, K_data, max_iter, margin, frequency_weight=None,
                 b_rows.append(target - w0[j])
         if not A_rows:
             break
-        if len(bound_rows):  # lo <= value(x) + rows @ step <= hi
-            now = bound_rows @ x
-            for lim, sign in ((bound_lo, 1.0), (bound_hi, -1.0)):
+        if len(bound_rows):  # lo <= value(x) + rows @ step <= hi, aimed 1e-6 of the
+            now = bound_rows @ x  # interval inside it (the QP meets it to ~1e-9)
+            inset = 1e-6 * np.where(np.isfinite(bound_hi - bound_lo), bound_hi - bound_lo,
+                                    0.0)
+            for lim, sign in ((bound_lo + inset, 1.0), (bound_hi - inset, -1.0)):
                 ok = np.isfinite(lim)
                 A_rows += list(sign * bound_rows[ok])
                 b_rows += list(sign * (lim[ok] - now[ok]))

@@ -91,6 +91,7 @@ def test_unstable_model_not_written_without_flag(tmp_path, capsys):
     assert not SoilModel.from_json(out, allow_unstable=True).is_stable()
 
 
+@pytest.mark.slow
 def test_fit_report_has_the_response_check(tmp_path, capsys):
     """The fit report tells what an engineer checks first — K(0) against the table per
     entry, the worst local error over every entry, the errors by band around the first

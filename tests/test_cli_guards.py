@@ -35,6 +35,7 @@ def models(tmp_path_factory, stratum_vf):
 SHORT = ["--beta0", "60", "--t-end", "2"]
 
 
+@pytest.mark.slow
 def test_a_sweep_folder_belongs_to_one_study(models, tmp_path, capsys):
     """Resuming with another soil, another base case or another step is refused with the
     difference named (it said "skipped 10 already finished" before); new values of the same
@@ -67,6 +68,7 @@ def test_a_sweep_folder_belongs_to_one_study(models, tmp_path, capsys):
                 if r and r[0].isdigit()]) == 1
 
 
+@pytest.mark.slow
 def test_fmus_of_another_model_are_refused(models, tmp_path, capsys):
     """`simulate --fmus DIR` with a --soil that is not the model inside the FMUs ran the
     FMUs' model without a word; now it is refused, naming both."""
@@ -151,6 +153,7 @@ def test_inputs_that_ended_in_an_internal_error(models, tmp_path, capsys):
     assert not (tmp_path / "m.json").exists()
 
 
+@pytest.mark.slow
 def test_files_are_written_like_any_other_and_a_bom_table_reads(tmp_path, capsys):
     """Models and tables were written 0600 (mkstemp's mode) while other outputs were 0644;
     an Excel "CSV UTF-8" table (with a byte order mark) was refused as '\\ufeffa0'."""
@@ -205,3 +208,18 @@ def test_the_envelope_comes_from_every_step(stratum_vf):
         rows = np.array([np.abs(sparse.q[1:, i][wr == k]).max() for k in range(len(e["t"]))])
         assert np.all(rows <= e["env"][:, i] * (1 + 1e-12))
         assert (1 - rows / e["env"][:, i]).max() > 0.01, d  # the rows miss peaks
+
+
+@pytest.mark.slow
+def test_no_progress_bar_in_redirected_stderr(models, tmp_path):
+    """Progress bars were written into a redirected stderr (a log file full of carriage
+    returns); now only on a terminal."""
+    import subprocess
+
+    from conftest import COSIM
+
+    res = subprocess.run([COSIM, "simulate", "--soil", str(models["stratum"]), "--mode",
+                          "cosim", "--step", "1e-3", *SHORT, "-o", str(tmp_path / "r.csv")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "\r" not in res.stderr and "it/s" not in res.stderr and "step/s" not in res.stderr

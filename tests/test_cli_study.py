@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from cosim.cli import main
 from cosim.results import read_results
+
+pytestmark = pytest.mark.slow  # subprocesses, clusters or whole runs
 
 
 def _fit(tmp_path, case="stratum", method="vf"):
@@ -82,7 +85,8 @@ def test_run_produces_the_report(tmp_path):
         for method in ("pade", "vf"):
             peaks = summary["cases"][case]["methods"][method]["peaks_m"]
             steady = summary["cases"][case]["steady_state_from_table_peaks_m"]
-            # the run-up peaks agree with the steady-state response of the tables in kind
-            # and magnitude (the paper, section 6)
+            # the run-up peaks agree with the steady-state response of the tables: within
+            # 2.3 % (measured 2026-12-17: the stratum's phiL on the vector fit; 1.1 % at
+            # most for the others)
             for d in ("w", "u", "phiL"):
-                assert 0.7 < peaks[d] / steady[d] < 1.3, (case, method, d)
+                assert abs(peaks[d] / steady[d] - 1) < 0.05, (case, method, d)

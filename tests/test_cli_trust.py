@@ -50,6 +50,7 @@ def test_default_fit_is_passive_and_pade_is_refused_without_force(table, tmp_pat
     assert SoilModel.from_json(bad).metadata["method"] == "pade"
 
 
+@pytest.mark.slow
 def test_extreme_value_and_order_zero_are_refused(table, tmp_path, capsys):
     lines = table.read_text().splitlines()
     i = next(k for k, ln in enumerate(lines) if not ln.startswith("#")) + 3
@@ -81,6 +82,7 @@ def test_refused_simulate_options_leave_the_old_result_alone(table, tmp_path, ca
         assert not (tmp_path / "r.partial.csv").exists()
 
 
+@pytest.mark.slow
 def test_outputs_that_would_lose_a_file_or_cannot_be_written(table, tmp_path, capsys):
     model = tmp_path / "m.json"
     assert main(["fit", str(table), *CONV, *ORDER, "-o", str(model)]) == 0
@@ -106,6 +108,7 @@ def test_outputs_that_would_lose_a_file_or_cannot_be_written(table, tmp_path, ca
     assert code == 0 and (tmp_path / "new" / "deep" / "m.json").exists()
 
 
+@pytest.mark.slow
 def test_negative_numbers_reach_the_value_check_and_useless_options_warn(table, tmp_path,
                                                                          capsys):
     code, _, err = _run(["fit", str(table), "--es", "-2.5e6", "--diameter", "2", "--cs", "400",

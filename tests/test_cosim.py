@@ -169,6 +169,7 @@ def test_energy_check_sees_a_soil_projected_over_another_step(setup):
         cosim.fmi.Slave = orig
 
 
+@pytest.mark.slow
 def test_ecp_is_stable_at_every_step_for_both_paper_cases():
     """With a passive soil model the energy-conserving coupling is stable for any step."""
     pl = Platform()

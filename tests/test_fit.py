@@ -239,6 +239,7 @@ def test_passivity_enforcement_makes_vector_fit_passive():
 
 
 # ---------------------------------------------------------------- BEM data
+@pytest.mark.slow
 @pytest.mark.parametrize("name", datasets.PAPER_CASES)
 @pytest.mark.parametrize("method", ["pade", "vf"])
 def test_bem_tables_fit_stable_and_reasonably_accurate(name, method):
@@ -378,6 +379,7 @@ def test_set_valued_aaa_recovers_common_poles_to_roundoff():
     assert dist.min(axis=1).max() < 5e-14 * np.abs(poles).max()
 
 
+@pytest.mark.slow
 def test_nested_vector_fits_do_not_get_worse_with_the_order():
     """fit_vector_orders starts each order from the one below grown by a pole (its residue
     zero reproduces the lower fit), so the weighted least-squares error cannot rise: on the
@@ -414,6 +416,7 @@ def test_vector_fits_converge_with_the_order_on_a_non_rational_impedance():
     assert all(check_passivity(f, om).passive for f in fits)
 
 
+@pytest.mark.slow
 def test_hysteretic_soil_is_not_causal_and_the_fit_report_says_so():
     """K = k (1 + 2 i zeta) + i Omega c (frequency-independent material damping, the
     generator tables' model) violates Kramers-Kronig: with ``Im K / Re K`` constant the
@@ -484,6 +487,7 @@ def _static_row(name):
     return dofs, K[int(np.argmin(si.frequency))].real
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", datasets.names())
 def test_default_fits_keep_the_static_stiffness_and_are_passive(default_fits, name):
     """The default fit (``cosim fit``: order auto, relative weighting) of every built-in
@@ -503,13 +507,28 @@ def test_default_fits_keep_the_static_stiffness_and_are_passive(default_fits, na
     mine = model.static_stiffness()
     own = np.maximum(np.abs(K0), 0.01 * np.sqrt(np.outer(np.diag(K0), np.diag(K0)))
                      * (1 - np.eye(len(dofs))))
-    assert np.abs((mine - K0) / own).max() <= 0.005 * (1 + 1e-9)
+    assert np.abs((mine - K0) / own).max() <= 0.005
     for b in res.blocks:
         d1 = np.diag(b.model.D1) / np.diag(np.asarray(b.limits["dashpot"]["table"]))
         assert np.all((d1 >= 0.5 * (1 - 1e-9)) & (d1 <= 2 * (1 + 1e-9))), d1
     assert is_passive_hamiltonian(model)
     run = simulate_monolithic(model, Platform(), run_up(6.0, 30.0, 32.0), 1e-3)
     assert all(np.isfinite(v) and v > 0 for v in run.peaks.values())
+
+
+@pytest.mark.slow
+def test_the_default_fit_of_the_half_space_runs_through_cosim_simulate(default_fits,
+                                                                       tmp_path):
+    """The issue's reproduction: `cosim fit halfspace -o hs.json && cosim simulate --soil
+    hs.json --mode monolithic` failed with "the coupled system is (nearly) defective
+    (eigenvector condition 2.62e+11)"."""
+    from cosim.cli import main
+
+    hs = tmp_path / "hs.json"
+    default_fits["halfspace"].model.to_json(hs)
+    assert main(["simulate", "--soil", str(hs), "--mode", "monolithic", "--beta0", "30",
+                 "--t-end", "6", "-o", str(tmp_path / "r.csv")]) == 0
+    assert (tmp_path / "r.csv").exists()
 
 
 def test_response_check_resolves_a_sharp_resonance_between_rows():
@@ -546,6 +565,7 @@ def test_response_check_resolves_a_sharp_resonance_between_rows():
         assert check[d]["peak_model"] == pytest.approx(closed[d][0], rel=1e-8), d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", datasets.names())
 def test_a_table_thinned_to_twelve_rows_is_followed_or_the_report_says_where_not(name):
     """Coarse tables are the rule: every built-in table thinned to 12 rows (the lowest,
@@ -591,6 +611,7 @@ def test_a_table_thinned_to_twelve_rows_is_followed_or_the_report_says_where_not
             assert f"{g['omega'][0]:.4g}-{g['omega'][1]:.4g} rad/s" in report
 
 
+@pytest.mark.slow
 def test_the_response_weighting_reproduces_the_response_peaks():
     """``--weighting response`` (cosim run's, for the paper's platform) at the paper's
     orders: the peaks of the steady-state unbalance response from the model within 1.5 %

@@ -15,14 +15,33 @@ from conftest import COSIM
 
 from cosim.results import partial_path, read_results
 
+pytestmark = pytest.mark.slow  # subprocesses, clusters or whole runs
+
 
 @pytest.fixture(scope="module")
 def model_path(stratum_vf):
     return stratum_vf[1]
 
 
-@pytest.mark.parametrize("delay", [0.1, 0.3, 1.5, 2.5, 4.0])
-def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, delay):
+def _wait_for(stage, out, before, tmp_root, proc, deadline=120.0):
+    """Until the run reaches ``stage`` (observed, not guessed from a delay, so that a
+    loaded machine does not shift the moment): ``fmus`` (its temporary FMU folder exists:
+    the FMUs are being built), ``rows`` (its partial results have rows), ``mid`` (a few
+    thousand rows)."""
+    end = time.time() + deadline
+    partial = partial_path(out)
+    while time.time() < end and proc.poll() is None:
+        if stage == "fmus" and set(glob.glob(f"{tmp_root}/cosim_fmus_*")) - before:
+            return
+        if stage in ("rows", "mid") and partial.exists():
+            lines = partial.read_text().count("\n")
+            if lines > (2 if stage == "rows" else 5000):
+                return
+        time.sleep(0.02)
+
+
+@pytest.mark.parametrize("stage", ["fmus", "rows", "mid"])
+def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, stage):
     out = tmp_path / "cosim.csv"
     tmp_root = tempfile.gettempdir()
     before = set(glob.glob(f"{tmp_root}/cosim_fmus_*"))
@@ -30,7 +49,8 @@ def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, delay):
                              str(model_path), "--mode", "cosim", "--step", "1e-3", "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
-    time.sleep(delay)
+    _wait_for(stage, out, before, tmp_root, proc)
+    assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, (proc.returncode, err[-500:])  # not -11 (segfault)
@@ -49,9 +69,10 @@ def test_sigint_in_a_monolithic_run(model_path, tmp_path):
     partial file, named in the message."""
     out = tmp_path / "mono.csv"
     proc = subprocess.Popen([COSIM, "simulate", "--soil", str(model_path), "--step", "2e-5",
-                             "--output-step", "1e-3", "-o", str(out)],
+                             "--output-step", "1e-3", "--allow-large", "-o", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    _wait_for("rows", out, set(), tempfile.gettempdir(), proc)
+    assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted" in err, err[-300:]

@@ -163,6 +163,7 @@ def _solve_ivp_run_up(sys, pl, prof):
     return q
 
 
+@pytest.mark.slow
 def test_monolithic_and_the_converged_reference_match_solve_ivp(fitted):
     """Through the horizontal-rocking resonances and the jump of beta_r at t_E = 2 s: the
     monolithic solver at h = 0.1 ms and the converged reference on its 1 ms grid against
@@ -232,6 +233,26 @@ def test_a_defective_system_runs_and_matches_solve_ivp():
     assert [r.repeated for r in table.rows] == [round(r.abs_lambda) == 30 for r in table.rows]
     sm = stability_map(model, pl, ["ecp", "jacobi"], np.array([1e-3, 1e-2]))
     assert np.all(np.isfinite(sm.rho)) and np.all(sm.rho[0] < 1)
+
+
+def test_the_commands_run_a_defective_model(tmp_path, capsys):
+    """`cosim simulate --mode monolithic`, `cosim modal` and `cosim stability` on the
+    Jordan-block soil (the half-space's default fit, which the monolithic solver refused
+    before with "the coupled system is (nearly) defective (eigenvector condition
+    2.62e+11)", runs through the same command in tests/test_fit.py)."""
+    from cosim.cli import main
+
+    jordan = tmp_path / "jordan.json"
+    jordan_soil(Platform()).to_json(jordan)
+    for model in (jordan,):
+        out = tmp_path / f"{model.stem}.csv"
+        assert main(["simulate", "--soil", str(model), "--mode", "monolithic", "--beta0",
+                     "30", "--t-end", "3", "-o", str(out)]) == 0, model
+        assert out.exists()
+        assert main(["modal", str(model)]) == 0
+        assert main(["stability", str(model), "--points", "3"]) == 0
+    text = capsys.readouterr().out
+    assert "repeated eigenvalue" in text
 
 
 @pytest.mark.parametrize("case", datasets.PAPER_CASES)

@@ -30,6 +30,8 @@ from soil_fmu.model import SoilModel
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import constant, run_up
 
+pytestmark = pytest.mark.slow  # subprocesses, clusters or whole runs
+
 PORTS = ["w", "u", "phi"]
 needs_cc = pytest.mark.skipif(find_compiler() is None,
                               reason="no C compiler: the Python backend is tested alone")

@@ -19,6 +19,8 @@ from cosim.sweep import SweepError, parse_vary, read_rows, run_sweep
 from soil_fmu.fitting import FitOptions, fit_table
 from soil_fmu.model import SoilModel
 
+pytestmark = pytest.mark.slow  # subprocesses, clusters or whole runs
+
 #: a short run-up through the resonances (6 rad/s^2 to 150 rad/s in 25 s)
 PROFILE = ["--beta0", "6", "--t-e", "25", "--t-end", "26"]
 BASE = {"m_r": 6000.0, "J_r": 196000.0, "e_r": 5.0 / 6.0 * 1e-3, "h_r": 5.0, "m_f": 18000.0,

@@ -15,14 +15,24 @@ COSIM = str(Path(sys.executable).with_name("cosim"))
 
 
 @pytest.fixture(scope="session")
-def stratum_vf(tmp_path_factory):
-    """The built-in stratum table's vector fit at the paper's orders, and its JSON file."""
+def paper_vf():
+    """The vector fits (default weighting) of both built-in paper tables at the paper's
+    orders, computed once per test session: {case: FitResult}."""
     from soil_fmu import datasets
     from soil_fmu.fitting import FitOptions, fit_table
 
-    ds = datasets.get("stratum")
-    model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                      **ds.conversion).model
+    out = {}
+    for case in datasets.PAPER_CASES:
+        ds = datasets.get(case)
+        out[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                              **ds.conversion)
+    return out
+
+
+@pytest.fixture(scope="session")
+def stratum_vf(tmp_path_factory, paper_vf):
+    """The built-in stratum table's vector fit at the paper's orders, and its JSON file."""
+    model = paper_vf["stratum"].model
     path = tmp_path_factory.mktemp("stratum_vf") / "stratum.json"
     model.to_json(path)
     return model, path

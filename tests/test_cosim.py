@@ -21,8 +21,6 @@ from cosim.monolithic import simulate_monolithic
 from cosim.reference import converged_reference, history_errors
 from cosim.results import ResultWriter, RunResult, partial_path, read_results
 from cosim.stability import spectral_radius, stability_map
-from soil_fmu import datasets
-from soil_fmu.fitting import FitOptions, fit_table
 from ssi_kernel.platform import Platform
 from ssi_kernel.platform_stepper import PlatformStepper
 from ssi_kernel.soil_stepper import SoilStepper
@@ -30,10 +28,8 @@ from ssi_kernel.speed import run_up
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory):
-    ds = datasets.get("stratum")
-    model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                      **ds.conversion).model
+def setup(tmp_path_factory, paper_vf):
+    model = paper_vf["stratum"].model
     pl = Platform()
     prof = run_up(30.0, 6.0, 6.5)  # through the resonances in 6 s
     d = tmp_path_factory.mktemp("cosim")
@@ -52,17 +48,13 @@ def rel_peak_errors(a, b):
 
 
 @pytest.fixture(scope="module")
-def accuracy_cases(tmp_path_factory):
+def accuracy_cases(tmp_path_factory, paper_vf):
     """Both paper cases (vector fits) and a passive 3x3 network whose w is coupled with u
     and phiL; a run-up at 6 rad/s^2 through every resonance to 168 rad/s."""
     pl = Platform()
     prof = run_up(6.0, 28.0, 30.0)
     d = tmp_path_factory.mktemp("accuracy")
-    models = {}
-    for case in datasets.PAPER_CASES:
-        ds = datasets.get(case)
-        models[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                                 **ds.conversion).model
+    models = {case: res.model for case, res in paper_vf.items()}
     models["coupled"] = network_model(3, 3, seed=1, scale=(3e8, 2e6, 3e3))[0]
     out = {}
     for name, model in models.items():
@@ -170,13 +162,11 @@ def test_energy_check_sees_a_soil_projected_over_another_step(setup):
 
 
 @pytest.mark.slow
-def test_ecp_is_stable_at_every_step_for_both_paper_cases():
+def test_ecp_is_stable_at_every_step_for_both_paper_cases(paper_vf):
     """With a passive soil model the energy-conserving coupling is stable for any step."""
     pl = Platform()
-    for case in datasets.PAPER_CASES:
-        ds = datasets.get(case)
-        model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                          **ds.conversion).model
+    for case, res in paper_vf.items():
+        model = res.model
         sm = stability_map(model, pl, ["ecp", "jacobi"], np.geomspace(1e-4, 2e-1, 12))
         assert np.all(sm.rho[0] < 1.0), (case, sm.rho[0])
         assert np.any(sm.rho[1] > 1.0)  # while Jacobi is not

@@ -16,8 +16,6 @@ from cosim.harmonic import closed_form_force, drive_soil_fmu, harmonic_amplitude
 from cosim.master import platform_parameters, simulate_cosim
 from cosim.reference import converged_reference
 from cosim.ssp import extract_ssp, write_ssp
-from soil_fmu import datasets
-from soil_fmu.fitting import FitOptions, fit_table
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, coast_down, constant, run_up
 
@@ -26,13 +24,8 @@ BACKENDS = ["native", "python"]
 
 
 @pytest.fixture(scope="module")
-def models():
-    out = {}
-    for case in datasets.PAPER_CASES:
-        ds = datasets.get(case)
-        out[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                              **ds.conversion).model
-    return out
+def models(paper_vf):
+    return {case: res.model for case, res in paper_vf.items()}
 
 
 @pytest.fixture(scope="module", params=BACKENDS)

@@ -4,6 +4,7 @@ temporary folder left, the rows so far kept, a message saying how far it got).""
 from __future__ import annotations
 
 import glob
+import os
 import re
 import signal
 import subprocess
@@ -80,3 +81,46 @@ def test_sigint_in_a_monolithic_run(model_path, tmp_path):
     kept = partial_path(out)
     if kept.exists():  # rows were written before the signal: kept and said where
         assert str(kept) in err and len(read_results(kept)["t"]) > 0
+
+
+def _maps_has(pid: int, name: str) -> bool:
+    try:
+        with open(f"/proc/{pid}/maps") as fh:
+            return name in fh.read()
+    except OSError:
+        return False
+
+
+def _cpu_seconds(pid: int) -> float:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc")
+@pytest.mark.parametrize("stage", ["_multiarray_umath", "_flapack", "3 s of fitting"])
+def test_sigint_during_a_fit_writes_nothing(tmp_path, stage):
+    """Ctrl-C about 3 s into `cosim fit stratum` ended in "ImportError: initialization
+    failed" (exit 70), and once the signal was swallowed and the model written.  Sent once
+    the process has loaded numpy, once it has loaded LAPACK (scipy's), and once it has
+    spent 3 s of CPU (inside the fit): exit 130, no model, no traceback."""
+    out = tmp_path / "m.json"
+    proc = subprocess.Popen([COSIM, "fit", "stratum", "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    end = time.time() + 120
+
+    def reached():
+        if stage.endswith("of fitting"):
+            return _cpu_seconds(proc.pid) >= 3.0
+        return _maps_has(proc.pid, stage)
+    while time.time() < end and proc.poll() is None and not reached():
+        time.sleep(0.005)
+    assert proc.poll() is None, "the fit ended before the signal"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (proc.returncode, err[-500:])
+    assert "interrupted" in err and "Traceback" not in err and not out.exists()
+    assert not list(tmp_path.glob(".m.json.*"))  # no temporary file left

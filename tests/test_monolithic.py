@@ -18,13 +18,8 @@ from ssi_kernel.speed import ProfileError, coast_down, constant, run_up
 
 
 @pytest.fixture(scope="module")
-def fitted():
-    out = {}
-    for case in datasets.PAPER_CASES:
-        ds = datasets.get(case)
-        out[case] = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                              **ds.conversion)
-    return out
+def fitted(paper_vf):
+    return paper_vf
 
 
 def spring_dashpot(k, c, dof="w"):

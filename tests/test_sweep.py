@@ -197,3 +197,18 @@ def test_bad_sweep_input_is_one_line(stratum, tmp_path, capsys):
                  "-o", str(tmp_path / "x")]) == 2
     assert "twice" in capsys.readouterr().err
     assert SoilModel.from_json(path).n_dofs == 3
+
+
+def test_sweep_charts_mark_each_peak_with_its_own_limit():
+    """A case over the limit only in u was marked on the w and phiL charts too."""
+    from cosim.sweepplot import _over
+
+    rows = [{"peak_w": "1e-4", "peak_u": "6e-4", "peak_phiL": "1e-3", "peak_v_w": "0",
+             "peak_v_u": "0"},
+            {"peak_w": "7e-4", "peak_u": "1e-4", "peak_phiL": "1e-3", "peak_v_w": "0",
+             "peak_v_u": "0"}]
+    limits = {"displacement": 5e-4}
+    assert list(_over(rows, "peak_u", limits)) == [True, False]
+    assert list(_over(rows, "peak_w", limits)) == [False, True]
+    assert list(_over(rows, "peak_phiL", limits)) == [False, False]
+    assert list(_over(rows, "peak_u", {"velocity": 1e-3})) == [False, False]

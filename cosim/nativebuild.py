@@ -45,7 +45,8 @@ CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "res
 #: the engines: kind -> (sources, libraries)
 ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",), ()),
            "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",), ("-lm",))}
-CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared")
+CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared",
+          "-fvisibility=hidden")
 
 
 class NativeBuildError(SSIError, RuntimeError):

@@ -222,6 +222,17 @@ class PlatformStepper:
         self.q, self.v = z[:n], z[n:]
         self.t = t1
 
+    # ------------------------------------------------------------------ state
+    def save(self):
+        """The stepper's state, for :meth:`restore` (copies; the maps are not part of it)."""
+        return (self.q.copy(), self.v.copy(), self.d.copy(), self.t, self.end_force,
+                self._start)
+
+    def restore(self, state) -> None:
+        """Set the state saved by :meth:`save` (a refused step changes nothing)."""
+        q, v, d, self.t, self.end_force, self._start = state
+        self.q, self.v, self.d = q.copy(), v.copy(), d.copy()
+
     def rotor_force(self, t):
         """Rotor force [N] on the DOFs at time ``t`` [s] (right limit), shape (n,)."""
         return self.platform.forces(np.atleast_1d(t), self.profile, self.dofs)[0]

@@ -12,8 +12,11 @@ to a slice).
 Misuse is never raised as an exception (pythonfmu turns that into fmi2Fatal and the host
 may crash): it is logged with status error and recorded in ``self.problems`` (kind ->
 message); ``do_step`` then returns False, which the host sees as fmi2Discard with the
-message.  A non-finite input value is ignored; the problem clears when a later call sets
-finite values.
+message.  A non-finite input value is ignored, and the next step is refused until that
+input is set to a finite value (as the native FMUs do).  A step starts at the FMU's own
+time (``self.time``, the start time plus the steps taken, summed with compensation as the
+native core does): another ``current_time`` is refused.  A step that would make the state
+non-finite is refused and changes nothing (``_snapshot`` / ``_restore``).
 """
 
 import math
@@ -100,27 +103,31 @@ class FastSlave(Fmi2Slave):
         if idx is not False and math.isfinite(sum(values)):  # fast path: finite inputs
             self.inp[idx] = values
             if self.problems:
-                self.problems.pop("input", None)
+                for vr in vrs:
+                    self.problems.pop(f"input {vr}", None)
             self._inputs_changed()
             return
-        touched = bad = False
+        touched = False
         for vr, val in zip(vrs, values):
             kind, i = self._kind[vr]
             name = self.vars[vr].name
             if not math.isfinite(val):
-                self._misuse("input", f"non-finite value {val!r} for '{name}' ignored; the "
-                             "next step is refused until it is set to a finite value")
-                bad = True
+                if kind == "in":
+                    self._misuse(f"input {vr}", f"non-finite value {val!r} for '{name}' "
+                                 "ignored; the next step is refused until it is set to a "
+                                 "finite value")
+                else:
+                    self.log(f"non-finite value {val!r} for '{name}' refused",
+                             Fmi2Status.error)
             elif kind == "in":
                 self.inp[i] = val
+                self.problems.pop(f"input {vr}", None)
                 touched = True
             elif self._out_index[vr] >= 0:
                 self.log(f"'{name}' is an output and cannot be set", Fmi2Status.warning)
             else:
                 self._set_other(kind, i, val, name)
         if touched:
-            if not bad:
-                self.problems.pop("input", None)
             self._inputs_changed()
 
     # ------------------------------------------------------------------ misuse
@@ -128,7 +135,10 @@ class FastSlave(Fmi2Slave):
         self.problems[kind] = msg
         self.log(msg, Fmi2Status.error)
 
-    def _step_refused(self, step_size) -> bool:
+    #: a communication point counts as the FMU's time within this fraction of it (of 1 s)
+    TIME_TOL = 1e-9
+
+    def _step_refused(self, current_time, step_size) -> bool:
         """Log and return True if a step must not be taken now."""
         if not self.initialized:
             self.log("doStep called before initialization (call enterInitializationMode and "
@@ -137,10 +147,24 @@ class FastSlave(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0):
             self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
             return True
+        if not abs(current_time - self.time) <= self.TIME_TOL * max(1.0, abs(self.time)):
+            self.log(f"doStep: the communication point {current_time!r} s is not the FMU's "
+                     f"time {self.time!r} s (a step starts where the last one ended; use "
+                     "fmi2SetFMUstate to go back)", Fmi2Status.error)
+            return True
         if self.problems:
             self.log("step refused: " + "; ".join(self.problems.values()), Fmi2Status.error)
             return True
         return False
+
+    def _advance_time(self, step_size) -> None:
+        """``self.time += step_size`` with Kahan's compensation (the native core's sum)."""
+        y = step_size - self._time_c
+        t = self.time + y
+        self._time_c = (t - self.time) - y
+        self.time = t
+
+    _time_c = 0.0
 
     def exit_initialization_mode(self):
         self.initialized = True

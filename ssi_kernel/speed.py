@@ -149,8 +149,8 @@ def run_up(beta0: float = PAPER_BETA0, t_e: float = PAPER_T_E,
     if t_e > t_f:
         raise ProfileError(f"t_E = {t_e:g} s must not exceed t_F = {t_f:g} s (end of the run)")
     return SpeedProfile(np.array([0.0, t_e]), np.array([0.0, beta0 * t_e]), t_f,
-                        f"run-up {beta0:g} rad/s^2 for {t_e:g} s to {beta0 * t_e:g} rad/s, "
-                        f"constant until {t_f:g} s")
+                        f"run-up {beta0:g} rad/s^2 for {t_e:g} s to {beta0 * t_e:g} rad/s"
+                        + (f", constant until {t_f:g} s" if t_f > t_e else ""))
 
 
 def coast_down(omega0: float = 180.0, beta0: float = 1.0, t_hold: float = 20.0,

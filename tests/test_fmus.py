@@ -253,6 +253,7 @@ def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus, models):
     converged reference."""
     from fmpy.ssp.simulation import simulate_ssp
 
+    pytest.importorskip("libcosimpy", reason="libcosimpy (no macOS wheels) is not installed")
     pl, prof = fmus["platform"], fmus["profile"]
     ssp = write_ssp(fmus["dir"] / "system.ssp", fmus["soil"], fmus["rotor"], DOFS,
                     platform_parameters(pl, prof), stop_time=2.0)
@@ -322,6 +323,25 @@ def test_misuse_gets_an_error_status_with_a_message(fmus):
         inp.set([0.0] * 12)  # a finite value clears it
         s.do_step(1e-3)
         assert np.all(np.isfinite(out.get()))
+        inp.set([float("nan"), float("nan")] + [0.0] * 10)
+        inp.set([0.0] * 1 + [float("nan")] + [0.0] * 10)  # the first fixed, the second not
+        with pytest.raises(FMUError, match="non-finite"):
+            s.do_step(1e-3)
+        inp.set([0.0] * 12)
+        # a step starts at the FMU's own time
+        t = s.time
+        s.time = t + 0.5
+        with pytest.raises(FMUError, match="not the FMU's time"):
+            s.do_step(1e-3)
+        s.time = t
+        # a step that would overflow the state is refused and changes nothing
+        before = out.get()
+        inp.set([1e300] + [0.0] * 11)
+        with pytest.raises(FMUError, match="would become non-finite"):
+            s.do_step(1e-3)
+        inp.set([0.0] * 12)
+        assert np.array_equal(out.get(), before)
+        s.do_step(1e-3)
     with Slave(fmus["rotor"], "platform") as p:
         p.initialize(0.0, {"m_r": -5.0})
         with pytest.raises(FMUError, match="m_r"):

@@ -106,6 +106,7 @@ def test_native_fmus_pass_fmpy_validation_and_fmutool_check(native):
 
 
 @needs_cc
+@pytest.mark.skipif(shutil.which("ldd") is None, reason="needs ldd (Linux)")
 def test_engine_links_nothing_but_libc_and_libm(native, tmp_path):
     so = binary_of(unzip(native["soil"], tmp_path / "s"))
     res = subprocess.run(["ldd", str(so)], capture_output=True, text=True)
@@ -183,9 +184,12 @@ def test_wrong_guid_and_bad_uri_are_refused_with_a_message(native, host, tmp_pat
 
 EXPECTED_MISUSE = {"doStep before init": 3, "exit init": 0, "h = 0": 3, "h < 0": 3,
                    "h = nan": 3, "nan input": 3, "step after nan": 3, "finite input": 0,
+                   "wrong communication point": 3, "two nan inputs": 3, "one set finite": 0,
+                   "step with one nan left": 3, "other set finite": 0,
                    "vr out of range get": 3, "vr out of range set": 3, "set output": 3,
                    "null array": 3, "get state": 0, "set state": 0, "free state": 0,
-                   "terminate": 0, "step after terminate": 3}
+                   "huge input": 0, "overflowing step": 3, "input restored": 0,
+                   "step after refusal": 0, "terminate": 0, "step after terminate": 3}
 
 
 @needs_cc
@@ -201,8 +205,10 @@ def test_misuse_is_answered_with_fmi2Error_and_the_instance_keeps_answering(nati
         assert int(got[key]) == status, (key, got[key])
     assert int(got["step"]) == 0 and int(got["get"].split()[0]) == 0
     assert float(got["get"].split()[1]) != 0.0  # the force after w = 1 m
-    # every fmi2Error came with a logged message
-    assert int(got["errors logged"]) == sum(v == 3 for v in EXPECTED_MISUSE.values())
+    # the refused step changed nothing: the force is the one before it, bit for bit
+    assert got["get after refusal"] == got["get"]
+    # every fmi2Error came with a logged message (two for the two NaN inputs of one call)
+    assert int(got["errors logged"]) == sum(v == 3 for v in EXPECTED_MISUSE.values()) + 1
 
 
 @needs_cc
@@ -446,7 +452,7 @@ def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native,
     """`cosim build-fmus`: native FMUs by default, named ones with --name, the step of the
     plain Jacobi importer (0.8 x its stability limit, a round number) in the SSP's
     annotation and both FMUs' default experiment; fmpy's simulate_ssp validates the SSP
-    and at that step stays bounded, at 1.25 x the limit it diverges."""
+    and at that step stays bounded; at 1.25 x the limit it diverges until a step is refused."""
     from fmpy.ssp.simulation import simulate_ssp
 
     from cosim.cli import main
@@ -469,12 +475,14 @@ def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native,
         md = read_model_description(str(out / fmu))
         assert md.coSimulation.modelIdentifier == ident
         assert float(md.defaultExperiment.stepSize) == h
-    for step, bounded in ((h, True), (1.25 * h_c, False)):
-        res = simulate_ssp(str(ssp), stop_time=3.0, step_size=step)
-        u = np.abs(res["platform.u"])
-        grows = np.nanmax(u[len(u) // 2:]) > 1e3 * np.nanmax(u[: len(u) // 4]) or not \
-            np.all(np.isfinite(u))
-        assert grows != bounded, (step, np.nanmax(u))
+    res = simulate_ssp(str(ssp), stop_time=3.0, step_size=h)
+    u = np.abs(res["platform.u"])
+    assert np.all(np.isfinite(u)) and np.max(u[len(u) // 2:]) < 1e3 * np.max(u[: len(u) // 4])
+    # beyond the limit the coupling diverges until an FMU refuses the step that would make
+    # its state non-finite (fmi2Error, logged) rather than returning NaN
+    with pytest.raises(Exception, match="fmi2DoStep"):
+        simulate_ssp(str(ssp), stop_time=3.0, step_size=1.25 * h_c)
+    assert "would become non-finite" in capsys.readouterr().out
 
 
 @needs_cc

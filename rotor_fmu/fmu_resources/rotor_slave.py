@@ -218,23 +218,28 @@ class RotorPlatform(FastSlave):
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
+        self._time_c = 0.0
         self._out = None
         if self.stepper is not None:
             self.stepper.t = self.time
 
     def do_step(self, current_time, step_size):
-        if self._step_refused(step_size):
+        if self._step_refused(current_time, step_size):
             return False
         n = self.n
         st = self.stepper
-        st.t = current_time
+        before = st.save()
+        st.t = self.time  # the platform's own time, not the host's
         st.step(step_size, self.inp[:n], self.inp[n:2 * n], self.iparam["coupling"],
                 self.inp[2 * n:])
-        self.time = current_time + step_size
-        self._out = None
-        if not math.isfinite(sum(st.q.tolist()) + sum(st.v.tolist())):
-            self._misuse("state", "the platform state became non-finite (diverging coupling?)")
+        if not math.isfinite(sum(st.q.tolist()) + sum(st.v.tolist()) + sum(st.d.tolist())):
+            st.restore(before)  # nothing changed
+            self.log("step refused: the platform state would become non-finite (diverging "
+                     "coupling?)", Fmi2Status.error)
             return False
+        self._advance_time(step_size)
+        st.t = self.time
+        self._out = None
         return True
 
     # ------------------------------------------------------------------ FMU state
@@ -242,7 +247,8 @@ class RotorPlatform(FastSlave):
         st = self.stepper
         return {"q": st.q.tolist() if st else [], "v": st.v.tolist() if st else [],
                 "d": st.d.tolist() if st else [],
-                "inp": self.inp.tolist(), "time": self.time, "initialized": self.initialized,
+                "inp": self.inp.tolist(), "time": self.time, "time_c": self._time_c,
+                "initialized": self.initialized,
                 "par": dict(self.par), "iparam": dict(self.iparam), "K_if": self.K_if.tolist(),
                 "C_if": self.C_if.tolist(), "SJ": self.SJ.tolist(), "problems": dict(self.problems)}
 
@@ -259,6 +265,7 @@ class RotorPlatform(FastSlave):
             self._build()
         self.inp = np.array(state["inp"], dtype=float)
         self.time = state["time"]
+        self._time_c = state["time_c"]
         self.initialized = state["initialized"]
         self.problems = dict(state["problems"])
         self._out = None

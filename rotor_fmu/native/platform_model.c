@@ -81,7 +81,8 @@ struct Model {
     double *inp; /* 5n */
     double end_t, *end_F; /* 2n: F, dF at the end of the last step (left limit) */
     double start_t, *start_F; /* 2n: right limits there */
-    int bad_input, bad_state;
+    unsigned bad_input; /* bit k: input k set non-finite and not since cleared */
+    int bad_state;
     /* scratch */
     double *X, *y;
     size_t nX;
@@ -586,7 +587,11 @@ Model *model_load(const char *dir, char *msg)
             goto fail;
         }
         if (strcmp(t, "guid") == 0) {
-            if (strlen(val) >= sizeof m->guid) goto fail;
+            if (strlen(val) >= sizeof m->guid) {
+                snprintf(msg, MODEL_MSG, "platform.dat: the guid is longer than %lu "
+                         "characters", (unsigned long)sizeof m->guid - 1);
+                goto fail;
+            }
             strcpy(m->guid, val);
         } else if (strcmp(t, "profile") == 0 || strcmp(t, "coupling") == 0) {
             long v = strtol(val, &end, 10);
@@ -597,10 +602,10 @@ Model *model_load(const char *dir, char *msg)
             if (t[0] == 'p') m->profile = (int)v;
             else m->coupling = (int)v;
         } else {
-            double v = strtod(val, &end);
+            double v = 0.0;
             for (i = 0; i < NPAR; i++)
                 if (strcmp(t, PAR_NAMES[i]) == 0) break;
-            if (i == NPAR || *end || !isfinite(v)) {
+            if (i == NPAR || res_number(val, &v) != 0) {
                 snprintf(msg, MODEL_MSG, "platform.dat: bad entry '%.40s %.40s'", t, val);
                 goto fail;
             }
@@ -752,14 +757,15 @@ int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *
         return 0;
     }
     if (vr < VR_OUT(m)) {
+        const unsigned bit = 1u << (vr - VR_IN(m));
         if (!isfinite(value)) {
-            m->bad_input = 1;
+            m->bad_input |= bit;
             snprintf(msg, MODEL_MSG, "non-finite value %g for input %u ignored; the next step is "
                      "refused until it is set to a finite value", value, vr);
             return -1;
         }
         m->inp[vr - VR_IN(m)] = value;
-        m->bad_input = 0;
+        m->bad_input &= ~bit;
         return 0;
     }
     snprintf(msg, MODEL_MSG, "value reference %u is %s and cannot be set", vr,
@@ -879,17 +885,17 @@ int model_do_step(Model *m, double t, double h, char *msg)
         memcpy(X + 2 * n + 4 * k * n, m->inp + 2 * n, 3 * n * sizeof(double));
         la_matvec(5 * n, cols, s->M1, X, m->y);
     }
+    for (i = 0; i < 5 * n; i++) {
+        if (!isfinite(m->y[i])) {  /* the core restores what this step touched */
+            snprintf(msg, MODEL_MSG, "step refused: the platform state would become "
+                     "non-finite (diverging coupling?)");
+            return -1;
+        }
+    }
     memcpy(m->q, m->y, n * sizeof(double));
     memcpy(m->v, m->y + n, n * sizeof(double));
     memcpy(m->d, m->y + 2 * n, 3 * n * sizeof(double));
     m->t = t1;
-    for (i = 0; i < 2 * n; i++) {
-        if (!isfinite(m->y[i])) {
-            m->bad_state = 1;
-            snprintf(msg, MODEL_MSG, "the platform state became non-finite (diverging coupling?)");
-            return -1;
-        }
-    }
     return 0;
 }
 
@@ -976,7 +982,7 @@ int model_state_restore(Model *m, const double *b, char *msg)
     m->t = *b++;
     m->end_t = *b++;
     m->start_t = *b++;
-    m->bad_input = *b++ != 0.0;
+    m->bad_input = (unsigned)*b++;
     m->bad_state = *b++ != 0.0;
     if (changed || *b != 0.0) m->dirty = 1;
     if (m->dirty) {
@@ -986,6 +992,65 @@ int model_state_restore(Model *m, const double *b, char *msg)
         if (rebuild(m, tmp) == 0) {
             m->end_t = et;
             m->start_t = st;
+        }
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ events, Jacobians */
+int model_next_event(const Model *m, double t, double *t_event)
+{
+    size_t i;
+    for (i = 1; i < m->nprof; i++) {
+        if (m->prof_t[i] > t + TIME_TOL) {
+            *t_event = m->prof_t[i];
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* d der(v) / d(f, q, v) = -J^-1 (I, K_if, C_if); der(q) = v; the outputs q, v are states,
+ * the rotor force, the projected velocity, omega_r and psi do not depend on the knowns. */
+int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
+                                 const unsigned *known, size_t nk, const double *dknown,
+                                 double *dunknown, char *msg)
+{
+    const size_t n = m->n;
+    double df[3] = {0}, dq[3] = {0}, dv[3] = {0}, r[3];
+    size_t i, j, k;
+    if (m->dirty && rebuild(m, msg) != 0) return -1;
+    for (k = 0; k < nk; k++) {
+        const unsigned vr = known[k];
+        if (vr >= VR_IN(m) && vr < VR_IN(m) + n) df[vr - VR_IN(m)] += dknown[k];
+        else if (vr >= VR_IN(m) + n && vr < VR_OUT(m)) continue; /* df, pf: no effect here */
+        else if (vr >= VR_OUT(m) && vr < VR_OUT(m) + n) dq[vr - VR_OUT(m)] += dknown[k];
+        else if (vr >= VR_OUT(m) + n && vr < VR_OUT(m) + 2 * n) dv[vr - VR_OUT(m) - n] += dknown[k];
+        else {
+            snprintf(msg, MODEL_MSG, "value reference %u is neither an input nor a state", vr);
+            return -1;
+        }
+    }
+    for (i = 0; i < n; i++) {
+        double s = -df[i];
+        for (j = 0; j < n; j++) s -= m->K_if[i * n + j] * dq[j] + m->C_if[i * n + j] * dv[j];
+        r[i] = s;
+    }
+    for (k = 0; k < nu; k++) {
+        const unsigned vr = unknown[k];
+        if (vr >= VR_OUT(m) && vr < VR_OUT(m) + n) dunknown[k] = dq[vr - VR_OUT(m)];
+        else if (vr >= VR_OUT(m) + n && vr < VR_OUT(m) + 2 * n) dunknown[k] = dv[vr - VR_OUT(m) - n];
+        else if (vr >= VR_OUT(m) + 2 * n && vr < VR_DER(m)) dunknown[k] = 0.0;
+        else if (vr >= VR_DER(m) && vr < VR_DER(m) + n) dunknown[k] = dv[vr - VR_DER(m)];
+        else if (vr >= VR_DER(m) + n && vr < VR_INT(m)) {
+            const size_t row = vr - VR_DER(m) - n;
+            double s = 0.0;
+            for (j = 0; j < n; j++) s += m->Jinv[row * n + j] * r[j];
+            dunknown[k] = s;
+        } else {
+            snprintf(msg, MODEL_MSG, "value reference %u is neither an output nor a derivative",
+                     vr);
+            return -1;
         }
     }
     return 0;

@@ -23,10 +23,12 @@ parameters) is logged with status error and the step returns fmi2Discard (see sl
 """
 
 import importlib
+import math
 import os
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
 
 try:
     from pythonfmu import DefaultExperiment
@@ -140,16 +142,23 @@ class SoilImpedance(FastSlave):
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
+        self._time_c = 0.0
 
     def do_step(self, current_time, step_size):
-        if self._step_refused(step_size):
+        if self._step_refused(current_time, step_size):
             return False
-        self.eff = self.stepper.step(step_size, self.inp)
-        self.time = current_time + step_size
+        st = self.stepper
+        before = (st.x.copy(), st.work, st.work_memory, self.eff)
+        eff = st.step(step_size, self.inp)
+        if not (np.isfinite(st.x).all() and math.isfinite(st.work + st.work_memory)
+                and np.isfinite(st.outputs(eff)).all()):
+            st.x, st.work, st.work_memory, self.eff = before  # nothing changed
+            self.log("step refused: the soil state would become non-finite",
+                     Fmi2Status.error)
+            return False
+        self.eff = eff
+        self._advance_time(step_size)
         self._out = None
-        if not np.isfinite(self.stepper.x).all():
-            self._misuse("state", "the soil state became non-finite")
-            return False
         return True
 
     # ------------------------------------------------------------------ FMU state
@@ -157,7 +166,7 @@ class SoilImpedance(FastSlave):
         st = self.stepper
         return {"x": st.x.tolist(), "work": [st.work, st.work_memory],
                 "inp": self.inp.tolist(), "eff": self.eff.tolist(),
-                "time": self.time, "initialized": self.initialized,
+                "time": self.time, "time_c": self._time_c, "initialized": self.initialized,
                 "interface_step": self.interface_step, "problems": dict(self.problems)}
 
     def _set_fmu_state(self, state):
@@ -166,6 +175,7 @@ class SoilImpedance(FastSlave):
         self.inp = np.array(state["inp"], dtype=float)
         self.eff = np.array(state["eff"], dtype=float)
         self.time = state["time"]
+        self._time_c = state["time_c"]
         self.initialized = state["initialized"]
         self.problems = dict(state["problems"])
         if state["interface_step"] != self.interface_step:

@@ -68,7 +68,8 @@ struct Model {
     double *x, work, work_memory;
     double *inp; /* 4n: q, v, a, j as set */
     double *eff; /* 2n: effective q, v */
-    int bad_input, bad_state;
+    unsigned bad_input; /* bit k: input k was set to a non-finite value, not since cleared */
+    int bad_state;
     /* scratch */
     double *out; int out_valid;
     double *z, *y, *end, *nominal;
@@ -114,9 +115,9 @@ static double *read_matrix(char **p, const char *word, size_t count, char *msg)
         return NULL;
     }
     for (i = 0; i < count; i++) {
-        char *t = res_token(p), *end;
-        double v = t ? strtod(t, &end) : 0.0;
-        if (!t || *end || !isfinite(v)) {
+        char *t = res_token(p);
+        double v = 0.0;
+        if (!t || res_number(t, &v) != 0) {
             snprintf(msg, MODEL_MSG, "model.dat: %s needs %lu finite numbers, entry %lu is '%s'",
                      word, (unsigned long)count, (unsigned long)i + 1, t ? t : "missing");
             free(a);
@@ -337,7 +338,8 @@ Model *model_load(const char *dir, char *msg)
         goto fail;
     t = res_token(&p);
     if (!t || strlen(t) >= sizeof m->guid) {
-        snprintf(msg, MODEL_MSG, "model.dat: bad guid");
+        snprintf(msg, MODEL_MSG, "model.dat: the guid is missing or longer than %lu "
+                 "characters", (unsigned long)sizeof m->guid - 1);
         goto fail;
     }
     strcpy(m->guid, t);
@@ -470,13 +472,13 @@ int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *
     (void)phase; /* the soil has no fixed parameter to set */
     if (vr < 4 * n) {
         if (!isfinite(value)) {
-            m->bad_input = 1;
+            m->bad_input |= 1u << vr;
             snprintf(msg, MODEL_MSG, "non-finite value %g for input %u ignored; the next step is "
                      "refused until it is set to a finite value", value, vr);
             return -1;
         }
         m->inp[vr] = value;
-        m->bad_input = 0;
+        m->bad_input &= ~(1u << vr);
         memcpy(m->eff, m->inp, 2 * n * sizeof(double));
         m->out_valid = 0;
         return 0;
@@ -533,6 +535,15 @@ void model_set_time(Model *m, double t) { (void)m; (void)t; }
 int model_exit_initialization(Model *m, char *msg) { (void)m; (void)msg; return 0; }
 
 /* ------------------------------------------------------------------ stepping */
+static double largest_input(const Model *m)
+{
+    double big = 0.0;
+    size_t i;
+    for (i = 0; i < 4 * m->n; i++)
+        if (fabs(m->inp[i]) > big) big = fabs(m->inp[i]);
+    return big;
+}
+
 int model_do_step(Model *m, double t, double h, char *msg)
 {
     const size_t n = m->n, nx = m->nx;
@@ -561,18 +572,35 @@ int model_do_step(Model *m, double t, double h, char *msg)
         dw += m->y[nx + i] * m->end[n + i];
         dwm += m->y[nx + 3 * n + i] * m->end[n + i];
     }
+    for (i = 0; i < nx; i++) {
+        if (!isfinite(m->y[i])) {
+            snprintf(msg, MODEL_MSG, "step refused: the soil state would become non-finite "
+                     "(largest input %g)", largest_input(m));
+            return -1; /* nothing changed */
+        }
+    }
+    if (!(isfinite(dw) && isfinite(dwm))) {
+        snprintf(msg, MODEL_MSG, "step refused: the work done on the soil would become "
+                 "non-finite");
+        return -1;
+    }
+    /* the outputs after the step (force, moments) must be finite as well */
+    memcpy(m->z, m->y, nx * sizeof(double));
+    memcpy(m->z + nx, m->end, 2 * n * sizeof(double));
+    la_matvec(6 * n, nx + 2 * n, m->O, m->z, m->out);
+    m->out_valid = 0; /* m->out now holds the trial outputs */
+    for (i = 0; i < 6 * n; i++) {
+        if (!isfinite(m->out[i])) {
+            snprintf(msg, MODEL_MSG, "step refused: the soil force would become non-finite "
+                     "(largest input %g)", largest_input(m));
+            return -1; /* nothing changed */
+        }
+    }
     memcpy(m->x, m->y, nx * sizeof(double));
     m->work += dw;
     m->work_memory += dwm;
     memcpy(m->eff, m->end, 2 * n * sizeof(double));
     m->out_valid = 0;
-    for (i = 0; i < nx; i++) {
-        if (!isfinite(m->x[i])) {
-            m->bad_state = 1;
-            snprintf(msg, MODEL_MSG, "the soil state became non-finite");
-            return -1;
-        }
-    }
     return 0;
 }
 
@@ -633,8 +661,74 @@ int model_state_restore(Model *m, const double *buf, char *msg)
     m->work_memory = buf[nx + 1];
     memcpy(m->inp, buf + nx + 2, 4 * n * sizeof(double));
     memcpy(m->eff, buf + nx + 2 + 4 * n, 2 * n * sizeof(double));
-    m->bad_input = buf[nx + 3 + 6 * n] != 0.0;
+    m->bad_input = (unsigned)buf[nx + 3 + 6 * n];
     m->bad_state = buf[nx + 4 + 6 * n] != 0.0;
     m->out_valid = 0;
     return 0;
+}
+
+/* ------------------------------------------------------------------ events, Jacobians */
+int model_next_event(const Model *m, double t, double *t_event)
+{
+    (void)m; (void)t; (void)t_event;
+    return 0; /* no time events */
+}
+
+/* The outputs are O [x; q; v] (linear), der(x) = A x + B q, der(work) = f . v and
+ * der(work_memory) = (C x) . v (bilinear: their exact derivatives at the current point);
+ * the model-exchange states work, work_memory are also outputs. */
+int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
+                                 const unsigned *known, size_t nk, const double *dknown,
+                                 double *dunknown, char *msg)
+{
+    const size_t n = m->n, nx = m->nx, nz = nx + 2 * n;
+    double *dz = (double *)calloc(nz + 1, sizeof(double));
+    double *dout = (double *)calloc(6 * n + 1, sizeof(double));
+    const double *out = outputs(m), *v = m->eff + n;
+    double dwork = 0.0, dwork_m = 0.0;
+    size_t i, j, k;
+    int rc = 0;
+    if (!dz || !dout) {
+        free(dz); free(dout);
+        snprintf(msg, MODEL_MSG, "out of memory");
+        return -1;
+    }
+    for (k = 0; k < nk && rc == 0; k++) {
+        const unsigned vr = known[k];
+        if (vr < 2 * n) dz[nx + vr] += dknown[k];            /* q, v_q */
+        else if (vr < 4 * n) continue;                        /* a, j: no effect on these */
+        else if (vr == m->vr_work) dwork += dknown[k];        /* the ME states */
+        else if (vr == m->vr_work + 1) dwork_m += dknown[k];
+        else if (vr >= m->vr_x && vr < m->vr_dx) dz[vr - m->vr_x] += dknown[k];
+        else {
+            snprintf(msg, MODEL_MSG, "value reference %u is neither an input nor a state", vr);
+            rc = -1;
+        }
+    }
+    if (rc == 0) la_matvec(6 * n, nz, m->O, dz, dout);
+    for (k = 0; k < nu && rc == 0; k++) {
+        const unsigned vr = unknown[k];
+        if (vr >= 4 * n && vr < m->vr_work) dunknown[k] = dout[vr - 4 * n];
+        else if (vr == m->vr_work) dunknown[k] = dwork;
+        else if (vr == m->vr_work + 1) dunknown[k] = dwork_m;
+        else if (vr >= m->vr_dx && vr < m->vr_dwork) {
+            const size_t row = vr - m->vr_dx;
+            double s = 0.0;
+            for (j = 0; j < nx; j++) s += m->A[row * nx + j] * dz[j];
+            for (j = 0; j < n; j++) s += m->B[row * n + j] * dz[nx + j];
+            dunknown[k] = s;
+        } else if (vr == m->vr_dwork || vr == m->vr_dwork + 1) {
+            /* d(g . v) = dg . v + g . dv, g = f (rows 0..n) or C x (rows n..2n) */
+            const size_t off = vr == m->vr_dwork ? 0 : n;
+            double s = 0.0;
+            for (i = 0; i < n; i++) s += dout[off + i] * v[i] + out[off + i] * dz[nx + n + i];
+            dunknown[k] = s;
+        } else {
+            snprintf(msg, MODEL_MSG, "value reference %u is neither an output nor a derivative",
+                     vr);
+            rc = -1;
+        }
+    }
+    free(dz); free(dout);
+    return rc;
 }

@@ -16,8 +16,12 @@
 
 #include "fmi2Functions.h"
 #include "model.h"
+#include "resource.h"
 
 #define STATE_MAGIC 0x53534946u /* "SSIF" */
+/* a communication point counts as the FMU's time within this fraction of it (or of 1 s):
+ * hosts add up their steps, 1e-12 apart after 1e6 steps */
+#define TIME_TOL 1e-9
 
 typedef struct {
     fmi2CallbackLogger logger;
@@ -28,7 +32,9 @@ typedef struct {
     ModelPhase phase;
     fmi2Boolean continuous_time; /* ME: continuous-time mode (else event mode) */
     double time;
+    double time_c; /* compensation of the summed steps (Kahan): time is t0 + sum h to an ulp */
     Model *model;
+    double *stash; /* the model's state before a step, restored if the step fails */
     char msg[MODEL_MSG];
 } Instance;
 
@@ -36,6 +42,7 @@ typedef struct {
     unsigned magic;
     unsigned size; /* doubles of model state */
     double time;
+    double time_c; /* the compensation of the summed steps, so a replay is bit-exact */
     int phase;
     int continuous_time;
     double data[1];
@@ -54,6 +61,7 @@ static void logf_(Instance *in, fmi2Status status, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
+    res_decimal_points(buf); /* numbers as in the C locale, whatever the host's */
     for (i = 0; buf[i] && k + 2 < sizeof esc; i++) {
         if (buf[i] == '%') esc[k++] = '%';
         esc[k++] = buf[i];
@@ -183,9 +191,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     in = (Instance *)calloc(1, sizeof(Instance));
     if (in) in->name = (char *)malloc(strlen(instanceName) + 1);
-    if (!in || !in->name) {
+    if (in) in->stash = (double *)malloc((model_state_size(tmp.model) + 1) * sizeof(double));
+    if (!in || !in->name || !in->stash) {
         logf_(&tmp, fmi2Error, "fmi2Instantiate: out of memory");
-        if (in) free(in);
+        if (in) {
+            free(in->name);
+            free(in);
+        }
         model_free(tmp.model);
         return NULL;
     }
@@ -204,6 +216,7 @@ void fmi2FreeInstance(fmi2Component c)
     Instance *in = (Instance *)c;
     if (!in) return;
     model_free(in->model);
+    free(in->stash);
     free(in->name);
     free(in);
 }
@@ -220,6 +233,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
         return fmi2Error;
     }
     in->time = startTime;
+    in->time_c = 0.0;
     model_set_time(in->model, startTime);
     return fmi2OK;
 }
@@ -259,6 +273,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     if (!in) return fmi2Error;
     model_reset(in->model);
     in->time = 0.0;
+    in->time_c = 0.0;
     model_set_time(in->model, 0.0);
     in->phase = PHASE_INSTANTIATED;
     return fmi2OK;
@@ -388,6 +403,7 @@ static FmuState *new_state(Instance *in)
 static void save_state(Instance *in, FmuState *s)
 {
     s->time = in->time;
+    s->time_c = in->time_c;
     s->phase = (int)in->phase;
     s->continuous_time = in->continuous_time;
     model_state_save(in->model, s->data);
@@ -432,6 +448,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     }
     if (model_state_restore(in->model, s->data, in->msg)) return model_error(in, "fmi2SetFMUstate");
     in->time = s->time;
+    in->time_c = s->time_c;
     model_set_time(in->model, s->time);
     in->phase = (ModelPhase)s->phase;
     in->continuous_time = s->continuous_time;
@@ -508,11 +525,19 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real dvUnknown[])
 {
     Instance *in = (Instance *)c;
-    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown;
-    (void)dvUnknown;
-    logf_(in, fmi2Error, "fmi2GetDirectionalDerivative is not provided "
-          "(providesDirectionalDerivative = false)");
-    return fmi2Error;
+    if (!in) return fmi2Error;
+    if ((nUnknown && (!vUnknown_ref || !dvUnknown)) || (nKnown && (!vKnown_ref || !dvKnown))) {
+        logf_(in, fmi2Error, "fmi2GetDirectionalDerivative: null array argument");
+        return fmi2Error;
+    }
+    if (!check_phase(in, "fmi2GetDirectionalDerivative", INIT_OR_RUN)) return fmi2Error;
+    if (!check_vrs(in, "fmi2GetDirectionalDerivative", vUnknown_ref, nUnknown, dvUnknown) ||
+        !check_vrs(in, "fmi2GetDirectionalDerivative", vKnown_ref, nKnown, dvKnown))
+        return fmi2Error;
+    if (model_directional_derivative(in->model, vUnknown_ref, nUnknown, vKnown_ref, nKnown,
+                                     dvKnown, dvUnknown, in->msg))
+        return model_error(in, "fmi2GetDirectionalDerivative");
+    return fmi2OK;
 }
 
 /* ------------------------------------------------------------------ co-simulation */
@@ -562,9 +587,26 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
               communicationStepSize, currentCommunicationPoint);
         return fmi2Error;
     }
-    if (model_do_step(in->model, currentCommunicationPoint, communicationStepSize, in->msg))
+    if (fabs(currentCommunicationPoint - in->time) >
+        TIME_TOL * (fabs(in->time) > 1.0 ? fabs(in->time) : 1.0)) { /* (no libm: no fmax) */
+        logf_(in, fmi2Error, "fmi2DoStep: the communication point %.17g s is not the FMU's "
+              "time %.17g s (a step starts where the last one ended; use fmi2SetFMUstate to "
+              "go back)", currentCommunicationPoint, in->time);
+        return fmi2Error;
+    }
+    model_state_save(in->model, in->stash);
+    if (model_do_step(in->model, in->time, communicationStepSize, in->msg)) {
+        char keep[MODEL_MSG];
+        memcpy(keep, in->msg, MODEL_MSG);
+        if (model_state_restore(in->model, in->stash, in->msg) == 0) memcpy(in->msg, keep, MODEL_MSG);
+        model_set_time(in->model, in->time);
         return model_error(in, "fmi2DoStep");
-    in->time = currentCommunicationPoint + communicationStepSize;
+    }
+    {
+        const double y = communicationStepSize - in->time_c, t = in->time + y;
+        in->time_c = (t - in->time) - y;
+        in->time = t;
+    }
     model_set_time(in->model, in->time);
     return fmi2OK;
 }
@@ -648,8 +690,9 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
     info->valuesOfContinuousStatesChanged = fmi2False;
-    info->nextEventTimeDefined = fmi2False;
-    info->nextEventTime = 0.0;
+    info->nextEventTimeDefined = model_next_event(in->model, in->time, &info->nextEventTime)
+                                 ? fmi2True : fmi2False;
+    if (!info->nextEventTimeDefined) info->nextEventTime = 0.0;
     return fmi2OK;
 }
 
@@ -686,6 +729,7 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
         return fmi2Error;
     }
     in->time = time;
+    in->time_c = 0.0;
     model_set_time(in->model, time);
     return fmi2OK;
 }

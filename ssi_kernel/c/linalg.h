@@ -10,20 +10,22 @@
 
 #include <stddef.h>
 
+#include "model.h"
+
 /* C (m x n) = A (m x k) B (k x n); C must not alias A or B. */
-void la_matmul(size_t m, size_t k, size_t n, const double *A, const double *B, double *C);
+SSI_HIDDEN void la_matmul(size_t m, size_t k, size_t n, const double *A, const double *B, double *C);
 
 /* y (m) = A (m x n) x (n). */
-void la_matvec(size_t m, size_t n, const double *A, const double *x, double *y);
+SSI_HIDDEN void la_matvec(size_t m, size_t n, const double *A, const double *x, double *y);
 
 /* Solve A X = B for X (A n x n, B n x m, overwritten by X), LU with partial pivoting.
  * A is overwritten by its factors; piv is an n-vector of workspace.
  * Returns 0, or -1 if A is singular. */
-int la_solve(size_t n, size_t m, double *A, double *B, size_t *piv);
+SSI_HIDDEN int la_solve(size_t n, size_t m, double *A, double *B, size_t *piv);
 
 /* E = exp(M) for M n x n with balancing (E = D exp(D^-1 M D) D^-1).
  * Returns 0, -1 on allocation failure, -2 if the Pade denominator is singular or
  * M is not finite. */
-int la_expm_balanced(size_t n, const double *M, double *E);
+SSI_HIDDEN int la_expm_balanced(size_t n, const double *M, double *E);
 
 #endif

@@ -8,8 +8,11 @@
  *     "t f1 .. fn" at every step start, then "maps: <lines of /proc/self/maps with
  *     python>" (none expected).
  * MODE misuse : call the FMU wrongly (doStep before initialization, h <= 0, NaN input,
- *     value reference out of range, setReal on an output, a null array) and print each
- *     status, then the force after a state rollback and a step; the
+ *     a communication point that is not the FMU's time, two NaN inputs of which one is
+ *     then fixed, value reference out of range, setReal on an output, a null array) and
+ *     print each status, then the force after a state rollback and a step, then a step
+ *     that would overflow the state (refused; with the input set back, the force is the one
+ *     before it); the
  *     instance must answer every later call.
  * MODE steps H N VR_SET VALUE VR_OUT... : initialize, set VR_SET to VALUE, take N steps of
  *     H and print "t out..." after each; then try to set VR_SET = 0 again (a fixed
@@ -147,7 +150,7 @@ int main(int argc, char **argv)
             print_python_maps();
         } else if (strcmp(argv[4], "misuse") == 0) {
             fmi2ValueReference vr0 = 0, bad = 99999, out_vr = 12;
-            double v = 1.0, nan = NAN, got = 0.0;
+            double v = 1.0, nan = NAN, got = 0.0, zero_ = 0.0;
             fmi2FMUstate st = NULL;
             printf("doStep before init: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
             fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
@@ -159,6 +162,15 @@ int main(int argc, char **argv)
             printf("nan input: %d\n", (int)fmi2SetReal(c, &vr0, 1, &nan));
             printf("step after nan: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
             printf("finite input: %d\n", (int)fmi2SetReal(c, &vr0, 1, &v));
+            printf("wrong communication point: %d\n", (int)fmi2DoStep(c, 0.5, 1e-3, fmi2True));
+            {
+                const fmi2ValueReference two[2] = {0, 1};
+                const double nans[2] = {NAN, NAN};
+                printf("two nan inputs: %d\n", (int)fmi2SetReal(c, two, 2, nans));
+                printf("one set finite: %d\n", (int)fmi2SetReal(c, &two[0], 1, &v));
+                printf("step with one nan left: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+                printf("other set finite: %d\n", (int)fmi2SetReal(c, &two[1], 1, &zero_));
+            }
             printf("vr out of range get: %d\n", (int)fmi2GetReal(c, &bad, 1, &got));
             printf("vr out of range set: %d\n", (int)fmi2SetReal(c, &bad, 1, &v));
             printf("set output: %d\n", (int)fmi2SetReal(c, &out_vr, 1, &v));
@@ -172,8 +184,19 @@ int main(int argc, char **argv)
                 const int status = (int)fmi2GetReal(c, &out_vr, 1, &got);
                 printf("get: %d %.17g\n", status, got);
             }
+            {   /* a finite input that overflows the state: refused, nothing changed */
+                const double huge = 1e300;
+                double after = 0.0;
+                int status;
+                printf("huge input: %d\n", (int)fmi2SetReal(c, &vr0, 1, &huge));
+                printf("overflowing step: %d\n", (int)fmi2DoStep(c, 1e-3, 1e-3, fmi2True));
+                printf("input restored: %d\n", (int)fmi2SetReal(c, &vr0, 1, &v));
+                status = (int)fmi2GetReal(c, &out_vr, 1, &after);
+                printf("get after refusal: %d %.17g\n", status, after);
+                printf("step after refusal: %d\n", (int)fmi2DoStep(c, 1e-3, 1e-3, fmi2True));
+            }
             printf("terminate: %d\n", (int)fmi2Terminate(c));
-            printf("step after terminate: %d\n", (int)fmi2DoStep(c, 1e-3, 1e-3, fmi2True));
+            printf("step after terminate: %d\n", (int)fmi2DoStep(c, 2e-3, 1e-3, fmi2True));
             printf("errors logged: %d\n", n_errors_logged);
         }
         fmi2FreeInstance(c);

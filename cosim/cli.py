@@ -676,7 +676,7 @@ def _add_build_fmus(sub):
 
 def cmd_build_fmus(args) -> int:
 
-    from .fmubuild import build_rotor_fmu, build_soil_fmu, validate
+    from .fmubuild import build_rotor_fmu, build_soil_fmu, soil_scales, validate
     from .master import platform_parameters
     from .ssp import write_ssp
     from .stability import critical_step, plain_importer_step
@@ -696,7 +696,7 @@ def cmd_build_fmus(args) -> int:
     h_plain = plain_importer_step(model, platform) or None
     out = Path(args.output)
     soil = build_soil_fmu(model, out / "SoilImpedance.fmu", backend=backend, name=args.name,
-                          default_step=h_plain)
+                          default_step=h_plain, scales=soil_scales(model, platform, profile))
     rotor = build_rotor_fmu(model.dofs, out / "RotorPlatform.fmu", par, backend=backend,
                             name=f"{args.name}_Platform" if args.name else None,
                             default_step=h_plain)

@@ -34,7 +34,7 @@ import rotor_fmu
 import soil_fmu
 import ssi_kernel
 from soil_fmu.model import SoilModel
-from ssi_kernel.constants import DOF_OF_PORT, DOF_ORDER, PORT_OF_DOF
+from ssi_kernel.constants import DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
 
 from .units import BASE_UNITS, rotor_unit, soil_unit
@@ -165,14 +165,6 @@ def complete_model_description(root: ET.Element, unit_of, depends_on) -> None:
         ET.SubElement(init, "Unknown", {"index": str(index[name])})
 
 
-def _soil_dependencies(name: str, inputs: list[str]) -> list[str]:
-    pos = [i for i in inputs if i in DOF_OF_PORT]
-    vel = [i for i in inputs if i.startswith("v_")]
-    prefix = name.split("_")[0]
-    return {"f": pos + vel, "m": [], "dm": pos, "pf0": pos, "pf1": pos, "pf2": pos,
-            "work": []}[prefix]
-
-
 def _set_default_step(root: ET.Element, step: float | None) -> None:
     de = root.find("DefaultExperiment")
     if step and de is not None:
@@ -202,8 +194,19 @@ def resolve_backend(backend: str = "auto") -> tuple[str, str | None]:
                       "FMUs (pythonfmu; they need Python with numpy in the importing tool)")
 
 
+def soil_scales(model: SoilModel, platform, profile) -> dict:
+    """The motion the soil FMU of ``model`` will see on ``platform`` running ``profile``
+    (:func:`ssi_kernel.nominals.platform_scales`), for the ``scales`` of
+    :func:`build_soil_fmu`: ``{"q": {port: m or rad}, "omega": rad/s}``."""
+    from ssi_kernel.nominals import platform_scales
+
+    ports = [PORT_OF_DOF[d] for d in model.dofs]
+    sc = platform_scales(platform, float(max(profile.omega)), ports)
+    return {"q": dict(zip(ports, sc["q"].tolist())), "omega": sc["omega"]}
+
+
 def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | None = None,
-                   default_step: float | None = None) -> Path:
+                   default_step: float | None = None, scales: dict | None = None) -> Path:
     """Build the soil FMU of ``model``.
 
     Parameters
@@ -220,6 +223,8 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
         modelIdentifier of a native FMU (default ``SoilImpedance_<model hash>``).
     default_step : float, optional
         DefaultExperiment stepSize [s] (default 1 ms).
+    scales : dict, optional
+        The motion behind the native FMU's nominals (:func:`soil_scales`).
 
     Returns
     -------
@@ -232,14 +237,27 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
     if backend == "native":
         from .nativebuild import build_native_soil_fmu
 
-        return build_native_soil_fmu(model, dest, name,
+        return build_native_soil_fmu(model, dest, name, scales=scales,
                                      **({} if default_step is None else
                                         {"default_step": default_step}))
     template = SOIL_DIR / "fmu_resources" / "soil_slave.py"
     ports = [PORT_OF_DOF[d] for d in model.dofs]
 
+    from ssi_kernel.contract import parse_model, physical_matrices
+
+    from .modelstructure import soil_dependencies
+
+    pattern = soil_dependencies(*physical_matrices(parse_model(model.to_dict(), "model"))[1:])
+
+    def inputs_of(name, inputs):  # co-simulation: the inputs an output depends on
+        if name in ("work", "work_memory"):
+            return []
+        group, port = name.split("_", 1)
+        p = pattern[("pf" if group.startswith("pf") else group, ports.index(port))]
+        return [ports[j] for j in p["q"]] + [f"v_{ports[j]}" for j in p["v"]]
+
     def complete(root):
-        complete_model_description(root, lambda nm: soil_unit(nm, ports), _soil_dependencies)
+        complete_model_description(root, lambda nm: soil_unit(nm, ports), inputs_of)
         _set_default_step(root, default_step)
 
     return _build(template, "soilimpedance", {"model.json": model.to_json()},

@@ -37,6 +37,9 @@ from ssi_kernel.errors import SSIError
 
 from . import units
 
+#: rotor speed [rad/s] behind the soil FMU's rate nominals when no platform is known
+DEFAULT_OMEGA = 100.0
+
 CORE_DIR = Path(ssi_kernel.__file__).parent / "c"
 SOIL_NATIVE_DIR = Path(soil_fmu.__file__).parent / "native"
 ROTOR_NATIVE_DIR = Path(rotor_fmu.__file__).parent / "native"
@@ -176,18 +179,23 @@ def compile_engine(kind: str = "soil", *, compiler: str | None = None,
 
 
 # ---------------------------------------------------------------------------- resources
-def model_dat(matrices, guid: str) -> str:
+def model_dat(matrices, guid: str, nominal=None) -> str:
     """The soil model as ``resources/model.dat`` (read by soil_model.c).
 
     Plain text: ``ssi-soil-model 1``, ``guid G``, ``n N``, ``nx NX``, then ``A``, ``B``,
     ``C``, ``D0``, ``D1`` each followed by its entries row-major (``repr`` of the doubles:
-    exact round trip), then ``end``.  ``matrices`` = ``(A, B, C, D0, D1)`` in the physical
-    ports (:func:`ssi_kernel.contract.physical_matrices`).
+    exact round trip), optionally ``nominal`` and the nx + 2 states' nominals
+    (:func:`ssi_kernel.nominals.soil_state_nominals`; 1 without), then ``end``.
+    ``matrices`` = ``(A, B, C, D0, D1)`` in the physical ports
+    (:func:`ssi_kernel.contract.physical_matrices`).
     """
     A, B, C, D0, D1 = matrices
     n, nx = D0.shape[0], A.shape[0]
     lines = ["ssi-soil-model 1", f"guid {guid}", f"n {n}", f"nx {nx}"]
-    for name, mat in zip(("A", "B", "C", "D0", "D1"), matrices):
+    blocks = list(zip(("A", "B", "C", "D0", "D1"), matrices))
+    if nominal is not None:
+        blocks.append(("nominal", nominal))
+    for name, mat in blocks:
         values = np.asarray(mat, float).ravel()
         lines.append(name)
         lines += [" ".join(repr(float(v)) for v in values[i:i + 6])
@@ -349,7 +357,7 @@ def model_description(variables: list[dict], model_name: str, model_identifier: 
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
     common = {"modelIdentifier": model_identifier, "canGetAndSetFMUstate": "true",
               "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
-              "providesDirectionalDerivative": "false"}
+              "providesDirectionalDerivative": "true"}
     me = ET.SubElement(root, "ModelExchange", {**common,
                                                "completedIntegratorStepNotNeeded": "true"})
     cs = ET.SubElement(root, "CoSimulation", {
@@ -380,6 +388,8 @@ def model_description(variables: list[dict], model_name: str, model_identifier: 
         typ = {}
         if v["unit"]:
             typ["unit"] = v["unit"]
+        if "nominal" in v:
+            typ["nominal"] = repr(float(v["nominal"]))
         if "start" in v:
             typ["start"] = str(v["start"]) if v["type"] == "Integer" else repr(float(v["start"]))
         if "derivative" in v:
@@ -459,8 +469,25 @@ def _guid(*parts) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, ":".join(["ssi-cosim", *parts]))) + "}"
 
 
+def soil_nominals(variables, ports, state_nominals, motion, omega) -> None:
+    """Set ``nominal`` on the soil FMU's inputs (motion scale ``motion`` per port, its rates
+    times ``omega`` [rad/s] per derivative order) and states (``state_nominals``: nx + 2)."""
+    nx = len(state_nominals) - 2
+    scale = dict(zip(ports, motion))
+    for v in variables:
+        name = v["name"]
+        if v["kind"] == "input":
+            prefix, port = (name.split("_", 1) if "_" in name else ("", name))
+            order = {"": 0, "v": 1, "a": 2, "j": 3}[prefix]
+            v["nominal"] = scale[port] * omega ** order
+        elif v["kind"] == "state":
+            v["nominal"] = state_nominals[int(name[2:-1]) - 1]
+        elif name in ("work", "work_memory"):
+            v["nominal"] = state_nominals[nx + (name == "work_memory")]
+
+
 def build_native_soil_fmu(model, dest, name: str | None = None, *,
-                          default_step: float = DEFAULT_STEP) -> Path:
+                          default_step: float = DEFAULT_STEP, scales: dict | None = None) -> Path:
     """Write the native soil FMU of ``model`` (see module docstring).
 
     Parameters
@@ -473,32 +500,49 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
         modelIdentifier (a C identifier); default ``SoilImpedance_<model hash>``.
     default_step : float
         DefaultExperiment stepSize [s].
+    scales : dict, optional
+        ``{"q": {port: motion [m, rad]}, "omega": rad/s}``, the motion the soil will see
+        (:func:`ssi_kernel.nominals.platform_scales` of the platform): the nominals of its
+        states and inputs.  Default 1 mm (1 mrad) and 100 rad/s.
 
     Returns
     -------
     Path
     """
     from ssi_kernel.contract import parse_model, physical_matrices
+    from ssi_kernel.nominals import DEFAULT_MOTION, soil_state_nominals
+
+    from .modelstructure import soil_dependencies
 
     data = parse_model(model.to_dict(), "model")
     ports, A, B, C, D0, D1 = physical_matrices(data)
     ident = _identifier(name, f"SoilImpedance_{model_hash(model)}")
     sources, _ = ENGINES["soil"]
     engine = compile_engine("soil")
-    guid = _guid(ident, model_hash(model), engine_version(sources))
+    scales = scales or {}
+    motion = np.array([float(scales.get("q", {}).get(p, DEFAULT_MOTION)) for p in ports])
+    omega = float(scales.get("omega", DEFAULT_OMEGA))
+    nominal = soil_state_nominals(A, B, D0, motion)
+    guid = _guid(ident, model_hash(model), engine_version(sources), repr(nominal.tolist()))
     nx = A.shape[0]
     variables = soil_variables(ports, nx)
+    soil_nominals(variables, ports, nominal, motion, omega)
+    pattern = soil_dependencies(A, B, C, D0, D1)
 
     def deps(v, index):
-        q = [index[d] for d in ports]
-        vel = [index[f"v_{d}"] for d in ports]
-        xs = [index[f"x[{k + 1}]"] for k in range(nx)]
         name = v["name"]
         if v["kind"] == "state_output":
             return [index[name]]
         if v["kind"] == "derivative":
-            return {"work": q + vel + xs, "work_memory": vel + xs}.get(v["derivative"], q + xs)
-        return {"f": q + vel + xs, "m": xs, "dm": q + xs}.get(name.split("_")[0], q + xs)
+            target = v["derivative"]
+            key = (("der_" + target, 0) if target in ("work", "work_memory")
+                   else ("der_x", int(target[2:-1]) - 1))
+        else:
+            group, port = name.split("_", 1)
+            key = ("pf" if group.startswith("pf") else group, ports.index(port))
+        p = pattern[key]
+        return ([index[ports[j]] for j in p["q"]] + [index[f"v_{ports[j]}"] for j in p["v"]]
+                + [index[f"x[{k + 1}]"] for k in p["x"]])
 
     md = model_description(
         variables, "SoilImpedance", ident, guid, [p.name for p in sources if p.suffix == ".c"],
@@ -506,8 +550,30 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
         "states (Cazzani & Ruge 2013); exact stepping in co-simulation, its states for the "
         "importer's solver in model exchange; ports w, u [m], phi [rad]", deps, default_step)
     return _write_fmu(dest, md, engines_for("soil", engine), ident,
-                      {"model.dat": model_dat((A, B, C, D0, D1), guid),
+                      {"model.dat": model_dat((A, B, C, D0, D1), guid, nominal),
                        "model.json": model.to_json()}, sources)
+
+
+def platform_nominals(variables, ports, parameters: dict) -> None:
+    """Set ``nominal`` on the platform FMU's states and inputs from the start values
+    (:func:`ssi_kernel.nominals.platform_scales`; the C model computes the states' nominals
+    with the same formula from its current parameters)."""
+    from ssi_kernel.constants import PAPER_PLATFORM
+    from ssi_kernel.nominals import platform_scales, top_speed
+    from ssi_kernel.platform import Platform
+
+    platform = Platform(**{k: float(parameters.get(k, PAPER_PLATFORM[k][0]))
+                           for k in PAPER_PLATFORM if k != "L"})
+    sc = platform_scales(platform, top_speed(parameters), ports)
+    omega = sc["omega"]
+    for i, d in enumerate(ports):
+        rate = {"": (sc["q"][i], 0), "v_": (sc["v"][i], 0), "f_": (sc["f"][i], 0),
+                "df_": (sc["f"][i], 1), "pf0_": (sc["f"][i], 0), "pf1_": (sc["f"][i], 1),
+                "pf2_": (sc["f"][i], 2)}
+        for v in variables:
+            for prefix, (base, order) in rate.items():
+                if v["name"] == f"{prefix}{d}" and v["kind"] in ("input", "state_output"):
+                    v["nominal"] = base * omega ** order
 
 
 def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
@@ -549,20 +615,27 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
     if bad:
         raise NativeBuildError(f"unknown platform parameters: {', '.join(bad)}")
 
+    start = {v["name"]: v["start"] for v in variables if v["kind"] == "parameter"
+             and "[" not in v["name"]}
+    platform_nominals(variables, ports, start)
+
     def deps(v, index):
         states = [index[d] for d in ports] + [index[f"v_{d}"] for d in ports]
-        f_in = [index[f"f_{d}"] for d in ports]
         if v["kind"] == "state_output":
             return [index[v["name"]]]
         if v["kind"] == "derivative":
-            return states + (f_in if v["derivative"].startswith("v_") else [])
-        return []  # q, v are states; fr, pv, omega_r, psi depend on time and the past
+            d = v["derivative"]
+            if not d.startswith("v_"):
+                return [index[f"v_{d}"]]  # der(q) = v
+            # J der(v) = f_rotor - K_if q - C_if v - f: the vertical decouples from the
+            # horizontal-rocking pair in J (K_if, C_if are parameters: any pattern)
+            block = ["w"] if d == "v_w" else [p for p in ports if p != "w"]
+            return states + [index[f"f_{p}"] for p in block]
+        return []  # fr, pv, omega_r, psi depend on time and the past
 
     md = model_description(
         variables, "RotorPlatform", ident, guid, [p.name for p in sources if p.suffix == ".c"],
         "Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced rotor "
         "running up; exact stepping; ports w, u [m], phi [rad]", deps, default_step)
-    start = {v["name"]: v["start"] for v in variables if v["kind"] == "parameter"
-             and "[" not in v["name"]}
     return _write_fmu(dest, md, engines_for("platform", engine), ident,
                       {"platform.dat": platform_dat(ports, start, guid)}, sources)

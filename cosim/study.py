@@ -149,7 +149,7 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
                 backend: str = "auto"):
     """FMUs of the fit under ``outdir/fmus/<case>/`` (``backend``: native, python or
     auto), co-simulation, errors."""
-    from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend
+    from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, soil_scales
     from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
     from .reference import converged_reference
     from .ssp import write_ssp
@@ -160,7 +160,8 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
     backend, _ = resolve_backend(backend)
     par = platform_parameters(platform, profile)
     h_plain = plain_importer_step(model, platform) or None
-    soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, default_step=h_plain)
+    soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, default_step=h_plain,
+                          scales=soil_scales(model, platform, profile))
     rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend,
                             default_step=h_plain)
     write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end, step_size=h_plain)

@@ -77,8 +77,11 @@ def test_model_description_is_complete(fmus):
     assert all(v.unit for v in md.modelVariables if v.type == "Real"), "a unit on every real"
     assert var["SJ[1,1]"].variability == "tunable"  # it follows interface_step
     deps = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
-    assert {"w", "u", "phi", "v_w", "v_u", "v_phi"} <= deps["f_u"]
-    assert not {"w", "v_w"} & deps["m_u"]
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    # block by block: the vertical decouples from the horizontal-rocking pair
+    assert deps["f_u"] & inputs == {"u", "phi", "v_u", "v_phi"}
+    assert deps["f_w"] & inputs == {"w", "v_w"}
+    assert not deps["m_u"] & inputs and deps["pf0_w"] & inputs == {"w"}
     assert md.initialUnknowns and float(md.defaultExperiment.stepSize) == 1e-3
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     mr = read_model_description(str(fmus["rotor"]))

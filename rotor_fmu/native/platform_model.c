@@ -922,10 +922,26 @@ int model_set_states(Model *m, const double *x, char *msg)
     return 0;
 }
 
+/* The motion scale (ssi_kernel/nominals.py, the same formula): the platform's response to
+ * its unbalance where inertia dominates, q_i = m_r e_r sum_j |J^-1_ij| g_j with g = 1 on w, u
+ * and h_r on phi; velocities q_i omega_top (the profile's highest speed). */
 void model_get_nominals(const Model *m, double *nominal)
 {
-    size_t i;
-    for (i = 0; i < 2 * m->n; i++) nominal[i] = 1e-3; /* m, m/s (rad, rad/s) */
+    const size_t n = m->n;
+    const double me = m->par[P_MR] * m->par[P_ER];
+    double omega = 0.0;
+    size_t i, j;
+    for (i = 0; i < m->nprof; i++)
+        if (m->prof_w[i] > omega) omega = m->prof_w[i];
+    if (!(omega > 0.0)) omega = 1.0;
+    for (i = 0; i < n; i++) {
+        double q = 0.0;
+        for (j = 0; j < n; j++)
+            q += fabs(m->Jinv[i * n + j]) * me * (m->code[j] == 2 ? m->par[P_HR] : 1.0);
+        if (!(q > 0.0 && isfinite(q))) q = 1e-3;
+        nominal[i] = q;
+        nominal[n + i] = q * omega;
+    }
 }
 
 /* ------------------------------------------------------------------ FMU state */

@@ -46,7 +46,6 @@
 
 #define MAP_CACHE 8
 #define DEFAULT_STEP 1e-3
-#define NOMINAL_MOTION 1e-3 /* m: the displacement behind the states' nominal values */
 
 typedef struct {
     double h;
@@ -104,11 +103,10 @@ static int read_count(char **p, const char *word, size_t *value, char *msg)
     return 0;
 }
 
-static double *read_matrix(char **p, const char *word, size_t count, char *msg)
+static double *read_numbers(char **p, const char *word, size_t count, char *msg)
 {
     double *a;
     size_t i;
-    if (expect(p, word, msg)) return NULL;
     a = (double *)calloc(count ? count : 1, sizeof(double));
     if (!a) {
         snprintf(msg, MODEL_MSG, "out of memory reading %s", word);
@@ -126,6 +124,11 @@ static double *read_matrix(char **p, const char *word, size_t count, char *msg)
         a[i] = v;
     }
     return a;
+}
+
+static double *read_matrix(char **p, const char *word, size_t count, char *msg)
+{
+    return expect(p, word, msg) ? NULL : read_numbers(p, word, count, msg);
 }
 
 /* ------------------------------------------------------------------ exact maps */
@@ -277,35 +280,6 @@ void model_free(Model *m)
     free(m);
 }
 
-static void set_nominals(Model *m)
-{
-    /* |x| of the static response to NOMINAL_MOTION in each DOF: x = -A^-1 B q */
-    const size_t n = m->n, nx = m->nx;
-    double *Af = (double *)malloc(nx * nx * sizeof(double));
-    double *X = (double *)malloc(nx * n * sizeof(double));
-    size_t *piv = (size_t *)malloc((nx ? nx : 1) * sizeof(size_t));
-    double kmax = 0.0;
-    size_t i, j;
-    for (i = 0; i < nx + 2; i++) m->nominal[i] = 1.0;
-    if (Af && X && piv) {
-        memcpy(Af, m->A, nx * nx * sizeof(double));
-        memcpy(X, m->B, nx * n * sizeof(double));
-        if (la_solve(nx, n, Af, X, piv) == 0) {
-            for (i = 0; i < nx; i++) {
-                double big = 0.0;
-                for (j = 0; j < n; j++)
-                    if (fabs(X[i * n + j]) > big) big = fabs(X[i * n + j]);
-                if (big > 0.0 && isfinite(big)) m->nominal[i] = big * NOMINAL_MOTION;
-            }
-        }
-    }
-    for (i = 0; i < n * n; i++)
-        if (fabs(m->D0[i]) > kmax) kmax = fabs(m->D0[i]);
-    if (kmax > 0.0 && isfinite(kmax))
-        m->nominal[nx] = m->nominal[nx + 1] = kmax * NOMINAL_MOTION * NOMINAL_MOTION;
-    free(Af); free(X); free(piv);
-}
-
 void model_reset(Model *m)
 {
     memset(m->x, 0, (m->nx ? m->nx : 1) * sizeof(double));
@@ -354,7 +328,23 @@ Model *model_load(const char *dir, char *msg)
         !(m->C = read_matrix(&p, "C", n * nx, msg)) || !(m->D0 = read_matrix(&p, "D0", n * n, msg)) ||
         !(m->D1 = read_matrix(&p, "D1", n * n, msg)))
         goto fail;
-    if (expect(&p, "end", msg)) goto fail;
+    t = res_token(&p); /* optional: the states' nominals (the builder's motion scale) */
+    if (t && strcmp(t, "nominal") == 0) {
+        if (!(m->nominal = read_numbers(&p, "nominal", nx + 2, msg))) goto fail;
+        for (i = 0; i < nx + 2; i++) {
+            if (!(m->nominal[i] > 0.0)) {
+                snprintf(msg, MODEL_MSG, "model.dat: nominal %lu is %g, must be positive",
+                         (unsigned long)i + 1, m->nominal[i]);
+                goto fail;
+            }
+        }
+        t = res_token(&p);
+    }
+    if (!t || strcmp(t, "end") != 0) {
+        snprintf(msg, MODEL_MSG, "model.dat: expected 'end', found '%s'", t ? t : "the end of "
+                 "the file");
+        goto fail;
+    }
     free(text);
     text = NULL;
     m->CA = (double *)calloc(n * (nx ? nx : 1), sizeof(double));
@@ -368,7 +358,11 @@ Model *model_load(const char *dir, char *msg)
     m->z = (double *)calloc(nx + 4 * n, sizeof(double));
     m->y = (double *)calloc(nx + 6 * n, sizeof(double));
     m->end = (double *)calloc(4 * n, sizeof(double));
-    m->nominal = (double *)calloc(nx + 2, sizeof(double));
+    if (!m->nominal) {
+        m->nominal = (double *)malloc((nx + 2) * sizeof(double));
+        if (m->nominal)
+            for (i = 0; i < nx + 2; i++) m->nominal[i] = 1.0;
+    }
     if (!m->CA || !m->CB || !m->SJ || !m->O || !m->x || !m->inp || !m->eff || !m->out ||
         !m->z || !m->y || !m->end || !m->nominal) {
         snprintf(msg, MODEL_MSG, "out of memory");
@@ -378,7 +372,6 @@ Model *model_load(const char *dir, char *msg)
     la_matmul(n, nx, n, m->C, m->B, m->CB);
     for (i = 0; i < MAP_CACHE; i++) m->maps[i].h = -1.0;
     if (set_interface_step(m, DEFAULT_STEP, msg)) goto fail;
-    set_nominals(m);
     m->vr_work = (unsigned)(10 * n);
     m->vr_hif = m->vr_work + 2;
     m->vr_D0 = m->vr_hif + 1;

@@ -117,6 +117,94 @@ def test_engine_links_nothing_but_libc_and_libm(native, tmp_path):
 
 
 @needs_cc
+@pytest.mark.skipif(shutil.which("nm") is None, reason="needs nm (binutils)")
+def test_only_the_fmi2_functions_are_exported(native, tmp_path):
+    """The engines are built with hidden visibility: the dynamic symbol table holds the 44
+    FMI 2.0 functions and nothing else (no model_*, la_*, res_* a host could bind to)."""
+    for key in ("soil", "rotor"):
+        so = binary_of(unzip(native[key], tmp_path / key))
+        res = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True,
+                             text=True, check=True)
+        code = [ln.split()[-1] for ln in res.stdout.splitlines()
+                if ln.split() and ln.split()[-2] in ("T", "t", "W", "i")]
+        assert code and all(name.startswith("fmi2") for name in code), code
+        assert len(code) == 44, (key, len(code))
+
+
+def _host_lines(res):
+    assert res.returncode == 0, res.stderr[-2000:]
+    return res.stdout.splitlines()
+
+
+@needs_cc
+def test_fmus_loaded_with_rtld_global_in_one_process_run_their_own_code(native, host,
+                                                                         tmp_path):
+    """A C host that loads a soil FMU with RTLD_GLOBAL and then (a) the platform FMU,
+    (b) the soil FMU of another model: each still runs its own code and gives, bit for bit,
+    what it gives alone in a process."""
+    from conftest import network_model
+
+    other, *_ = network_model(3, 2, seed=5)
+    other_fmu = build_soil_fmu(other, tmp_path / "Other.fmu", backend="native")
+    soil = unzip(native["soil"], tmp_path / "soil")
+    spec = "|".join([str(binary_of(soil)), read_model_description(str(native["soil"])).guid,
+                     "file://" + str(soil / "resources")])
+    for fmu, args in ((native["rotor"], ("steps", 1e-3, 200, 0, 6000.0, 126, 127, 128)),
+                      (other_fmu, ("harmonic", 60, 1e-3, 200, 1e-4, 2e-4, 1e-5))):
+        d = unzip(fmu, tmp_path / fmu.stem)
+        call = (host["plain"], binary_of(d), read_model_description(str(fmu)).guid,
+                "file://" + str(d / "resources"), *args)
+        alone = _host_lines(run_host(*call))
+        env = {"PATH": "/usr/bin:/bin", "FMU_HOST_PRELOAD": spec}
+        together = _host_lines(run_host(*call, env=env))
+        assert together[0] == "preloaded: ok"
+        assert together[1:] == alone, fmu.name
+
+
+def _decimal_comma_locale(tmp_path):
+    """``(name, env)`` of a de_DE.UTF-8 locale: the system's, or one generated with
+    localedef for the test; None if neither works."""
+    have = subprocess.run(["locale", "-a"], capture_output=True, text=True).stdout.split()
+    if any(x.lower().replace("-", "") == "de_de.utf8" for x in have):
+        return "de_DE.UTF-8", {}
+    if shutil.which("localedef") is None:
+        return None
+    out = tmp_path / "locales"
+    out.mkdir()
+    res = subprocess.run(["localedef", "-i", "de_DE", "-f", "UTF-8",
+                          str(out / "de_DE.UTF-8")], capture_output=True, text=True)
+    if not (out / "de_DE.UTF-8").exists():
+        return None
+    return "de_DE.UTF-8", {"LOCPATH": str(out)} if res.returncode in (0, 1) else None
+
+
+@needs_cc
+def test_a_host_in_a_decimal_comma_locale_gets_the_same_numbers(native, host, tmp_path):
+    """A host running in de_DE.UTF-8 (decimal comma; generated for the test if the machine
+    lacks it): both FMUs instantiate, give bit for bit what they give in the C locale, and
+    their messages write numbers with a point."""
+    found = _decimal_comma_locale(tmp_path)
+    if found is None:
+        pytest.skip("no de_DE.UTF-8 locale and localedef could not make one")
+    name, extra = found
+    env = {"PATH": "/usr/bin:/bin", **extra, "FMU_HOST_LOCALE": name}
+    for fmu, args in ((native["soil"], ("harmonic", 60, 1e-3, 200, 1e-4, 2e-4, 1e-5)),
+                      (native["rotor"], ("steps", 1e-3, 200, 0, 6000.0, 126, 127, 128))):
+        d = unzip(fmu, tmp_path / fmu.stem)
+        call = (host["plain"], binary_of(d), read_model_description(str(fmu)).guid,
+                "file://" + str(d / "resources"), *args)
+        plain = _host_lines(run_host(*call))
+        comma = _host_lines(run_host(*call, env=env))
+        assert comma[0] == "decimal point: ,"
+        assert [ln.replace(",", ".") for ln in comma[1:]] == plain, fmu.name
+    d = unzip(native["soil"], tmp_path / "misuse")
+    res = run_host(host["plain"], binary_of(d), read_model_description(str(native["soil"])).guid,
+                   "file://" + str(d / "resources"), "misuse", env=env)
+    assert "the communication point 0.5 s is not the FMU's time 0 s" in res.stderr, res.stderr
+    assert "0,5" not in res.stderr
+
+
+@needs_cc
 def test_model_identifiers_are_unique_per_model_and_can_be_named(native, tmp_path):
     other = SoilModel(native["model"].A * 1.01, native["model"].B, native["model"].C,
                       native["model"].D0, native["model"].D1, native["model"].dofs,

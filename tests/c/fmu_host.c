@@ -18,9 +18,18 @@
  *     H and print "t out..." after each; then try to set VR_SET = 0 again (a fixed
  *     parameter must be refused after initialization) and print that status.
  * MODE instantiate : instantiate with the given URI and GUID, print the status.
+ *
+ * Environment (both optional):
+ *   FMU_HOST_LOCALE=NAME  setlocale(LC_ALL, NAME) first, as a GUI host does with the
+ *       user's locale (de_DE.UTF-8: a decimal comma); the host reads its own numeric
+ *       arguments with a '.' whatever the locale, and prints with the locale's separator.
+ *   FMU_HOST_PRELOAD="LIBRARY|GUID|URI"  load that FMU first with RTLD_GLOBAL, instantiate
+ *       it and take one step, then load LIBRARY with RTLD_GLOBAL too: the symbols of the
+ *       first are then global and must not capture the second's internal calls.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
+#include <locale.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -63,16 +72,75 @@ static void print_python_maps(void)
     fclose(f);
 }
 
+/* a number written with '.', whatever the locale's decimal separator */
+static double num(const char *s)
+{
+    char buf[64];
+    const char dp = localeconv()->decimal_point[0];
+    size_t i;
+    for (i = 0; s[i] && i + 1 < sizeof buf; i++) buf[i] = s[i] == '.' ? dp : s[i];
+    buf[i] = '\0';
+    return strtod(buf, NULL);
+}
+
+/* FMU_HOST_PRELOAD: load, instantiate and step another FMU first, with RTLD_GLOBAL */
+static int preload(const char *spec, fmi2CallbackFunctions *cb, void **keep, fmi2Component *inst)
+{
+    char buf[8192], *guid, *uri;
+    void *lib;
+    if (strlen(spec) >= sizeof buf) return 2;
+    strcpy(buf, spec);
+    guid = strchr(buf, '|');
+    uri = guid ? strchr(guid + 1, '|') : NULL;
+    if (!uri) return 2;
+    *guid++ = '\0';
+    *uri++ = '\0';
+    lib = dlopen(buf, RTLD_NOW | RTLD_GLOBAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen (preload): %s\n", dlerror());
+        return 2;
+    }
+    {
+        LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
+        LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep)
+        fmi2Component c = fmi2Instantiate("preloaded", fmi2CoSimulation, guid, uri, cb, fmi2False,
+                                          fmi2False);
+        if (!c || fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) ||
+            fmi2EnterInitializationMode(c) || fmi2ExitInitializationMode(c) ||
+            fmi2DoStep(c, 0.0, 1e-3, fmi2True)) {
+            fprintf(stderr, "the preloaded FMU failed\n");
+            return 3;
+        }
+        printf("preloaded: ok\n");
+        *inst = c;
+    }
+    *keep = lib;
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
-    void *lib;
+    void *lib, *pre = NULL;
+    fmi2Component pre_c = NULL;
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component c;
+    const char *loc = getenv("FMU_HOST_LOCALE"), *spec = getenv("FMU_HOST_PRELOAD");
     if (argc < 5) {
         fprintf(stderr, "usage: fmu_host LIBRARY GUID RESOURCE_URI MODE ...\n");
         return 2;
     }
-    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (loc) {
+        if (!setlocale(LC_ALL, loc)) {
+            fprintf(stderr, "locale %s is not available\n", loc);
+            return 2;
+        }
+        printf("decimal point: %s\n", localeconv()->decimal_point);
+    }
+    if (spec) {
+        const int rc = preload(spec, &cb, &pre, &pre_c);
+        if (rc) return rc;
+    }
+    lib = dlopen(argv[1], RTLD_NOW | (spec ? RTLD_GLOBAL : RTLD_LOCAL));
     if (!lib) {
         fprintf(stderr, "dlopen: %s\n", dlerror());
         return 2;
@@ -94,14 +162,14 @@ int main(int argc, char **argv)
             return 3;
         }
         if (strcmp(argv[4], "harmonic") == 0) {
-            const double W = atof(argv[5]), h = atof(argv[6]);
+            const double W = num(argv[5]), h = num(argv[6]);
             const int steps = atoi(argv[7]);
             const int n = argc - 8;
             fmi2ValueReference vr_in[12], vr_out[3];
             double Q[3], in[12], out[3];
             int i, k;
             if (n < 1 || n > 3) return 2;
-            for (i = 0; i < n; i++) Q[i] = atof(argv[8 + i]);
+            for (i = 0; i < n; i++) Q[i] = num(argv[8 + i]);
             for (i = 0; i < 4 * n; i++) vr_in[i] = (fmi2ValueReference)i;
             for (i = 0; i < n; i++) vr_out[i] = (fmi2ValueReference)(4 * n + i); /* f */
             if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) ||
@@ -128,7 +196,7 @@ int main(int argc, char **argv)
             }
             print_python_maps();
         } else if (strcmp(argv[4], "steps") == 0 && argc >= 10) {
-            const double h = atof(argv[5]), value = atof(argv[8]);
+            const double h = num(argv[5]), value = num(argv[8]);
             const int steps = atoi(argv[6]), nout = argc - 9;
             fmi2ValueReference vs = (fmi2ValueReference)atoi(argv[7]), vo[16];
             double out[16], zero = 0.0;
@@ -202,5 +270,10 @@ int main(int argc, char **argv)
         fmi2FreeInstance(c);
     }
     dlclose(lib);
+    if (pre) {
+        fmi2FreeInstanceTYPE *free_pre = (fmi2FreeInstanceTYPE *)dlsym(pre, "fmi2FreeInstance");
+        if (free_pre && pre_c) free_pre(pre_c);
+        dlclose(pre);
+    }
     return 0;
 }

@@ -46,7 +46,7 @@ ROTOR_NATIVE_DIR = Path(rotor_fmu.__file__).parent / "native"
 CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "resource.c",
                 CORE_DIR / "linalg.h", CORE_DIR / "model.h", CORE_DIR / "resource.h")
 #: the engines: kind -> (sources, libraries)
-ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",), ()),
+ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",), ("-lm",)),
            "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",), ("-lm",))}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared",
           "-fvisibility=hidden")
@@ -421,8 +421,30 @@ def model_description(variables: list[dict], model_name: str, model_identifier: 
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def build_description(ident: str, sources, libs) -> bytes:
+    """``sources/buildDescription.xml`` (the FMI 3.0 build description, which FMI 2.0 tools
+    such as fmpy and fmi-bd2cmake read too): the C99 source files, the include folder
+    (``sources/`` itself) and the libraries to link (``-lm`` -> ``m``).  No preprocessor
+    definition is needed; the internal functions are hidden by an attribute in the
+    sources, so no compiler option is needed either."""
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    bc = ET.SubElement(root, "BuildConfiguration", {
+        "modelIdentifier": ident,
+        "description": "one shared library exporting the FMI 2.0 functions"})
+    fs = ET.SubElement(bc, "SourceFileSet", {"language": "C99"})
+    for p in sources:
+        if p.suffix == ".c":
+            ET.SubElement(fs, "SourceFile", {"name": p.name})
+    ET.SubElement(fs, "IncludeDirectory", {"name": "."})
+    for lib in libs:
+        ET.SubElement(bc, "Library", {"name": lib.removeprefix("-l"),
+                                      "description": "the C math library (libm)"})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
 def _write_fmu(dest: Path, md: bytes, engines: dict, ident: str, resources: dict,
-               sources) -> Path:
+               sources, libs=()) -> Path:
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
@@ -435,6 +457,7 @@ def _write_fmu(dest: Path, md: bytes, engines: dict, ident: str, resources: dict
                 z.writestr(f"resources/{name}", text)
             for p in sources:
                 z.write(p, f"sources/{p.name}")
+            z.writestr("sources/buildDescription.xml", build_description(ident, sources, libs))
             for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
                 z.write(fmi_include_dir() / h, f"sources/{h}")
         tmp.replace(dest)
@@ -517,7 +540,7 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
     data = parse_model(model.to_dict(), "model")
     ports, A, B, C, D0, D1 = physical_matrices(data)
     ident = _identifier(name, f"SoilImpedance_{model_hash(model)}")
-    sources, _ = ENGINES["soil"]
+    sources, libs = ENGINES["soil"]
     engine = compile_engine("soil")
     scales = scales or {}
     motion = np.array([float(scales.get("q", {}).get(p, DEFAULT_MOTION)) for p in ports])
@@ -551,7 +574,7 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
         "importer's solver in model exchange; ports w, u [m], phi [rad]", deps, default_step)
     return _write_fmu(dest, md, engines_for("soil", engine), ident,
                       {"model.dat": model_dat((A, B, C, D0, D1), guid, nominal),
-                       "model.json": model.to_json()}, sources)
+                       "model.json": model.to_json()}, sources, libs)
 
 
 def platform_nominals(variables, ports, parameters: dict) -> None:
@@ -606,7 +629,7 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
     par = {k: v for k, v in (parameters or {}).items() if k != "L"}
     digest = hashlib.sha256(repr((ports, sorted(par.items()))).encode()).hexdigest()[:10]
     ident = _identifier(name, f"RotorPlatform_{digest}")
-    sources, _ = ENGINES["platform"]
+    sources, libs = ENGINES["platform"]
     engine = compile_engine("platform")
     guid = _guid(ident, digest, engine_version(sources))
     variables = platform_variables(ports, par)
@@ -638,4 +661,4 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
         "Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced rotor "
         "running up; exact stepping; ports w, u [m], phi [rad]", deps, default_step)
     return _write_fmu(dest, md, engines_for("platform", engine), ident,
-                      {"platform.dat": platform_dat(ports, start, guid)}, sources)
+                      {"platform.dat": platform_dat(ports, start, guid)}, sources, libs)

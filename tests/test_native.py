@@ -457,35 +457,117 @@ def test_input_derivatives_set_the_motion_polynomial(native):
 
 
 # ---------------------------------------------------------------- source FMU
+LOADER_SRC = r"""
+#include <dlfcn.h>
+#include <stdio.h>
+int main(int argc, char **argv)
+{
+    void *h = argc > 1 ? dlopen(argv[1], RTLD_NOW | RTLD_LOCAL) : NULL;
+    if (!h) { printf("%s\n", dlerror()); return 1; }
+    printf("loaded\n");
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def loader(tmp_path_factory):
+    """A C program that only dlopens a library (RTLD_NOW): linked without libm, so a
+    library needing libm must say so (NEEDED) or fail with an undefined symbol."""
+    d = tmp_path_factory.mktemp("loader")
+    (d / "loader.c").write_text(LOADER_SRC)
+    subprocess.run([find_compiler(), "-std=c99", str(d / "loader.c"), "-o", str(d / "loader"),
+                    "-ldl"], check=True)
+    return d / "loader"
+
+
+def _rebuild_from_build_description(unzipped: Path, libraries: bool = True) -> Path:
+    """Compile ``sources/`` as ``sources/buildDescription.xml`` says (source files,
+    include folders, definitions, libraries), at -O0, into ``binaries/``."""
+    import xml.etree.ElementTree as ET
+
+    src = unzipped / "sources"
+    bc = ET.parse(src / "buildDescription.xml").getroot().find("BuildConfiguration")
+    fs = bc.find("SourceFileSet")
+    assert fs.get("language") == "C99"
+    cmd = [find_compiler(), "-std=c99", "-O0", "-shared", "-fPIC"]
+    cmd += [f"-I{src / i.get('name')}" for i in fs.findall("IncludeDirectory")]
+    cmd += [f"-D{p.get('name')}" + (f"={p.get('value')}" if p.get("value") else "")
+            for p in fs.findall("PreprocessorDefinition")]
+    cmd += [str(src / f.get("name")) for f in fs.findall("SourceFile")]
+    out = unzipped / "binaries" / "linux64" / (bc.get("modelIdentifier") + ".so")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd += ["-o", str(out)]
+    if libraries:
+        cmd += [f"-l{lib.get('name')}" for lib in bc.findall("Library")]
+    subprocess.run(cmd, check=True, capture_output=True)
+    return out
+
+
+def _numbers(lines):
+    return np.array([[float(x) for x in ln.split()] for ln in lines if ln[0].isdigit()])
+
+
 @needs_cc
-def test_source_fmu_rebuilt_by_fmpy_gives_the_same_results(native, tmp_path):
-    """Remove the binary, rebuild it with fmpy.build.build_platform_binary (cmake), and
-    the FMU gives the same forces."""
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 binaries")
+def test_sources_rebuild_from_the_build_description_and_load_without_libm(native, host,
+                                                                          loader, tmp_path):
+    """Both FMUs rebuilt from ``sources/`` alone, as ``buildDescription.xml`` declares,
+    load in a C program that has not loaded libm and give the original's results (a
+    rebuild that leaves out the declared library does not load: the check is real)."""
+    for key, args in (("soil", ("harmonic", 60, 1e-3, 300, 1e-4, 2e-4, 1e-5)),
+                      ("rotor", ("steps", 1e-3, 300, 0, 6000.0, 126, 127, 128))):
+        guid = read_model_description(str(native[key])).guid
+        orig = unzip(native[key], tmp_path / f"{key}_orig")
+        d = unzip(native[key], tmp_path / f"{key}_src")
+        shutil.rmtree(d / "binaries")
+        lib = _rebuild_from_build_description(d)
+        res = subprocess.run([str(loader), str(lib)], capture_output=True, text=True)
+        assert res.stdout.strip() == "loaded", res.stdout
+        want = _numbers(_host_lines(run_host(host["plain"], binary_of(orig), guid,
+                                             "file://" + str(orig / "resources"), *args)))
+        got = _numbers(_host_lines(run_host(host["plain"], lib, guid,
+                                            "file://" + str(d / "resources"), *args)))
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), key
+        if key == "rotor":
+            bare = _rebuild_from_build_description(d, libraries=False)
+            res = subprocess.run([str(loader), str(bare)], capture_output=True, text=True)
+            assert "undefined symbol" in res.stdout, res.stdout
+
+
+@needs_cc
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 binaries")
+def test_fmpy_rebuild_with_libm_passed_to_cmake_gives_the_same_results(native, loader,
+                                                                       tmp_path):
+    """fmpy.build.build_platform_binary (cmake) reads the build description's sources
+    but not its libraries: with ``cmake_options={"CMAKE_C_STANDARD_LIBRARIES": "-lm"}``
+    (docs/fmus.md) the rebuilt platform loads without libm and gives the same motion."""
     from fmpy.build import build_platform_binary
 
     if shutil.which("cmake") is None and not Path(sys.executable).with_name("cmake").exists():
         pytest.fail("cmake (pip package 'cmake', a test dependency) is missing")
-    d = unzip(native["soil"], tmp_path / "src")
+    d = unzip(native["rotor"], tmp_path / "src")
     shutil.rmtree(d / "binaries")
     (tmp_path / "build").mkdir()
-    build_platform_binary(d, build_dir=tmp_path / "build")
-    assert binary_of(d).exists()
+    build_platform_binary(d, build_dir=tmp_path / "build",
+                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES": "-lm"})
+    res = subprocess.run([str(loader), str(binary_of(d))], capture_output=True, text=True)
+    assert res.stdout.strip() == "loaded", res.stdout
 
-    def forces(unzipped):
-        with Slave(native["soil"], "s", unzip_dir=unzipped) as s:
+    def motion(unzipped):
+        with Slave(native["rotor"], "p", unzip_dir=unzipped) as s:
             s.initialize(0.0)
-            inp = s.port(PORTS + [f"v_{p}" for p in PORTS])
-            out = s.port([f"f_{p}" for p in PORTS])
+            f = s.port([f"f_{p}" for p in PORTS])
+            q = s.port(PORTS)
             rows = []
             for k in range(300):
-                inp.set(1e-4 * np.sin(0.05 * k + np.arange(6)))
+                f.set(1e3 * np.sin(0.05 * k + np.arange(3)))
                 s.do_step(1e-3)
-                rows.append(out.get())
+                rows.append(q.get())
         return np.array(rows)
 
-    orig = forces(unzip(native["soil"], tmp_path / "orig"))
-    rebuilt = forces(d)
-    assert np.abs(rebuilt - orig).max() <= 1e-12 * np.abs(orig).max()
+    orig = motion(unzip(native["rotor"], tmp_path / "orig"))
+    assert np.abs(motion(d) - orig).max() <= 1e-12 * np.abs(orig).max()
 
 
 # ---------------------------------------------------------------- no compiler

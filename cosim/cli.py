@@ -16,7 +16,7 @@ import numpy as np
 from soil_fmu import datasets
 from soil_fmu.checks import check_table
 from soil_fmu.tables import TableError, read_table
-from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS
+from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
 
 from .budget import check_fit, check_run
@@ -676,10 +676,11 @@ def _add_build_fmus(sub):
 
 def cmd_build_fmus(args) -> int:
 
+    from .accuracy import accurate_step
     from .fmubuild import build_rotor_fmu, build_soil_fmu, soil_scales, validate
     from .master import platform_parameters
     from .ssp import write_ssp
-    from .stability import critical_step, plain_importer_step
+    from .stability import critical_step
 
     model, platform, profile = load_case(args, args.soil)
     warn_if_not_passive(model, args.soil)
@@ -693,7 +694,8 @@ def cmd_build_fmus(args) -> int:
                        "leave out --name, or build native FMUs")
     par = platform_parameters(platform, profile)
     h_c = critical_step(model, platform, "jacobi-importer")
-    h_plain = plain_importer_step(model, platform) or None
+    declared = accurate_step(model, platform, profile)
+    h_plain = declared.h or None
     out = Path(args.output)
     soil = build_soil_fmu(model, out / "SoilImpedance.fmu", backend=backend, name=args.name,
                           default_step=h_plain, scales=soil_scales(model, platform, profile))
@@ -707,16 +709,33 @@ def cmd_build_fmus(args) -> int:
         state = "valid" if not problems else "PROBLEMS: " + "; ".join(problems)
         print(f"wrote {path} ({backend}; fmpy.validate_fmu: {state})")
     print(f"wrote {ssp}")
-    if h_plain:
-        print(f"plain importers (Jacobi, zero-order hold: fmpy simulate_ssp, libcosim) are "
-              f"stable up to h = {h_c * 1e3:.3g} ms on this model; the default experiment and "
-              f"the SSP recommend h = {h_plain * 1e3:g} ms (`cosim simulate --mode cosim` "
-              "is stable at any step)")
-    else:
-        print("WARNING: plain Jacobi importers are unstable on this model at any step down "
-              "to 1 us; use `cosim simulate --mode cosim` (stable at any step)",
-              file=sys.stderr)
+    print(describe_declared_step(declared, h_c, profile.t_end))
+    if not h_plain:
+        print("WARNING: plain Jacobi importers are unstable or more than 1 % off on this "
+              "model at any step down to 1 us; use `cosim simulate --mode cosim` (accurate "
+              "at 1 ms)", file=sys.stderr)
     return 0
+
+
+def describe_declared_step(declared, h_c: float, t_end: float) -> str:
+    """What ``cosim build-fmus`` prints about the step for plain importers: the stable
+    and the accurate step, the peak errors at the declared one, the steps a run takes."""
+    lines = [f"plain importers (Jacobi, zero-order hold: fmpy simulate_ssp, libcosim, "
+             f"OMSimulator) are stable up to h = {h_c * 1e3:.3g} ms on this model"]
+    def off(e):
+        return ", ".join(f"{PORT_OF_DOF[d]} {100 * x:.2g} %" for d, x in zip(e.dofs, e.error))
+
+    if declared.h_stable and declared.stable_errors is not None:
+        lines.append(f"  stable step   {declared.h_stable * 1e3:g} ms: "
+                     f"{t_end / declared.h_stable:,.0f} steps for the {t_end:g} s run; peaks "
+                     f"off by {off(declared.stable_errors)}")
+    if declared.h:
+        lines.append(f"  declared step {declared.h * 1e3:g} ms (DefaultExperiment, SSP): "
+                     f"{t_end / declared.h:,.0f} steps; peaks off by {off(declared.errors)} "
+                     f"(within {100 * declared.tol:g} %)")
+    lines.append("  `cosim simulate --mode cosim` (energy-conserving coupling) is accurate "
+                 "at 1 ms")
+    return "\n".join(lines)
 
 
 def _add_stability(sub):

@@ -252,8 +252,9 @@ def _fmu_note(study) -> str:
     text = "They are " + " and ".join(names.get(k, k) for k in sorted(kinds)) + "."
     if steps:
         text += (" A plain Jacobi importer (fmpy simulate_ssp, libcosim) is given the step "
-                 + ", ".join(steps) + " in the SSP and the FMUs' default experiment, "
-                 "0.8 times its stability limit.")
+                 + ", ".join(steps) + " in the SSP and the FMUs' default experiment: the "
+                 "largest round step at which its steady peaks over the run's speeds are "
+                 "within 1 % of the exact ones (cosim.accuracy).")
     return html.escape(text)
 
 

@@ -8,10 +8,12 @@
 (``q`` = the physical ports w, u [m], phi [rad] of the model's DOFs), with the platform's
 parameters (the paper's data and the speed profile) bound as parameter values and the
 paper's run as default experiment.
-Generic masters (fmpy's ``simulate_ssp``, libcosim) couple these by Jacobi iteration with
-zero-order hold, which the stiff soil feedthrough makes stable only for small steps
-(about 0.2 ms for the paper's cases, see ``cosim stability``); our own master's default
-algorithm is stable at any step.
+Generic masters (fmpy's ``simulate_ssp``, libcosim, OMSimulator) couple these by Jacobi
+iteration with zero-order hold, which the stiff soil feedthrough makes stable only for small
+steps (about 0.2-0.5 ms for the paper's cases, see ``cosim stability``) and accurate (peaks
+within 1 %) only for smaller ones still (``cosim.accuracy``: tens of microseconds); our own
+master's default algorithm is stable at any step and accurate at 1 ms.  Neither fmpy nor
+OMSimulator reads the SSP's stop time or step: pass them (``recommended_step``).
 """
 
 from __future__ import annotations
@@ -26,7 +28,11 @@ from ssi_kernel.constants import PORT_OF_DOF
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 STEP_ANNOTATION = "org.ssi-cosim.step"
+#: OMSimulator imports an SSP only with its own annotation on the root system (without it:
+#: "[NewSystem] internal error" and an abort); it takes the step from there
+OMS_ANNOTATION = "org.openmodelica"
 
 
 def _connectors(parent, variables):
@@ -69,8 +75,9 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
         The default experiment's stop time [s].
     step_size : float, optional
         The communication step [s] for plain importers (Jacobi with zero-order hold,
-        :func:`cosim.stability.plain_importer_step`), written as an annotation of the
-        default experiment (``org.ssi-cosim.step``: SSP 1.0 has no step size of its own).
+        :func:`cosim.accuracy.accurate_step`), written as an annotation of the default
+        experiment (``org.ssi-cosim.step``: SSP 1.0 has no step size of its own) and as
+        OMSimulator's fixed-step master on the root system (``org.openmodelica``).
 
     Returns
     -------
@@ -80,6 +87,7 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
     ET.register_namespace("ssd", SSD)
     ET.register_namespace("ssc", SSC)
     ET.register_namespace("ssv", SSV)
+    ET.register_namespace("oms", OMS)
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription",
                       {"version": "1.0", "name": "RotorPlatformOnPileGroup"})
     system = ET.SubElement(root, f"{{{SSD}}}System", {"name": "system"})
@@ -104,6 +112,13 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
         ET.SubElement(conns, f"{{{SSD}}}Connection",
                       {"startElement": "soil", "startConnector": f"f_{d}",
                        "endElement": "platform", "endConnector": f"f_{d}"})
+    if step_size:  # OMSimulator's fixed-step master at the declared step
+        ann = ET.SubElement(ET.SubElement(system, f"{{{SSD}}}Annotations"),
+                            f"{{{SSC}}}Annotation", {"type": OMS_ANNOTATION})
+        info = ET.SubElement(ET.SubElement(ann, f"{{{OMS}}}Annotations"),
+                             f"{{{OMS}}}SimulationInformation")
+        ET.SubElement(info, f"{{{OMS}}}FixedStepMaster",
+                      {"description": "oms-ma", "stepSize": repr(float(step_size))})
     de = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
                        {"startTime": "0.0", "stopTime": repr(float(stop_time))})
     if step_size:

@@ -149,17 +149,17 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
                 backend: str = "auto"):
     """FMUs of the fit under ``outdir/fmus/<case>/`` (``backend``: native, python or
     auto), co-simulation, errors."""
+    from .accuracy import accurate_step
     from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, soil_scales
     from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
     from .reference import converged_reference
     from .ssp import write_ssp
-    from .stability import plain_importer_step
 
     model = cm.fit.model
     d = outdir / "fmus" / cm.case
     backend, _ = resolve_backend(backend)
     par = platform_parameters(platform, profile)
-    h_plain = plain_importer_step(model, platform) or None
+    h_plain = accurate_step(model, platform, profile).h or None
     soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, default_step=h_plain,
                           scales=soil_scales(model, platform, profile))
     rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend,

@@ -15,8 +15,8 @@ message); ``do_step`` then returns False, which the host sees as fmi2Discard wit
 message.  A non-finite input value is ignored, and the next step is refused until that
 input is set to a finite value (as the native FMUs do).  A step starts at the FMU's own
 time (``self.time``, the start time plus the steps taken, summed with compensation as the
-native core does): another ``current_time`` is refused.  A step that would make the state
-non-finite is refused and changes nothing (``_snapshot`` / ``_restore``).
+native core does): a ``current_time`` more than half a step from it is refused.  A step
+that would make the state non-finite is refused and changes nothing (the state is restored).
 """
 
 import math
@@ -135,7 +135,8 @@ class FastSlave(Fmi2Slave):
         self.problems[kind] = msg
         self.log(msg, Fmi2Status.error)
 
-    #: a communication point counts as the FMU's time within this fraction of it (of 1 s)
+    #: a communication point counts as the FMU's time within this fraction of it (of 1 s),
+    #: plus half the step
     TIME_TOL = 1e-9
 
     def _step_refused(self, current_time, step_size) -> bool:
@@ -147,7 +148,10 @@ class FastSlave(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0):
             self.log(f"communication step {step_size!r} s must be positive", Fmi2Status.error)
             return True
-        if not abs(current_time - self.time) <= self.TIME_TOL * max(1.0, abs(self.time)):
+        # the host's point names the FMU's time to the nearest half step (a host summing
+        # t += h drifts from the compensated sum; a jump by a step or back is misuse)
+        if not abs(current_time - self.time) <= (self.TIME_TOL * max(1.0, abs(self.time))
+                                                  + 0.5 * step_size):
             self.log(f"doStep: the communication point {current_time!r} s is not the FMU's "
                      f"time {self.time!r} s (a step starts where the last one ended; use "
                      "fmi2SetFMUstate to go back)", Fmi2Status.error)

@@ -429,3 +429,31 @@ def test_rotor_fmu_speed_profiles_match_the_closed_form(fmus, kind, par, profile
             assert got[0] == pytest.approx(w, abs=1e-9)
             assert got[1] == pytest.approx(psi, abs=1e-8)
             assert np.allclose(got[2:], [fw, fu, fu * pl.h_r], rtol=1e-9, atol=1e-6)
+
+
+def test_a_communication_point_names_the_fmus_time_to_the_nearest_half_step(fmus):
+    """A host that sums its steps (t += h, fmpy) drifts from the FMU's compensated time;
+    within half a step the point is the FMU's own time (the step starts there), a jump by
+    a step or back is refused with a message, and the instance keeps answering."""
+    h = 1e-3
+    with Slave(fmus["rotor"], "platform") as p:
+        p.initialize(0.0)
+        q = p.port(DOFS)
+        for _ in range(10):
+            p.do_step(h)
+        exact = q.get()
+        for offset, ok in ((0.3 * h, True), (-0.3 * h, True), (h, False), (-h, False)):
+            saved = p.save()
+            t = p.time
+            status = p._do_step(p._c, t + offset, h, 1)
+            assert (status == 0) == ok, (offset, status)
+            if ok:
+                after = q.get()
+                p.restore(saved)
+                p.do_step(h)  # the same step at the exact point
+                assert np.array_equal(q.get(), after)  # the FMU's own time was used
+                p.restore(saved)
+            else:
+                assert "not the FMU's time" in " ".join(p.messages[-2:])
+        p.do_step(h)
+        assert np.all(np.isfinite(q.get())) and not np.array_equal(q.get(), exact)

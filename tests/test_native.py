@@ -617,14 +617,16 @@ def test_chunk_loops_through_the_c_functions_equal_the_step_loop(native, algorit
 
 
 @needs_cc
-def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native, tmp_path,
+def test_build_fmus_writes_the_accurate_importer_step_that_fmpy_runs(native, tmp_path,
                                                                           capsys):
     """`cosim build-fmus`: native FMUs by default, named ones with --name, the step of the
-    plain Jacobi importer (0.8 x its stability limit, a round number) in the SSP's
-    annotation and both FMUs' default experiment; fmpy's simulate_ssp validates the SSP
-    and at that step stays bounded; at 1.25 x the limit it diverges until a step is refused."""
+    plain Jacobi importer (the largest round step with the peaks within 1 %,
+    cosim.accuracy) in the SSP's annotations and both FMUs' default experiment; fmpy's
+    simulate_ssp validates the SSP and at that step stays bounded; at 1.25 x the stability
+    limit it diverges until a step is refused."""
     from fmpy.ssp.simulation import simulate_ssp
 
+    from cosim.accuracy import accurate_step
     from cosim.cli import main
     from cosim.ssp import recommended_step
     from cosim.stability import critical_step
@@ -639,13 +641,15 @@ def test_build_fmus_writes_the_plain_importer_step_that_fmpy_runs_stably(native,
     ssp = out / "system.ssp"
     h = recommended_step(ssp)
     h_c = critical_step(native["model"], native["platform"], "jacobi-importer")
-    assert 0.4 * h_c < h <= 0.8 * h_c
+    declared = accurate_step(native["model"], native["platform"], native["profile"])
+    assert h == declared.h and 0 < h < 0.8 * h_c
+    assert f"declared step {h * 1e3:g} ms" in printed and "stable step" in printed
     for fmu, ident in (("SoilImpedance.fmu", "PileGroupB"),
                        ("RotorPlatform.fmu", "PileGroupB_Platform")):
         md = read_model_description(str(out / fmu))
         assert md.coSimulation.modelIdentifier == ident
         assert float(md.defaultExperiment.stepSize) == h
-    res = simulate_ssp(str(ssp), stop_time=3.0, step_size=h)
+    res = simulate_ssp(str(ssp), stop_time=1.0, step_size=h)
     u = np.abs(res["platform.u"])
     assert np.all(np.isfinite(u)) and np.max(u[len(u) // 2:]) < 1e3 * np.max(u[: len(u) // 4])
     # beyond the limit the coupling diverges until an FMU refuses the step that would make

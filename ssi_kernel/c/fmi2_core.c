@@ -22,6 +22,7 @@
 /* a communication point counts as the FMU's time within this fraction of it (or of 1 s):
  * hosts add up their steps, 1e-12 apart after 1e6 steps */
 #define TIME_TOL 1e-9
+#define HALF_STEP 0.5
 
 typedef struct {
     fmi2CallbackLogger logger;
@@ -587,8 +588,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
               communicationStepSize, currentCommunicationPoint);
         return fmi2Error;
     }
-    if (fabs(currentCommunicationPoint - in->time) >
-        TIME_TOL * (fabs(in->time) > 1.0 ? fabs(in->time) : 1.0)) { /* (no libm: no fmax) */
+    /* the host's communication point names the FMU's own time to the nearest half step:
+     * a host that sums its steps (t += h, as fmpy does) drifts from the compensated sum by
+     * up to 1e-2 h over 1e7 steps; a jump by a step or more, or back, is misuse */
+    if (!(fabs(currentCommunicationPoint - in->time) <=
+          TIME_TOL * (fabs(in->time) > 1.0 ? fabs(in->time) : 1.0) +
+              HALF_STEP * communicationStepSize)) {
         logf_(in, fmi2Error, "fmi2DoStep: the communication point %.17g s is not the FMU's "
               "time %.17g s (a step starts where the last one ended; use fmi2SetFMUstate to "
               "go back)", currentCommunicationPoint, in->time);

@@ -1,0 +1,234 @@
+"""Accuracy of a co-simulation scheme at a step: its steady unbalance response, exactly.
+
+At constant rotor speed ``Omega`` one communication step of any algorithm of
+:mod:`cosim.master` is an affine map of everything the two FMUs and the algorithm carry::
+
+    s_(k+1) = T(h) s_k + Re(g e^(i Omega k h)),
+
+``T`` the one-step matrix of :mod:`cosim.stability` and ``g`` the step's response to the
+rotor force from rest (the rotor angle is ``Omega t``; one step from ``t = 0`` gives
+``Re g``, one from ``t = pi / (2 Omega)`` gives ``-Im g``).  Both come from running the
+*same* algorithm code as the master on the numpy steppers the FMUs wrap.  The periodic
+steady state is ``s_k = Re(S e^(i Omega k h))`` with
+
+    S = (e^(i Omega h) I - T)^-1 g,
+
+so the platform's motion at the communication points is ``Re(S_q e^(i Omega t_k))``, to
+be compared with the continuous system's ``Re(q^ e^(i Omega t))``,
+``(K(i Omega) - Omega^2 J) q^ = F^(Omega)`` (:func:`cosim.spectra.steady_state_from_model`).
+
+The run-up of the paper (``beta = 1 rad/s^2``) passes its resonances slowly, so its peaks
+are those of the steady amplitude curves ``|S_q(Omega)|`` and ``|q^(Omega)|``: the relative
+difference of their peaks is the scheme's error on the run-up's peaks (checked against
+whole run-ups in ``tests/test_accuracy.py`` and ``bench/hosts.py``).  It sets the step
+written into the FMUs and the SSP (:func:`accurate_step`): the largest round step at which
+the plain importers' scheme keeps every peak within ``tol`` (1 %) of the exact one --
+stability alone is not enough (at the stability-based step the importers are 7-11 % off).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from soil_fmu.model import SoilModel
+from soil_fmu.response import model_resonances, refined_peak
+from ssi_kernel.constants import FOREVER, MAX_SUBSTEP
+from ssi_kernel.platform import Platform
+from ssi_kernel.platform_stepper import PlatformStepper
+from ssi_kernel.soil_stepper import SoilStepper
+from ssi_kernel.speed import SpeedProfile, constant
+
+from .master import make_algorithm
+from .master.stepper_sides import StepperPlatform, StepperSoil
+from .spectra import steady_state_from_model
+from .stability import one_step_matrix, plain_importer_step
+
+#: the peaks of a run-up's steady amplitude curves are to be within this of the exact ones
+PEAK_TOL = 0.01
+#: points of the speed grid (plus the coupled modes' frequencies), refined at the peaks
+GRID = 400
+#: the round steps tried (times powers of ten), as for the stability-based step
+MANTISSAS = (1.0, 2.0, 2.5, 4.0, 5.0)
+
+
+def _forced_sides(model: SoilModel, platform: Platform, algorithm: str, h: float,
+                  omega: float):
+    st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h)
+    alg = make_algorithm(algorithm, model.n_dofs, h, st.interface_jacobian)
+    kw = {}
+    if alg.carries_feedthrough:
+        kw = {"K_if": model.D0, "C_if": model.D1}
+    if alg.platform_coupling == 1:
+        kw["SJ"] = st.interface_jacobian
+    ps = PlatformStepper(platform, constant(omega, FOREVER), model.dofs,
+                         max_substep=min(MAX_SUBSTEP, h), **kw)
+    return alg, StepperSoil(st), StepperPlatform(ps, alg.platform_coupling)
+
+
+class _Forcing:
+    """The sides of one step size, reused for every speed (the steppers' maps depend on
+    the step only; the algorithm is made anew, so no memory carries over)."""
+
+    def __init__(self, model, platform, algorithm, h):
+        self.model, self.algorithm, self.h = model, algorithm, h
+        alg, self.soil, self.plat = _forced_sides(model, platform, algorithm, h, 1.0)
+        self.SJ = self.soil.st.interface_jacobian
+
+    def vector(self, omega: float) -> np.ndarray:
+        """The complex ``g`` of ``s_(k+1) = T s_k + Re(g e^(i Omega k h))`` (module
+        docstring), shape (N,) in the layout of :func:`cosim.stability.one_step_matrix`."""
+        n = self.model.n_dofs
+        soil, plat = self.soil, self.plat
+        plat.st.profile = constant(omega, FOREVER)
+        out = []
+        for t0 in (0.0, 0.5 * math.pi / omega):
+            alg = make_algorithm(self.algorithm, n, self.h, self.SJ)
+            soil.set_state(np.zeros(len(soil.get_state())))
+            soil.inp = np.zeros(4 * n)
+            plat.set_state(np.zeros(2 * n))
+            plat.st.d = np.zeros_like(plat.st.d)
+            plat.st.t = t0
+            plat.st.end_force = plat.st._start = (None, None, None)
+            plat.inp = np.zeros_like(plat.inp)
+            if alg.memory_size:
+                alg.set_memory(np.zeros(alg.memory_size))
+            alg.step(soil, plat, plat.outputs()[alg.lay.qv], np.zeros(4 * n))
+            out.append(np.concatenate([plat.get_state(), soil.get_state(), alg.get_memory()]))
+        return out[0] - 1j * out[1]
+
+
+def forcing_vector(model: SoilModel, platform: Platform, algorithm: str, h: float,
+                   omega: float) -> np.ndarray:
+    """The complex ``g`` of ``s_(k+1) = T s_k + Re(g e^(i Omega k h))`` (module docstring),
+    shape (N,) in the layout of :func:`cosim.stability.one_step_matrix`."""
+    return _Forcing(model, platform, algorithm, h).vector(omega)
+
+
+def scheme_amplitudes(model: SoilModel, platform: Platform, algorithm: str, h: float,
+                      omega) -> np.ndarray:
+    """Complex steady amplitudes ``S_q`` [m] of the platform's DOFs at the communication
+    points, for the rotor speeds ``omega`` [rad/s], shape (len(omega), n)."""
+    T = one_step_matrix(model, platform, algorithm, h)
+    n, N = model.n_dofs, T.shape[0]
+    forcing = _Forcing(model, platform, algorithm, h)
+    out = []
+    for w in np.atleast_1d(np.asarray(omega, float)):
+        g = forcing.vector(float(w))
+        S = np.linalg.solve(np.exp(1j * w * h) * np.eye(N) - T, g)
+        out.append(S[:n])
+    return np.array(out)
+
+
+@dataclass
+class PeakErrors:
+    """Per DOF: the exact steady peak [m] at ``omega`` [rad/s], the scheme's peak and the
+    relative difference (``error``), at the step ``h`` [s]."""
+
+    h: float
+    dofs: list
+    exact: np.ndarray
+    omega: np.ndarray
+    scheme: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        return np.abs(self.scheme - self.exact) / self.exact
+
+    @property
+    def worst(self) -> float:
+        return float(self.error.max())
+
+
+def speed_range(profile: SpeedProfile) -> tuple[float, float]:
+    """The speeds [rad/s] a profile passes, ``(lowest, highest)`` (the lowest at least 1 %
+    of the highest: the unbalance force vanishes as ``Omega^2``)."""
+    top = float(np.max(profile.omega))
+    return max(float(np.min(profile.omega)), 0.01 * top), top
+
+
+def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
+                algorithm: str = "jacobi-importer") -> PeakErrors:
+    """The scheme's steady peaks against the exact ones over the profile's speeds
+    (:func:`speed_range`), refined at every local maximum (module docstring)."""
+    lo, hi = speed_range(profile)
+    hints = [w for w in model_resonances(model, platform) if lo <= w <= hi]
+    grid = np.unique(np.concatenate([np.linspace(lo, hi, GRID), hints]))
+    exact_amp = steady_state_from_model(model, platform, grid)
+    T = one_step_matrix(model, platform, algorithm, h)
+    N, n = T.shape[0], model.n_dofs
+    forcing = _Forcing(model, platform, algorithm, h)
+
+    def scheme(w):
+        g = forcing.vector(float(w))
+        return np.abs(np.linalg.solve(np.exp(1j * w * h) * np.eye(N) - T, g)[:n])
+
+    scheme_amp = np.array([scheme(w) for w in grid])
+    ex, om, sc = [], [], []
+    for i in range(n):
+        pe, we = refined_peak(lambda w, i=i: steady_state_from_model(
+            model, platform, np.array([w]))[0, i], grid, exact_amp[:, i])
+        ps, _ = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i])
+        ex.append(pe)
+        om.append(we)
+        sc.append(ps)
+    return PeakErrors(h, list(model.dofs), np.array(ex), np.array(om), np.array(sc))
+
+
+def round_steps(below: float, above: float = 1e-6) -> list[float]:
+    """The round steps ``{1, 2, 2.5, 4, 5} x 10^k`` in ``[above, below]``, largest first."""
+    out = []
+    for e in range(int(math.floor(math.log10(above))) - 1, int(math.ceil(math.log10(below))) + 1):
+        for m in MANTISSAS:
+            h = m * 10.0 ** e
+            if above <= h <= below * (1 + 1e-12):
+                out.append(h)
+    return sorted(set(out), reverse=True)
+
+
+@dataclass
+class DeclaredStep:
+    """The step for plain importers: ``h`` [s] (accurate and stable), ``h_stable`` [s]
+    (stable only, the former choice), the peak errors at each (``errors``,
+    ``stable_errors``) and ``tol``."""
+
+    h: float
+    h_stable: float
+    errors: PeakErrors | None
+    tol: float
+    stable_errors: PeakErrors | None = None
+
+
+def accurate_step(model: SoilModel, platform: Platform, profile: SpeedProfile,
+                  algorithm: str = "jacobi-importer", tol: float = PEAK_TOL,
+                  h_min: float = 1e-6) -> DeclaredStep:
+    """The largest round step (:func:`round_steps`) at most the stability-based one
+    (:func:`cosim.stability.plain_importer_step`) at which ``algorithm`` keeps every steady
+    peak over the profile's speeds within ``tol`` of the exact one.  ``h = 0`` when none
+    down to ``h_min`` does (or the scheme is never stable)."""
+    h_stable = plain_importer_step(model, platform)
+    if h_stable <= 0:
+        return DeclaredStep(0.0, 0.0, None, tol)
+    steps = round_steps(h_stable, h_min)
+    known = {}
+
+    def errors(i):
+        if i not in known:
+            known[i] = peak_errors(model, platform, profile, steps[i], algorithm)
+        return known[i]
+
+    # the scheme is first order (error ~ h): start at the step that predicts, then walk
+    first = errors(0)
+    if first.worst <= tol:
+        return DeclaredStep(steps[0], h_stable, first, tol, first)
+    guess = steps[0] * tol / first.worst
+    i = next((k for k, h in enumerate(steps) if h <= guess), len(steps) - 1)
+    while i > 1 and errors(i - 1).worst <= tol:  # a larger step is fine as well
+        i -= 1
+    while i < len(steps) and errors(i).worst > tol:  # too large: smaller ones
+        i += 1
+    if i == len(steps):
+        return DeclaredStep(0.0, h_stable, errors(len(steps) - 1), tol, first)
+    return DeclaredStep(steps[i], h_stable, errors(i), tol, first)

@@ -22,8 +22,9 @@ are those of the steady amplitude curves ``|S_q(Omega)|`` and ``|q^(Omega)|``: t
 difference of their peaks is the scheme's error on the run-up's peaks (checked against
 whole run-ups in ``tests/test_accuracy.py`` and ``bench/hosts.py``).  It sets the step
 written into the FMUs and the SSP (:func:`accurate_step`): the largest round step at which
-the plain importers' scheme keeps every peak within ``tol`` (1 %) of the exact one --
-stability alone is not enough (at the stability-based step the importers are 7-11 % off).
+the plain importers' schemes (:data:`PLAIN_SCHEMES`) keep every peak within ``tol`` (1 %) of
+the exact one -- stability alone is not enough (at the stability-based step the importers
+are 7-11 % off).
 """
 
 from __future__ import annotations
@@ -201,13 +202,30 @@ class DeclaredStep:
     stable_errors: PeakErrors | None = None
 
 
+#: the plain importers' orders of calls: fmpy's simulate_ssp and libcosim pass on the soil
+#: force after the soil's own step (``jacobi-importer``); OMSimulator's fixed-step master
+#: propagates outputs along the dependency graph after all steps, so the platform gets the
+#: force for its new motion (``jacobi``).  The declared step serves both.
+PLAIN_SCHEMES = ("jacobi-importer", "jacobi")
+
+
+def worst_peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
+                      algorithms=PLAIN_SCHEMES) -> PeakErrors:
+    """:func:`peak_errors` of each scheme, the worst per DOF (``scheme`` its peak)."""
+    per = [peak_errors(model, platform, profile, h, a) for a in algorithms]
+    worst = np.argmax(np.array([p.error for p in per]), axis=0)
+    first = per[0]
+    return PeakErrors(h, first.dofs, first.exact, first.omega,
+                      np.array([per[k].scheme[i] for i, k in enumerate(worst)]))
+
+
 def accurate_step(model: SoilModel, platform: Platform, profile: SpeedProfile,
-                  algorithm: str = "jacobi-importer", tol: float = PEAK_TOL,
+                  algorithms=PLAIN_SCHEMES, tol: float = PEAK_TOL,
                   h_min: float = 1e-6) -> DeclaredStep:
     """The largest round step (:func:`round_steps`) at most the stability-based one
-    (:func:`cosim.stability.plain_importer_step`) at which ``algorithm`` keeps every steady
-    peak over the profile's speeds within ``tol`` of the exact one.  ``h = 0`` when none
-    down to ``h_min`` does (or the scheme is never stable)."""
+    (:func:`cosim.stability.plain_importer_step`) at which each of ``algorithms`` keeps every
+    steady peak over the profile's speeds within ``tol`` of the exact one.  ``h = 0`` when
+    none down to ``h_min`` does (or the scheme is never stable)."""
     h_stable = plain_importer_step(model, platform)
     if h_stable <= 0:
         return DeclaredStep(0.0, 0.0, None, tol)
@@ -216,7 +234,7 @@ def accurate_step(model: SoilModel, platform: Platform, profile: SpeedProfile,
 
     def errors(i):
         if i not in known:
-            known[i] = peak_errors(model, platform, profile, steps[i], algorithm)
+            known[i] = worst_peak_errors(model, platform, profile, steps[i], algorithms)
         return known[i]
 
     # the scheme is first order (error ~ h): start at the step that predicts, then walk

@@ -6,7 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.accuracy import accurate_step, peak_errors, round_steps, scheme_amplitudes
+from cosim.accuracy import (
+    accurate_step,
+    peak_errors,
+    round_steps,
+    scheme_amplitudes,
+    worst_peak_errors,
+)
 from cosim.fmubuild import build_rotor_fmu, build_soil_fmu
 from cosim.master import platform_parameters, simulate_cosim
 from cosim.reference import converged_reference, history_errors
@@ -57,8 +63,12 @@ def test_predicted_peak_errors_are_the_run_ups(case, tmp_path):
 
 
 def test_declared_step_is_the_largest_round_step_within_one_percent(case):
+    """Both plain orders of calls (fmpy and libcosim: jacobi-importer; OMSimulator:
+    jacobi) keep the peaks within 1 % at the declared step, not at the next larger one."""
     model, pl, prof = case
     d = accurate_step(model, pl, prof)
     assert 0 < d.h < d.h_stable and d.errors.worst <= 0.01
+    for alg in ("jacobi-importer", "jacobi"):
+        assert peak_errors(model, pl, prof, d.h, alg).worst <= 0.01
     larger = [h for h in round_steps(d.h_stable) if h > d.h]
-    assert larger and peak_errors(model, pl, prof, min(larger)).worst > 0.01
+    assert larger and worst_peak_errors(model, pl, prof, min(larger)).worst > 0.01

@@ -62,7 +62,10 @@ def unzip(fmu, dest: Path) -> Path:
 
 
 def binary_of(unzipped: Path) -> Path:
-    (so,) = (unzipped / "binaries").glob("*/*.so")
+    """The FMU's linux64 library (the C-host tests load it and read /proc: Linux only)."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the C-host tests load the linux64 binary and read /proc (Linux only)")
+    (so,) = (unzipped / "binaries").glob("linux64/*.so")
     return so
 
 

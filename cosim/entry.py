@@ -20,10 +20,19 @@ def main() -> int:
         from ssi_kernel import sigint
 
         sigint.install()  # Ctrl-C is recorded, so a swallowed one still stops the command
+    except KeyboardInterrupt:
+        print("cosim: interrupted", file=sys.stderr)
+        return 130
+    try:
         from cosim.cli import main as cli_main
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
+    except Exception:  # Ctrl-C inside an extension's initialization surfaces as ImportError
+        if sigint.requested():
+            print("cosim: interrupted", file=sys.stderr)
+            return 130
+        raise
     code = cli_main()
     fmi = sys.modules.get("cosim.fmi")
     if fmi is not None and fmi.FMU_LOADED:

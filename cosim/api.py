@@ -1,0 +1,801 @@
+"""The public Python API: everything the ``cosim`` commands do, as functions.
+
+The commands are thin layers over these (argparse and printing only), so a script gets
+the same checks, refusals and defaults as the command line::
+
+    from cosim import api
+
+    table = api.read_table("stratum")                  # a built-in table, or a CSV path
+    fit = api.fit(table)                               # default vector fit, checked
+    fmus = api.build_fmus(fit.model, "fmus")           # native FMUs + SSP, declared step
+    sim = api.simulate(fit.model, mode="cosim")        # the paper's run-up, co-simulated
+    print(sim.run.peaks)                               # {'w': m, 'u': m, 'phiL': m}
+
+Units are SI throughout (m, rad, N, N m, s, rad/s); the soil model's DOFs are the paper's
+``w, u, phiL`` (``phiL = L phi`` [m], the scaling length ``L`` of the model); the FMUs' ports
+are physical (``w, u`` [m], ``phi`` [rad]).  Refusals raise :class:`Refused` (a subclass
+of :class:`ssi_kernel.errors.SSIError`) with the problems named; ``force=True`` accepts
+what can be accepted and returns the problems as warnings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from soil_fmu import datasets
+from soil_fmu.checks import check_table
+from soil_fmu.model import SoilModel
+from soil_fmu.tables import ImpedanceTable
+from soil_fmu.tables import read_table as _read_csv
+from ssi_kernel.errors import SSIError
+from ssi_kernel.platform import Platform
+from ssi_kernel.speed import SpeedProfile, run_up
+
+from .budget import check_fit, check_run
+from .grid import output_every, step_count
+from .master import ALGORITHMS, DEFAULT_ALGORITHM
+
+__all__ = ["Refused", "Table", "read_table", "Fit", "fit", "model_problems", "FMUs",
+           "build_fmus", "Simulation", "simulate", "reference", "modal", "stability",
+           "sweep", "study", "load_model"]
+
+
+class Refused(SSIError, ValueError):
+    """The checks refuse an input or a result; ``problems`` names each reason."""
+
+    def __init__(self, message: str, problems=()):
+        super().__init__(message)
+        self.problems = list(problems)
+
+
+# ---------------------------------------------------------------------------- tables
+@dataclass
+class Table:
+    """An impedance table as read, with what converts it to SI.
+
+    Attributes
+    ----------
+    table : ImpedanceTable
+        As given: dimensionless (``a0``, ``K / (Es d^n)``) or SI (``omega``, N/m ...).
+    conversion : dict
+        ``es`` [Pa], ``diameter`` [m], ``cs`` [m/s] (None where not needed or not known).
+    source : str
+        The CSV path or ``builtin:NAME``.
+    dataset : soil_fmu.datasets.Dataset or None
+        The built-in dataset, if it is one.
+    checks : soil_fmu.checks.TableChecks
+        Static limit, dissipation sign, symmetry (errors and warnings).
+    warnings : list of str
+        E.g. conversion parameters given for an SI table (ignored).
+    """
+
+    table: ImpedanceTable
+    conversion: dict
+    source: str
+    dataset: object = None
+    checks: object = None
+    warnings: list = field(default_factory=list)
+
+    def si(self) -> ImpedanceTable:
+        """The table in SI units (``omega`` [rad/s], N/m, N, N m)."""
+        if self.table.frequency_name == "omega":
+            return self.table
+        return self.table.to_si(self.conversion.get("es"), self.conversion.get("diameter"),
+                                self.conversion.get("cs"))
+
+
+def read_table(source, *, es: float | None = None, diameter: float | None = None,
+               cs: float | None = None) -> Table:
+    """Read an impedance table: a CSV path (the CSV contract, docs/contracts.md) or the
+    name of a built-in dataset (``NAME`` or ``builtin:NAME``, see ``cosim datasets``).
+
+    Parameters
+    ----------
+    source : str, path or ImpedanceTable
+    es, diameter, cs : float, optional
+        Young's modulus of the soil [Pa], pile diameter [m], shear-wave velocity [m/s]: the
+        conversion of a dimensionless table (``K / (Es d^n)`` against ``a0 = Omega d / cs``)
+        to SI; a built-in dataset carries its own (given values override them).
+
+    Returns
+    -------
+    Table
+    """
+    if isinstance(source, Table):
+        return source
+    ds = None
+    if isinstance(source, ImpedanceTable):
+        table, name = source, "the given table"
+    else:
+        spec = str(source)
+        name = spec
+        if Path(spec).exists() or spec.endswith(".csv"):
+            table = _read_csv(spec)
+        else:
+            ds = datasets.get(spec[len("builtin:"):] if spec.startswith("builtin:") else spec)
+            table, name = ds.load(), f"builtin:{ds.name}"
+    conv = {"es": es, "diameter": diameter, "cs": cs}
+    warnings = []
+    given = [f"`{k}`" for k, v in conv.items() if v is not None]
+    if table.frequency_name == "omega" and given:
+        warnings.append(f"{', '.join(given)} ignored: {name} is in SI units (frequency "
+                        "column omega); they convert dimensionless (a0) tables only")
+    if ds is not None:
+        conv = {k: (v if v is not None else ds.conversion[k]) for k, v in conv.items()}
+    return Table(table, conv, name, ds, check_table(table), warnings)
+
+
+# ---------------------------------------------------------------------------- fit
+@dataclass
+class Fit:
+    """A checked fit: ``result`` (soil_fmu.fitting.FitResult), the table, and the
+    problems accepted with ``force`` (empty otherwise) as ``warnings``."""
+
+    result: object
+    table: Table
+    warnings: list
+
+    @property
+    def model(self) -> SoilModel:
+        return self.result.model
+
+    def report(self) -> str:
+        """The fit report (soil_fmu.fitreport): errors per entry, K(0), D1, passivity,
+        the response check."""
+        from soil_fmu.fitreport import format_report
+
+        return format_report(self.result)
+
+    def save(self, path) -> Path:
+        """Write the model JSON (through a temporary file)."""
+        self.model.to_json(path)
+        return Path(path)
+
+
+def model_problems(result, max_error: float = 0.15, allow_unstable: bool = False) -> list[str]:
+    """What makes a fitted model unfit to be written: non-finite numbers, instability
+    (unless allowed), non-passivity (the Hamiltonian gate with its margin), a worst RMS
+    local relative error (``|dK| / sqrt(|K_ii| |K_jj|)`` over the frequencies) above
+    ``max_error``.
+
+    Parameters
+    ----------
+    result : soil_fmu.fitting.FitResult
+    max_error : float
+        Largest accepted worst-entry RMS local relative error (0.15 = 15 %).
+    allow_unstable : bool
+
+    Returns
+    -------
+    list of str
+        Empty: the model may be written.
+    """
+    from soil_fmu.passivity import passivity_problem
+
+    m = result.model
+    if not all(np.all(np.isfinite(a)) for a in (m.A, m.B, m.C, m.D0, m.D1)):
+        return ["non-finite numbers in the model (check the table for extreme values)"]
+    bad = [f"{'/'.join(b.dofs)} {k}" for b in result.blocks for k, e in b.errors.items()
+           if not np.isfinite(e["rel_rms"])]
+    if bad:
+        return [f"non-finite fit error for {', '.join(bad)} (check the table for extreme "
+                "values)"]
+    out = []
+    if not m.is_stable():
+        if not allow_unstable:
+            out.append(f"unstable (max Re pole {m.max_real_pole():.4g} 1/s)")
+    else:
+        problem = passivity_problem(m)
+        if problem:
+            out.append(f"not passive: {problem}")
+    worst = max(((e["local_rms"], f"{'/'.join(b.dofs)} {k}") for b in result.blocks
+                 for k, e in b.errors.items() if np.isfinite(e["local_rms"])), default=(0, ""))
+    if worst[0] > max_error:
+        out.append(f"worst RMS local relative error {worst[0]:.1%} ({worst[1]}) above "
+                   f"`max_error` {max_error:.0%}")
+    return out
+
+
+def _orders(order, order_vertical, order_horizontal, method, ds):
+    if order is None and method == "vf":
+        order = "auto"
+    elif order is None:
+        order = dict(ds.paper_order) if ds is not None and ds.paper_order else 7
+    order = dict(order) if isinstance(order, dict) else {"w": order, "u": order,
+                                                          "phiL": order}
+    if order_vertical is not None:
+        order["w"] = order_vertical
+    if order_horizontal is not None:
+        order["u"] = order["phiL"] = order_horizontal
+    order.setdefault("phiL", order.get("u", 7))
+    for k, v in order.items():
+        if not (v == "auto" or (isinstance(v, (int, np.integer)) and v >= 0)):
+            raise SSIError(f"`order` of {k} = {v!r} must be a non-negative integer or 'auto'")
+    return order
+
+
+def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_horizontal=None,
+        tolerance: float = 0.005, response_tolerance: float = 0.01, max_order: int = 20,
+        scaling_length: float = 5.0, es: float | None = None, diameter: float | None = None,
+        cs: float | None = None, hysteretic_damping: float = 0.0, symmetrize: bool = True,
+        deflate: bool = True, refit: bool = False, enforce_passivity: bool = True,
+        weighting: str = "relative", free_limits: bool = False,
+        operating_speed: float = 180.0, platform: Platform | None = None,
+        max_error: float = 0.15, force: bool = False, allow_unstable: bool = False,
+        allow_large: bool = False, progress: bool = False) -> Fit:
+    """Fit a stable (vf: passive) rational soil model to an impedance table, checked as
+    ``cosim fit`` checks it (docs/fitting.md).
+
+    The model is ``x' = A x + B q``, ``f = D0 q + D1 q' + C x`` in selectively scaled SI
+    units (``phiL = L phi``, ``f_phiL = M / L``), i.e. ``K(s) = D0 + s D1 + C (sI - A)^-1 B``.
+
+    Parameters
+    ----------
+    source : str, path, ImpedanceTable or Table
+        The table (:func:`read_table`).
+    method : {"vf", "pade"}
+        Vector fitting (stable by construction, passivity enforced; the default) or the
+        paper's ``Q^-1 P`` least squares with deflation (not passive in general).
+    order, order_vertical, order_horizontal : int or "auto", optional
+        Denominator degree per block (``auto`` for vf by default: the smallest passive
+        order reaching ``tolerance``; pade: the paper's orders for its cases, else 7).
+    tolerance : float
+        ``order="auto"``: the worst entry's error to reach (0.005 = 0.5 %).
+    response_tolerance : float
+        ``weighting="response"``: the largest deviation of the steady response peaks.
+    max_order : int
+        ``order="auto"``: the highest order tried.
+    scaling_length : float
+        ``L`` [m] of the selective scaling (eq. 10).
+    es, diameter, cs : float, optional
+        Conversion of a dimensionless table (:func:`read_table`).
+    hysteretic_damping : float
+        Extra material damping: ``Es* = Es (1 + i zeta)``.
+    symmetrize, deflate, refit, enforce_passivity : bool
+        Mean of hr and rh; pade: shift unstable modes, refit C, D0, D1 after; vf: enforce
+        passivity (else only check it).
+    weighting : {"relative", "response", "uniform"}
+        vf weights: local relative (default), the platform's response sensitivity, or
+        per-entry RMS.
+    free_limits : bool
+        vf: fit K(0) and D1 freely instead of keeping them from the table.
+    operating_speed : float
+        The rotor's top speed [rad/s] for the response check.
+    platform : Platform, optional
+        The platform of the response check and weighting (default: the paper's).
+    max_error : float
+        Refuse a model whose worst RMS local relative error exceeds this.
+    force : bool
+        Accept a table failing its checks and a model with problems (not a non-finite one);
+        the problems are returned as ``warnings``.
+    allow_unstable : bool
+        Accept an unstable model.
+    allow_large : bool
+        Fit even if the estimated time is above an hour.
+    progress : bool
+        Progress bars on stderr.
+
+    Returns
+    -------
+    Fit
+
+    Raises
+    ------
+    Refused
+        The table fails its checks, or the model has problems (:func:`model_problems`).
+    """
+    import warnings as _w
+
+    from soil_fmu.fitting import FitOptions, fit_table
+
+    t = read_table(source, es=es, diameter=diameter, cs=cs)
+    if not (0 < tolerance < 1 and 0 < response_tolerance < 1) or max_order < 1:
+        raise SSIError(f"`tolerance` {tolerance!r} and `response_tolerance` "
+                       f"{response_tolerance!r} must be in (0, 1) and `max_order` "
+                       f"{max_order!r} at least 1")
+    if not operating_speed > 0:
+        raise SSIError(f"`operating_speed` {operating_speed!r} must be positive")
+    if not max_error > 0:
+        raise SSIError(f"`max_error` {max_error!r} must be positive")
+    orders = _orders(order, order_vertical, order_horizontal, method, t.dataset)
+    fixed = [v for v in orders.values() if v != "auto"]
+    check_fit(len(t.table), max(fixed + ([max_order] if "auto" in orders.values() else [])
+                                or [1]), 2, allow=allow_large)
+    warnings = list(t.warnings)
+    if t.checks.errors:
+        msg = (f"the table fails its checks ({'; '.join(t.checks.errors)}): no passive "
+               "model can follow it there. Correct the table (units, sign convention "
+               "exp(i Omega t): Im K > 0 is dissipation), or `force` to fit it anyway")
+        if not force:
+            raise Refused("model not written: " + msg, t.checks.errors)
+        warnings.append(msg)
+    opts = FitOptions(method=method, order=orders, scaling_length=scaling_length,
+                      tolerance=tolerance, max_order=max_order,
+                      response_tolerance=response_tolerance, progress=progress,
+                      weighting=weighting, limits=not free_limits,
+                      operating_speed=operating_speed,
+                      platform=platform or Platform(L=scaling_length),
+                      symmetrize=symmetrize, deflate=deflate,
+                      enforce_passivity=enforce_passivity, allow_unstable=allow_unstable,
+                      refit_after_deflation=refit)
+    with np.errstate(all="ignore"), _w.catch_warnings():
+        _w.simplefilter("ignore", RuntimeWarning)  # non-finite results are refused below
+        result = fit_table(t.table, opts, hysteretic_damping=hysteretic_damping,
+                           **t.conversion)
+    result.model.metadata["checks"] = {"errors": t.checks.errors,
+                                       "warnings": t.checks.warnings}
+    problems = model_problems(result, max_error, allow_unstable)
+    if problems and (not force or problems[0].startswith("non-finite")):
+        raise Refused(f"model not written: {'; '.join(problems)}. Try `method=vf`, another "
+                      "`order`, or check the table; `force` writes it anyway", problems)
+    return Fit(result, t, warnings + problems)
+
+
+# ---------------------------------------------------------------------------- cases
+def load_model(model, *, allow_unstable: bool = False) -> SoilModel:
+    """A soil model: a :class:`SoilModel`, a :class:`Fit`, or the path of a model JSON."""
+    if isinstance(model, Fit):
+        return model.model
+    if isinstance(model, SoilModel):
+        if not allow_unstable and not model.is_stable():
+            raise Refused("the soil model is unstable (max Re pole "
+                          f"{model.max_real_pole():.4g} 1/s)")
+        return model
+    return SoilModel.from_json(model, allow_unstable=allow_unstable)
+
+
+def _case(model, platform, profile, allow_unstable=False):
+    m = load_model(model, allow_unstable=allow_unstable)
+    pl = platform or Platform()
+    if pl.L != m.scaling_length:  # the platform's scaled rocking is the model's
+        pl = dataclasses.replace(pl, L=m.scaling_length)
+    return m, pl, profile or run_up()
+
+
+def passivity_warnings(model, source: str = "the soil model") -> list[str]:
+    """A warning for a soil model that is not passive (it can create energy)."""
+    from soil_fmu.passivity import passivity_problem
+
+    problem = passivity_problem(model)
+    if not problem:
+        return []
+    return [f"the soil model {source} is NOT passive ({problem}): it can create energy, "
+            "and the results may be wrong; refit it with `method=vf`"]
+
+
+# ---------------------------------------------------------------------------- FMUs
+@dataclass
+class FMUs:
+    """The FMUs and the SSP of :func:`build_fmus`.
+
+    Attributes
+    ----------
+    soil, rotor, ssp : Path
+        ``SoilImpedance.fmu``, ``RotorPlatform.fmu``, ``system.ssp``.
+    backend : str
+        ``native`` or ``python``.
+    declared : cosim.accuracy.DeclaredStep
+        The step written into both FMUs and the SSP (peaks within 1 %) and the stable step.
+    critical_step : float
+        The plain importers' stability limit [s].
+    problems : dict
+        ``fmpy.validate_fmu``'s problems per FMU path (empty lists: valid).
+    notes : list of str
+        E.g. the fallback to Python FMUs without a C compiler.
+    """
+
+    soil: Path
+    rotor: Path
+    ssp: Path
+    backend: str
+    declared: object
+    critical_step: float
+    problems: dict
+    notes: list
+
+
+def build_fmus(model, out_dir, *, platform: Platform | None = None,
+               profile: SpeedProfile | None = None, backend: str = "auto",
+               name: str | None = None) -> FMUs:
+    """Build the soil FMU, the rotor-platform FMU and the SSP, as ``cosim build-fmus``.
+
+    Parameters
+    ----------
+    model : SoilModel, Fit or path
+        The soil model.
+    out_dir : path
+        Folder of ``SoilImpedance.fmu``, ``RotorPlatform.fmu``, ``system.ssp``.
+    platform : Platform, optional
+        The platform (its data become the platform FMU's start values; default: the
+        paper's).
+    profile : SpeedProfile, optional
+        The speed profile (run-up, coast-down or constant; default: the paper's run-up).
+    backend : {"auto", "native", "python"}
+    name : str, optional
+        modelIdentifier of the native soil FMU (the platform gets ``NAME_Platform``).
+
+    Returns
+    -------
+    FMUs
+    """
+    from .accuracy import accurate_step
+    from .fmubuild import (
+        build_rotor_fmu,
+        build_soil_fmu,
+        resolve_backend,
+        soil_scales,
+        validate,
+    )
+    from .master import platform_parameters
+    from .ssp import write_ssp
+    from .stability import critical_step
+
+    m, pl, prof = _case(model, platform, profile)
+    if name is not None and not (name.isidentifier() and name.isascii()):
+        raise SSIError(f"`name` {name!r} must be a C identifier (letters, digits, _)")
+    backend, note = resolve_backend(backend)
+    if name is not None and backend == "python":
+        raise SSIError("`name` sets the modelIdentifier of the native FMUs; a Python FMU's "
+                       "is the name of its module (soilimpedance_<hash of its code>; the "
+                       "model travels in its resources, so any number of them coexist): "
+                       "leave out the name, or build native FMUs")
+    par = platform_parameters(pl, prof)
+    h_c = critical_step(m, pl, "jacobi-importer")
+    declared = accurate_step(m, pl, prof)
+    h = declared.h or None
+    out = Path(out_dir)
+    soil = build_soil_fmu(m, out / "SoilImpedance.fmu", backend=backend, name=name,
+                          default_step=h, scales=soil_scales(m, pl, prof))
+    rotor = build_rotor_fmu(m.dofs, out / "RotorPlatform.fmu", par, backend=backend,
+                            name=f"{name}_Platform" if name else None, default_step=h)
+    ssp = write_ssp(out / "system.ssp", soil, rotor, m.dofs, par, prof.t_end, step_size=h)
+    return FMUs(soil, rotor, ssp, backend, declared, h_c,
+                {p: validate(p) for p in (soil, rotor)}, [note] if note else [])
+
+
+# ---------------------------------------------------------------------------- runs
+@dataclass
+class Simulation:
+    """A run-up's results.
+
+    Attributes
+    ----------
+    run : cosim.monolithic.RunResult
+        Histories (``t`` [s], ``q`` [m] per DOF, ...), ``peaks`` [m] and ``peak_times``
+        [s] per DOF (over every step).
+    definition : dict
+        What was run: mode, algorithm, step, output step, profile, platform, model source.
+    warnings : list of str
+    cosim : cosim.master.CosimResult or None
+        Co-simulation only: wall time, interface energy residual [J], rotor work [J].
+    output : Path or None
+        The results CSV, if one was written.
+    """
+
+    run: object
+    definition: dict
+    warnings: list
+    cosim: object = None
+    output: Path | None = None
+
+    @property
+    def peaks(self) -> dict:
+        return self.run.peaks
+
+
+def check_fmu_model(soil_fmu_path, model, source: str = "the given model") -> None:
+    """Refuse a soil FMU whose model (its ``resources/model.json``) is not ``model``."""
+    from .sweep import model_digest
+
+    soil_fmu_path = Path(soil_fmu_path)
+    if not soil_fmu_path.exists():
+        raise SSIError(f"`fmus`: {soil_fmu_path} not found (build it with cosim build-fmus)")
+    try:
+        with zipfile.ZipFile(soil_fmu_path) as z:
+            inside = SoilModel.from_dict(json.loads(z.read("resources/model.json")))
+    except (KeyError, ValueError, zipfile.BadZipFile, OSError) as exc:
+        raise SSIError(f"`fmus`: {soil_fmu_path} carries no readable model "
+                       f"(resources/model.json: {exc})") from None
+    if model_digest(inside) != model_digest(model):
+        raise SSIError(f"`fmus`: {soil_fmu_path} holds another soil model than `soil` "
+                       f"{source} (source of the FMU's: {inside.metadata.get('source', '?')});"
+                       " rebuild the FMUs with cosim build-fmus, or leave out `fmus`")
+
+
+def estimate_run(step: float, t_end: float, mode: str = "monolithic", backend: str = "auto",
+                 output_step: float | None = None) -> dict:
+    """The estimated cost of a run (cosim.budget): ``steps``, ``seconds`` (wall time on
+    these machines) and ``bytes`` of rows; invalid steps are refused."""
+    output_step = default_output_step(step) if output_step is None else output_step
+    nsteps = step_count(step, t_end)
+    output_every(output_step, step)
+    kind = "monolithic" if mode == "monolithic" else ("python" if backend == "python"
+                                                      else "native")
+    est = check_run("this run", nsteps, kind, rows=t_end / output_step, allow=True)
+    return {"steps": nsteps, **est}
+
+
+def default_output_step(step: float) -> float:
+    """The step, but no less than 1 ms (a 250 s run at 0.1 ms would be 2.5 M rows)."""
+    return step * max(1, round(1e-3 / step)) if step > 0 else step
+
+
+def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile | None = None,
+             mode: str = "monolithic", step: float = 1e-3, output_step: float | None = None,
+             algorithm: str = DEFAULT_ALGORITHM, fmus=None, backend: str = "auto",
+             output=None, deflate_coupled: bool = False, allow_unstable_soil: bool = False,
+             allow_large: bool = False, progress: bool = False,
+             source: str | None = None) -> Simulation:
+    """Run-up of the rigid rotor platform on the soil model, as ``cosim simulate``.
+
+    ``mode="monolithic"`` integrates the coupled linear system exactly (modal or Schur
+    recursion with the rotor force's Hermite representation, :mod:`cosim.discrete`);
+    ``mode="cosim"`` couples the soil FMU and the platform FMU with ``algorithm`` (the
+    default ``ecp``: energy-conserving projection, stable at any step, 1e-6 at 1 ms).
+
+    Parameters
+    ----------
+    model : SoilModel, Fit or path
+    platform : Platform, optional
+        Default: the paper's (its ``L`` is the model's).
+    profile : SpeedProfile, optional
+        Default: the paper's run-up (1 rad/s^2 to 180 rad/s, 250 s).
+    mode : {"monolithic", "cosim"}
+    step : float
+        Step [s]; it must divide the run.
+    output_step : float, optional
+        Rows every ``output_step`` [s], a multiple of the step (default
+        :func:`default_output_step`); peaks are over every step.
+    algorithm : str
+        Co-simulation algorithm (``cosim.master.ALGORITHMS``).
+    fmus : path, optional
+        Co-simulation: a folder with ``SoilImpedance.fmu`` and ``RotorPlatform.fmu`` of this
+        model (checked); default: built into a temporary folder.
+    backend : {"auto", "native", "python"}
+        The FMUs built when ``fmus`` is not given.
+    output : path, optional
+        Write the results CSV there (through ``RESULT.partial.csv``; kept on an error).
+    deflate_coupled : bool
+        Monolithic: shift unstable coupled eigenvalues instead of refusing.
+    allow_unstable_soil, allow_large : bool
+        Accept an unstable soil model; a run estimated above an hour or 5 GB of rows.
+    progress : bool
+        Progress bar on stderr.
+    source : str, optional
+        How the warnings name the model (default: its path, or "the soil model").
+
+    Returns
+    -------
+    Simulation
+    """
+    from .monolithic import simulate_monolithic
+    from .results import ResultWriter
+
+    if mode not in ("monolithic", "cosim"):
+        raise SSIError(f"`mode` {mode!r} must be 'monolithic' or 'cosim'")
+    if algorithm not in ALGORITHMS:
+        raise SSIError(f"`algorithm` {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+    m, pl, prof = _case(model, platform, profile, allow_unstable_soil)
+    if output_step is None:
+        output_step = default_output_step(step)
+    nsteps = step_count(step, prof.t_end)
+    output_every(output_step, step)
+    kind = "monolithic" if mode == "monolithic" else ("python" if backend == "python"
+                                                      else "native")
+    check_run("this run", nsteps, kind, rows=prof.t_end / output_step, output=output,
+              allow=allow_large)
+    source = source or (str(model) if isinstance(model, (str, Path)) else "the soil model")
+    warnings = passivity_warnings(m, source)
+    definition = {"mode": mode, "step": step, "output_step": output_step,
+                  "profile": prof.describe(), "platform": dataclasses.asdict(pl),
+                  "model": source, "dofs": list(m.dofs)}
+    writer = ResultWriter(output, m.dofs, warnings) if output is not None else None
+    cres = None
+    if mode == "monolithic":
+        with _writing(writer):
+            run = simulate_monolithic(m, pl, prof, step, output_step=output_step,
+                                      deflate_coupled=deflate_coupled, writer=writer,
+                                      progress=progress)
+    else:
+        from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend
+        from .master import platform_parameters, simulate_cosim
+
+        definition["algorithm"] = algorithm
+        with tempfile.TemporaryDirectory(prefix="cosim_fmus_") as tmp:
+            d = Path(fmus) if fmus else Path(tmp)
+            soil_path, rotor_path = d / "SoilImpedance.fmu", d / "RotorPlatform.fmu"
+            if fmus:
+                check_fmu_model(soil_path, m, source)
+            else:
+                be, note = resolve_backend(backend)
+                if note:
+                    warnings.append(note)
+                build_soil_fmu(m, soil_path, backend=be)
+                build_rotor_fmu(m.dofs, rotor_path, platform_parameters(pl, prof), backend=be)
+            with _writing(writer):
+                cres = simulate_cosim(soil_path, rotor_path, pl, prof, step,
+                                      algorithm=algorithm, output_step=output_step,
+                                      writer=writer, progress=progress)
+        run = cres.run
+        warnings += list(cres.warnings)
+    return Simulation(run, definition, warnings, cres,
+                      Path(output) if output is not None else None)
+
+
+class _writing:
+    """Run inside ``writer`` (if any); an error or Ctrl-C carries the path of the rows
+    kept (``exc.kept``)."""
+
+    def __init__(self, writer):
+        self.writer = writer
+
+    def __enter__(self):
+        if self.writer is not None:
+            self.writer.__enter__()
+        return self.writer
+
+    def __exit__(self, et, exc, tb):
+        from .interrupt import Interrupted
+
+        if self.writer is None:
+            return False
+        self.writer.__exit__(et, exc, tb)
+        if et is KeyboardInterrupt:  # Ctrl-C in a monolithic run (pure numpy: safe)
+            new = Interrupted("interrupted", time=float("nan"))
+            new.kept = self.writer.kept
+            raise new from None
+        if exc is not None and isinstance(exc, SSIError) and self.writer.kept is not None:
+            exc.kept = self.writer.kept
+        return False
+
+
+def reference(model, *, platform: Platform | None = None, profile: SpeedProfile | None = None,
+              output_step: float = 1e-3, tol: float = 1e-10):
+    """The converged monolithic reference on the grid ``output_step`` [s]
+    (:func:`cosim.reference.converged_reference`: the exact recursion at a step where the
+    rotor force's representation is converged to ``tol``, with a Richardson estimate of
+    its own error).  Returns a ``cosim.reference.Reference`` (``run``, ``step``,
+    ``error``)."""
+    from .reference import converged_reference
+
+    m, pl, prof = _case(model, platform, profile)
+    return converged_reference(m, pl, prof, output_step, tol=tol)
+
+
+def modal(model, *, platform: Platform | None = None, deflate_coupled: bool = False):
+    """Modal tables of the platform on the soil (the paper's Tables 1-4): per decoupled
+    group the eigenvalues ``alpha + i beta`` [1/s], ``|lambda|``, damping
+    ``nu = -alpha / |lambda|`` and the significant eigenvector components.  Returns a list
+    of ``cosim.modal.ModalTable``."""
+    from .modal import modal_tables
+
+    m, pl, _ = _case(model, platform, None)
+    return modal_tables(m, pl, deflate_coupled)
+
+
+def stability(model, *, platform: Platform | None = None, algorithms=ALGORITHMS,
+              steps=None):
+    """Spectral radius of each co-simulation algorithm's one-step map against the step
+    (``cosim stability``): a ``cosim.stability.StabilityMap`` (``rho[i, j]`` of algorithm
+    i at ``steps[j]`` [s]; below 1: stable).  Default steps: 13 from 0.1 to 20 ms."""
+    from .stability import stability_map
+
+    steps = np.geomspace(1e-4, 2e-2, 13) if steps is None else np.asarray(steps, float)
+    if steps.ndim != 1 or not len(steps) or not np.all(steps > 0):
+        raise SSIError("`steps` must be positive step sizes [s]")
+    bad = [a for a in algorithms if a not in ALGORITHMS]
+    if bad:
+        raise SSIError(f"unknown algorithm(s) {', '.join(bad)}; choose from "
+                       f"{', '.join(ALGORITHMS)}")
+    m, pl, _ = _case(model, platform, None)
+    return stability_map(m, pl, list(algorithms), steps)
+
+
+def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
+          scheduler: str | None = None, workers: int | None = None,
+          limits: dict | None = None, fresh: bool = False, allow_large: bool = False,
+          progress: bool = False):
+    """A parameter study on Dask, as ``cosim sweep``: the Cartesian product of ``varied``
+    (name -> values; names: the platform's ``m_r ... h_f``, the profile's ``beta0, t_e,
+    t_end, omega0, t_hold``, and ``soil_stiffness``, a factor on the soil's shear modulus),
+    one run-up per case, rows in ``out_dir/sweep.csv`` as they finish.
+
+    Parameters
+    ----------
+    soil : SoilModel, Fit, path or dataset name
+        A built-in dataset name is fitted at the paper's orders by vector fitting.
+    varied : dict
+    out_dir : path
+    base : dict, optional
+        The base case: platform and profile parameters, ``profile`` (run-up, coast-down,
+        constant), ``step``, ``mode``, ``algorithm`` (defaults: the paper's run-up,
+        monolithic, 1 ms).
+    scheduler : str, optional
+        A running Dask scheduler's address; default: a local cluster of ``workers``.
+    limits : dict, optional
+        ``{"displacement": m, "velocity": m/s}``: cases above are marked.
+    fresh : bool
+        Start over (an earlier, different study in ``out_dir`` is refused otherwise).
+
+    Returns
+    -------
+    cosim.sweep.SweepResult
+    """
+    import math
+    import os
+
+    from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS
+
+    from .sweep import PLATFORM_PARAMS, SweepError, run_sweep
+
+    b = {k: PAPER_PLATFORM[k][0] for k in PLATFORM_INPUTS}
+    b.update({"profile": "run-up", "beta0": 1.0, "t_e": None, "t_end": None,
+              "omega0": 180.0, "t_hold": 20.0, "step": 1e-3, "mode": "monolithic",
+              "algorithm": DEFAULT_ALGORITHM})
+    unknown = sorted(set(base or {}) - set(b))
+    if unknown:
+        raise SweepError(f"unknown base parameter(s) {', '.join(unknown)}")
+    b.update(base or {})
+    if b["profile"] == "table":
+        raise SweepError("a sweep varies the parameters of a run-up, coast-down or constant "
+                         "profile; a speed table is not supported")
+    for name, lim in (limits or {}).items():
+        if lim is not None and not lim > 0:
+            raise SweepError(f"`limit_{name}` {lim!r} must be positive")
+    if workers is not None and workers < 1:
+        raise SweepError(f"`workers` {workers} must be at least 1")
+    if not varied:
+        raise SweepError("nothing varied: give at least one parameter and its values")
+    from ssi_kernel.speed import profile_from_options
+
+    prof = profile_from_options(b["profile"], beta0=b["beta0"], t_e=b["t_e"],
+                                t_end=b["t_end"], omega0=b["omega0"], t_hold=b["t_hold"])
+    n_all = math.prod(len(v) for v in varied.values())
+    check_run(f"this study of {n_all:.3g} cases", step_count(b["step"], prof.t_end),
+              "monolithic" if b["mode"] == "monolithic" else "native", cases=n_all,
+              workers=workers or os.cpu_count() or 1, allow=allow_large)
+    if isinstance(soil, (SoilModel, Fit)) or Path(str(soil)).exists() or \
+            str(soil).endswith(".json"):
+        model = load_model(soil)
+        source = str(soil) if isinstance(soil, (str, Path)) else \
+            model.metadata.get("source", "the given model")
+    else:
+        from soil_fmu.fitting import FitOptions, fit_table
+
+        ds = datasets.get(str(soil))
+        model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                          **ds.conversion).model
+        source = f"builtin:{ds.name} (vector fit at the paper's orders)"
+    base_case = {k: b[k] for k in PLATFORM_PARAMS + ("profile", "beta0", "t_e", "t_end",
+                                                     "omega0", "t_hold", "step", "mode",
+                                                     "algorithm")}
+    return run_sweep(model, base_case, varied, out_dir, scheduler=scheduler, workers=workers,
+                     limits=limits or {}, progress=progress, fresh=fresh, source=source)
+
+
+def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
+          cosim: bool = True, backend: str = "auto", report: bool = True, log=print):
+    """The paper's study on the built-in data, as ``cosim run``: both tables fitted (the
+    paper's ``Q^-1 P`` and vector fitting), modal tables, monolithic run-ups, spectra,
+    steady state from the tables, the FMUs' co-simulation against the converged
+    reference, and (``report``) the HTML report.  Returns ``(StudyResult, report path or
+    None)``."""
+    from .fmubuild import resolve_backend
+    from .report import write_report
+    from .study import run_study
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    be, note = resolve_backend(backend)
+    if note:
+        log(note)
+    res = run_study(out, step=step, output_step=output_step, cosim="vf" if cosim else None,
+                    backend=be, log=log)
+    return res, (write_report(res, out) if report else None)

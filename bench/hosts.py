@@ -73,15 +73,20 @@ def host_version(exe: str) -> str:
     return (res.stdout or res.stderr).strip().splitlines()[0]
 
 
-def errors(t, q, ref) -> dict:
+def errors(t, q, ref, grid: float = OUTPUT_STEP) -> dict:
     """Peak and history errors per DOF of ``q`` (rows at times ``t``) against the
-    reference run on the output grid (rows at k OUTPUT_STEP)."""
-    k = np.rint(np.asarray(t) / OUTPUT_STEP).astype(int)
-    keep = (k >= 0) & (k < len(ref.t)) & (np.abs(np.asarray(t) - k * OUTPUT_STEP) < 1e-7)
+    reference run on the grid ``k grid``: each row is compared with the reference's row at
+    its own time, and its peak with the reference's over the same rows (a host whose rows
+    are not on the output grid, as OMSimulator's, is compared on the step grid)."""
+    t = np.asarray(t)
+    k = np.rint(t / grid).astype(int)
+    keep = (k >= 0) & (k < len(ref.t)) & (np.abs(t - k * grid) < 1e-3 * grid)
+    if keep.sum() < 0.9 * len(t):
+        raise RuntimeError(f"only {keep.sum()} of {len(t)} rows on the reference's grid")
     out = {}
     for i, d in enumerate(ref.dofs):
         r = ref.q[k[keep], i]
-        peak = np.abs(ref.q[:, i]).max()
+        peak = np.abs(r).max()
         out[PORT_OF_DOF[d]] = (float(abs(np.abs(q[keep, i]).max() - peak) / peak),
                                float(np.abs(q[keep, i] - r).max() / peak))
     return out
@@ -220,6 +225,7 @@ def main():
         declared = accurate_step(model, pl, run_up())
         h = declared.h
         ref = converged_reference(model, pl, prof, OUTPUT_STEP).run
+        fine = {}  # the reference on a host's step grid, when its rows are not on ours
         print(f"## {case}: default fit, declared step {h * 1e3:g} ms "
               f"({t_end / h:,.0f} steps for {t_end:g} s; stable step "
               f"{declared.h_stable * 1e3:g} ms); predicted peak errors "
@@ -288,9 +294,15 @@ def main():
                     rows[host] = {"failed": str(exc)}
                     continue
                 secs = time.perf_counter() - t0
-                e = errors(t, q, ref)
                 step = {"cosim": 1e-3, "omsimulator-extrapolated": declared.h_stable}.get(
                     host, h)
+                # OMSimulator logs at the first step past each interval: its own step grid
+                if host.startswith("omsim"):
+                    if step not in fine:
+                        fine[step] = converged_reference(model, pl, prof, step).run
+                    e = errors(t, q, fine[step], step)
+                else:
+                    e = errors(t, q, ref)
                 rows[host] = {"step": step, "seconds": secs, "errors": e}
                 print(f"| {versions[host]} | {step * 1e3:g} ms | {secs:.1f} | "
                       + ", ".join(f"{100 * v[0]:.2g} %" for v in e.values()) + " | "

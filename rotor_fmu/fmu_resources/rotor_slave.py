@@ -230,8 +230,9 @@ class RotorPlatform(FastSlave):
         st = self.stepper
         before = st.save()
         st.t = self.time  # the platform's own time, not the host's
-        st.step(step_size, self.inp[:n], self.inp[n:2 * n], self.iparam["coupling"],
-                self.inp[2 * n:])
+        with np.errstate(all="ignore"):  # an overflow is refused below, not printed
+            st.step(step_size, self.inp[:n], self.inp[n:2 * n], self.iparam["coupling"],
+                    self.inp[2 * n:])
         if not math.isfinite(sum(st.q.tolist()) + sum(st.v.tolist()) + sum(st.d.tolist())):
             st.restore(before)  # nothing changed
             self.log("step refused: the platform state would become non-finite (diverging "

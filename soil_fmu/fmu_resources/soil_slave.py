@@ -149,9 +149,11 @@ class SoilImpedance(FastSlave):
             return False
         st = self.stepper
         before = (st.x.copy(), st.work, st.work_memory, self.eff)
-        eff = st.step(step_size, self.inp)
-        if not (np.isfinite(st.x).all() and math.isfinite(st.work + st.work_memory)
-                and np.isfinite(st.outputs(eff)).all()):
+        with np.errstate(all="ignore"):  # an overflow is refused below, not printed
+            eff = st.step(step_size, self.inp)
+            finite = (np.isfinite(st.x).all() and math.isfinite(st.work + st.work_memory)
+                      and np.isfinite(st.outputs(eff)).all())
+        if not finite:
             st.x, st.work, st.work_memory, self.eff = before  # nothing changed
             self.log("step refused: the soil state would become non-finite",
                      Fmi2Status.error)

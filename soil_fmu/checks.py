@@ -139,3 +139,85 @@ def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float 
     if nwarn > max_warnings:
         rep.warnings.append(f"... {nwarn - max_warnings} more jumps")
     return rep
+
+
+def check_matrix_table(table, *, tol: float = 1e-3, jump_factor: float = 12.0,
+                       max_warnings: int = 8) -> CheckReport:
+    """The checks of :func:`check_table` for a six-DOF table, block by block.
+
+    Each block of :meth:`~soil_fmu.matrix_table.MatrixTable.blocks` (balanced by
+    ``D = diag(max|K_ii|^-1/2)``, so that entries of different units compare) must have a
+    positive semidefinite dissipation matrix ``(K - K^H) / 2i`` for ``Omega > 0`` and a
+    positive definite static real part at the lowest frequency; the lowest-frequency
+    ``Im/Re`` of each diagonal entry, a non-reciprocal coupling (``K_ij != K_ji``) and jumps
+    between neighbouring frequencies are reported.
+
+    Parameters
+    ----------
+    table : soil_fmu.matrix_table.MatrixTable
+    tol, jump_factor, max_warnings
+        As for :func:`check_table`.
+
+    Returns
+    -------
+    CheckReport
+    """
+    rep = CheckReport(table.source)
+    f = table.frequency
+    unit = "a0" if table.dimensionless else "rad/s"
+    pos = f > 0
+    j0 = int(np.argmin(f))
+    dofs = list(table.dofs)
+    for block in table.blocks():
+        ix = [dofs.index(d) for d in block]
+        K = table.K[:, ix][:, :, ix]
+        name = "{" + ", ".join(block) + "}"
+        d = 1.0 / np.sqrt(np.maximum(np.abs(np.einsum("kii->ki", K)).max(axis=0), 1e-300))
+        Kb = K * d[None, :, None] * d[None, None, :]
+        G = (Kb - np.conj(np.swapaxes(Kb, 1, 2))) / 2j
+        lam = np.linalg.eigvalsh(G)[:, 0]
+        scale = np.abs(Kb).max()
+        bad = pos & (lam < -tol * scale)
+        if np.any(bad):
+            j = int(np.argmin(np.where(bad, lam, np.inf)))
+            rep.errors.append(
+                f"block {name}: dissipation matrix (K - K^H)/2i not positive semidefinite "
+                f"(energy generation) at {int(bad.sum())} frequencies, worst at {unit} = "
+                f"{f[j]:.4g} (min eigenvalue {lam[j] / scale:.3e} of max|K|)")
+        K0 = Kb[j0].real
+        if np.linalg.eigvalsh(0.5 * (K0 + K0.T))[0] <= 0:
+            rep.errors.append(f"block {name}: static real part not positive definite at "
+                              f"{unit} = {f[j0]:.4g} (an unsupported foundation)")
+        for a, dof in enumerate(block):
+            v = K[j0, a, a]
+            if v.real > 0:
+                rep.info.append(f"{dof}_{dof}: lowest-frequency Im/Re = {v.imag / v.real:.3f} "
+                                f"at {unit} = {f[j0]:.4g}")
+        for a in range(len(block)):
+            for b in range(a + 1, len(block)):
+                kab, kba = K[:, a, b], K[:, b, a]
+                rel = np.abs(kab - kba) / np.maximum(np.abs(0.5 * (kab + kba)), 1e-300)
+                if rel.max() > 1e-9:
+                    rep.info.append(
+                        f"{block[a]}_{block[b]} and {block[b]}_{block[a]} differ: median "
+                        f"{np.median(rel) * 100:.1f} %, max {rel.max() * 100:.1f} % (a "
+                        "reciprocal soil has a symmetric K; the fit symmetrizes)")
+    nwarn = 0
+    if len(f) >= 5:
+        for i, r in enumerate(dofs):
+            for k, c in enumerate(dofs):
+                if not table.given[i, k]:
+                    continue
+                dv = np.abs(np.diff(table.K[:, i, k]))
+                med = np.median(dv)
+                if med <= 0:
+                    continue
+                for j in np.flatnonzero(dv > jump_factor * med):
+                    if nwarn < max_warnings:
+                        rep.warnings.append(
+                            f"{r}_{c}: jump of {dv[j]:.4g} between {unit} = {f[j]:.4g} and "
+                            f"{f[j + 1]:.4g} ({dv[j] / med:.0f} times the median step)")
+                    nwarn += 1
+    if nwarn > max_warnings:
+        rep.warnings.append(f"... {nwarn - max_warnings} more jumps")
+    return rep

@@ -219,3 +219,87 @@ def cone_table(G: float, nu: float, rho: float, r0: float, omega=None, *, depth=
                         "(use Es = G, d = r0 to convert)")
         return ImpedanceTable(omega * r0 / cs, "a0", comps, comments, source="cone")
     return ImpedanceTable(omega, "omega", comps, comments, source="cone")
+
+
+#: the cone of each six-DOF diagonal entry (a surface disc couples no two DOFs)
+CONE_OF_DOF = {"ux": "horizontal", "uy": "horizontal", "uz": "vertical",
+               "rx": "rocking", "ry": "rocking", "rz": "torsion"}
+
+
+def cone_matrix_table(G: float, nu: float, rho: float, r0: float, omega=None, *,
+                      depth=None, zeta: float = 0.0, dimensionless: bool = False,
+                      include_trapped_mass=True, dofs=("ux", "uy", "uz", "rx", "ry", "rz"),
+                      coupling_entries: bool = True):
+    """Six-DOF impedance table of a rigid disc on a half-space or on a layer (Wolf's cones).
+
+    ``ux_ux = uy_uy`` horizontal, ``uz_uz`` vertical, ``rx_rx = ry_ry`` rocking and
+    ``rz_rz`` torsion, each from :func:`cone`; a disc on the surface couples no two DOFs.
+    Torsion, ``K = 16 G r0^3 / 3`` (exact, Reissner & Sagoci), ``z0 = 9 pi r0 / 32``,
+    ``c = cs``: ``S(i Omega) = K [1 + 2 x^2 / 3 + i x^3 / 3] / (1 + x^2)``, ``x = Omega z0 /
+    cs``, whose dashpot at high frequency is ``rho cs J0``, ``J0 = pi r0^4 / 2``.
+
+    Parameters
+    ----------
+    G, nu, rho, r0 : float
+        Shear modulus [Pa], Poisson's ratio [-], density [kg/m^3], disc radius [m].
+    omega : array_like, optional
+        Circular frequencies [rad/s]; default 100 points with ``0 < a0 = Omega r0 / cs <=
+        2``.
+    depth : float, optional
+        Layer depth H [m] on rigid rock (default: half-space).
+    zeta : float
+        Hysteretic material damping [-].
+    dimensionless : bool
+        ``K / (G r0^n)`` against ``a0 = Omega r0 / cs`` (convert with Es = G, d = r0).
+    include_trapped_mass : bool
+        Wolf's trapped mass for ``nu > 1/3`` (an ``s^2`` term).
+    dofs : sequence of str
+        The DOFs to tabulate (any of ux, uy, uz, rx, ry, rz).
+    coupling_entries : bool
+        Also write the (zero) coupling entries ``ry_ux, ux_ry, rx_uy, uy_rx`` of the
+        swaying-rocking pairs present, so that the table has the block structure of a
+        pile group.
+
+    Returns
+    -------
+    soil_fmu.matrix_table.MatrixTable
+    """
+    from .matrix_table import DOFS, _assemble, exponent
+
+    _validate(G, nu, rho, r0)
+    bad = [d for d in dofs if d not in CONE_OF_DOF]
+    if bad or not dofs:
+        raise ConeError(f"unknown DOF(s) {bad or dofs}; choose from {', '.join(DOFS)}")
+    if depth is not None and not (math.isfinite(depth) and depth > 0):
+        raise ConeError(f"layer depth H = {depth!r} m must be positive")
+    if not (0.0 <= zeta < 0.5):
+        raise ConeError(f"material damping zeta = {zeta!r} must be in [0, 0.5)")
+    cs = math.sqrt(G / rho)
+    if omega is None:
+        omega = np.linspace(0.02, 2.0, 100) * cs / r0
+    omega = np.asarray(omega, dtype=float)
+    entries = {}
+    for d in dofs:
+        c = cone(CONE_OF_DOF[d], G, nu, rho, r0)
+        if not include_trapped_mass:
+            c = Cone(c.motion, c.K, c.C, c.z0, c.c, 0.0, c.rotational)
+        entries[(d, d)] = (c.stiffness(omega, zeta) if depth is None
+                           else c.layer_stiffness(omega, depth, zeta))
+    if coupling_entries:
+        for t, r in (("ux", "ry"), ("uy", "rx")):
+            if t in dofs and r in dofs:
+                entries[(t, r)] = np.zeros(len(omega), complex)
+                entries[(r, t)] = np.zeros(len(omega), complex)
+    where = "half-space" if depth is None else f"layer H = {depth:g} m on rigid rock"
+    comments = [f" Wolf cone model, rigid disc r0 = {r0:g} m on a {where}, six-DOF entries",
+                f" G = {G:g} Pa, nu = {nu:g}, rho = {rho:g} kg/m3, cs = {cs:g} m/s, "
+                f"material damping zeta = {zeta:g}"]
+    if nu > 1 / 3 and include_trapped_mass:
+        comments.append(" nu > 1/3: trapped mass included (an s^2 inertia term)")
+    freq, fname = omega, "omega"
+    if dimensionless:
+        entries = {(r, c): v / (G * r0 ** exponent(r, c)) for (r, c), v in entries.items()}
+        comments.append(" dimensionless: K / (G r0^n), a0 = Omega r0 / cs "
+                        "(use Es = G, d = r0 to convert)")
+        freq, fname = omega * r0 / cs, "a0"
+    return _assemble(freq, fname, entries, comments, "cone", where="cone")

@@ -26,14 +26,20 @@ PAPER_CS = 400.0  # m/s
 class Dataset:
     name: str
     description: str
-    loader: Callable[[], ImpedanceTable]
+    loader: Callable[[], ImpedanceTable]  # or a six-DOF MatrixTable
     es: float = PAPER_ES
     diameter: float = PAPER_D
     cs: float = PAPER_CS
     paper_order: dict | None = None  # the paper's orders per block, if it is a paper case
 
-    def load(self) -> ImpedanceTable:
+    def load(self):
+        """The table: an :class:`ImpedanceTable` (planar) or a six-DOF
+        :class:`~soil_fmu.matrix_table.MatrixTable`."""
         return self.loader()
+
+    @property
+    def six_dof(self) -> bool:
+        return self.name.endswith("-6dof")
 
     @property
     def conversion(self) -> dict:
@@ -123,12 +129,62 @@ register(Dataset(
     _cone(20.0), es=CONE_G, diameter=CONE_R0, cs=CONE_CS,
 ))
 
+def _cone6(depth):
+    def load():
+        from .cones import cone_matrix_table
+
+        t = cone_matrix_table(CONE_G, CONE_NU, CONE_RHO, CONE_R0, depth=depth,
+                              zeta=CONE_ZETA, dimensionless=True)
+        t.source = "builtin:cone-" + ("halfspace" if depth is None else "layer") + "-6dof"
+        return t
+
+    return load
+
+
+def _pile_group6(stratum):
+    def load():
+        from .pilegroup import PileGroup
+        from .pilegroup6 import pile_group_matrix_table
+
+        t = pile_group_matrix_table(PileGroup(rake_deg=10.0, stratum_H_over_d=stratum))
+        t.source = "builtin:pilegroup-" + ("halfspace" if stratum is None else "stratum") + "-6dof"
+        return t
+
+    return load
+
+
+register(Dataset(
+    "pilegroup-halfspace-6dof",
+    "six DOFs: the generator's 3x3 group raked 10 deg in a half-space, every DOF (the y "
+    "pair and torsion included), 100 points 0 < a0 <= 1",
+    _pile_group6(None),
+))
+register(Dataset(
+    "pilegroup-stratum-6dof",
+    "six DOFs: the same group end-bearing in a stratum H/d = 15 on rigid rock",
+    _pile_group6(15.0),
+))
+register(Dataset(
+    "cone-halfspace-6dof",
+    "six DOFs: Wolf cones, the disc r0 = 5 m on a half-space (torsion included)",
+    _cone6(None), es=CONE_G, diameter=CONE_R0, cs=CONE_CS,
+))
+register(Dataset(
+    "cone-layer-6dof",
+    "six DOFs: Wolf cones with reflections, the disc on a layer H = 20 m over rigid rock",
+    _cone6(20.0), es=CONE_G, diameter=CONE_R0, cs=CONE_CS,
+))
+
 #: the two cases of the paper's study, the defaults of ``cosim run``
 PAPER_CASES = ("halfspace", "stratum")
 
 
-def names() -> list[str]:
-    return list(_REGISTRY)
+def names(kind: str = "all") -> list[str]:
+    """Names of the built-in datasets: ``kind`` "all", "planar" (w, u, phiL: what the
+    fits take today) or "six-dof"."""
+    if kind == "all":
+        return list(_REGISTRY)
+    return [n for n, ds in _REGISTRY.items() if ds.six_dof == (kind == "six-dof")]
 
 
 def get(name: str) -> Dataset:

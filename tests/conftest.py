@@ -46,7 +46,7 @@ def default_fits():
     from soil_fmu.fitting import fit_table
 
     return {name: fit_table(datasets.get(name).load(), **datasets.get(name).conversion)
-            for name in datasets.names()}
+            for name in datasets.names("planar")}
 
 
 def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e3)):

@@ -488,7 +488,7 @@ def _static_row(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", datasets.names())
+@pytest.mark.parametrize("name", datasets.names("planar"))
 def test_default_fits_keep_the_static_stiffness_and_are_passive(default_fits, name):
     """The default fit (``cosim fit``: order auto, relative weighting) of every built-in
     table: K(0) of the written model (D0 - C A^-1 B) within 0.5 % of the table's lowest
@@ -566,7 +566,7 @@ def test_response_check_resolves_a_sharp_resonance_between_rows():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", datasets.names())
+@pytest.mark.parametrize("name", datasets.names("planar"))
 def test_a_table_thinned_to_twelve_rows_is_followed_or_the_report_says_where_not(name):
     """Coarse tables are the rule: every built-in table thinned to 12 rows (the lowest,
     the highest and 10 between), fitted by default.  At the rows the local relative error

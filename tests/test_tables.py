@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from soil_fmu import datasets
-from soil_fmu.checks import check_table
+from soil_fmu.checks import check_matrix_table, check_table
 from soil_fmu.model import ModelError, SoilModel
 from soil_fmu.tables import TableError, read_table
 
@@ -119,7 +119,7 @@ def test_fewer_samples_than_unknowns_is_refused():
 def test_every_builtin_dataset_passes_the_checks(name):
     ds = datasets.get(name)
     table = ds.load()
-    rep = check_table(table)
+    rep = check_matrix_table(table) if ds.six_dof else check_table(table)
     assert rep.ok, rep.lines()
     assert table.comments, "built-in data carry their provenance"
 

@@ -199,15 +199,15 @@ def cmd_datasets(args) -> int:
 
 
 def cmd_dataset(args) -> int:
-    from soil_fmu.plots import plot_table
+    from soil_fmu.plots import plot_matrix_table, plot_table
 
     ds = datasets.get(args.name)
     table = ds.load()
     table.to_csv(args.output)
-    print(f"wrote {args.output} ({len(table)} frequencies, components "
-          f"{', '.join(c for c in table.components)})")
+    print(f"wrote {args.output} ({len(table)} frequencies, {_contents(table)})")
     if args.plot:
-        plot_table(table, args.plot, title=f"{ds.name}: {ds.description}")
+        plot = plot_matrix_table if ds.six_dof else plot_table
+        plot(table, args.plot, title=f"{ds.name}: {ds.description}")
         print(f"wrote {args.plot}")
     return 0
 
@@ -234,6 +234,9 @@ def _add_impedance(sub):
                    help="nu > 1/3: leave out the trapped mass (it is an s^2 inertia; add it "
                    "to the platform instead)")
     c.add_argument("--dimensionless", action="store_true", help="write K/(G r0^n) vs a0")
+    c.add_argument("--six-dof", action="store_true",
+                   help="all six DOFs (ux, uy, uz, rx, ry, rz, torsion included) in the "
+                   "six-DOF columns <row>_<col>_re/_im, instead of the planar zz, hh, rr")
     c.add_argument("--a0-max", type=float, default=2.0, help="largest a0 = Omega r0/cs [-]")
     c.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
     c.add_argument("-o", "--output", metavar="FILE.csv", required=True)
@@ -260,6 +263,9 @@ def _add_impedance(sub):
     g.add_argument("--stratum", type=float, default=None, metavar="H_OVER_D",
                    help="layer depth H/d on rigid rock, end-bearing piles (default: "
                    "half-space, floating piles)")
+    g.add_argument("--six-dof", action="store_true",
+                   help="all six DOFs (the y pair and torsion too, see "
+                   "soil_fmu/pilegroup6.py) in the six-DOF columns <row>_<col>_re/_im")
     g.add_argument("--a0-max", type=float, default=1.0, help="largest a0 [-]")
     g.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
     g.add_argument("-o", "--output", metavar="FILE.csv", required=True)
@@ -276,39 +282,53 @@ def _grid(a0_max, points):
     return np.linspace(a0_max / points, a0_max, points)
 
 
-def _write_table(table, args, title):
-    from soil_fmu.checks import check_table
-    from soil_fmu.plots import plot_table
+def _contents(table) -> str:
+    """What a table holds, for messages: its components, or its six-DOF blocks."""
+    from soil_fmu.matrix_table import MatrixTable
 
-    rep = check_table(table)
+    if isinstance(table, MatrixTable):
+        return "blocks " + ", ".join("{" + ", ".join(b) + "}" for b in table.blocks())
+    return "components " + ", ".join(table.components)
+
+
+def _write_table(table, args, title):
+    from soil_fmu.checks import check_matrix_table, check_table
+    from soil_fmu.matrix_table import MatrixTable
+    from soil_fmu.plots import plot_matrix_table, plot_table
+
+    six = isinstance(table, MatrixTable)
+    rep = check_matrix_table(table) if six else check_table(table)
     for line in rep.lines():
         print(line)
     table.to_csv(args.output)
-    print(f"wrote {args.output} ({len(table)} frequencies)")
+    print(f"wrote {args.output} ({len(table)} frequencies, {_contents(table)})")
     if args.plot:
-        plot_table(table, args.plot, title=title)
+        (plot_matrix_table if six else plot_table)(table, args.plot, title=title)
         print(f"wrote {args.plot}")
     return 0
 
 
 def cmd_impedance_cone(args) -> int:
-    from soil_fmu.cones import cone_table
+    from soil_fmu.cones import cone_matrix_table, cone_table
 
     cs = (args.G / args.rho) ** 0.5 if args.G > 0 and args.rho > 0 else float("nan")
     omega = _grid(args.a0_max, args.points) * cs / args.r0
-    table = cone_table(args.G, args.nu, args.rho, args.r0, omega, depth=args.layer_depth,
-                       zeta=args.zeta, dimensionless=args.dimensionless,
-                       include_trapped_mass=not args.no_trapped_mass)
+    make = cone_matrix_table if args.six_dof else cone_table
+    table = make(args.G, args.nu, args.rho, args.r0, omega, depth=args.layer_depth,
+                 zeta=args.zeta, dimensionless=args.dimensionless,
+                 include_trapped_mass=not args.no_trapped_mass)
     return _write_table(table, args, "Wolf cone model")
 
 
 def cmd_impedance_pile_group(args) -> int:
     from soil_fmu.pilegroup import PileGroup, pile_group_table
+    from soil_fmu.pilegroup6 import pile_group_matrix_table
 
     g = PileGroup(rows=args.rows, cols=args.cols, s_over_d=args.s_over_d,
                   L_over_d=args.L_over_d, Ep_over_Es=args.Ep_over_Es, nu=args.nu,
                   rho_s_over_rho_p=args.rho_ratio, zeta=args.zeta,
                   pile_damping=args.pile_damping, rake_deg=args.rake,
                   stratum_H_over_d=args.stratum)
-    table = pile_group_table(g, _grid(args.a0_max, args.points))
+    make = pile_group_matrix_table if args.six_dof else pile_group_table
+    table = make(g, _grid(args.a0_max, args.points))
     return _write_table(table, args, f"pile group {g.rows}x{g.cols}")

@@ -30,10 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from soil_fmu import datasets
-from soil_fmu.checks import check_table
+from soil_fmu.checks import check_matrix_table, check_table
+from soil_fmu.matrix_table import MatrixTable, read_impedance
 from soil_fmu.model import SoilModel
 from soil_fmu.tables import ImpedanceTable
-from soil_fmu.tables import read_table as _read_csv
+from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, run_up
@@ -62,8 +63,9 @@ class Table:
 
     Attributes
     ----------
-    table : ImpedanceTable
-        As given: dimensionless (``a0``, ``K / (Es d^n)``) or SI (``omega``, N/m ...).
+    table : ImpedanceTable or MatrixTable
+        As given (planar, or six DOFs): dimensionless (``a0``, ``K / (Es d^n)``) or SI
+        (``omega``, N/m ...).
     conversion : dict
         ``es`` [Pa], ``diameter`` [m], ``cs`` [m/s] (None where not needed or not known).
     source : str
@@ -76,15 +78,16 @@ class Table:
         E.g. conversion parameters given for an SI table (ignored).
     """
 
-    table: ImpedanceTable
+    table: ImpedanceTable | MatrixTable
     conversion: dict
     source: str
     dataset: object = None
     checks: object = None
     warnings: list = field(default_factory=list)
 
-    def si(self) -> ImpedanceTable:
-        """The table in SI units (``omega`` [rad/s], N/m, N, N m)."""
+    def si(self) -> ImpedanceTable | MatrixTable:
+        """The table in SI units (``omega`` [rad/s], N/m, N, N m; six DOFs also N/rad,
+        N m/m, N m/rad)."""
         if self.table.frequency_name == "omega":
             return self.table
         return self.table.to_si(self.conversion.get("es"), self.conversion.get("diameter"),
@@ -92,17 +95,23 @@ class Table:
 
 
 def read_table(source, *, es: float | None = None, diameter: float | None = None,
-               cs: float | None = None) -> Table:
+               cs: float | None = None, symmetry: str = "none") -> Table:
     """Read an impedance table: a CSV path (the CSV contract, docs/contracts.md) or the
     name of a built-in dataset (``NAME`` or ``builtin:NAME``, see ``cosim datasets``).
 
     Parameters
     ----------
-    source : str, path or ImpedanceTable
+    source : str, path, ImpedanceTable or MatrixTable
+        A planar table (columns zz, hh, hr, rh, rr) reads as an ``ImpedanceTable``, a
+        six-DOF one (``<row>_<col>`` over ux, uy, uz, rx, ry, rz) as a
+        :class:`soil_fmu.matrix_table.MatrixTable`.
     es, diameter, cs : float, optional
         Young's modulus of the soil [Pa], pile diameter [m], shear-wave velocity [m/s]: the
         conversion of a dimensionless table (``K / (Es d^n)`` against ``a0 = Omega d / cs``)
         to SI; a built-in dataset carries its own (given values override them).
+    symmetry : {"none", "xz-yz"}
+        Complete a six-DOF table of a quarter-turn symmetric group from its x-z entries
+        and torsion (:func:`fit`).
 
     Returns
     -------
@@ -111,13 +120,13 @@ def read_table(source, *, es: float | None = None, diameter: float | None = None
     if isinstance(source, Table):
         return source
     ds = None
-    if isinstance(source, ImpedanceTable):
+    if isinstance(source, (ImpedanceTable, MatrixTable)):
         table, name = source, "the given table"
     else:
         spec = str(source)
         name = spec
         if Path(spec).exists() or spec.endswith(".csv"):
-            table = _read_csv(spec)
+            table = read_impedance(spec, symmetry=symmetry)
         else:
             ds = datasets.get(spec[len("builtin:"):] if spec.startswith("builtin:") else spec)
             table, name = ds.load(), f"builtin:{ds.name}"
@@ -129,7 +138,9 @@ def read_table(source, *, es: float | None = None, diameter: float | None = None
                         "column omega); they convert dimensionless (a0) tables only")
     if ds is not None:
         conv = {k: (v if v is not None else ds.conversion[k]) for k, v in conv.items()}
-    return Table(table, conv, name, ds, check_table(table), warnings)
+    checks = (check_matrix_table(table) if isinstance(table, MatrixTable) else
+              check_table(table))
+    return Table(table, conv, name, ds, checks, warnings)
 
 
 # ---------------------------------------------------------------------------- fit
@@ -229,7 +240,7 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
         weighting: str = "relative", free_limits: bool = False,
         operating_speed: float = 180.0, platform: Platform | None = None,
         max_error: float = 0.15, force: bool = False, allow_unstable: bool = False,
-        allow_large: bool = False, progress: bool = False) -> Fit:
+        allow_large: bool = False, progress: bool = False, symmetry: str = "none") -> Fit:
     """Fit a stable (vf: passive) rational soil model to an impedance table, checked as
     ``cosim fit`` checks it (docs/fitting.md).
 
@@ -281,6 +292,10 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
         Fit even if the estimated time is above an hour.
     progress : bool
         Progress bars on stderr.
+    symmetry : {"none", "xz-yz"}
+        A six-DOF table of a quarter-turn symmetric group that gives the x-z entries and
+        torsion only: complete it (``uy_uy = ux_ux``, ``rx_rx = ry_ry``, ``rx_uy =
+        -ry_ux``, ``uy_rx = -ux_ry``).
 
     Returns
     -------
@@ -295,7 +310,7 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
 
     from soil_fmu.fitting import FitOptions, fit_table
 
-    t = read_table(source, es=es, diameter=diameter, cs=cs)
+    t = read_table(source, es=es, diameter=diameter, cs=cs, symmetry=symmetry)
     if not (0 < tolerance < 1 and 0 < response_tolerance < 1) or max_order < 1:
         raise SSIError(f"`tolerance` {tolerance!r} and `response_tolerance` "
                        f"{response_tolerance!r} must be in (0, 1) and `max_order` "
@@ -353,6 +368,13 @@ def load_model(model, *, allow_unstable: bool = False) -> SoilModel:
 
 def _case(model, platform, profile, allow_unstable=False):
     m = load_model(model, allow_unstable=allow_unstable)
+    if m.dofs[0] in DOF6_ORDER:
+        raise SSIError(
+            f"the soil model has six DOFs ({', '.join(m.dofs)}) and the rotor platform "
+            "is planar (w, u, phi): runs, modal tables, stability and sweeps need a planar "
+            "model. Build the six-DOF soil FMU for your own 3D model (`build_fmus`, `cosim "
+            "build-fmus`), or fit a table of the planar entries (uz_uz, ux_ux, ry_ux, ux_ry, "
+            "ry_ry, or zz, hh, hr, rh, rr) for the planar platform")
     pl = platform or Platform()
     if pl.L != m.scaling_length:  # the platform's scaled rocking is the model's
         pl = dataclasses.replace(pl, L=m.scaling_length)
@@ -378,12 +400,13 @@ class FMUs:
     Attributes
     ----------
     soil, rotor, ssp : Path
-        ``SoilImpedance.fmu``, ``RotorPlatform.fmu``, ``system.ssp``.
+        ``SoilImpedance.fmu``, ``RotorPlatform.fmu``, ``system.ssp`` (a six-DOF model:
+        the soil FMU only, ``rotor`` and ``ssp`` None).
     backend : str
         ``native`` or ``python``.
-    declared : cosim.accuracy.DeclaredStep
+    declared : cosim.accuracy.DeclaredStep or None
         The step written into both FMUs and the SSP (peaks within 1 %) and the stable step.
-    critical_step : float
+    critical_step : float or None
         The plain importers' stability limit [s].
     problems : dict
         ``fmpy.validate_fmu``'s problems per FMU path (empty lists: valid).
@@ -392,11 +415,11 @@ class FMUs:
     """
 
     soil: Path
-    rotor: Path
-    ssp: Path
+    rotor: Path | None
+    ssp: Path | None
     backend: str
     declared: object
-    critical_step: float
+    critical_step: float | None
     problems: dict
     notes: list
 
@@ -426,26 +449,17 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     FMUs
     """
     from .accuracy import accurate_step
-    from .fmubuild import (
-        build_rotor_fmu,
-        build_soil_fmu,
-        resolve_backend,
-        soil_scales,
-        validate,
-    )
+    from .fmubuild import build_rotor_fmu, build_soil_fmu, soil_scales, validate
     from .master import platform_parameters
     from .ssp import write_ssp
     from .stability import critical_step
 
-    m, pl, prof = _case(model, platform, profile)
     if name is not None and not (name.isidentifier() and name.isascii()):
         raise SSIError(f"`name` {name!r} must be a C identifier (letters, digits, _)")
-    backend, note = resolve_backend(backend)
-    if name is not None and backend == "python":
-        raise SSIError("`name` sets the modelIdentifier of the native FMUs; a Python FMU's "
-                       "is the name of its module (soilimpedance_<hash of its code>; the "
-                       "model travels in its resources, so any number of them coexist): "
-                       "leave out the name, or build native FMUs")
+    if load_model(model).dofs[0] in DOF6_ORDER:
+        return _build_six_dof_soil(load_model(model), Path(out_dir), backend, name)
+    m, pl, prof = _case(model, platform, profile)
+    backend, note = _backend(backend, name)
     par = platform_parameters(pl, prof)
     h_c = critical_step(m, pl, "jacobi-importer")
     declared = accurate_step(m, pl, prof)
@@ -458,6 +472,33 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     ssp = write_ssp(out / "system.ssp", soil, rotor, m.dofs, par, prof.t_end, step_size=h)
     return FMUs(soil, rotor, ssp, backend, declared, h_c,
                 {p: validate(p) for p in (soil, rotor)}, [note] if note else [])
+
+
+def _backend(backend: str, name: str | None):
+    from .fmubuild import resolve_backend
+
+    backend, note = resolve_backend(backend)
+    if name is not None and backend == "python":
+        raise SSIError("`name` sets the modelIdentifier of the native FMUs; a Python FMU's "
+                       "is the name of its module (soilimpedance_<hash of its code>; the "
+                       "model travels in its resources, so any number of them coexist): "
+                       "leave out the name, or build native FMUs")
+    return backend, note
+
+
+def _build_six_dof_soil(m: SoilModel, out: Path, backend: str, name: str | None) -> FMUs:
+    """The soil FMU of a six-DOF model alone: its ports are ux .. rz of its DOFs; the
+    platform FMU and the SSP are planar (w, u, phi) and are not built."""
+    from .fmubuild import build_soil_fmu, validate
+
+    backend, note = _backend(backend, name)
+    soil = build_soil_fmu(m, out / "SoilImpedance.fmu", backend=backend, name=name)
+    notes = [note] if note else []
+    notes.append(f"six-DOF soil model ({', '.join(m.dofs)}): only the soil FMU is built, "
+                 "with the ports " + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] "
+                 "and their forces and moments [N, N m]; the rotor platform FMU and the SSP "
+                 "are planar (w, u, phi), so couple the soil FMU to your own 3D model")
+    return FMUs(soil, None, None, backend, None, None, {soil: validate(soil)}, notes)
 
 
 # ---------------------------------------------------------------------------- runs

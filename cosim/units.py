@@ -1,7 +1,8 @@
 """Units of the FMUs' variables (both backends): names and SI base-unit exponents.
 
 The ports are physical: ``w, u`` [m] and ``phi`` [rad], with forces [N] on ``w, u`` and
-the moment [N m] on ``phi``.  A unit is built from its exponents of kg, m, s, rad
+the moment [N m] on ``phi``; six DOFs ``ux, uy, uz`` [m] and ``rx, ry, rz`` [rad], forces
+and moments likewise.  A unit is built from its exponents of kg, m, s, rad
 (:func:`si_unit`), named the way engineers write it (``N.s/m``, ``N.m/rad``,
 ``N/(m.s)``), and registered for the ``UnitDefinitions`` of the modelDescription.
 """
@@ -46,14 +47,18 @@ def si_unit(kg: int = 0, m: int = 0, s: int = 0, rad: int = 0, name: str | None 
     return name
 
 
+#: the rotational ports (rad; their force is a moment, N m): planar and six-DOF
+ROTATION_PORTS = frozenset(("phi", "rx", "ry", "rz"))
+
+
 def motion(port: str, rate: int = 0) -> dict:
     """Exponents of the ``rate``-th time derivative of a port's motion (m or rad)."""
-    return {"rad": 1, "s": -rate} if port == "phi" else {"m": 1, "s": -rate}
+    return {"rad": 1, "s": -rate} if port in ROTATION_PORTS else {"m": 1, "s": -rate}
 
 
 def force(port: str, rate: int = 0) -> dict:
     """Exponents of the ``rate``-th time derivative of a port's force (N or N m)."""
-    return {"kg": 1, "m": 2 if port == "phi" else 1, "s": -2 - rate}
+    return {"kg": 1, "m": 2 if port in ROTATION_PORTS else 1, "s": -2 - rate}
 
 
 def _combine(*parts, sign=(1, -1)) -> dict:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .fitting import BETWEEN_FACTOR, BETWEEN_FLOOR, ENTRY_NAMES, FitResult, between_rows
+from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF, SCALED_ROTATIONS
+
+from .fitting import BETWEEN_FACTOR, BETWEEN_FLOOR, FitResult, between_rows, entry_name
 from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE
 
 
@@ -39,8 +41,9 @@ def band_errors(blk, omega1: float | None) -> list[tuple[str, float, float]]:
         scale = np.sqrt(d[:, :, None]) * np.sqrt(d[:, None, :])
         local = np.abs(Km - blk.K_data) / np.maximum(scale, 1e-300)  # (nf, n, n)
     if omega1 is None:
-        bands = [("the whole band (no resonance of the platform in it)",
-                  np.ones(len(om), bool))]
+        planar = blk.dofs[0] not in DOF6_ORDER
+        bands = [("the whole band" + (" (no resonance of the platform in it)" if planar
+                                      else ""), np.ones(len(om), bool))]
     else:
         lo, hi = omega1 / AROUND, omega1 * AROUND
         bands = [(f"below the first mode ({om.min():.4g}-{lo:.4g} rad/s)", om < lo),
@@ -69,7 +72,7 @@ def hysteretic_note(blk) -> str | None:
     for i, dof in enumerate(blk.dofs):
         k, m = blk.K_data[j, i, i], Km[i, i]
         if k.real > 0:
-            parts.append(f"{ENTRY_NAMES[(dof, dof)]} {k.imag / k.real:.3f} (model "
+            parts.append(f"{entry_name(dof, dof)} {k.imag / k.real:.3f} (model "
                          f"{m.imag / m.real:.3f}; its error there: Re "
                          f"{abs(m.real - k.real) / abs(k):.1%}, Im "
                          f"{abs(m.imag - k.imag) / abs(k):.1%} of |K|)")
@@ -88,7 +91,7 @@ def _fmt_matrix_dev(lim: dict, dofs) -> list[str]:
         for j, b in enumerate(dofs):
             if j < i:
                 continue
-            lines.append(f"    {ENTRY_NAMES[(a, b)]:<10} table {tab[i, j]:12.5g}  model "
+            lines.append(f"    {entry_name(a, b):<10} table {tab[i, j]:12.5g}  model "
                          f"{mod[i, j]:12.5g}  {dev[i, j]:+.3%}")
     return lines
 
@@ -149,9 +152,15 @@ def format_report(result: FitResult) -> str:
             f"; K(0) kept within {STATIC_TOLERANCE:.1%} of the table's per entry, D1 "
             f"within a factor {DASHPOT_FACTOR:g} of its high-frequency damping"
             if opts.limits else "; K(0) and D1 fitted freely (--free-limits)")
+    six = result.model.dofs[0] in DOF6_ORDER
+    sym = (("symmetrized (K + K^T)/2" if opts.symmetrize else "K as given") if six else
+           ("symmetrized hr/rh" if opts.symmetrize else "hr, rh as given"))
     lines = [f"fit of {result.table.source}: method {opts.method}, "
-             f"scaling length L = {opts.scaling_length:g} m, "
-             f"{'symmetrized hr/rh' if opts.symmetrize else 'hr, rh as given'}{weighting}"]
+             f"scaling length L = {opts.scaling_length:g} m, {sym}{weighting}"]
+    if six:
+        lines.append("six DOFs (rotations scaled by L: rxL = rx L, moments over L); the "
+                     "blocks are those the table couples; no response check (the "
+                     "platform is planar)")
     check = result.response_check()
     pname = platform_name(opts)
     for b in result.blocks:
@@ -259,7 +268,7 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
             for j, c in enumerate(b.dofs):
                 if symmetric and j < i:
                     continue
-                panels.append((b, i, j, ENTRY_NAMES[(a, c)]))
+                panels.append((b, i, j, entry_name(a, c)))
     ncol = min(3, len(panels))
     nrow = int(np.ceil(len(panels) / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(5 * ncol, 3.6 * nrow), squeeze=False)
@@ -267,12 +276,15 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
     conv, L = result.conversion, result.options.scaling_length
     paper_names = {("w", "w"): "zz", ("u", "u"): "hh", ("u", "phiL"): "rh",
                    ("phiL", "u"): "hr", ("phiL", "phiL"): "rr"}
+    for a in DOF6_ORDER:  # six DOFs: the table's names, rotations unscaled
+        for c in DOF6_ORDER:
+            paper_names[(a, c)] = f"{PORT_OF_DOF[a]}_{PORT_OF_DOF[c]}"
     for ax, (b, i, j, name) in zip(axes.ravel(), panels):
         om = b.omega
         Kd = b.K_data[:, i, j]
         Km = b.model.frequency_response(om)[:, i, j]
         if conv:  # the paper's axes: a0 = Omega d / cs and K / (Es d^n), unscaled entries
-            k = (b.dofs[i] == "phiL") + (b.dofs[j] == "phiL")
+            k = (b.dofs[i] in SCALED_ROTATIONS) + (b.dofs[j] in SCALED_ROTATIONS)
             scale = L ** k / (conv["es"] * conv["diameter"] ** (1 + k))
             x, xlabel = om * conv["diameter"] / conv["cs"], "a0 = Omega d / cs"
             ylabel = f"K / (Es d^{1 + k})"

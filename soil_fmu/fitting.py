@@ -28,8 +28,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ssi_kernel.constants import PORT_OF_DOF
+
 from .deflation import DeflationError, deflate
 from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE, bounds, dashpot_limit, static_limit
+from .matrix_table import MatrixTable, model_dof
 from .model import SoilModel
 from .pade import FitError, fit_pade, minimum_samples
 from .passivity import check_passivity, enforce_passivity, passivity_problem
@@ -80,13 +83,22 @@ class FitOptions:
         return self.platform if self.platform is not None else Platform(L=self.scaling_length)
 
     def order_for(self, dofs):
-        """The order of the block ``dofs``: an int, or ``"auto"``."""
+        """The order of the block ``dofs``: an int, or ``"auto"`` (a dict names a block
+        by any of its DOFs, a six-DOF rotation also by its port name, ``rx`` for
+        ``rxL``)."""
         if isinstance(self.order, dict):
             for d in dofs:
-                if d in self.order:
-                    return _order_value(self.order[d])
+                for key in (d, PORT_OF_DOF.get(d), _PLANAR_ORDER_KEY.get(d)):
+                    if key in self.order:
+                        return _order_value(self.order[key])
             raise FitError(f"no order given for block {dofs} in {self.order}")
         return _order_value(self.order)
+
+
+#: a six-DOF block without an order of its own takes the planar one: uz the vertical
+#: order, the sway-rocking pairs and torsion the horizontal one
+_PLANAR_ORDER_KEY = {"uz": "w", "ux": "u", "uy": "u", "rxL": "phiL", "ryL": "phiL",
+                     "rzL": "u"}
 
 
 def _order_value(order):
@@ -138,6 +150,9 @@ class FitResult:
 
             platform = self.options.response_platform()
             out = {}
+            if isinstance(self.table, MatrixTable):  # no six-DOF platform yet
+                self._response = out
+                return out
             for b in self.blocks:
                 out.update(response_check(b.omega, b.K_data, b.model, b.dofs, platform,
                                           self.options.operating_speed))
@@ -161,7 +176,7 @@ def component_errors(K_data: np.ndarray, K_model: np.ndarray, dofs, unit: float)
     scale = local_scale(K_data, [(i, j) for i in range(len(dofs)) for j in range(len(dofs))])
     for i, a in enumerate(dofs):
         for j, b in enumerate(dofs):
-            name = ENTRY_NAMES[(a, b)]
+            name = entry_name(a, b)
             e = (K_model[:, i, j] - K_data[:, i, j]) / unit
             d = K_data[:, i, j]
             denom = float(np.sum(np.abs(d) ** 2))
@@ -208,6 +223,12 @@ def refit_output(model: SoilModel, omega, K) -> SoilModel:
         C[i], D0[i], D1[i] = c[:N], c[N:N + n], c[N + n:]
     return SoilModel(model.A, model.B, C, D0, D1, model.dofs, model.scaling_length,
                      metadata=dict(model.metadata))
+
+
+def entry_name(row: str, col: str) -> str:
+    """The name of a model entry in the fit's errors and reports: ``zz``, ``hh``,
+    ``u_phiL`` ... for the planar DOFs, ``<row>_<col>`` (``ux_ryL``) for six DOFs."""
+    return ENTRY_NAMES.get((row, col), f"{row}_{col}")
 
 
 def split_blocks(dofs) -> list[list[str]]:
@@ -742,10 +763,10 @@ def between_rows(blk: BlockFit, points: int = 3) -> list[dict]:
         a, b = np.unravel_index(int(np.argmax(jump)), jump.shape)
         gap = {"omega": [float(om[k]), float(om[k + 1])]}
         if worst[i, j] > limit:
-            out.append({**gap, "entry": ENTRY_NAMES[(blk.dofs[min(i, j)], blk.dofs[max(i, j)])],
+            out.append({**gap, "entry": entry_name(blk.dofs[min(i, j)], blk.dofs[max(i, j)]),
                         "deviation": float(worst[i, j]), "why": "model and interpolation differ"})
         elif jump[a, b] > 0:
-            out.append({**gap, "entry": ENTRY_NAMES[(blk.dofs[min(a, b)], blk.dofs[max(a, b)])],
+            out.append({**gap, "entry": entry_name(blk.dofs[min(a, b)], blk.dofs[max(a, b)]),
                         "deviation": float(jump[a, b]), "why": "the table jumps"})
     return out
 
@@ -785,6 +806,13 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     opts = options or FitOptions()
     if opts.method not in METHODS:
         raise FitError(f"unknown method {opts.method!r}; choose one of {', '.join(METHODS)}")
+    six = isinstance(table, MatrixTable)
+    if six and table.is_planar():  # the planar DOFs: the planar model, as from zz..rr
+        table, six = table.to_planar(), False
+    if six and opts.method == "vf" and opts.weighting == "response":
+        raise FitError(f"{table.source}: `weighting=response` weighs by the planar "
+                       "platform's response; a six-DOF table takes `weighting=relative` "
+                       "or `uniform`")
     si = table.to_si(es, diameter, cs, hysteretic_damping)
     if opts.symmetrize:
         si = si.symmetrized()
@@ -800,7 +828,11 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     else:
         unit = (1.0, "N/m")
     blocks = []
-    for bd in split_blocks(dofs):
+    if six:  # the blocks the data couple, in the model's names
+        block_dofs = [[model_dof(d) for d in b] for b in si.blocks()]
+    else:
+        block_dofs = split_blocks(dofs)
+    for bd in block_dofs:
         M = opts.order_for(bd)
         bopts = opts
         if M == "auto":  # the data bound the orders tried

@@ -58,6 +58,12 @@ UNITS = {(False, False): "N/m", (False, True): "N/rad", (True, False): "N m/m",
          (True, True): "N m/rad"}
 
 
+def model_dof(dof: str) -> str:
+    """The six-DOF model's name of a table DOF: a rotation scaled by L (``rx`` ->
+    ``rxL``), a translation as it is."""
+    return dof + "L" if dof in ROTATIONS else dof
+
+
 def exponent(row: str, col: str) -> int:
     """Exponent ``n`` of ``K = (k + i d) Es d^n`` for the entry ``row_col``."""
     return 1 + (row in ROTATIONS) + (col in ROTATIONS)
@@ -149,18 +155,50 @@ class MatrixTable:
 
     # ------------------------------------------------------------------ conversion
     def to_si(self, es: float | None = None, diameter: float | None = None,
-              cs: float | None = None) -> MatrixTable:
-        """SI table: ``omega = a0 cs / d`` and ``K = k Es d^n`` (:func:`exponent`); an SI
-        table is returned as a copy."""
+              cs: float | None = None, hysteretic_damping: float = 0.0) -> MatrixTable:
+        """SI table: ``omega = a0 cs / d`` and ``K = k Es* d^n`` (:func:`exponent`), ``Es* =
+        Es (1 + i zeta)``, ``zeta = hysteretic_damping``; an SI table is returned as a copy
+        (times ``1 + i zeta``)."""
+        if not (math.isfinite(hysteretic_damping) and 0.0 <= hysteretic_damping < 1.0):
+            raise TableError(f"hysteretic damping zeta = {hysteretic_damping!r} must be in "
+                             "[0, 1) (Es* = Es (1 + i zeta); typical soils 0.02-0.10)")
+        factor = 1.0 + 1j * hysteretic_damping
         if not self.dimensionless:
-            return self._copy()
+            out = self._copy()
+            out.K = out.K * factor
+            return out
         _require_conversion(self, es, diameter, cs)
         n = np.array([[exponent(r, c) for c in self.dofs] for r in self.dofs])
-        K = self.K * es * float(diameter) ** n[None, :, :]
+        K = self.K * es * factor * float(diameter) ** n[None, :, :]
         comments = list(self.comments) + [
-            f" converted to SI with Es = {es:g} Pa, d = {diameter:g} m, cs = {cs:g} m/s"]
+            f" converted to SI with Es = {es:g} Pa, d = {diameter:g} m, cs = {cs:g} m/s"
+            + (f", hysteretic damping {hysteretic_damping:g}" if hysteretic_damping else "")]
         return MatrixTable(self.frequency * cs / diameter, "omega", self.dofs, K,
                            self.given.copy(), comments, self.source)
+
+    def symmetrized(self) -> MatrixTable:
+        """Copy with ``K_ij = K_ji = (K_ij + K_ji) / 2`` (a reciprocal soil's K is
+        symmetric)."""
+        out = self._copy()
+        out.K = 0.5 * (self.K + np.swapaxes(self.K, 1, 2))
+        return out
+
+    def scaled_matrix(self, scaling_length: float) -> tuple[list[str], np.ndarray]:
+        """Selectively scaled matrices (eq. 10 for every rotation) of an SI table.
+
+        Returns ``(dofs, K)``: the model's DOFs (``ux, uy, uz`` and ``rxL, ryL, rzL`` =
+        rotation times L, :data:`ssi_kernel.constants.DOF6_ORDER`) and ``K`` of shape
+        ``(nf, n, n)`` in N/m, ``K_s = T K T`` with ``T = diag(1 or 1/L)`` (1/L on the
+        rotations): a moment over L per rotation times L.
+        """
+        if self.dimensionless:
+            raise TableError(f"{self.source}: scaled_matrix needs an SI table; call "
+                             "to_si(es, d, cs) first")
+        if not (math.isfinite(scaling_length) and scaling_length > 0):
+            raise TableError(f"scaling length L = {scaling_length!r} m must be positive")
+        t = np.array([1.0 / scaling_length if d in ROTATIONS else 1.0 for d in self.dofs])
+        return ([model_dof(d) for d in self.dofs],
+                self.K * t[None, :, None] * t[None, None, :])
 
     def _copy(self) -> MatrixTable:
         return MatrixTable(self.frequency.copy(), self.frequency_name, self.dofs,
@@ -410,3 +448,27 @@ def read_matrix_table(path: str | Path, *, text: str | None = None,
                     "row or set it to 0.")
     return _assemble(freq, fname, entries, comments, path, where=_where(path, header_line),
                      symmetry=symmetry)
+
+
+def read_impedance(path: str | Path, *, text: str | None = None, symmetry: str = "none"):
+    """Read a table in either naming: the planar columns only (and no symmetry) give the
+    planar :class:`~soil_fmu.tables.ImpedanceTable` of :func:`~soil_fmu.tables.read_table`
+    as before; a table with six-DOF columns (or ``symmetry="xz-yz"``) a
+    :class:`MatrixTable`."""
+    from .tables import COMPONENTS, read_table
+
+    path = str(path)
+    if text is None:
+        try:
+            text = Path(path).read_text(encoding="utf-8-sig")
+        except FileNotFoundError:
+            raise TableError(f"{path}: file not found") from None
+        except UnicodeDecodeError:
+            raise TableError(f"{path}: not a text file (expected a CSV table)") from None
+    header = next((ln for ln in text.removeprefix("\ufeff").splitlines()
+                   if ln.strip() and not ln.strip().startswith("#")), "")
+    stems = {c.strip().rpartition("_")[0] for c in header.split(",")
+             if c.strip() not in FREQUENCY_COLUMNS}
+    if symmetry == "none" and stems <= set(COMPONENTS):
+        return read_table(path, text=text)
+    return read_matrix_table(path, text=text, symmetry=symmetry)

@@ -5,8 +5,9 @@ Time domain (scaled SI units, the contract of ``docs/contracts.md``): internal s
 
     x' = A x + B q,        f = D0 q + D1 q' + C x,
 
-with ``q`` the generalized displacements ``[w, u, phiL]`` (subset) in m and ``f`` the
-force the platform applies to the soil, in N (``f_phiL = M_y / L``).  ``D0`` [N/m],
+with ``q`` the generalized displacements in m, a subset of ``[w, u, phiL]`` or of the six
+DOFs ``[ux, uy, uz, rxL, ryL, rzL]`` (rotations times L), and ``f`` the force the
+platform applies to the soil, in N (moments over L: ``f_phiL = M_y / L``).  ``D0`` [N/m],
 ``D1`` [N s/m], ``C`` [N/m per state], ``B`` [1/s per m], ``A`` [1/s].
 
 The paper's descriptor form (eq. 5, 22) with ``z = [q; x]`` is ``Ad z' - Bd z = [f; 0]``,
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.constants import dof_family
 from ssi_kernel.contract import ModelData, ModelError, parse_model, read_model
 
 from .files import write_text_atomic
@@ -148,11 +149,12 @@ class SoilModel:
     # ------------------------------------------------------------------ structure
     def submodel(self, dofs) -> SoilModel:
         """The model restricted to ``dofs``, which must be a union of whole blocks."""
-        dofs = [d for d in DOF_ORDER if d in dofs]
+        order = dof_family(self.dofs)
+        dofs = [d for d in order if d in dofs]
         if dofs == self.dofs:
             return self
         chosen = [b for b in self.blocks if set(b["dofs"]) & set(dofs)]
-        got = sorted({d for b in chosen for d in b["dofs"]}, key=DOF_ORDER.index)
+        got = sorted({d for b in chosen for d in b["dofs"]}, key=order.index)
         if got != dofs:
             raise ModelError(
                 f"DOFs {dofs} cut through a coupled block of the soil model (blocks: "
@@ -174,7 +176,11 @@ class SoilModel:
     @staticmethod
     def combine(models: list[SoilModel], metadata: dict | None = None) -> SoilModel:
         """Block-diagonal union of models with disjoint DOFs (e.g. vertical + rocking)."""
-        models = sorted(models, key=lambda m: DOF_ORDER.index(m.dofs[0]))
+        order = dof_family([d for m in models for d in m.dofs])
+        if order is None:
+            raise ModelError("models to combine mix planar and six-DOF DOFs: "
+                             f"{[m.dofs for m in models]}")
+        models = sorted(models, key=lambda m: order.index(m.dofs[0]))
         dofs = [d for m in models for d in m.dofs]
         if len(set(dofs)) != len(dofs):
             raise ModelError(f"models to combine share DOFs: {dofs}")
@@ -184,18 +190,21 @@ class SoilModel:
         n, nx = len(dofs), sum(m.n_states for m in models)
         A, B, C = np.zeros((nx, nx)), np.zeros((nx, n)), np.zeros((n, nx))
         D0, D1 = np.zeros((n, n)), np.zeros((n, n))
-        blocks, iq, ix = [], 0, 0
+        # the DOFs in their family's order (a six-DOF block such as {ux, ryL} is not
+        # contiguous in it); the states block by block
+        dofs = [d for d in order if d in dofs]
+        blocks, ix = [], 0
         for m in models:
-            a, b = m.n_dofs, m.n_states
+            b = m.n_states
+            iq = [dofs.index(d) for d in m.dofs]
             A[ix:ix + b, ix:ix + b] = m.A
-            B[ix:ix + b, iq:iq + a] = m.B
-            C[iq:iq + a, ix:ix + b] = m.C
-            D0[iq:iq + a, iq:iq + a] = m.D0
-            D1[iq:iq + a, iq:iq + a] = m.D1
+            B[ix:ix + b, iq] = m.B
+            C[iq, ix:ix + b] = m.C
+            D0[np.ix_(iq, iq)] = m.D0
+            D1[np.ix_(iq, iq)] = m.D1
             for blk in m.blocks:
                 blocks.append({"dofs": list(blk["dofs"]),
                                "states": [ix + blk["states"][0], ix + blk["states"][1]]})
-            iq += a
             ix += b
         return SoilModel(A, B, C, D0, D1, dofs, Ls.pop(), blocks, metadata or {})
 

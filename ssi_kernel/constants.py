@@ -4,10 +4,34 @@ the numerical constants of the steppers (one definition each)."""
 #: generalized DOFs in their fixed order: vertical w, horizontal u, rocking phiL = phi L [m]
 DOF_ORDER = ("w", "u", "phiL")
 
+#: six-DOF models' DOFs in their fixed order: translations ux, uy, uz [m] and the
+#: rotations about x, y, z scaled by the length L, rxL = rx L ... [m] (docs/contracts.md)
+DOF6_ORDER = ("ux", "uy", "uz", "rxL", "ryL", "rzL")
+
+#: the families of model DOFs, each in its order: a model's DOFs are a subset of one
+DOF_FAMILIES = (DOF_ORDER, DOF6_ORDER)
+
+#: the scaled rotations (their force is the moment over L)
+SCALED_ROTATIONS = frozenset(("phiL", "rxL", "ryL", "rzL"))
+
+#: the planar DOF that each six-DOF one is, where there is one
+PLANAR_OF_DOF6 = {"uz": "w", "ux": "u", "ryL": "phiL"}
+
 #: the FMUs' physical port of each DOF: w, u [m] and the rocking angle phi [rad] (its
-#: force f_phi is the moment [N m]); the scaled phiL = phi L stays inside the models
-PORT_OF_DOF = {"w": "w", "u": "u", "phiL": "phi"}
+#: force f_phi is the moment [N m]); six DOFs: ux, uy, uz [m], rx, ry, rz [rad]; the
+#: scaled rotations stay inside the models
+PORT_OF_DOF = {"w": "w", "u": "u", "phiL": "phi", "ux": "ux", "uy": "uy", "uz": "uz",
+               "rxL": "rx", "ryL": "ry", "rzL": "rz"}
 DOF_OF_PORT = {v: k for k, v in PORT_OF_DOF.items()}
+
+
+def dof_family(dofs):
+    """The DOF order (``DOF_ORDER`` or ``DOF6_ORDER``) that holds all of ``dofs``, or
+    None if none does (planar and six-DOF names mixed, or unknown names)."""
+    for family in DOF_FAMILIES:
+        if all(d in family for d in dofs):
+            return family
+    return None
 
 #: the paper's rotor platform (Cazzani & Ruge 2013, section 4): name -> (value, unit, meaning)
 PAPER_PLATFORM = {

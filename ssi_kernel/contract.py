@@ -4,8 +4,10 @@ A soil model is the realized impedance in scaled SI units (``docs/contracts.md``
 
     K(s) = D0 + s D1 + C (s I - A)^-1 B,      x' = A x + B q,   f = D0 q + D1 q' + C x,
 
-with ``q`` the generalized displacements (a subset of ``w, u, phiL``, in that order) [m]
-and ``f`` the force the platform applies to the soil [N] (``f_phiL = M_y / L``).  The
+with ``q`` the generalized displacements [m], a subset of the planar ``w, u, phiL`` or of
+the six DOFs ``ux, uy, uz, rxL, ryL, rzL`` in that order (rotations scaled: ``phiL = phi
+L``, ``rxL = rx L``), and ``f`` the force the platform applies to the soil [N] (the
+moments over L: ``f_phiL = M_y / L``).  The
 JSON object has ``dofs``, ``A`` (nx x nx) [1/s], ``B`` (nx x n) [1/s], ``C`` (n x nx)
 [N/m], ``D0`` (n x n) [N/m], ``D1`` (n x n) [N s/m] as nested lists, optionally
 ``scaling_length`` [m] (default 5), ``blocks`` (decoupled groups of DOFs and the ranges
@@ -20,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .constants import DEFAULT_SCALING_LENGTH, DOF_ORDER
+from .constants import DEFAULT_SCALING_LENGTH, DOF6_ORDER, DOF_ORDER, SCALED_ROTATIONS, dof_family
 from .errors import SSIError
 
 REQUIRED = ("dofs", "A", "B", "C", "D0", "D1")
@@ -38,7 +40,8 @@ class ModelData:
     Attributes
     ----------
     dofs : list of str
-        DOFs, a non-empty subset of ``DOF_ORDER`` in that order (n of them).
+        DOFs, a non-empty subset of ``DOF_ORDER`` or ``DOF6_ORDER`` in that order (n of
+        them).
     A, B, C, D0, D1 : ndarray
         Shapes (nx, nx), (nx, n), (n, nx), (n, n), (n, n); units in the module docstring.
     scaling_length : float
@@ -88,10 +91,11 @@ def parse_model(data, source: str = "<model>", allow_unstable: bool = False) -> 
     if missing:
         raise ModelError(f"{source}: missing field(s) {missing} of the soil-model contract")
     dofs = data["dofs"]
-    if (not isinstance(dofs, list) or not dofs or any(d not in DOF_ORDER for d in dofs)
-            or [d for d in DOF_ORDER if d in dofs] != dofs):
+    family = dof_family(dofs) if isinstance(dofs, list) and dofs else None
+    if family is None or [d for d in family if d in dofs] != dofs:
         raise ModelError(f"{source}: 'dofs' = {dofs!r} must be a non-empty subset of "
-                         f"{list(DOF_ORDER)} in that order")
+                         f"{list(DOF_ORDER)} (planar) or of {list(DOF6_ORDER)} (six DOFs), "
+                         "in that order")
     n = len(dofs)
     arrays = {}
     for key in MATRICES:
@@ -193,7 +197,7 @@ def physical_matrices(data: ModelData):
     """The model in the physical ports (w, u [m], phi [rad]; forces N, N and N m).
 
     With ``phiL = L phi`` and ``f_phiL = M / L``, ``q = T q_p`` and ``f_p = T f`` for
-    ``T = diag(1, .., L)`` (L on the rocking DOF), so
+    ``T = diag(1, .., L)`` (L on each scaled rotation), so
     ``K_p(s) = T K(s) T``: ``B_p = B T``, ``C_p = T C``, ``D0_p = T D0 T``, ``D1_p = T D1 T``
     (``A`` unchanged).
 
@@ -205,7 +209,7 @@ def physical_matrices(data: ModelData):
     """
     from .constants import PORT_OF_DOF
 
-    t = np.array([data.scaling_length if d == "phiL" else 1.0 for d in data.dofs])
+    t = np.array([data.scaling_length if d in SCALED_ROTATIONS else 1.0 for d in data.dofs])
     return ([PORT_OF_DOF[d] for d in data.dofs], data.A.copy(), data.B * t[None, :],
             t[:, None] * data.C, t[:, None] * data.D0 * t[None, :],
             t[:, None] * data.D1 * t[None, :])

@@ -49,7 +49,8 @@ def default_fits():
             for name in datasets.names("planar")}
 
 
-def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e3)):
+def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e3),
+                  dofs=None):
     """Spring-dashpot network with internal masses, exactly rational of known degree.
 
     Interface DOFs q (n_dofs) and internal masses y (n_masses) connected by a random
@@ -59,7 +60,8 @@ def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e
         K(s) = Z_qq - Z_qy Z_yy^-1 Z_yq,    Z = K + s C + s^2 blockdiag(0, m),
 
     passive, reciprocal, of McMillan degree 2 n_masses: realized exactly as a SoilModel
-    (states [y, y']).  Returns (model, K, C, m).
+    (states [y, y']) on ``dofs`` (default the planar ones of n_dofs).  Returns
+    (model, K, C, m).
     """
     rng = np.random.default_rng(seed)
     n = n_dofs + n_masses
@@ -87,7 +89,8 @@ def network_model(n_dofs: int, n_masses: int, seed: int = 0, scale=(2e7, 4e5, 3e
     C = np.hstack([Kt[q, y], Ct[q, y] @ Minv])
     D0 = Kt[q, q] - Ct[q, y] @ Minv @ Ct[y, q]
     D1 = Ct[q, q]
-    dofs = {1: ["w"], 2: ["u", "phiL"], 3: ["w", "u", "phiL"]}[n_dofs]
+    if dofs is None:
+        dofs = {1: ["w"], 2: ["u", "phiL"], 3: ["w", "u", "phiL"]}[n_dofs]
     model = SoilModel(A, B, C, D0, D1, dofs)
     return model, Kt, Ct, m
 

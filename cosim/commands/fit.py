@@ -30,6 +30,10 @@ def _add_fit(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("data", metavar="DATA.csv", help="impedance table, or built-in dataset name")
     p.add_argument("-o", "--output", metavar="MODEL.json", required=True, help="model file")
+    p.add_argument("--symmetry", choices=["none", "xz-yz"], default="none",
+                   help="xz-yz: a six-DOF table of a group symmetric under a quarter turn "
+                   "about z (a square group) that gives the x-z entries and torsion only; "
+                   "completed by uy_uy = ux_ux, rx_rx = ry_ry, rx_uy = -ry_ux, uy_rx = -ux_ry")
     p.add_argument("--method", choices=["pade", "vf"], default="vf",
                    help="vf: vector fitting, stable by construction, passivity enforced; "
                    "pade: the paper's Q^-1 P least squares with deflation of unstable modes "
@@ -148,7 +152,8 @@ def plot_response_check(result, path) -> Path:
 def cmd_fit(args) -> int:
     from soil_fmu.fitreport import plot_fit
 
-    table = api.read_table(args.data, es=args.es, diameter=args.diameter, cs=args.cs)
+    table = api.read_table(args.data, es=args.es, diameter=args.diameter, cs=args.cs,
+                           symmetry=args.symmetry)
     warn(table.warnings)
     for line in table.checks.lines():
         print(line)
@@ -165,7 +170,7 @@ def cmd_fit(args) -> int:
                   platform=platform_from_args(args, args.scaling_length),
                   max_error=args.max_error, force=args.force,
                   allow_unstable=args.allow_unstable, allow_large=args.allow_large,
-                  progress=sys.stderr.isatty())
+                  progress=sys.stderr.isatty(), symmetry=args.symmetry)
     print(fit.report())
     warn(f"{w} (written because of --force)" for w in fit.warnings[len(table.warnings):])
     fit.save(args.output)

@@ -51,6 +51,8 @@ def cmd_build_fmus(args) -> int:
     for path, problems in built.problems.items():
         state = "valid" if not problems else "PROBLEMS: " + "; ".join(problems)
         print(f"wrote {path} ({built.backend}; fmpy.validate_fmu: {state})")
+    if built.ssp is None:  # a six-DOF soil: its FMU alone
+        return 0
     print(f"wrote {built.ssp}")
     print(describe_declared_step(built.declared, built.critical_step,
                                  profile_from_args(args).t_end))

@@ -318,8 +318,8 @@ Model *model_load(const char *dir, char *msg)
     }
     strcpy(m->guid, t);
     if (read_count(&p, "n", &n, msg) || read_count(&p, "nx", &nx, msg)) goto fail;
-    if (n < 1 || n > 3) {
-        snprintf(msg, MODEL_MSG, "model.dat: n = %lu DOFs, must be 1 to 3", (unsigned long)n);
+    if (n < 1 || n > 6) {
+        snprintf(msg, MODEL_MSG, "model.dat: n = %lu DOFs, must be 1 to 6", (unsigned long)n);
         goto fail;
     }
     m->n = n;

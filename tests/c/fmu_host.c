@@ -2,12 +2,12 @@
  *
  *   fmu_host LIBRARY GUID RESOURCE_URI MODE [args]
  *
- * MODE harmonic W H STEPS Q1 .. Qn : drive the soil FMU with q = Q cos(W t) (q, v the
+ * MODE harmonic W H STEPS Q1 .. Qn (n <= 6) : drive the soil FMU with q = Q cos(W t) (q, v the
  *     sinusoid's values at the step start, a, j those of the cubic Hermite interpolant of
  *     its values and rates at both ends of the step) and print
  *     "t f1 .. fn" at every step start, then "maps: <lines of /proc/self/maps with
  *     python>" (none expected).
- * MODE misuse : call the FMU wrongly (doStep before initialization, h <= 0, NaN input,
+ * MODE misuse [N] : call the soil FMU of N ports (default 3) wrongly (doStep before initialization, h <= 0, NaN input,
  *     a communication point that is not the FMU's time, two NaN inputs of which one is
  *     then fixed, value reference out of range, setReal on an output, a null array) and
  *     print each status, then the force after a state rollback and a step, then a step
@@ -165,10 +165,10 @@ int main(int argc, char **argv)
             const double W = num(argv[5]), h = num(argv[6]);
             const int steps = atoi(argv[7]);
             const int n = argc - 8;
-            fmi2ValueReference vr_in[12], vr_out[3];
-            double Q[3], in[12], out[3];
+            fmi2ValueReference vr_in[24], vr_out[6];
+            double Q[6], in[24], out[6];
             int i, k;
-            if (n < 1 || n > 3) return 2;
+            if (n < 1 || n > 6) return 2;
             for (i = 0; i < n; i++) Q[i] = num(argv[8 + i]);
             for (i = 0; i < 4 * n; i++) vr_in[i] = (fmi2ValueReference)i;
             for (i = 0; i < n; i++) vr_out[i] = (fmi2ValueReference)(4 * n + i); /* f */
@@ -217,7 +217,9 @@ int main(int argc, char **argv)
             printf("set after init: %d\n", (int)fmi2SetReal(c, &vs, 1, &zero));
             print_python_maps();
         } else if (strcmp(argv[4], "misuse") == 0) {
-            fmi2ValueReference vr0 = 0, bad = 99999, out_vr = 12;
+            /* the soil's first force output follows its 4 n inputs (n ports, default 3) */
+            const int n_ports = argc > 5 ? atoi(argv[5]) : 3;
+            fmi2ValueReference vr0 = 0, bad = 99999, out_vr = (fmi2ValueReference)(4 * n_ports);
             double v = 1.0, nan = NAN, got = 0.0, zero_ = 0.0;
             fmi2FMUstate st = NULL;
             printf("doStep before init: %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));

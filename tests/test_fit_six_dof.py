@@ -1,0 +1,86 @@
+"""Six-DOF fits: the blocks the data couple, each fitted as a planar block is; an exactly
+rational six-DOF soil is recovered to round-off at its true orders; a planar table read
+as six DOFs gives today's model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import network_model, network_response
+
+from soil_fmu import datasets
+from soil_fmu.fitting import FitOptions, fit_table
+from soil_fmu.matrix_table import DOFS, _assemble, read_matrix_table
+from soil_fmu.model import SoilModel
+from soil_fmu.tables import read_table
+
+L = 5.0
+#: the blocks of the test soil: an asymmetric group's sway-rocking-torsion block, the
+#: y pair and the vertical, with the internal masses of each network
+BLOCKS = ((("ux", "ry", "rz"), 2, 1), (("uy", "rx"), 1, 2), (("uz",), 2, 3))
+
+
+def _six_dof_network(omega):
+    """(table, closed form): a six-DOF table in SI from three spring-dashpot networks
+    with internal masses (``network_model``: exactly rational, McMillan degree 2 x the
+    masses), and a function giving the exact K(i Omega) [SI] from the networks' Schur
+    complements, independent of any realization."""
+    nets = []
+    for dofs, masses, seed in BLOCKS:
+        _, Kt, Ct, m = network_model(len(dofs), masses, seed=seed)
+        nets.append((dofs, Kt, Ct, m))
+
+    def exact(om):
+        K = np.zeros((len(om), 6, 6), complex)
+        for dofs, Kt, Ct, m in nets:
+            Ks = network_response(Kt, Ct, m, len(dofs), 1j * np.asarray(om))
+            t = np.array([L if d.startswith("r") else 1.0 for d in dofs])  # scaled -> SI
+            ix = [DOFS.index(d) for d in dofs]
+            K[np.ix_(range(len(om)), ix, ix)] = Ks * t[None, :, None] * t[None, None, :]
+        return K
+
+    K = exact(omega)
+    entries = {(DOFS[i], DOFS[j]): K[:, i, j] for dofs, *_ in nets for i in
+               [DOFS.index(d) for d in dofs] for j in [DOFS.index(d) for d in dofs]}
+    return _assemble(omega, "omega", entries, [" six-DOF network"], "network",
+                     where="network"), exact
+
+
+def test_an_exactly_rational_six_dof_soil_is_recovered_at_its_true_orders(omega_grid):
+    table, exact = _six_dof_network(omega_grid)
+    assert table.blocks() == [("ux", "ry", "rz"), ("uy", "rx"), ("uz",)]
+    res = fit_table(table, FitOptions(order="auto", tolerance=1e-6))
+    assert res.model.dofs == ["ux", "uy", "uz", "rxL", "ryL", "rzL"]
+    orders = {tuple(b.dofs): b.order for b in res.blocks}
+    assert orders == {("ux", "ryL", "rzL"): 4, ("uy", "rxL"): 2, ("uz",): 4}
+    for b in res.blocks:
+        assert max(e["rel_rms"] for e in b.errors.values()) < 1e-14, b.dofs  # 4.5e-16
+        assert b.passivity["passive"]
+    # between the rows and beyond them, against the networks' closed form, in SI
+    om = np.geomspace(0.05, 2000.0, 300)
+    model = SoilModel.from_dict(res.model.to_dict())  # through the JSON contract
+    t = np.array([L if d.endswith("L") else 1.0 for d in model.dofs])
+    Km = model.frequency_response(om) * t[None, :, None] * t[None, None, :]
+    Ke = exact(om)
+    err = np.max(np.abs(Km - Ke)) / np.max(np.abs(Ke))
+    assert err < 1e-14, err  # 3.3e-16 here
+    # the blocks stay decoupled: no state of one block drives another's force
+    assert np.all(Km[:, DOFS.index("uz"), DOFS.index("ux")] == 0)
+
+
+@pytest.mark.parametrize("name", ["stratum", "halfspace"])
+def test_a_planar_table_read_as_six_dofs_gives_todays_model(name):
+    path = datasets.__file__.rsplit("/", 1)[0] + f"/data/{name}_3x3_theta10.csv"
+    conv = datasets.get(name).conversion
+    opts = FitOptions(order={"w": 6, "u": 5})
+    planar = fit_table(read_table(path), opts, **conv).model
+    six = fit_table(read_matrix_table(path), opts, **conv).model
+    assert six.dofs == planar.dofs == ["w", "u", "phiL"]
+    for key in ("A", "B", "C", "D0", "D1"):
+        assert np.array_equal(getattr(six, key), getattr(planar, key)), key
+
+
+def test_a_six_dof_fit_refuses_the_planar_platforms_weighting():
+    ds = datasets.get("cone-halfspace-6dof")
+    with pytest.raises(Exception, match="weighting=relative"):
+        fit_table(ds.load(), FitOptions(weighting="response"), **ds.conversion)

@@ -32,6 +32,7 @@ import numpy as np
 import rotor_fmu
 import soil_fmu
 import ssi_kernel
+from ssi_kernel import fmu_layout
 from ssi_kernel.constants import DEFAULT_STEP, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
 
@@ -44,10 +45,13 @@ CORE_DIR = Path(ssi_kernel.__file__).parent / "c"
 SOIL_NATIVE_DIR = Path(soil_fmu.__file__).parent / "native"
 ROTOR_NATIVE_DIR = Path(rotor_fmu.__file__).parent / "native"
 CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "resource.c",
-                CORE_DIR / "linalg.h", CORE_DIR / "model.h", CORE_DIR / "resource.h")
+                CORE_DIR / "stepmap.c", CORE_DIR / "linalg.h", CORE_DIR / "model.h",
+                CORE_DIR / "resource.h", CORE_DIR / "stepmap.h")
 #: the engines: kind -> (sources, libraries)
-ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",), ("-lm",)),
-           "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",), ("-lm",))}
+ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",
+                                     SOIL_NATIVE_DIR / "soil_config.h"), ("-lm",)),
+           "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",
+                                        ROTOR_NATIVE_DIR / "platform_config.h"), ("-lm",))}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared",
           "-fvisibility=hidden")
 
@@ -221,123 +225,36 @@ def platform_dat(ports, parameters: dict, guid: str) -> str:
 
 
 # ---------------------------------------------------------------------------- variables
-class _Vars:
-    """The variables of one FMU in value-reference order (the C model's layout)."""
-
-    def __init__(self, unit_of):
-        self.items: list[dict] = []
-        self.unit_of = unit_of
-
-    def add(self, name, causality, variability, description, kind, *, type_="Real",
-            unit=None, **kw):
-        self.items.append({"name": name, "causality": causality, "variability": variability,
-                           "description": description, "kind": kind, "type": type_,
-                           "unit": (unit if unit is not None else
-                                    (self.unit_of(name) if type_ == "Real" else None)), **kw})
-
-
-SOIL_OUTPUT_DOC = (
-    ("f", "soil force (the platform applies it; it feels -f)"),
-    ("m", "memory force C x"), ("dm", "rate of the memory force"),
-    ("pf0", "projected force over the next interface_step (motion held), value"),
-    ("pf1", "projected force over the next interface_step (motion held), rate"),
-    ("pf2", "projected force over the next interface_step (motion held), 2nd rate"))
-
-
 def soil_variables(ports, nx: int) -> list[dict]:
-    """The native soil FMU's variables in value-reference order (soil_model.c)."""
-    n = len(ports)
-    v = _Vars(lambda name: units.soil_unit(name, ports))
-    for prefix, doc in (("", "displacement"), ("v_", "velocity"), ("a_", "acceleration"),
-                        ("j_", "jerk")):
-        for d in ports:
-            v.add(f"{prefix}{d}", "input", "continuous",
-                  f"{doc} of {d} at the start of the step", "input", start=0.0)
-    for prefix, doc in SOIL_OUTPUT_DOC:
-        for d in ports:
-            v.add(f"{prefix}_{d}", "output", "continuous", f"{doc}, {d}", "output")
-    v.add("work", "output", "continuous", "work done on the soil since the start, int f . dq "
-          "(exact in co-simulation; a state in model exchange)", "state_output",
-          initial="exact", start=0.0)
-    v.add("work_memory", "output", "continuous", "part of the work done by the memory force "
-          "C x", "state_output", initial="exact", start=0.0)
-    v.add("interface_step", "parameter", "tunable", "communication step of the "
-          "projected-force outputs and SJ", "parameter", start=DEFAULT_STEP)
-    for name in ("D0", "D1"):
-        for i in range(n):
-            for j in range(n):
-                v.add(f"{name}[{i + 1},{j + 1}]", "calculatedParameter", "fixed",
-                      f"{name} entry (f_{ports[i]}, {ports[j]})", "calculated",
-                      initial="calculated")
-    rows = [f"pf{k}_{d}" for k in range(3) for d in ports]
-    cols = [f"{p}_{d}" for p in ("v", "a", "j") for d in ports]
-    for r in range(3 * n):
-        for c in range(3 * n):
-            v.add(f"SJ[{r + 1},{c + 1}]", "calculatedParameter", "tunable",
-                  f"d {rows[r]} / d {cols[c]} (follows interface_step)", "calculated",
-                  initial="calculated")
-    for k in range(nx):
-        v.add(f"x[{k + 1}]", "local", "continuous", f"internal soil state {k + 1}", "state",
-              initial="exact", start=0.0)
-    for k in range(nx):
-        v.add(f"der(x[{k + 1}])", "local", "continuous", f"rate of internal soil state {k + 1}",
-              "derivative", derivative=f"x[{k + 1}]")
-    v.add("der(work)", "local", "continuous", "power into the soil, f . v", "derivative",
-          derivative="work")
-    v.add("der(work_memory)", "local", "continuous", "power of the memory force, (C x) . v",
-          "derivative", derivative="work_memory")
-    return v.items
+    """The native soil FMU's variables in value-reference order: the blocks of
+    :data:`ssi_kernel.fmu_layout.SOIL_LAYOUT` (which soil_model.c reads through
+    ``soil_config.h``), with their units."""
+    out = fmu_layout.variables(fmu_layout.SOIL_LAYOUT, ports, nx)
+    for v in out:
+        v["unit"] = units.soil_unit(v["name"], ports) if v["type"] == "Real" else None
+        if v.get("start") == "parameter":  # interface_step
+            v["start"] = DEFAULT_STEP
+    return out
 
 
 def platform_variables(ports, parameters: dict) -> list[dict]:
-    """The native platform FMU's variables in value-reference order (platform_model.c)."""
+    """The native platform FMU's variables in value-reference order: the blocks of
+    :data:`ssi_kernel.fmu_layout.PLATFORM_LAYOUT` (platform_model.c reads them through
+    ``platform_config.h``), with their units and the parameters' start values."""
     from ssi_kernel.platform import PLATFORM_PARAMETERS
 
-    n = len(ports)
-    v = _Vars(lambda name: units.rotor_unit(name, ports))
-    for name, default, _unit, doc in PLATFORM_PARAMETERS:
-        if name != "L":
-            v.add(name, "parameter", "fixed", doc, "parameter",
-                  start=float(parameters.get(name, default)))
-    for mname, doc in (("K_if", "interface stiffness carried by the platform"),
-                       ("C_if", "interface damping carried by the platform")):
-        for i in range(n):
-            for j in range(n):
-                v.add(f"{mname}[{i + 1},{j + 1}]", "parameter", "fixed",
-                      f"{doc} (f_{ports[i]}, {ports[j]})", "parameter", start=0.0)
-    for r in range(3 * n):
-        for c in range(3 * n):
-            v.add(f"SJ[{r + 1},{c + 1}]", "parameter", "fixed",
-                  "interface matrix of the soil (coupling = 1)", "parameter", start=0.0)
-    for prefix, doc in (("f", "force the platform applies to the soil"),
-                        ("df", "rate of that force"), ("pf0", "projected soil force, value"),
-                        ("pf1", "projected soil force, rate"),
-                        ("pf2", "projected soil force, second rate")):
-        for d in ports:
-            v.add(f"{prefix}_{d}", "input", "continuous", f"{doc}, {d}", "input", start=0.0)
-    for prefix, doc, kind in (("", "displacement", "state_output"),
-                              ("v_", "velocity", "state_output"),
-                              ("fr_", "unbalance force", "output"),
-                              ("pv0_", "projected velocity of the last step, value", "output"),
-                              ("pv1_", "projected velocity of the last step, rate", "output"),
-                              ("pv2_", "projected velocity of the last step, second rate",
-                               "output")):
-        for d in ports:
-            extra = {"initial": "exact", "start": 0.0} if kind == "state_output" else {}
-            v.add(f"{prefix}{d}", "output", "continuous", f"{doc} {d}", kind, **extra)
-    v.add("omega_r", "output", "continuous", "rotor speed", "output")
-    v.add("psi", "output", "continuous", "rotor angle", "output")
-    for d in ports:
-        v.add(f"der({d})", "local", "continuous", f"rate of {d}", "derivative", derivative=d)
-    for d in ports:
-        v.add(f"der(v_{d})", "local", "continuous", f"acceleration of {d}", "derivative",
-              derivative=f"v_{d}")
-    v.add("profile", "parameter", "fixed", "speed profile: 0 run-up, 1 coast-down, 2 constant",
-          "parameter", type_="Integer", start=int(parameters.get("profile", 0)))
-    v.add("coupling", "parameter", "fixed", "soil-force representation: 0 f + df tau, 1 the "
-          "energy-conserving projection with the soil's SJ", "parameter", type_="Integer",
-          start=int(parameters.get("coupling", 0)))
-    return v.items
+    default = {name: (value, doc) for name, value, _unit, doc in PLATFORM_PARAMETERS}
+    out = fmu_layout.variables(fmu_layout.PLATFORM_LAYOUT, ports,
+                               docs={k: d for k, (_, d) in default.items()})
+    for v in out:
+        v["unit"] = units.rotor_unit(v["name"], ports) if v["type"] == "Real" else None
+        if v.get("start") == "parameter":
+            name = v["name"]
+            if v["type"] == "Integer":
+                v["start"] = int(parameters.get(name, 0))
+            else:
+                v["start"] = float(parameters.get(name, default[name][0]))
+    return out
 
 
 def model_description(variables: list[dict], model_name: str, model_identifier: str,

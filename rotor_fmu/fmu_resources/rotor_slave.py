@@ -42,6 +42,7 @@ _platform = importlib.import_module(_KERNEL + ".platform")
 _speed = importlib.import_module(_KERNEL + ".speed")
 _constants = importlib.import_module(_KERNEL + ".constants")
 PlatformStepper = importlib.import_module(_KERNEL + ".platform_stepper").PlatformStepper
+fmu_layout = importlib.import_module(_KERNEL + ".fmu_layout")
 PLATFORM_PARAMETERS, Platform = _platform.PLATFORM_PARAMETERS, _platform.Platform
 SSIError = importlib.import_module(_KERNEL + ".errors").SSIError
 DOF_ORDER, FOREVER, DEFAULT_STEP = (_constants.DOF_ORDER, _constants.FOREVER,
@@ -75,58 +76,38 @@ class RotorPlatform(FastSlave):
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
                                                         step_size=DEFAULT_STEP)
-        for name, _default, _unit, doc in FMU_PARAMETERS:
-            self._var(Real(name, causality=Fmi2Causality.parameter,
-                           variability=Fmi2Variability.fixed, start=self.par[name],
-                           description=doc, getter=lambda: 0.0, setter=lambda v: None),
-                      ("par", name))
-        for mname, doc in (("K_if", "interface stiffness carried by the platform"),
-                           ("C_if", "interface damping carried by the platform")):
-            for i in range(n):
-                for j in range(n):
-                    self._var(Real(f"{mname}[{i + 1},{j + 1}]", causality=Fmi2Causality.parameter,
-                                   variability=Fmi2Variability.fixed, start=0.0,
-                                   description=f"{doc} (f_{self.ports[i]}, {self.ports[j]})",
-                                   getter=lambda: 0.0, setter=lambda v: None),
-                              (mname, i * n + j))
-        for r in range(3 * n):
-            for c in range(3 * n):
-                self._var(Real(f"SJ[{r + 1},{c + 1}]", causality=Fmi2Causality.parameter,
-                               variability=Fmi2Variability.fixed, start=0.0,
-                               description="interface matrix of the soil (coupling = 1)",
-                               getter=lambda: 0.0, setter=lambda v: None), ("SJ", r * 3 * n + c))
-        for k, (prefix, doc) in enumerate((("f", "force the platform applies to the soil"),
-                                           ("df", "rate of that force"),
-                                           ("pf0", "projected soil force, value"),
-                                           ("pf1", "projected soil force, rate"),
-                                           ("pf2", "projected soil force, second rate"))):
-            for i, d in enumerate(self.ports):
-                self._var(Real(f"{prefix}_{d}", causality=Fmi2Causality.input,
-                               variability=Fmi2Variability.continuous, start=0.0,
-                               description=f"{doc}, {d}", getter=lambda: 0.0,
-                               setter=lambda v: None), ("in", k * n + i))
-        for k, (prefix, doc) in enumerate((("", "displacement"), ("v_", "velocity"),
-                                           ("fr_", "unbalance force"),
-                                           ("pv0_", "projected velocity of the last step, value"),
-                                           ("pv1_", "projected velocity of the last step, rate"),
-                                           ("pv2_", "projected velocity of the last step, "
-                                            "second rate"))):
-            for i, d in enumerate(self.ports):
-                self._var(Real(f"{prefix}{d}", causality=Fmi2Causality.output,
-                               variability=Fmi2Variability.continuous,
-                               description=f"{doc} {d}", getter=lambda: 0.0), ("out", k * n + i))
-        self._var(Real("omega_r", causality=Fmi2Causality.output,
-                       variability=Fmi2Variability.continuous, description="rotor speed",
-                       getter=lambda: 0.0), ("rotor", 0))
-        self._var(Real("psi", causality=Fmi2Causality.output,
-                       variability=Fmi2Variability.continuous,
-                       description="rotor angle", getter=lambda: 0.0), ("rotor", 1))
-        for name, doc in (("profile", "speed profile: 0 run-up, 1 coast-down, 2 constant"),
-                          ("coupling", "soil-force representation: 0 f + df tau, 1 the "
-                           "energy-conserving projection with the soil's SJ")):
-            self._ivar(Integer(name, causality=Fmi2Causality.parameter,
-                               variability=Fmi2Variability.fixed, start=self.iparam[name],
-                               description=doc, getter=lambda: 0, setter=lambda v: None), name)
+        # the variables of the layout table (ssi_kernel.fmu_layout: the native FMU's too)
+        docs = {name: doc for name, _default, _unit, doc in FMU_PARAMETERS}
+        first = {}
+        for v in fmu_layout.variables(fmu_layout.PLATFORM_LAYOUT, self.ports, docs=docs,
+                                      python=True):
+            b, i, name = v["block"], v["index"], v["name"]
+            first.setdefault(b, len(first))
+            kw = {"causality": Fmi2Causality[v["causality"]],
+                  "variability": Fmi2Variability[v["variability"]],
+                  "description": v["description"]}
+            if v["type"] == "Integer":  # profile, coupling
+                self._ivar(Integer(name, start=self.iparam[name], getter=lambda: 0,
+                                   setter=lambda value: None, **kw), name)
+                continue
+            if v["causality"] in ("input", "parameter"):
+                start = self.par[name] if b == "PAR" else v["start"]
+                kw.update(start=start, getter=lambda s=start: s, setter=lambda value: None)
+            else:
+                kw["getter"] = lambda: 0.0
+            if b == "PAR":
+                where = ("par", name)
+            elif b in ("K_IF", "C_IF"):
+                where = ("K_if" if b == "K_IF" else "C_if", i)
+            elif b == "SJ":
+                where = ("SJ", i)
+            elif v["causality"] == "input":  # f, df, pf0, pf1, pf2
+                where = ("in", (first[b] - first["F"]) * n + i)
+            elif b in ("OMEGA_R", "PSI"):
+                where = ("rotor", first[b] - first["OMEGA_R"])
+            else:  # q, v, fr, pv0, pv1, pv2
+                where = ("out", (first[b] - first["Q"]) * n + i)
+            self._var(Real(name, **kw), where)
         self._build()
 
     def _out_position(self, kind, i):

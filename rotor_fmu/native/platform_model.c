@@ -25,14 +25,13 @@
  *
  * Model exchange: states [q; v] with the derivatives above (inputs f; df, pf unused).
  *
- * Value references (n DOFs):
- *   [0, 12)        m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_E, omega0, t_hold,
- *                  max_substep (fixed parameters)
- *   then           K_if (n^2), C_if (n^2), SJ (9 n^2) (fixed parameters)
- *   then           inputs f, df, pf0, pf1, pf2 (n each)
- *   then           outputs q, v, fr, pv0, pv1, pv2 (n each), omega_r, psi
- *   then           der(q) (n), der(v) (n)
- *   then           Integer parameters profile, coupling
+ * Value references (n DOFs): the blocks of platform_config.h, generated from the table
+ * that writes the modelDescription (ssi_kernel/fmu_layout.py, PLATFORM_LAYOUT):
+ *   m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_E, omega0, t_hold, max_substep (fixed
+ *   parameters); K_if (n^2), C_if (n^2), SJ (9 n^2) (fixed parameters); inputs f, df,
+ *   pf0, pf1, pf2 (n each); outputs q, v, fr, pv0, pv1, pv2 (n each), omega_r, psi;
+ *   der(q) (n), der(v) (n); Integer parameters profile, coupling.  The code relies on
+ *   the blocks of each group being consecutive in that order.
  */
 #include "model.h"
 
@@ -42,18 +41,16 @@
 #include <string.h>
 
 #include "linalg.h"
+#include "platform_config.h"
 #include "resource.h"
+#include "stepmap.h"
 
-#define MAP_CACHE 8
-#define NPAR 12
+#define NPAR PLATFORM_PAR_COUNT
 #define TIME_TOL 1e-9
 
-static const char *PAR_NAMES[NPAR] = {"m_r", "J_r", "e_r", "h_r", "m_f", "J_f", "h_f",
-                                      "beta0", "t_E", "omega0", "t_hold", "max_substep"};
-enum { P_MR, P_JR, P_ER, P_HR, P_MF, P_JF, P_HF, P_BETA0, P_TE, P_OMEGA0, P_THOLD, P_MAXSUB };
+#define PAR_NAMES PLATFORM_PAR_NAMES
 
 typedef struct {
-    double h;
     size_t k;  /* substeps */
     double hs; /* substep */
     double *M0; /* 5n x (2n + 4kn + 2n): [q1; v1; d] from [q; v; Fs; dFs; Fe; dFe; f; df] */
@@ -64,6 +61,7 @@ struct Model {
     char guid[128];
     size_t n;
     int code[3]; /* 0 w, 1 u, 2 phi per DOF */
+    unsigned off[PLATFORM_NBLOCKS + 1]; /* value-reference layout (platform_config.h) */
     double par[NPAR];
     double *K_if, *C_if, *SJ;
     int profile, coupling;
@@ -74,7 +72,7 @@ struct Model {
     size_t nprof;
     double *Jinv, *Aa, *Ba;
     StepMap maps[MAP_CACHE];
-    size_t nmaps, next_map;
+    MapRing ring; /* the step sizes of maps[] */
     /* evolving */
     double time, t; /* the core's time, the state's time */
     double *q, *v, *d;
@@ -144,14 +142,13 @@ static void free_map(StepMap *s)
 {
     free(s->M0); free(s->M1);
     s->M0 = s->M1 = NULL;
-    s->h = -1.0;
 }
 
 static void clear_maps(Model *m)
 {
     size_t i;
     for (i = 0; i < MAP_CACHE; i++) free_map(&m->maps[i]);
-    m->nmaps = m->next_map = 0;
+    map_ring_clear(&m->ring);
 }
 
 /* Check the parameters; J, the augmented system and the profile from them. */
@@ -175,8 +172,8 @@ static int rebuild(Model *m, char *msg)
         }
     }
     {
-        const int pos[5] = {P_MR, P_MF, P_JR, P_JF, -1};
-        const int nonneg[4] = {P_ER, P_HF, P_HR, -1};
+        const int pos[5] = {PLATFORM_PAR_M_R, PLATFORM_PAR_M_F, PLATFORM_PAR_J_R, PLATFORM_PAR_J_F, -1};
+        const int nonneg[4] = {PLATFORM_PAR_E_R, PLATFORM_PAR_H_F, PLATFORM_PAR_H_R, -1};
         for (i = 0; pos[i] >= 0; i++) {
             if (!(p[pos[i]] > 0)) {
                 snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must be "
@@ -192,9 +189,9 @@ static int rebuild(Model *m, char *msg)
             }
         }
     }
-    if (!(p[P_MAXSUB] > 0)) {
+    if (!(p[PLATFORM_PAR_MAX_SUBSTEP] > 0)) {
         snprintf(msg, MODEL_MSG, "invalid parameters: max_substep = %g s must be positive",
-                 p[P_MAXSUB]);
+                 p[PLATFORM_PAR_MAX_SUBSTEP]);
         return -1;
     }
     if (m->coupling != 0 && m->coupling != 1) {
@@ -203,35 +200,35 @@ static int rebuild(Model *m, char *msg)
     }
     /* profile */
     if (m->profile == 0) {
-        if (!(p[P_BETA0] > 0 && p[P_TE] > 0)) {
+        if (!(p[PLATFORM_PAR_BETA0] > 0 && p[PLATFORM_PAR_T_E] > 0)) {
             snprintf(msg, MODEL_MSG, "invalid parameters: beta0 = %g and t_E = %g must be positive",
-                     p[P_BETA0], p[P_TE]);
+                     p[PLATFORM_PAR_BETA0], p[PLATFORM_PAR_T_E]);
             return -1;
         }
         m->nprof = 2;
-        m->prof_t[0] = 0.0; m->prof_t[1] = p[P_TE];
-        m->prof_w[0] = 0.0; m->prof_w[1] = p[P_BETA0] * p[P_TE];
+        m->prof_t[0] = 0.0; m->prof_t[1] = p[PLATFORM_PAR_T_E];
+        m->prof_w[0] = 0.0; m->prof_w[1] = p[PLATFORM_PAR_BETA0] * p[PLATFORM_PAR_T_E];
     } else if (m->profile == 1) {
         double t_stop;
-        if (!(p[P_OMEGA0] > 0 && p[P_BETA0] > 0 && p[P_THOLD] >= 0)) {
+        if (!(p[PLATFORM_PAR_OMEGA0] > 0 && p[PLATFORM_PAR_BETA0] > 0 && p[PLATFORM_PAR_T_HOLD] >= 0)) {
             snprintf(msg, MODEL_MSG, "invalid parameters: omega0 = %g and beta0 = %g must be "
-                     "positive, t_hold = %g >= 0", p[P_OMEGA0], p[P_BETA0], p[P_THOLD]);
+                     "positive, t_hold = %g >= 0", p[PLATFORM_PAR_OMEGA0], p[PLATFORM_PAR_BETA0], p[PLATFORM_PAR_T_HOLD]);
             return -1;
         }
-        t_stop = p[P_THOLD] + p[P_OMEGA0] / p[P_BETA0];
-        if (p[P_THOLD] > 0) {
+        t_stop = p[PLATFORM_PAR_T_HOLD] + p[PLATFORM_PAR_OMEGA0] / p[PLATFORM_PAR_BETA0];
+        if (p[PLATFORM_PAR_T_HOLD] > 0) {
             m->nprof = 3;
-            m->prof_t[0] = 0.0; m->prof_t[1] = p[P_THOLD]; m->prof_t[2] = t_stop;
-            m->prof_w[0] = p[P_OMEGA0]; m->prof_w[1] = p[P_OMEGA0]; m->prof_w[2] = 0.0;
+            m->prof_t[0] = 0.0; m->prof_t[1] = p[PLATFORM_PAR_T_HOLD]; m->prof_t[2] = t_stop;
+            m->prof_w[0] = p[PLATFORM_PAR_OMEGA0]; m->prof_w[1] = p[PLATFORM_PAR_OMEGA0]; m->prof_w[2] = 0.0;
         } else {
             m->nprof = 2;
             m->prof_t[0] = 0.0; m->prof_t[1] = t_stop;
-            m->prof_w[0] = p[P_OMEGA0]; m->prof_w[1] = 0.0;
+            m->prof_w[0] = p[PLATFORM_PAR_OMEGA0]; m->prof_w[1] = 0.0;
         }
     } else if (m->profile == 2) {
         m->nprof = 1;
         m->prof_t[0] = 0.0;
-        m->prof_w[0] = p[P_OMEGA0];
+        m->prof_w[0] = p[PLATFORM_PAR_OMEGA0];
     } else {
         snprintf(msg, MODEL_MSG, "invalid parameters: profile = %d must be 0, 1 or 2", m->profile);
         return -1;
@@ -244,9 +241,9 @@ static int rebuild(Model *m, char *msg)
     }
     m->prof_b[m->nprof - 1] = 0.0;
     /* inertia */
-    mt = p[P_MR] + p[P_MF];
-    St = p[P_MR] * p[P_HR] + p[P_MF] * p[P_HF] / 2;
-    Jt = p[P_JR] + p[P_JF];
+    mt = p[PLATFORM_PAR_M_R] + p[PLATFORM_PAR_M_F];
+    St = p[PLATFORM_PAR_M_R] * p[PLATFORM_PAR_H_R] + p[PLATFORM_PAR_M_F] * p[PLATFORM_PAR_H_F] / 2;
+    Jt = p[PLATFORM_PAR_J_R] + p[PLATFORM_PAR_J_F];
     memset(full, 0, sizeof full);
     full[0] = mt; full[4] = mt; full[5] = full[7] = St; full[8] = Jt;
     for (i = 0; i < n; i++)
@@ -306,8 +303,8 @@ static int rebuild(Model *m, char *msg)
             m->Ba[(n + i) * n + j] = m->Jinv[i * n + j];
         }
     }
-    m->me = p[P_MR] * p[P_ER];
-    m->r = p[P_HR];
+    m->me = p[PLATFORM_PAR_M_R] * p[PLATFORM_PAR_E_R];
+    m->r = p[PLATFORM_PAR_H_R];
     clear_maps(m);
     m->start_t = NAN;
     m->end_t = NAN;
@@ -315,33 +312,25 @@ static int rebuild(Model *m, char *msg)
     return 0;
 }
 
-/* Phi = e^(Aa h) (na x na) and G_k (na x n, k = 0..3), polynomial input maps */
+/* Phi = e^(Aa h) (na x na) and G_k (na x n, k = 0..3), polynomial input maps: the force
+ * f(tau) = sum_k f_k tau^k / k! drives v' through Ba (vl_chain_map) */
 static int input_maps(const Model *m, double h, double *Phi, double *G)
 {
-    const size_t n = m->n, na = 5 * n, N = na + 4 * n;
-    double *Mg = (double *)calloc(N * N, sizeof(double));
-    double *E = (double *)malloc(N * N * sizeof(double));
+    const size_t n = m->n, na = 5 * n, ni = 4 * n;
+    double *Gz = (double *)calloc(na * ni, sizeof(double));
+    double *Gam = (double *)malloc(na * ni * sizeof(double));
     size_t i, j, k;
-    int rc;
-    if (!Mg || !E) {
-        free(Mg); free(E);
-        return -1;
+    int rc = -1;
+    if (Gz && Gam) {
+        for (i = 0; i < na; i++)
+            for (j = 0; j < n; j++) Gz[i * ni + j] = m->Ba[i * n + j];
+        rc = vl_chain_map(na, n, 4, m->Aa, Gz, h, Phi, Gam);
     }
-    for (i = 0; i < na; i++) {
-        for (j = 0; j < na; j++) Mg[i * N + j] = m->Aa[i * na + j] * h;
-        for (j = 0; j < n; j++) Mg[i * N + na + j] = m->Ba[i * n + j] * h;
-    }
-    for (k = 0; k < 3; k++)
-        for (i = 0; i < n; i++) Mg[(na + k * n + i) * N + na + (k + 1) * n + i] = h;
-    rc = la_expm_balanced(N, Mg, E);
-    if (rc == 0) {
-        for (i = 0; i < na; i++) {
-            for (j = 0; j < na; j++) Phi[i * na + j] = E[i * N + j];
+    if (rc == 0)
+        for (i = 0; i < na; i++)
             for (k = 0; k < 4; k++)
-                for (j = 0; j < n; j++) G[(k * na + i) * n + j] = E[i * N + na + k * n + j];
-        }
-    }
-    free(Mg); free(E);
+                for (j = 0; j < n; j++) G[(k * na + i) * n + j] = Gam[i * ni + k * n + j];
+    free(Gz); free(Gam);
     return rc;
 }
 
@@ -372,14 +361,13 @@ static const StepMap *step_map(Model *m, double h)
     double *Minv = NULL, *mu_map = NULL, *e_map = NULL, *SJH = NULL;
     const double fact[6] = {1.0, 1.0, 2.0, 6.0, 24.0, 120.0};
     double ay0, ady0, ay1, ady1, by0, bdy0, by1, bdy1;
-    int ok = 0;
-    for (i = 0; i < m->nmaps; i++)
-        if (m->maps[i].h == h) return &m->maps[i];
-    s = &m->maps[m->next_map];
-    m->next_map = (m->next_map + 1) % MAP_CACHE;
-    if (m->nmaps < MAP_CACHE) m->nmaps++;
+    size_t slot;
+    int ok = 0, found;
+    slot = map_ring_slot(&m->ring, h, &found);
+    s = &m->maps[slot];
+    if (found) return s;
     free_map(s);
-    k = (size_t)ceil(h / m->par[P_MAXSUB] - 1e-9);
+    k = (size_t)ceil(h / m->par[PLATFORM_PAR_MAX_SUBSTEP] - 1e-9);
     if (k < 1) k = 1;
     if (k > 100000) return NULL;
     hs = h / (double)k;
@@ -502,7 +490,7 @@ static const StepMap *step_map(Model *m, double h)
         la_matmul(ne, ne, c1, Hinv, mu_map, s->M1 + 2 * n * c1);
         free(Ge); free(rhs); free(zm);
     }
-    s->h = h;
+    map_ring_set(&m->ring, slot, h);
     s->k = k;
     s->hs = hs;
     ok = 1;
@@ -564,7 +552,7 @@ Model *model_load(const char *dir, char *msg)
     }
     m->profile = 0;
     m->coupling = 0;
-    m->par[P_MAXSUB] = 1e-3;
+    m->par[PLATFORM_PAR_MAX_SUBSTEP] = 1e-3;
     while ((t = res_token(&p)) != NULL) {
         char *val = NULL, *end;
         if (strcmp(t, "end") == 0) break;
@@ -619,6 +607,7 @@ Model *model_load(const char *dir, char *msg)
     free(text);
     text = NULL;
     m->n = n;
+    platform_offsets(n, 0, m->off);
     m->K_if = (double *)calloc(n * n, sizeof(double));
     m->C_if = (double *)calloc(n * n, sizeof(double));
     m->SJ = (double *)calloc(9 * n * n, sizeof(double));
@@ -637,7 +626,7 @@ Model *model_load(const char *dir, char *msg)
         snprintf(msg, MODEL_MSG, "out of memory");
         goto fail;
     }
-    for (i = 0; i < MAP_CACHE; i++) m->maps[i].h = -1.0;
+    map_ring_clear(&m->ring);
     m->end_t = m->start_t = NAN;
     m->dirty = 1;
     return m;
@@ -649,16 +638,17 @@ fail:
 
 const char *model_guid(const Model *m) { return m->guid; }
 
-#define VR_KIF(m) ((unsigned)NPAR)
-#define VR_CIF(m) (VR_KIF(m) + (unsigned)((m)->n * (m)->n))
-#define VR_SJ(m) (VR_CIF(m) + (unsigned)((m)->n * (m)->n))
-#define VR_IN(m) (VR_SJ(m) + (unsigned)(9 * (m)->n * (m)->n))
-#define VR_OUT(m) (VR_IN(m) + (unsigned)(5 * (m)->n))
-#define VR_ROTOR(m) (VR_OUT(m) + (unsigned)(6 * (m)->n))
-#define VR_DER(m) (VR_ROTOR(m) + 2u)
-#define VR_INT(m) (VR_DER(m) + (unsigned)(2 * (m)->n))
+/* the first value references of the blocks of platform_config.h */
+#define VR_KIF(m) ((m)->off[PLATFORM_K_IF])
+#define VR_CIF(m) ((m)->off[PLATFORM_C_IF])
+#define VR_SJ(m) ((m)->off[PLATFORM_SJ])
+#define VR_IN(m) ((m)->off[PLATFORM_F])
+#define VR_OUT(m) ((m)->off[PLATFORM_Q])
+#define VR_ROTOR(m) ((m)->off[PLATFORM_OMEGA_R])
+#define VR_DER(m) ((m)->off[PLATFORM_DER_Q])
+#define VR_INT(m) ((m)->off[PLATFORM_PROFILE])
 
-unsigned model_num_variables(const Model *m) { return VR_INT(m) + 2u; }
+unsigned model_num_variables(const Model *m) { return m->off[PLATFORM_NBLOCKS]; }
 
 void model_set_time(Model *m, double t) { m->time = t; }
 
@@ -928,7 +918,7 @@ int model_set_states(Model *m, const double *x, char *msg)
 void model_get_nominals(const Model *m, double *nominal)
 {
     const size_t n = m->n;
-    const double me = m->par[P_MR] * m->par[P_ER];
+    const double me = m->par[PLATFORM_PAR_M_R] * m->par[PLATFORM_PAR_E_R];
     double omega = 0.0;
     size_t i, j;
     for (i = 0; i < m->nprof; i++)
@@ -937,7 +927,7 @@ void model_get_nominals(const Model *m, double *nominal)
     for (i = 0; i < n; i++) {
         double q = 0.0;
         for (j = 0; j < n; j++)
-            q += fabs(m->Jinv[i * n + j]) * me * (m->code[j] == 2 ? m->par[P_HR] : 1.0);
+            q += fabs(m->Jinv[i * n + j]) * me * (m->code[j] == 2 ? m->par[PLATFORM_PAR_H_R] : 1.0);
         if (!(q > 0.0 && isfinite(q))) q = 1e-3;
         nominal[i] = q;
         nominal[n + i] = q * omega;

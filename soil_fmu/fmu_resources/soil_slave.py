@@ -42,15 +42,7 @@ SoilStepper = importlib.import_module(_KERNEL + ".soil_stepper").SoilStepper
 _contract = importlib.import_module(_KERNEL + ".contract")
 read_model, physical_matrices = _contract.read_model, _contract.physical_matrices
 DEFAULT_STEP = importlib.import_module(_KERNEL + ".constants").DEFAULT_STEP
-
-INPUT_DOC = {"q": "displacement", "v": "velocity", "a": "acceleration", "j": "jerk"}
-OUTPUT_DOC = (("f", "soil force (the platform applies it; it feels -f)"),
-              ("m", "memory force C x"), ("dm", "rate of the memory force"),
-              ("pf0", "projected force over the next step (motion held), value"),
-              ("pf1", "projected force over the next step (motion held), rate"),
-              ("pf2", "projected force over the next step (motion held), 2nd rate"))
-WORK_DOC = (("work", "work done on the soil since the start, int f . dq (exact)"),
-            ("work_memory", "part of the work done by the memory force C x (exact)"))
+fmu_layout = importlib.import_module(_KERNEL + ".fmu_layout")
 
 
 class SoilImpedance(FastSlave):
@@ -71,44 +63,32 @@ class SoilImpedance(FastSlave):
         if DefaultExperiment is not None:
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
                                                         step_size=DEFAULT_STEP)
-        for k, prefix in enumerate(("q", "v", "a", "j")):
-            for i, d in enumerate(self.dofs):
-                self._var(Real(d if prefix == "q" else f"{prefix}_{d}",
-                               causality=Fmi2Causality.input,
-                               variability=Fmi2Variability.continuous, start=0.0,
-                               description=f"{INPUT_DOC[prefix]} of {d} at the start of the step",
-                               getter=lambda: 0.0, setter=lambda v: None), ("in", k * n + i))
-        for k, (prefix, doc) in enumerate(OUTPUT_DOC):
-            for i, d in enumerate(self.dofs):
-                self._var(Real(f"{prefix}_{d}", causality=Fmi2Causality.output,
-                               variability=Fmi2Variability.continuous, description=f"{doc}, {d}",
-                               getter=lambda: 0.0), ("out", k * n + i))
-        for k, (name, doc) in enumerate(WORK_DOC):
-            self._var(Real(name, causality=Fmi2Causality.output,
-                           variability=Fmi2Variability.continuous, description=doc,
-                           getter=lambda: 0.0), ("out", 6 * n + k))
-        self._var(Real("interface_step", causality=Fmi2Causality.parameter,
-                       variability=Fmi2Variability.tunable, start=DEFAULT_STEP,
-                       description="communication step of the projected-force outputs and SJ",
-                       getter=lambda: DEFAULT_STEP, setter=lambda v: None), ("h_if", 0))
-        for name, mat in (("D0", D0), ("D1", D1)):
-            for i in range(n):
-                for j in range(n):
-                    self._var(Real(f"{name}[{i + 1},{j + 1}]",
-                                   causality=Fmi2Causality.calculatedParameter,
-                                   variability=Fmi2Variability.fixed,
-                                   initial=Fmi2Initial.calculated,
-                                   description=f"{name} entry (f_{self.dofs[i]}, {self.dofs[j]})",
-                                   getter=lambda: 0.0), ("const", float(mat[i, j])))
-        rows = [f"pf{k}_{d}" for k in range(3) for d in self.dofs]
-        cols = [f"{p}_{d}" for p in ("v", "a", "j") for d in self.dofs]
-        for r in range(3 * n):
-            for c in range(3 * n):
-                self._var(Real(f"SJ[{r + 1},{c + 1}]", causality=Fmi2Causality.calculatedParameter,
-                               variability=Fmi2Variability.tunable,
-                               initial=Fmi2Initial.calculated,
-                               description=f"d {rows[r]} / d {cols[c]}",
-                               getter=lambda: 0.0), ("sj", r * 3 * n + c))
+        # the variables of the layout table (ssi_kernel.fmu_layout: the native FMU's too)
+        first = {}
+        for v in fmu_layout.variables(fmu_layout.SOIL_LAYOUT, self.dofs, python=True):
+            b, i = v["block"], v["index"]
+            first.setdefault(b, len(first))
+            kw = {"causality": Fmi2Causality[v["causality"]],
+                  "variability": Fmi2Variability[v["variability"]],
+                  "description": v["description"], "getter": lambda: 0.0}
+            if "initial" in v and v["causality"] != "output":
+                kw["initial"] = Fmi2Initial[v["initial"]]
+            if v["causality"] in ("input", "parameter"):
+                start = DEFAULT_STEP if v["start"] == "parameter" else v["start"]
+                kw.update(start=start, getter=lambda s=start: s, setter=lambda value: None)
+            if b in ("Q", "V", "A", "J"):
+                where = ("in", first[b] * n + i)
+            elif b in ("WORK", "WORK_MEMORY"):
+                where = ("out", 6 * n + first[b] - first["WORK"])
+            elif v["kind"] == "output":  # f, m, dm, pf0, pf1, pf2
+                where = ("out", (first[b] - first["F"]) * n + i)
+            elif b == "INTERFACE_STEP":
+                where = ("h_if", 0)
+            elif b in ("D0", "D1"):
+                where = ("const", float((D0 if b == "D0" else D1).flat[i]))
+            else:  # SJ
+                where = ("sj", i)
+            self._var(Real(v["name"], **kw), where)
 
     # ------------------------------------------------------------------ values
     def _outputs(self):

@@ -25,14 +25,14 @@
  * interface_step of the force for the motion held at q) and SJ, with which the projection
  * for the velocity cubic d = (v, a, j) is pf + SJ d; work and work_memory.
  *
- * Value references (n DOFs, nx states):
- *   [0, 4n)            inputs q, v_q, a_q, j_q
- *   [4n, 10n)          outputs f, m, dm, pf0, pf1, pf2
- *   10n, 10n + 1       outputs work, work_memory [J] (model-exchange states)
- *   10n + 2            parameter interface_step [s] (tunable)
- *   then               D0 (n^2), D1 (n^2): calculated parameters, fixed
- *   then               SJ (9 n^2): calculated parameter, tunable (follows interface_step)
- *   then               x[k] (nx), der(x[k]) (nx), der(work), der(work_memory)
+ * Value references (n DOFs, nx states): the blocks of soil_config.h, generated from the
+ * table that writes the modelDescription (ssi_kernel/fmu_layout.py, SOIL_LAYOUT):
+ *   inputs q, v_q, a_q, j_q; outputs f, m, dm, pf0, pf1, pf2 (n each), work,
+ *   work_memory [J] (model-exchange states); parameter interface_step [s] (tunable);
+ *   D0, D1 (n^2 each, calculated, fixed); SJ (9 n^2, calculated, tunable: follows
+ *   interface_step); x[k] (nx), der(x[k]) (nx), der(work), der(work_memory).
+ * The code relies on the inputs coming first (4n of them, block by block) and the six
+ * output blocks and the two work outputs following in that order.
  */
 #include "model.h"
 
@@ -43,12 +43,12 @@
 
 #include "linalg.h"
 #include "resource.h"
+#include "soil_config.h"
+#include "stepmap.h"
 
-#define MAP_CACHE 8
 #define DEFAULT_STEP 1e-3
 
 typedef struct {
-    double h;
     double *M; /* (nx + 6n) x (nx + 4n): [x(h); mu(f); mu(Cx)] from [x; q; v; a; j] */
     double *E; /* 4n x 4n: [q(h); q'(h); -q''(h); j] from [q; v; a; j] */
 } StepMap;
@@ -62,7 +62,7 @@ struct Model {
     double *SJ; /* 3n x 3n */
     double *O;  /* 6n x (nx + 2n): [f; m; dm; pf] from [x; q; v] */
     StepMap maps[MAP_CACHE];
-    size_t nmaps, next_map;
+    MapRing ring; /* the step sizes of maps[] */
     /* evolving */
     double *x, work, work_memory;
     double *inp; /* 4n: q, v, a, j as set */
@@ -72,8 +72,8 @@ struct Model {
     /* scratch */
     double *out; int out_valid;
     double *z, *y, *end, *nominal;
-    /* value-reference layout */
-    unsigned vr_work, vr_hif, vr_D0, vr_D1, vr_SJ, vr_x, vr_dx, vr_dwork, nvars;
+    /* value-reference layout: off[k] the first of block k (soil_config.h) */
+    unsigned off[SOIL_NBLOCKS + 1];
 };
 
 /* ------------------------------------------------------------------ reading the model */
@@ -132,48 +132,46 @@ static double *read_matrix(char **p, const char *word, size_t count, char *msg)
 }
 
 /* ------------------------------------------------------------------ exact maps */
-/* exp(h Maug) of the system with the input chain and the force integrators appended;
- * S (nx x (nx + 4n)) the end state and F (3n x (nx + 4n)) the force moments, for the
+/* The system with the force integrators appended, z = [x; mu0; mu1; mu2],
+ *     x' = A x + B q,  mu0' = C x (+ D0 q + D1 dq/dt),  mu1' = mu0,  mu2' = mu1,
+ * driven by the motion cubic and its derivatives (vl_chain_map): S (nx x (nx + 4n)) the
+ * end state and F (3n x (nx + 4n)) the force moments, both from [x; q; v; a; j], for the
  * feedthrough D0, D1 (with_feedthrough) or none (the memory force C x). */
 static int moment_maps(const Model *m, int with_feedthrough, double h, double *S, double *F)
 {
-    const size_t n = m->n, nx = m->nx, ia = nx, iu = nx + 3 * n, N = nx + 7 * n;
-    const size_t nc = nx + 4 * n;
-    double *Mg = (double *)calloc(N * N, sizeof(double));
-    double *E = (double *)malloc(N * N * sizeof(double));
+    const size_t n = m->n, nx = m->nx, nz = nx + 3 * n, nc = nx + 4 * n, ni = 4 * n;
+    double *Fz = (double *)calloc(nz * nz, sizeof(double));
+    double *Gz = (double *)calloc(nz * ni, sizeof(double));
+    double *Phi = (double *)malloc(nz * nz * sizeof(double));
+    double *Gam = (double *)malloc(nz * ni * sizeof(double));
     size_t i, j, k;
-    int rc;
-    if (!Mg || !E) {
-        free(Mg); free(E);
-        return -1;
-    }
-    for (i = 0; i < nx; i++) {
-        for (j = 0; j < nx; j++) Mg[i * N + j] = h * m->A[i * nx + j];
-        for (j = 0; j < n; j++) Mg[i * N + iu + j] = h * m->B[i * n + j];
-    }
-    for (i = 0; i < n; i++) {
-        for (j = 0; j < nx; j++) Mg[(ia + i) * N + j] = h * m->C[i * nx + j];
-        if (with_feedthrough) {
-            for (j = 0; j < n; j++) {
-                Mg[(ia + i) * N + iu + j] = h * m->D0[i * n + j];
-                Mg[(ia + i) * N + iu + n + j] = h * m->D1[i * n + j];
-            }
+    int rc = -1;
+    if (Fz && Gz && Phi && Gam) {
+        for (i = 0; i < nx; i++) {
+            for (j = 0; j < nx; j++) Fz[i * nz + j] = m->A[i * nx + j];
+            for (j = 0; j < n; j++) Gz[i * ni + j] = m->B[i * n + j];
         }
+        for (i = 0; i < n; i++) {
+            for (j = 0; j < nx; j++) Fz[(nx + i) * nz + j] = m->C[i * nx + j];
+            if (with_feedthrough) {
+                for (j = 0; j < n; j++) {
+                    Gz[(nx + i) * ni + j] = m->D0[i * n + j];
+                    Gz[(nx + i) * ni + n + j] = m->D1[i * n + j];
+                }
+            }
+            for (k = 1; k < 3; k++) Fz[(nx + k * n + i) * nz + nx + (k - 1) * n + i] = 1.0;
+        }
+        rc = vl_chain_map(nz, n, 4, Fz, Gz, h, Phi, Gam);
     }
-    for (k = 1; k < 3; k++)
-        for (i = 0; i < n; i++) Mg[(ia + k * n + i) * N + ia + (k - 1) * n + i] = h;
-    for (k = 0; k < 3; k++)
-        for (i = 0; i < n; i++) Mg[(iu + k * n + i) * N + iu + (k + 1) * n + i] = h;
-    rc = la_expm_balanced(N, Mg, E);
     if (rc == 0) {
-        for (i = 0; i < nx + 3 * n; i++) {
+        for (i = 0; i < nz; i++) {
             double *dst = i < nx ? (S ? S + i * nc : NULL) : F + (i - nx) * nc;
             if (!dst) continue;
-            for (j = 0; j < nx; j++) dst[j] = E[i * N + j];
-            for (j = 0; j < 4 * n; j++) dst[nx + j] = E[i * N + iu + j];
+            for (j = 0; j < nx; j++) dst[j] = Phi[i * nz + j];
+            for (j = 0; j < ni; j++) dst[nx + j] = Gam[i * ni + j];
         }
     }
-    free(Mg); free(E);
+    free(Fz); free(Gz); free(Phi); free(Gam);
     return rc;
 }
 
@@ -187,21 +185,18 @@ static const StepMap *step_map(Model *m, double h)
 {
     const size_t n = m->n, nx = m->nx, nc = nx + 4 * n, q = 4 * n;
     StepMap *s;
-    size_t i, k;
-    for (i = 0; i < m->nmaps; i++)
-        if (m->maps[i].h == h) return &m->maps[i];
-    s = &m->maps[m->next_map];
-    m->next_map = (m->next_map + 1) % MAP_CACHE;
-    if (m->nmaps < MAP_CACHE) m->nmaps++;
+    size_t i, k, slot;
+    int found;
+    slot = map_ring_slot(&m->ring, h, &found);
+    s = &m->maps[slot];
+    if (found) return s;
     free_map(s);
-    s->h = h;
     s->M = (double *)calloc((nx + 6 * n) * nc, sizeof(double));
     s->E = (double *)calloc(q * q, sizeof(double));
     if (!s->M || !s->E ||
         moment_maps(m, 1, h, s->M, s->M + nx * nc) != 0 ||
         moment_maps(m, 0, h, NULL, s->M + (nx + 3 * n) * nc) != 0) {
         free_map(s);
-        s->h = -1.0;
         return NULL;
     }
     /* E = [[I, hI, h^2/2 I, h^3/6 I], [0, I, hI, h^2/2 I], [0, 0, -I, -hI], [0, 0, 0, I]] */
@@ -212,6 +207,7 @@ static const StepMap *step_map(Model *m, double h)
                                 {0.0, 0.0, 0.0, 1.0}};
         for (k = 0; k < 16; k++) s->E[((k / 4) * n + i) * q + (k % 4) * n + i] = c[k / 4][k % 4];
     }
+    map_ring_set(&m->ring, slot, h);
     return s;
 }
 
@@ -370,17 +366,9 @@ Model *model_load(const char *dir, char *msg)
     }
     if (nx) la_matmul(n, nx, nx, m->C, m->A, m->CA);
     la_matmul(n, nx, n, m->C, m->B, m->CB);
-    for (i = 0; i < MAP_CACHE; i++) m->maps[i].h = -1.0;
+    map_ring_clear(&m->ring);
     if (set_interface_step(m, DEFAULT_STEP, msg)) goto fail;
-    m->vr_work = (unsigned)(10 * n);
-    m->vr_hif = m->vr_work + 2;
-    m->vr_D0 = m->vr_hif + 1;
-    m->vr_D1 = m->vr_D0 + (unsigned)(n * n);
-    m->vr_SJ = m->vr_D1 + (unsigned)(n * n);
-    m->vr_x = m->vr_SJ + (unsigned)(9 * n * n);
-    m->vr_dx = m->vr_x + (unsigned)nx;
-    m->vr_dwork = m->vr_dx + (unsigned)nx;
-    m->nvars = m->vr_dwork + 2;
+    soil_offsets(n, nx, m->off);
     return m;
 fail:
     free(text);
@@ -389,7 +377,7 @@ fail:
 }
 
 const char *model_guid(const Model *m) { return m->guid; }
-unsigned model_num_variables(const Model *m) { return m->nvars; }
+unsigned model_num_variables(const Model *m) { return m->off[SOIL_NBLOCKS]; }
 
 /* ------------------------------------------------------------------ values */
 static const double *outputs(Model *m)
@@ -428,15 +416,15 @@ void model_get_derivatives(Model *m, double *dx)
 
 int model_get_real(Model *m, unsigned vr, double *value, char *msg)
 {
-    const size_t n = m->n, nx = m->nx;
+    const size_t nx = m->nx;
     (void)msg;
-    if (vr < 4 * n) *value = m->inp[vr];
-    else if (vr < m->vr_hif) *value = outputs(m)[vr - 4 * n];
-    else if (vr == m->vr_hif) *value = m->h_if;
-    else if (vr < m->vr_D1) *value = m->D0[vr - m->vr_D0];
-    else if (vr < m->vr_SJ) *value = m->D1[vr - m->vr_D1];
-    else if (vr < m->vr_x) *value = m->SJ[vr - m->vr_SJ];
-    else if (vr < m->vr_dx) *value = m->x[vr - m->vr_x];
+    if (vr < m->off[SOIL_F]) *value = m->inp[vr];
+    else if (vr < m->off[SOIL_INTERFACE_STEP]) *value = outputs(m)[vr - m->off[SOIL_F]];
+    else if (vr == m->off[SOIL_INTERFACE_STEP]) *value = m->h_if;
+    else if (vr < m->off[SOIL_D1]) *value = m->D0[vr - m->off[SOIL_D0]];
+    else if (vr < m->off[SOIL_SJ]) *value = m->D1[vr - m->off[SOIL_D1]];
+    else if (vr < m->off[SOIL_X]) *value = m->SJ[vr - m->off[SOIL_SJ]];
+    else if (vr < m->off[SOIL_DER_X]) *value = m->x[vr - m->off[SOIL_X]];
     else {
         double *dx = (double *)malloc((nx + 2) * sizeof(double));
         if (!dx) {
@@ -444,7 +432,8 @@ int model_get_real(Model *m, unsigned vr, double *value, char *msg)
             return -1;
         }
         model_get_derivatives(m, dx);
-        *value = vr < m->vr_dwork ? dx[vr - m->vr_dx] : dx[nx + (vr - m->vr_dwork)];
+        *value = vr < m->off[SOIL_DER_WORK] ? dx[vr - m->off[SOIL_DER_X]]
+                                              : dx[nx + (vr - m->off[SOIL_DER_WORK])];
         free(dx);
     }
     return 0;
@@ -452,10 +441,10 @@ int model_get_real(Model *m, unsigned vr, double *value, char *msg)
 
 static const char *kind_of(const Model *m, unsigned vr)
 {
-    if (vr < m->vr_work) return "an output";
-    if (vr < m->vr_hif) return "an output (a model-exchange state)";
-    if (vr < m->vr_x) return "a calculated parameter";
-    if (vr < m->vr_dx) return "a state (set it with fmi2SetContinuousStates)";
+    if (vr < m->off[SOIL_WORK]) return "an output";
+    if (vr < m->off[SOIL_INTERFACE_STEP]) return "an output (a model-exchange state)";
+    if (vr < m->off[SOIL_X]) return "a calculated parameter";
+    if (vr < m->off[SOIL_DER_X]) return "a state (set it with fmi2SetContinuousStates)";
     return "a derivative";
 }
 
@@ -463,7 +452,7 @@ int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *
 {
     const size_t n = m->n;
     (void)phase; /* the soil has no fixed parameter to set */
-    if (vr < 4 * n) {
+    if (vr < m->off[SOIL_F]) {
         if (!isfinite(value)) {
             m->bad_input |= 1u << vr;
             snprintf(msg, MODEL_MSG, "non-finite value %g for input %u ignored; the next step is "
@@ -476,7 +465,7 @@ int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *
         m->out_valid = 0;
         return 0;
     }
-    if (vr == m->vr_hif) {
+    if (vr == m->off[SOIL_INTERFACE_STEP]) {
         if (!(isfinite(value) && value > 0.0)) {
             snprintf(msg, MODEL_MSG, "interface_step = %g s must be positive (kept %g s)",
                      value, m->h_if);
@@ -494,7 +483,7 @@ int model_set_input_derivative(Model *m, unsigned vr, int order, double value, c
     /* d^k q / dt^k -> Taylor coefficient k of the motion; of v_q: k + 1; of a_q: k + 2 */
     const size_t n = m->n;
     unsigned base, k;
-    if (vr >= 4 * n || order < 1) {
+    if (vr >= m->off[SOIL_F] || order < 1) {
         snprintf(msg, MODEL_MSG, "value reference %u (order %d) is not an input with "
                  "derivatives", vr, order);
         return -1;
@@ -688,11 +677,12 @@ int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
     }
     for (k = 0; k < nk && rc == 0; k++) {
         const unsigned vr = known[k];
-        if (vr < 2 * n) dz[nx + vr] += dknown[k];            /* q, v_q */
-        else if (vr < 4 * n) continue;                        /* a, j: no effect on these */
-        else if (vr == m->vr_work) dwork += dknown[k];        /* the ME states */
-        else if (vr == m->vr_work + 1) dwork_m += dknown[k];
-        else if (vr >= m->vr_x && vr < m->vr_dx) dz[vr - m->vr_x] += dknown[k];
+        if (vr < m->off[SOIL_A]) dz[nx + vr] += dknown[k];    /* q, v_q */
+        else if (vr < m->off[SOIL_F]) continue;               /* a, j: no effect on these */
+        else if (vr == m->off[SOIL_WORK]) dwork += dknown[k]; /* the ME states */
+        else if (vr == m->off[SOIL_WORK_MEMORY]) dwork_m += dknown[k];
+        else if (vr >= m->off[SOIL_X] && vr < m->off[SOIL_DER_X])
+            dz[vr - m->off[SOIL_X]] += dknown[k];
         else {
             snprintf(msg, MODEL_MSG, "value reference %u is neither an input nor a state", vr);
             rc = -1;
@@ -701,18 +691,19 @@ int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
     if (rc == 0) la_matvec(6 * n, nz, m->O, dz, dout);
     for (k = 0; k < nu && rc == 0; k++) {
         const unsigned vr = unknown[k];
-        if (vr >= 4 * n && vr < m->vr_work) dunknown[k] = dout[vr - 4 * n];
-        else if (vr == m->vr_work) dunknown[k] = dwork;
-        else if (vr == m->vr_work + 1) dunknown[k] = dwork_m;
-        else if (vr >= m->vr_dx && vr < m->vr_dwork) {
-            const size_t row = vr - m->vr_dx;
+        if (vr >= m->off[SOIL_F] && vr < m->off[SOIL_WORK])
+            dunknown[k] = dout[vr - m->off[SOIL_F]];
+        else if (vr == m->off[SOIL_WORK]) dunknown[k] = dwork;
+        else if (vr == m->off[SOIL_WORK_MEMORY]) dunknown[k] = dwork_m;
+        else if (vr >= m->off[SOIL_DER_X] && vr < m->off[SOIL_DER_WORK]) {
+            const size_t row = vr - m->off[SOIL_DER_X];
             double s = 0.0;
             for (j = 0; j < nx; j++) s += m->A[row * nx + j] * dz[j];
             for (j = 0; j < n; j++) s += m->B[row * n + j] * dz[nx + j];
             dunknown[k] = s;
-        } else if (vr == m->vr_dwork || vr == m->vr_dwork + 1) {
+        } else if (vr == m->off[SOIL_DER_WORK] || vr == m->off[SOIL_DER_WORK_MEMORY]) {
             /* d(g . v) = dg . v + g . dv, g = f (rows 0..n) or C x (rows n..2n) */
-            const size_t off = vr == m->vr_dwork ? 0 : n;
+            const size_t off = vr == m->off[SOIL_DER_WORK] ? 0 : n;
             double s = 0.0;
             for (i = 0; i < n; i++) s += dout[off + i] * v[i] + out[off + i] * dz[nx + n + i];
             dunknown[k] = s;

@@ -31,7 +31,7 @@ import numpy as np
 
 from soil_fmu import datasets
 from soil_fmu.checks import check_matrix_table, check_table
-from soil_fmu.matrix_table import MatrixTable, read_impedance
+from soil_fmu.matrix_table import MatrixTable, completed, read_impedance
 from soil_fmu.model import SoilModel
 from soil_fmu.tables import ImpedanceTable
 from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
@@ -45,7 +45,7 @@ from .master import ALGORITHMS, DEFAULT_ALGORITHM
 
 __all__ = ["Refused", "Table", "read_table", "Fit", "fit", "model_problems", "FMUs",
            "build_fmus", "Simulation", "simulate", "reference", "modal", "stability",
-           "sweep", "study", "load_model"]
+           "sweep", "study", "load_model", "require_planar"]
 
 
 class Refused(SSIError, ValueError):
@@ -138,6 +138,8 @@ def read_table(source, *, es: float | None = None, diameter: float | None = None
                         "column omega); they convert dimensionless (a0) tables only")
     if ds is not None:
         conv = {k: (v if v is not None else ds.conversion[k]) for k, v in conv.items()}
+    if symmetry != "none" and (ds is not None or not isinstance(source, (str, Path))):
+        table = completed(table, symmetry)  # a CSV was completed as it was read
     checks = (check_matrix_table(table) if isinstance(table, MatrixTable) else
               check_table(table))
     return Table(table, conv, name, ds, checks, warnings)
@@ -366,8 +368,14 @@ def load_model(model, *, allow_unstable: bool = False) -> SoilModel:
     return SoilModel.from_json(model, allow_unstable=allow_unstable)
 
 
-def _case(model, platform, profile, allow_unstable=False):
-    m = load_model(model, allow_unstable=allow_unstable)
+def require_planar(m: SoilModel) -> None:
+    """Refuse a six-DOF model where the planar platform would run on it.
+
+    Raises
+    ------
+    SSIError
+        The model's DOFs are six-DOF ones (``ux .. rzL``), with what to do instead.
+    """
     if m.dofs[0] in DOF6_ORDER:
         raise SSIError(
             f"the soil model has six DOFs ({', '.join(m.dofs)}) and the rotor platform "
@@ -375,6 +383,11 @@ def _case(model, platform, profile, allow_unstable=False):
             "model. Build the six-DOF soil FMU for your own 3D model (`build_fmus`, `cosim "
             "build-fmus`), or fit a table of the planar entries (uz_uz, ux_ux, ry_ux, ux_ry, "
             "ry_ry, or zz, hh, hr, rh, rr) for the planar platform")
+
+
+def _case(model, platform, profile, allow_unstable=False):
+    m = load_model(model, allow_unstable=allow_unstable)
+    require_planar(m)
     pl = platform or Platform()
     if pl.L != m.scaling_length:  # the platform's scaled rocking is the model's
         pl = dataclasses.replace(pl, L=m.scaling_length)
@@ -805,6 +818,7 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
     if isinstance(soil, (SoilModel, Fit)) or Path(str(soil)).exists() or \
             str(soil).endswith(".json"):
         model = load_model(soil)
+        require_planar(model)
         source = str(soil) if isinstance(soil, (str, Path)) else \
             model.metadata.get("source", "the given model")
     else:

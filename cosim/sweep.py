@@ -423,7 +423,7 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
         if cluster is not None:
             cluster.close()
     result.rows = read_rows(path)
-    if result.rows:
+    if any(r.get("status") == "ok" for r in result.rows):  # a chart of what ran
         from .sweepplot import plot_sweep
 
         result.chart = plot_sweep(result.rows, names, out / "sweep.png", limits,

@@ -257,6 +257,20 @@ def from_planar(table: ImpedanceTable) -> MatrixTable:
                      table.source, where=table.source)
 
 
+def completed(table, symmetry: str) -> MatrixTable:
+    """``table`` (planar or six-DOF) as a :class:`MatrixTable` completed by ``symmetry``
+    (module docstring; ``"none"``: as it is)."""
+    if isinstance(table, ImpedanceTable):
+        table = from_planar(table)
+    n = len(table.dofs)
+    entries = {(table.dofs[i], table.dofs[j]): table.K[:, i, j].copy()
+               for i in range(n) for j in range(n) if table.given[i, j]}
+    comments = list(table.comments) + ([f" completed by symmetry {symmetry}"]
+                                       if symmetry != "none" else [])
+    return _assemble(table.frequency, table.frequency_name, entries, comments,
+                     table.source, where=table.source, symmetry=symmetry)
+
+
 def _assemble(frequency, frequency_name, entries: dict, comments, source, *, where,
               symmetry: str = "none") -> MatrixTable:
     """Check that ``entries`` {(row, col): values} form blocks, complete them, build K."""

@@ -84,3 +84,22 @@ def test_a_six_dof_fit_refuses_the_planar_platforms_weighting():
     ds = datasets.get("cone-halfspace-6dof")
     with pytest.raises(Exception, match="weighting=relative"):
         fit_table(ds.load(), FitOptions(weighting="response"), **ds.conversion)
+
+
+def test_runs_on_the_planar_platform_refuse_a_six_dof_model(tmp_path, capsys):
+    """simulate, modal, stability and sweep name the reason, write nothing; build-fmus
+    builds the six-DOF soil FMU alone."""
+    from cosim.cli import main
+
+    model, *_ = network_model(6, 1, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])
+    path = tmp_path / "six.json"
+    model.to_json(path)
+    for argv in (["simulate", "--soil", str(path), "-o", str(tmp_path / "r.csv")],
+                 ["modal", str(path)], ["stability", str(path)],
+                 ["sweep", "--soil", str(path), "--vary", "e_r=5e-4,8e-4", "-o",
+                  str(tmp_path / "sweep")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert "six DOFs" in err and "planar" in err and "Traceback" not in err, argv
+    assert not (tmp_path / "r.csv").exists()
+    assert not list((tmp_path / "sweep").glob("*"))  # the checked output folder, empty

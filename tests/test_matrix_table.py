@@ -222,3 +222,17 @@ def test_checks_find_energy_generation_in_a_block():
     t.K[1, i, j] += 3j * abs(t.K[1, i, j]) + 10 * np.sqrt(abs(t.K[1, i, i] * t.K[1, j, j]))
     rep = check_matrix_table(t)
     assert not rep.ok and "block {uy, rx}" in " ".join(rep.errors)
+
+
+def test_the_symmetry_completes_a_builtin_or_given_planar_table_too():
+    """`symmetry` applies to a built-in dataset and to a table object as to a CSV."""
+    from cosim import api
+
+    t = api.read_table("stratum", symmetry="xz-yz").table
+    assert t.dofs == ("ux", "uy", "uz", "rx", "ry")
+    assert np.array_equal(t.entry("uy", "uy"), t.entry("ux", "ux"))
+    assert np.array_equal(t.entry("rx", "uy"), -t.entry("ry", "ux"))
+    assert np.array_equal(t.entry("uy", "rx"), -t.entry("ux", "ry"))
+    given = api.read_table(datasets.get("stratum").load(), symmetry="xz-yz").table
+    assert np.array_equal(given.K, t.K)
+    assert isinstance(api.read_table("stratum").table, type(datasets.get("stratum").load()))

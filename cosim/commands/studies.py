@@ -112,7 +112,9 @@ def cmd_sweep(args) -> int:
     where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
     shape = " x ".join(f"{k}: {len(v)}" for k, v in varied.items())
     if Path(args.soil).exists() or args.soil.endswith(".json"):
-        warn(api.passivity_warnings(api.load_model(args.soil), args.soil))
+        model = api.load_model(args.soil)
+        api.require_planar(model)  # before anything is written
+        warn(api.passivity_warnings(model, args.soil))
     print(f"cosim sweep: {n_cases} cases ({shape}) on {where}; rows in "
           f"{Path(args.output) / 'sweep.csv'}")
     try:

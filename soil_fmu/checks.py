@@ -116,29 +116,36 @@ def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float 
         if np.linalg.det(0.5 * (K0 + K0.T)) <= 0 and K0[0, 0] > 0:
             rep.errors.append("horizontal-rocking block: static real part not positive definite "
                               f"(det {np.linalg.det(K0):.4g}) at {unit} = {f[j0]:.4g}")
-    # --- smoothness
-    nwarn = 0
-    if len(f) >= 5:
-        for name in [k for k in ("zz", "hh", "hr", "rh", "rr") if k in c]:
-            v = c[name]
-            d = np.abs(np.diff(v))
-            med = np.median(d)
-            if med <= 0:
-                continue
-            for j in np.flatnonzero(d > jump_factor * med):
-                if nwarn < max_warnings:
-                    rep.warnings.append(
-                        f"{name}: jump of {d[j]:.4g} between {unit} = {f[j]:.4g} and "
-                        f"{f[j + 1]:.4g} ({d[j] / med:.0f} times the median step)")
-                nwarn += 1
+    _jumps(rep, [(k, c[k]) for k in ("zz", "hh", "hr", "rh", "rr") if k in c], f, unit,
+           jump_factor, max_warnings)
     if "hr" in c and "rh" in c and not np.array_equal(c["hr"], c["rh"]):
         rel = np.abs(c["hr"] - c["rh"]) / np.maximum(np.abs(0.5 * (c["hr"] + c["rh"])), 1e-300)
         rep.info.append(f"hr and rh differ: median {np.median(rel) * 100:.1f} %, max "
                         f"{rel.max() * 100:.1f} % (a reciprocal soil has hr = rh; the fit "
                         "symmetrizes by default)")
+    return rep
+
+
+def _jumps(rep: CheckReport, series, f, unit: str, jump_factor: float,
+           max_warnings: int) -> None:
+    """Warn of a jump between neighbouring frequencies larger than ``jump_factor`` times
+    the median one, per ``(name, values)`` of ``series`` (5 rows or more)."""
+    if len(f) < 5:
+        return
+    nwarn = 0
+    for name, v in series:
+        d = np.abs(np.diff(v))
+        med = np.median(d)
+        if med <= 0:
+            continue
+        for j in np.flatnonzero(d > jump_factor * med):
+            if nwarn < max_warnings:
+                rep.warnings.append(
+                    f"{name}: jump of {d[j]:.4g} between {unit} = {f[j]:.4g} and "
+                    f"{f[j + 1]:.4g} ({d[j] / med:.0f} times the median step)")
+            nwarn += 1
     if nwarn > max_warnings:
         rep.warnings.append(f"... {nwarn - max_warnings} more jumps")
-    return rep
 
 
 def check_matrix_table(table, *, tol: float = 1e-3, jump_factor: float = 12.0,
@@ -202,22 +209,7 @@ def check_matrix_table(table, *, tol: float = 1e-3, jump_factor: float = 12.0,
                         f"{block[a]}_{block[b]} and {block[b]}_{block[a]} differ: median "
                         f"{np.median(rel) * 100:.1f} %, max {rel.max() * 100:.1f} % (a "
                         "reciprocal soil has a symmetric K; the fit symmetrizes)")
-    nwarn = 0
-    if len(f) >= 5:
-        for i, r in enumerate(dofs):
-            for k, c in enumerate(dofs):
-                if not table.given[i, k]:
-                    continue
-                dv = np.abs(np.diff(table.K[:, i, k]))
-                med = np.median(dv)
-                if med <= 0:
-                    continue
-                for j in np.flatnonzero(dv > jump_factor * med):
-                    if nwarn < max_warnings:
-                        rep.warnings.append(
-                            f"{r}_{c}: jump of {dv[j]:.4g} between {unit} = {f[j]:.4g} and "
-                            f"{f[j + 1]:.4g} ({dv[j] / med:.0f} times the median step)")
-                    nwarn += 1
-    if nwarn > max_warnings:
-        rep.warnings.append(f"... {nwarn - max_warnings} more jumps")
+    _jumps(rep, [(f"{r}_{c}", table.K[:, i, k]) for i, r in enumerate(dofs)
+                 for k, c in enumerate(dofs) if table.given[i, k]], f, unit, jump_factor,
+           max_warnings)
     return rep

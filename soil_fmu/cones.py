@@ -177,6 +177,19 @@ def cone(motion: str, G: float, nu: float, rho: float, r0: float) -> Cone:
     raise ConeError(f"unknown motion {motion!r}; choose from {', '.join(MOTIONS)}")
 
 
+def _grid(G, nu, rho, r0, omega, depth, zeta):
+    """The checked parameters' frequencies (default 100 points, ``0 < a0 <= 2``) and cs."""
+    _validate(G, nu, rho, r0)
+    if depth is not None and not (math.isfinite(depth) and depth > 0):
+        raise ConeError(f"layer depth H = {depth!r} m must be positive")
+    if not (0.0 <= zeta < 0.5):
+        raise ConeError(f"material damping zeta = {zeta!r} must be in [0, 0.5)")
+    cs = math.sqrt(G / rho)
+    if omega is None:
+        omega = np.linspace(0.02, 2.0, 100) * cs / r0
+    return np.asarray(omega, dtype=float), cs
+
+
 def cone_table(G: float, nu: float, rho: float, r0: float, omega=None, *, depth=None,
                zeta: float = 0.0, dimensionless: bool = False, include_trapped_mass=True,
                motions=("vertical", "horizontal", "rocking")) -> ImpedanceTable:
@@ -187,15 +200,7 @@ def cone_table(G: float, nu: float, rho: float, r0: float, omega=None, *, depth=
     (note: normalized by G and r0, the cone literature's convention; the CSV header says
     so).  A layer needs ``depth`` H > 0 [m].
     """
-    _validate(G, nu, rho, r0)
-    if depth is not None and not (math.isfinite(depth) and depth > 0):
-        raise ConeError(f"layer depth H = {depth!r} m must be positive")
-    if not (0.0 <= zeta < 0.5):
-        raise ConeError(f"material damping zeta = {zeta!r} must be in [0, 0.5)")
-    cs = math.sqrt(G / rho)
-    if omega is None:
-        omega = np.linspace(0.02, 2.0, 100) * cs / r0
-    omega = np.asarray(omega, dtype=float)
+    omega, cs = _grid(G, nu, rho, r0, omega, depth, zeta)
     comps = {}
     for m in motions:
         c = cone(m, G, nu, rho, r0)
@@ -266,18 +271,10 @@ def cone_matrix_table(G: float, nu: float, rho: float, r0: float, omega=None, *,
     """
     from .matrix_table import DOFS, _assemble, exponent
 
-    _validate(G, nu, rho, r0)
     bad = [d for d in dofs if d not in CONE_OF_DOF]
     if bad or not dofs:
         raise ConeError(f"unknown DOF(s) {bad or dofs}; choose from {', '.join(DOFS)}")
-    if depth is not None and not (math.isfinite(depth) and depth > 0):
-        raise ConeError(f"layer depth H = {depth!r} m must be positive")
-    if not (0.0 <= zeta < 0.5):
-        raise ConeError(f"material damping zeta = {zeta!r} must be in [0, 0.5)")
-    cs = math.sqrt(G / rho)
-    if omega is None:
-        omega = np.linspace(0.02, 2.0, 100) * cs / r0
-    omega = np.asarray(omega, dtype=float)
+    omega, cs = _grid(G, nu, rho, r0, omega, depth, zeta)
     entries = {}
     for d in dofs:
         c = cone(CONE_OF_DOF[d], G, nu, rho, r0)

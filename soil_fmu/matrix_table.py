@@ -32,15 +32,25 @@ takes the role of ``ux`` and ``-rx`` that of ``ry``).
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .tables import FREQUENCY_COLUMNS, ImpedanceTable, TableError, _require_conversion, _where
+from .tables import (
+    FREQUENCY_COLUMNS,
+    ImpedanceTable,
+    TableError,
+    _require_conversion,
+    _where,
+    check_frequencies,
+    check_static_row,
+    parse_rows,
+    read_text,
+    split_csv,
+    write_csv,
+)
 
 DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
 ROTATIONS = frozenset(("rx", "ry", "rz"))
@@ -226,28 +236,11 @@ class MatrixTable:
     def to_csv(self, path: str | Path | None = None) -> str:
         """Write the table in the six-DOF CSV contract (every entry of every block, zero
         couplings between blocks left out); returns the text."""
-        buf = io.StringIO()
-        for line in self.comments:
-            buf.write("#" + line.rstrip("\n") + "\n")
         pairs = [(i, j) for i in range(len(self.dofs)) for j in range(len(self.dofs))
                  if self.given[i, j]]
-        header = [self.frequency_name]
-        for i, j in pairs:
-            name = _entry_name(self.dofs[i], self.dofs[j])
-            header += [name + "_re", name + "_im"]
-        buf.write(",".join(header) + "\n")
-        for k, f in enumerate(self.frequency):
-            row = [repr(float(f))]
-            for i, j in pairs:
-                v = self.K[k, i, j]
-                row += [f"{v.real:.10g}", f"{v.imag:.10g}"]
-            buf.write(",".join(row) + "\n")
-        text = buf.getvalue()
-        if path is not None:
-            from .files import write_text_atomic
-
-            write_text_atomic(path, text)
-        return text
+        return write_csv(self.comments, self.frequency_name, self.frequency,
+                         [_entry_name(self.dofs[i], self.dofs[j]) for i, j in pairs],
+                         [self.K[:, i, j] for i, j in pairs], path)
 
 
 def from_planar(table: ImpedanceTable) -> MatrixTable:
@@ -367,27 +360,8 @@ def read_matrix_table(path: str | Path, *, text: str | None = None,
     """
     path = str(path)
     if text is None:
-        try:
-            text = Path(path).read_text(encoding="utf-8-sig")
-        except FileNotFoundError:
-            raise TableError(f"{path}: file not found") from None
-        except UnicodeDecodeError:
-            raise TableError(f"{path}: not a text file (expected a CSV table)") from None
-    text = text.removeprefix("\ufeff")
-    comments, header, header_line, rows = [], None, None, []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        stripped = raw.strip()
-        if stripped.startswith("#"):
-            if header is None:
-                comments.append(stripped[1:])
-            continue
-        if not stripped:
-            continue
-        cells = [c.strip() for c in next(csv.reader([stripped]))]
-        if header is None:
-            header, header_line = cells, lineno
-        else:
-            rows.append((lineno, cells))
+        text = read_text(path)
+    comments, header, header_line, rows = split_csv(text)
     if header is None:
         raise TableError(f"{path}: no header row found (expected e.g. "
                          "'omega,ux_ux_re,ux_ux_im,...')")
@@ -425,41 +399,13 @@ def read_matrix_table(path: str | Path, *, text: str | None = None,
         raise TableError(f"{_where(path, header_line)}: no impedance entries in the header")
     if not rows:
         raise TableError(f"{path}: the table has a header but no data rows")
-    data = np.empty((len(rows), len(header)))
-    for r, (lineno, cells) in enumerate(rows):
-        if len(cells) != len(header):
-            raise TableError(f"{_where(path, lineno)}: {len(cells)} cells but the header "
-                             f"has {len(header)}")
-        for j, cell in enumerate(cells):
-            try:
-                v = float(cell)
-            except ValueError:
-                raise TableError(f"{_where(path, lineno, header[j])}: '{cell}' is not a "
-                                 "number") from None
-            if not math.isfinite(v):
-                raise TableError(f"{_where(path, lineno, header[j])}: '{cell}' is not finite "
-                                 "(NaN or inf); remove the row or fill in the value")
-            data[r, j] = v
+    data = parse_rows(path, header, rows)
     fname = freq_cols[0]
     freq = data[:, header.index(fname)]
     lines = [ln for ln, _ in rows]
-    for r in range(len(rows)):
-        if freq[r] < 0:
-            raise TableError(f"{_where(path, lines[r], fname)}: negative frequency "
-                             f"{freq[r]:g}; give 0 <= frequency only")
-        if r and freq[r] <= freq[r - 1]:
-            what = "repeated" if freq[r] == freq[r - 1] else "unsorted"
-            raise TableError(f"{_where(path, lines[r], fname)}: {what} frequency {freq[r]:g} "
-                             f"after {freq[r - 1]:g} on line {lines[r - 1]}; one row per "
-                             "frequency, increasing")
+    check_frequencies(path, freq, lines, fname)
     entries = {rc: data[:, p["re"]] + 1j * data[:, p["im"]] for rc, p in parts.items()}
-    if freq[0] == 0.0:
-        for rc, v in entries.items():
-            if v[0].imag != 0.0:
-                raise TableError(
-                    f"{_where(path, lines[0], names[rc] + '_im')}: at zero frequency the "
-                    f"imaginary part is {v[0].imag:g}; a static stiffness is real. Drop the "
-                    "row or set it to 0.")
+    check_static_row(path, freq, lines[0], {names[rc]: v for rc, v in entries.items()})
     return _assemble(freq, fname, entries, comments, path, where=_where(path, header_line),
                      symmetry=symmetry)
 
@@ -473,12 +419,7 @@ def read_impedance(path: str | Path, *, text: str | None = None, symmetry: str =
 
     path = str(path)
     if text is None:
-        try:
-            text = Path(path).read_text(encoding="utf-8-sig")
-        except FileNotFoundError:
-            raise TableError(f"{path}: file not found") from None
-        except UnicodeDecodeError:
-            raise TableError(f"{path}: not a text file (expected a CSV table)") from None
+        text = read_text(path)
     header = next((ln for ln in text.removeprefix("\ufeff").splitlines()
                    if ln.strip() and not ln.strip().startswith("#")), "")
     stems = {c.strip().rpartition("_")[0] for c in header.split(",")

@@ -282,6 +282,17 @@ def _psi(s, V, a0, zeta, propagating=1.0):
     return np.sqrt(1.0 / (2 * s)) * np.exp(-(zeta + 1j * propagating) * a0 * s / V)
 
 
+def propagation(g: PileGroup, a0: float) -> tuple[float, float]:
+    """How far the shear and the compression waves propagate at ``a0``, in [0, 1]: 1 in a
+    half-space; in a stratum 0 below its cut-offs (shear ``pi / (2 H/d)``, compression
+    that times ``V_La / Vs``), with a smooth step."""
+    if g.stratum_H_over_d is None:
+        return 1.0, 1.0
+    Vla = 3.4 / (math.pi * (1 - g.nu))
+    a_s = math.pi / (2.0 * g.stratum_H_over_d)
+    return float(_smooth_step(a0 / a_s)), float(_smooth_step(a0 / (a_s * Vla)))
+
+
 def group_stiffness(g: PileGroup, a0: float) -> np.ndarray:
     """Cap stiffness of the group at one frequency.
 
@@ -304,11 +315,7 @@ def group_stiffness(g: PileGroup, a0: float) -> np.ndarray:
     pos = g.positions()
     N = len(pos)
     Vla = 3.4 / (math.pi * (1 - g.nu))
-    prop_s = prop_c = 1.0  # waves propagate (half-space)
-    if g.stratum_H_over_d is not None:  # below the layer's cut-offs they do not
-        a_s = math.pi / (2.0 * g.stratum_H_over_d)
-        prop_s = float(_smooth_step(a0 / a_s))
-        prop_c = float(_smooth_step(a0 / (a_s * Vla)))
+    prop_s, prop_c = propagation(g, a0)
     cache = {}
     F = np.zeros((3 * N, 3 * N), complex)
     # global (u, w up, phi) -> the pile's (lateral, axial, phi): a pile raked outward by t

@@ -59,6 +59,7 @@ from .pilegroup import (
     _pile_constants,
     _psi,
     _smooth_step,
+    propagation,
 )
 
 #: Poisson's ratio of the piles' material (concrete), for their shear modulus
@@ -144,11 +145,7 @@ def group_stiffness6(g: PileGroup, a0: float) -> np.ndarray:
     pos = g.positions()
     N = len(pos)
     Vla = 3.4 / (math.pi * (1 - g.nu))
-    prop_s = prop_c = 1.0
-    if g.stratum_H_over_d is not None:
-        a_s = math.pi / (2.0 * g.stratum_H_over_d)
-        prop_s = float(_smooth_step(a0 / a_s))
-        prop_c = float(_smooth_step(a0 / (a_s * Vla)))
+    prop_s, prop_c = propagation(g, a0)
     R = [_rotation_about_y(t) for t in g.rakes()]
     F = np.zeros((6 * N, 6 * N), complex)
     lateral_cache: dict = {}

@@ -190,24 +190,9 @@ class ImpedanceTable:
     # ------------------------------------------------------------------ output
     def to_csv(self, path: str | Path | None = None) -> str:
         """Write the table in the CSV contract; returns the text."""
-        buf = io.StringIO()
-        for line in self.comments:
-            buf.write("#" + line.rstrip("\n") + "\n")
         names = [c for c in COMPONENTS if c in self.components]
-        header = [self.frequency_name] + [f"{c}_{p}" for c in names for p in ("re", "im")]
-        buf.write(",".join(header) + "\n")
-        for j, f in enumerate(self.frequency):
-            row = [repr(float(f))]
-            for c in names:
-                v = self.components[c][j]
-                row += [f"{v.real:.10g}", f"{v.imag:.10g}"]
-            buf.write(",".join(row) + "\n")
-        text = buf.getvalue()
-        if path is not None:
-            from .files import write_text_atomic
-
-            write_text_atomic(path, text)
-        return text
+        return write_csv(self.comments, self.frequency_name, self.frequency, names,
+                         [self.components[c] for c in names], path)
 
 
 def _require_conversion(table: ImpedanceTable, es, diameter, cs) -> None:
@@ -224,6 +209,122 @@ def _require_conversion(table: ImpedanceTable, es, diameter, cs) -> None:
             raise TableError(f"{table.source}: {name} = {v!r} must be a positive number")
 
 
+# ---------------------------------------------------------------------- CSV, both kinds
+def write_csv(comments, frequency_name: str, frequency, names, columns,
+              path: str | Path | None = None) -> str:
+    """The CSV text of a table: ``#`` comments, the header (the frequency column and
+    ``<name>_re, <name>_im`` per entry), one row per frequency (the frequency exactly,
+    values to 10 digits); written atomically to ``path`` if given."""
+    buf = io.StringIO()
+    for line in comments:
+        buf.write("#" + line.rstrip("\n") + "\n")
+    header = [frequency_name] + [f"{c}_{p}" for c in names for p in ("re", "im")]
+    buf.write(",".join(header) + "\n")
+    for j, f in enumerate(frequency):
+        row = [repr(float(f))]
+        for col in columns:
+            v = col[j]
+            row += [f"{v.real:.10g}", f"{v.imag:.10g}"]
+        buf.write(",".join(row) + "\n")
+    text = buf.getvalue()
+    if path is not None:
+        from .files import write_text_atomic
+
+        write_text_atomic(path, text)
+    return text
+
+
+def read_text(path: str) -> str:
+    """The text of a table file (a UTF-8 byte order mark, Excel's "CSV UTF-8", dropped)."""
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise TableError(f"{path}: file not found") from None
+    except UnicodeDecodeError:
+        raise TableError(f"{path}: not a text file (expected a CSV table)") from None
+
+
+def split_csv(text: str):
+    """``(comments, header, header_line, rows)`` of a table's text: the ``#`` lines
+    before the header, the header's cells and line number, and ``(line, cells)`` per
+    data row (blank lines and later comments skipped)."""
+    comments: list[str] = []
+    header: list[str] | None = None
+    header_line = None
+    rows: list[tuple[int, list[str]]] = []
+    for lineno, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
+        stripped = raw.strip()
+        if stripped.startswith("#"):
+            if header is None:
+                comments.append(stripped[1:])
+            continue
+        if not stripped:
+            continue
+        cells = [c.strip() for c in next(csv.reader([stripped]))]
+        if header is None:
+            header, header_line = cells, lineno
+        else:
+            rows.append((lineno, cells))
+    return comments, header, header_line, rows
+
+
+def parse_rows(path: str, header: list[str], rows) -> np.ndarray:
+    """The data rows as floats, every cell a finite number (else a TableError naming
+    file, line and column)."""
+    data = np.empty((len(rows), len(header)))
+    for r, (lineno, cells) in enumerate(rows):
+        if len(cells) != len(header):
+            raise TableError(
+                f"{_where(path, lineno)}: {len(cells)} cells but the header has {len(header)}"
+            )
+        for j, cell in enumerate(cells):
+            try:
+                v = float(cell)
+            except ValueError:
+                raise TableError(
+                    f"{_where(path, lineno, header[j])}: '{cell}' is not a number"
+                ) from None
+            if not math.isfinite(v):
+                raise TableError(
+                    f"{_where(path, lineno, header[j])}: '{cell}' is not finite (NaN or inf); "
+                    "remove the row or fill in the value"
+                )
+            data[r, j] = v
+    return data
+
+
+def check_frequencies(path: str, freq, lines, fname: str) -> None:
+    """Frequencies non-negative, strictly increasing (else a TableError naming the line)."""
+    for r in range(len(freq)):
+        if freq[r] < 0:
+            raise TableError(
+                f"{_where(path, lines[r], fname)}: negative frequency {freq[r]:g}; "
+                "give 0 <= frequency only (K(-Omega) = conj K(Omega) is implied)"
+            )
+        if r > 0 and freq[r] == freq[r - 1]:
+            raise TableError(
+                f"{_where(path, lines[r], fname)}: repeated frequency {freq[r]:g} "
+                f"(also on line {lines[r - 1]}); keep one row per frequency"
+            )
+        if r > 0 and freq[r] < freq[r - 1]:
+            raise TableError(
+                f"{_where(path, lines[r], fname)}: frequencies not sorted ({freq[r]:g} after "
+                f"{freq[r - 1]:g}); sort the rows by increasing frequency"
+            )
+
+
+def check_static_row(path: str, freq, line: int, entries: dict) -> None:
+    """At zero frequency every entry is real (``entries``: column stem -> values)."""
+    if freq[0] != 0.0:
+        return
+    for name, v in entries.items():
+        if v[0].imag != 0.0:
+            raise TableError(
+                f"{_where(path, line, name + '_im')}: at zero frequency the imaginary part "
+                f"is {v[0].imag:g}; a static stiffness of a causal, real model is real "
+                "(hysteretic damping is undefined at 0). Drop the row or set it to 0.")
+
+
 # ---------------------------------------------------------------------- reading
 def read_table(path: str | Path, *, text: str | None = None) -> ImpedanceTable:
     """Read and validate an impedance table in the CSV contract.
@@ -236,33 +337,8 @@ def read_table(path: str | Path, *, text: str | None = None) -> ImpedanceTable:
     """
     path = str(path)
     if text is None:
-        try:
-            # utf-8-sig: a UTF-8 byte order mark (Excel's "CSV UTF-8") is not a character
-            # of the first column's name
-            text = Path(path).read_text(encoding="utf-8-sig")
-        except FileNotFoundError:
-            raise TableError(f"{path}: file not found") from None
-        except UnicodeDecodeError:
-            raise TableError(f"{path}: not a text file (expected a CSV table)") from None
-    comments: list[str] = []
-    header: list[str] | None = None
-    header_line = None
-    rows: list[tuple[int, list[str]]] = []
-    text = text.removeprefix("\ufeff")
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        stripped = raw.strip()
-        if stripped.startswith("#"):
-            if header is None:
-                comments.append(stripped[1:])
-            continue
-        if not stripped:
-            continue
-        cells = next(csv.reader([stripped]))
-        cells = [c.strip() for c in cells]
-        if header is None:
-            header, header_line = cells, lineno
-        else:
-            rows.append((lineno, cells))
+        text = read_text(path)
+    comments, header, header_line, rows = split_csv(text)
     if header is None:
         raise TableError(f"{path}: no header row found (expected e.g. 'a0,zz_re,zz_im,...')")
 
@@ -313,56 +389,15 @@ def read_table(path: str | Path, *, text: str | None = None) -> ImpedanceTable:
         raise TableError(f"{path}: the table has a header but no data rows")
 
     col_index = {c: i for i, c in enumerate(header)}
-    data = np.empty((len(rows), len(header)))
-    for r, (lineno, cells) in enumerate(rows):
-        if len(cells) != len(header):
-            raise TableError(
-                f"{_where(path, lineno)}: {len(cells)} cells but the header has {len(header)}"
-            )
-        for j, cell in enumerate(cells):
-            try:
-                v = float(cell)
-            except ValueError:
-                raise TableError(
-                    f"{_where(path, lineno, header[j])}: '{cell}' is not a number"
-                ) from None
-            if not math.isfinite(v):
-                raise TableError(
-                    f"{_where(path, lineno, header[j])}: '{cell}' is not finite (NaN or inf); "
-                    "remove the row or fill in the value"
-                )
-            data[r, j] = v
-
+    data = parse_rows(path, header, rows)
     fname = freq_cols[0]
     freq = data[:, col_index[fname]]
     lines = [ln for ln, _ in rows]
-    for r in range(len(rows)):
-        if freq[r] < 0:
-            raise TableError(
-                f"{_where(path, lines[r], fname)}: negative frequency {freq[r]:g}; "
-                "give 0 <= frequency only (K(-Omega) = conj K(Omega) is implied)"
-            )
-        if r > 0 and freq[r] == freq[r - 1]:
-            raise TableError(
-                f"{_where(path, lines[r], fname)}: repeated frequency {freq[r]:g} "
-                f"(also on line {lines[r - 1]}); keep one row per frequency"
-            )
-        if r > 0 and freq[r] < freq[r - 1]:
-            raise TableError(
-                f"{_where(path, lines[r], fname)}: frequencies not sorted ({freq[r]:g} after "
-                f"{freq[r - 1]:g}); sort the rows by increasing frequency"
-            )
+    check_frequencies(path, freq, lines, fname)
     components = {}
     for c in present:
         components[c] = data[:, col_index[f"{c}_re"]] + 1j * data[:, col_index[f"{c}_im"]]
-    if freq[0] == 0.0:
-        for c in present:
-            if components[c][0].imag != 0.0:
-                raise TableError(
-                    f"{_where(path, lines[0], c + '_im')}: at zero frequency the imaginary part "
-                    f"is {components[c][0].imag:g}; a static stiffness of a causal, real model "
-                    "is real (hysteretic damping is undefined at 0). Drop the row or set it to 0."
-                )
+    check_static_row(path, freq, lines[0], components)
     if "hr" in components and "rh" not in components:
         components["rh"] = components["hr"].copy()
     if "rh" in components and "hr" not in components:

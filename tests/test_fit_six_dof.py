@@ -68,6 +68,7 @@ def test_an_exactly_rational_six_dof_soil_is_recovered_at_its_true_orders(omega_
     assert np.all(Km[:, DOFS.index("uz"), DOFS.index("ux")] == 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["stratum", "halfspace"])
 def test_a_planar_table_read_as_six_dofs_gives_todays_model(name):
     path = datasets.__file__.rsplit("/", 1)[0] + f"/data/{name}_3x3_theta10.csv"

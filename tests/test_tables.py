@@ -115,7 +115,9 @@ def test_fewer_samples_than_unknowns_is_refused():
         fit_table(_read(GOOD), FitOptions(order=7), es=2.5e6, diameter=2.0, cs=400.0)
 
 
-@pytest.mark.parametrize("name", datasets.names())
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.slow) if n.startswith("pilegroup") and n.endswith("6dof")
+    else n for n in datasets.names()])  # the six-DOF generator takes 5 s a table
 def test_every_builtin_dataset_passes_the_checks(name):
     ds = datasets.get(name)
     table = ds.load()

@@ -1,0 +1,260 @@
+"""The rigid rotor platform in six DOFs: the mass matrix, the rotor's unbalance and its
+gyroscopic terms (numpy only).
+
+DOFs at the base point B (the soil's reference point: the cap centre at the soil
+surface), axes x, y horizontal and z up, right-handed: ``q = (ux, uy, uz, rx, ry, rz)``
+[m, rad], small rotations ``phi = (rx, ry, rz)``.  A point at ``c`` from B moves by
+``u + phi x c``.
+
+**Mass matrix** about B, summed over the rigid bodies (foundation and rotor), each of
+mass ``m``, centre ``c`` and inertia ``I_c`` about its own centre::
+
+    M = sum [[m I, -m [c]x], [m [c]x, I_c + m (c.c I - c c^T)]],
+
+``[c]x`` the cross-product matrix (``[c]x v = c x v``): the kinetic energy of the
+velocity ``u' - c x phi'`` of every point (docs/theory.md).
+
+**Unbalance** of a rotor of mass ``m_r``, eccentricity ``e_r`` at ``r_R`` with the
+horizontal spin axis ``a`` (``e1 = a x e_z``), angle ``psi``, speed ``omega``,
+acceleration ``beta``::
+
+    F = m_r e_r [(beta sin psi + omega^2 cos psi) e1 + (beta cos psi - omega^2 sin psi) e_z],
+    F_rotor = [F; r_R x F]   (force at the rotor's centre, its moment about B).
+
+``a = e_y`` gives ``e1 = e_x``: the paper's ``f_u`` along x and ``f_w`` along z, and
+``M_y = h_r f_u`` (eq. 19-20).
+
+**Gyroscopic terms**: the spin's angular momentum ``J_p omega a`` turns with the platform;
+its rate adds ``J_p omega (phi' x a) + J_p beta a`` to the rotational rows, so
+
+    M q'' + G(omega) q' + f_soil = F_rotor - [0; J_p beta a],
+    G(omega) = [[0, 0], [0, -J_p omega [a]x]]     (skew: it does no work).
+
+``J_p = 0`` (the default, as in the paper) leaves the platform without them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SSIError
+
+#: the six DOFs of the platform and the soil, in their order (ports of the FMUs)
+DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
+
+
+class PlatformFileError(SSIError, ValueError):
+    """A platform file that cannot describe a rigid platform; the message names the key."""
+
+
+def skew(c) -> np.ndarray:
+    """The cross-product matrix ``[c]x`` (3 x 3) with ``[c]x v = c x v``."""
+    x, y, z = (float(v) for v in c)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body: ``mass`` [kg], ``centre`` (3,) [m] from B, ``inertia`` (3, 3)
+    [kg m^2] about its own centre."""
+
+    mass: float
+    centre: tuple
+    inertia: tuple
+
+    def mass_matrix(self) -> np.ndarray:
+        """Its 6 x 6 mass matrix about B (module docstring)."""
+        m, c = self.mass, np.asarray(self.centre, float)
+        C = skew(c)
+        M = np.zeros((6, 6))
+        M[:3, :3] = m * np.eye(3)
+        M[:3, 3:] = -m * C
+        M[3:, :3] = m * C
+        M[3:, 3:] = np.asarray(self.inertia, float) + m * (c @ c * np.eye(3) - np.outer(c, c))
+        return M
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """The rotor: a rigid body that spins about ``axis`` (a horizontal unit vector)
+    with ``eccentricity`` [m] of its mass and ``polar_inertia`` [kg m^2] about the
+    axis for the gyroscopic terms."""
+
+    body: Body
+    axis: tuple
+    eccentricity: float
+    polar_inertia: float = 0.0
+
+    @property
+    def e1(self) -> np.ndarray:
+        """``a x e_z``: the horizontal direction of the unbalance force at psi = 0."""
+        return np.cross(np.asarray(self.axis, float), [0.0, 0.0, 1.0])
+
+    def unbalance(self, omega, beta, psi) -> np.ndarray:
+        """The generalized unbalance force ``[F; r_R x F]`` about B, shape ``(..., 6)``
+        for arrays ``omega`` [rad/s], ``beta`` [rad/s^2], ``psi`` [rad] of one shape; the
+        drive's reaction ``-[0; J_p beta a]`` included."""
+        omega, beta, psi = np.broadcast_arrays(*(np.asarray(v, float)
+                                                 for v in (omega, beta, psi)))
+        me = self.body.mass * self.eccentricity
+        h = me * (beta * np.sin(psi) + omega ** 2 * np.cos(psi))
+        v = me * (beta * np.cos(psi) - omega ** 2 * np.sin(psi))
+        F = h[..., None] * self.e1 + v[..., None] * np.array([0.0, 0.0, 1.0])
+        r = np.asarray(self.body.centre, float)
+        a = np.asarray(self.axis, float)
+        moment = np.cross(r, F) - self.polar_inertia * beta[..., None] * a
+        return np.concatenate([F, moment], axis=-1)
+
+    def gyroscopic(self, omega: float) -> np.ndarray:
+        """``G(omega)`` (6 x 6, skew): the rotational rows ``J_p omega (phi' x a) =
+        -J_p omega [a]x phi'``."""
+        G = np.zeros((6, 6))
+        G[3:, 3:] = -self.polar_inertia * float(omega) * skew(self.axis)
+        return G
+
+
+@dataclass(frozen=True)
+class RigidPlatform:
+    """Foundation and rotor about the base point B (module docstring)."""
+
+    foundation: Body
+    rotor: Rotor
+
+    def mass_matrix(self) -> np.ndarray:
+        """``M`` (6 x 6) about B: both bodies', the rotor's own inertia included."""
+        return self.foundation.mass_matrix() + self.rotor.body.mass_matrix()
+
+    @classmethod
+    def paper(cls) -> RigidPlatform:
+        """The paper's platform in 3D (Cazzani & Ruge 2013, section 4).
+
+        Its planar data (rotor 6000 kg at h_r = 5 m, J_r = 196000 kg m^2 and slab 18000 kg,
+        0.4 m thick, J_f = 59960 kg m^2 about the base) fix the inertias about y: the
+        rotor's own ``J_r - m_r h_r^2`` = 46000, the slab's ``J_f - m_f (h_f/2)^2`` =
+        59240 kg m^2.  The paper gives nothing out of its plane; the default takes the slab
+        square in plan (``I_xx = I_yy``, ``I_zz = 2 I_yy - m_f h_f^2 / 6``) and the rotor
+        a thin disc spinning about y (``I_xx = I_zz = I_yy / 2``), with no gyroscopic term
+        (``J_p = 0``, as in the paper): in the plane x-z it is the paper's platform.
+        """
+        m_r, J_r, e_r, h_r = 6000.0, 196000.0, 5.0 / 6.0 * 1e-3, 5.0
+        m_f, J_f, h_f = 18000.0, 59960.0, 0.4
+        iy_r = J_r - m_r * h_r ** 2
+        iy_f = J_f - m_f * (h_f / 2) ** 2
+        slab = Body(m_f, (0.0, 0.0, h_f / 2),
+                    _diag(iy_f, iy_f, 2 * iy_f - m_f * h_f ** 2 / 6))
+        rotor = Rotor(Body(m_r, (0.0, 0.0, h_r), _diag(iy_r / 2, iy_r, iy_r / 2)),
+                      (0.0, 1.0, 0.0), e_r, 0.0)
+        return cls(slab, rotor)
+
+    @classmethod
+    def from_dict(cls, data, source: str = "<platform>") -> RigidPlatform:
+        """A platform from the platform file's JSON object (docs/contracts.md)::
+
+            {"foundation": {"mass", "centre_of_mass": [x, y, z], "inertia": 3x3},
+             "rotor": {"mass", "position": [x, y, z], "axis": [ax, ay, 0],
+                       "eccentricity", "inertia": 3x3, "polar_inertia" (default 0)}}
+
+        SI units, positions from B.  Raises :class:`PlatformFileError` naming the key: an
+        unknown or missing key, a value of the wrong shape or not finite, a mass or
+        eccentricity not positive, an inertia not symmetric or not positive definite,
+        an axis not a horizontal unit vector, a negative polar inertia.
+        """
+        spec = {"foundation": {"mass", "centre_of_mass", "inertia"},
+                "rotor": {"mass", "position", "axis", "eccentricity", "inertia",
+                          "polar_inertia"}}
+        optional = {"rotor": {"polar_inertia"}}
+        if not isinstance(data, dict):
+            raise PlatformFileError(f"{source}: expected a JSON object with 'foundation' "
+                                    "and 'rotor'")
+        for key in data:
+            if key not in spec:
+                raise PlatformFileError(f"{source}: unknown key '{key}'; a platform file has "
+                                        "'foundation' and 'rotor'")
+        parts = {}
+        for part, keys in spec.items():
+            d = data.get(part)
+            if not isinstance(d, dict):
+                raise PlatformFileError(f"{source}: '{part}' is missing or not an object "
+                                        f"(keys {', '.join(sorted(keys))})")
+            for key in d:
+                if key not in keys:
+                    raise PlatformFileError(f"{source}: unknown key '{part}.{key}'; allowed "
+                                            f"are {', '.join(sorted(keys))}")
+            for key in keys - optional.get(part, set()):
+                if key not in d:
+                    raise PlatformFileError(f"{source}: '{part}.{key}' is missing")
+            parts[part] = d
+        f, r = parts["foundation"], parts["rotor"]
+
+        def num(part, key, value, positive=True):
+            name = f"{part}.{key}"
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not ok or not math.isfinite(value) or (value <= 0 if positive else value < 0):
+                need = "a positive number" if positive else "a number >= 0"
+                raise PlatformFileError(f"{source}: '{name}' = {value!r} must be {need}")
+            return float(value)
+
+        def vec(part, key, value):
+            arr = _array(source, f"{part}.{key}", value, (3,))
+            return tuple(arr.tolist())
+
+        def inertia(part, value):
+            name = f"{part}.inertia"
+            arr = _array(source, name, value, (3, 3))
+            if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12 * np.abs(arr).max()):
+                raise PlatformFileError(f"{source}: '{name}' is not symmetric")
+            if np.linalg.eigvalsh(arr)[0] <= 0:
+                raise PlatformFileError(f"{source}: '{name}' is not positive definite "
+                                        f"(eigenvalues {np.linalg.eigvalsh(arr)})")
+            return tuple(map(tuple, arr.tolist()))
+
+        axis = np.asarray(vec("rotor", "axis", r["axis"]))
+        if abs(np.linalg.norm(axis) - 1.0) > 1e-9 or abs(axis[2]) > 1e-9:
+            raise PlatformFileError(f"{source}: 'rotor.axis' = {axis.tolist()} must be a "
+                                    "horizontal unit vector ([ax, ay, 0], ax^2 + ay^2 = 1)")
+        foundation = Body(num("foundation", "mass", f["mass"]),
+                          vec("foundation", "centre_of_mass", f["centre_of_mass"]),
+                          inertia("foundation", f["inertia"]))
+        rotor = Rotor(Body(num("rotor", "mass", r["mass"]), vec("rotor", "position",
+                                                                 r["position"]),
+                           inertia("rotor", r["inertia"])), tuple(axis.tolist()),
+                      num("rotor", "eccentricity", r["eccentricity"]),
+                      num("rotor", "polar_inertia", r.get("polar_inertia", 0.0), False))
+        return cls(foundation, rotor)
+
+    @classmethod
+    def from_file(cls, path) -> RigidPlatform:
+        """:meth:`from_dict` of a JSON file."""
+        path = str(path)
+        try:
+            with open(path, encoding="utf-8") as fh:
+                data = json.load(fh)
+        except FileNotFoundError:
+            raise PlatformFileError(f"{path}: platform file not found") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise PlatformFileError(f"{path}: cannot read the platform file ({exc})") from None
+        except json.JSONDecodeError as exc:
+            raise PlatformFileError(f"{path}: not valid JSON ({exc.msg} at line "
+                                    f"{exc.lineno})") from None
+        return cls.from_dict(data, path)
+
+
+def _diag(a, b, c):
+    return ((a, 0.0, 0.0), (0.0, b, 0.0), (0.0, 0.0, c))
+
+
+def _array(source, name, value, shape):
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PlatformFileError(f"{source}: '{name}' must be numbers of shape "
+                                f"{shape}") from None
+    if arr.shape != shape:
+        raise PlatformFileError(f"{source}: '{name}' has shape {arr.shape}, expected {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise PlatformFileError(f"{source}: '{name}' has a NaN or infinite entry")
+    return arr

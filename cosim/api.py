@@ -469,9 +469,10 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
 
     if name is not None and not (name.isidentifier() and name.isascii()):
         raise SSIError(f"`name` {name!r} must be a C identifier (letters, digits, _)")
-    if load_model(model).dofs[0] in DOF6_ORDER:
-        return _build_six_dof_soil(load_model(model), Path(out_dir), backend, name)
-    m, pl, prof = _case(model, platform, profile)
+    m = load_model(model)
+    if m.dofs[0] in DOF6_ORDER:
+        return _build_six_dof_soil(m, Path(out_dir), backend, name)
+    m, pl, prof = _case(m, platform, profile)
     backend, note = _backend(backend, name)
     par = platform_parameters(pl, prof)
     h_c = critical_step(m, pl, "jacobi-importer")

@@ -87,7 +87,7 @@ hdr = [
     f"# Solver: {src}; built with gfortran 12 -O3; inputs and scripts in /work/bem6/inputs/.",
     f"# Mesh: quarter model, {mesh}, quadratic triangles 1.5 d within 8 d of the centre growing linearly to 3 d at R",
     ("# (gmsh 4.15); MultiFEBE default integration precision (qsi_relative_error = 1e-6)." if prefix.startswith("q6") else
-     "# (gmsh 4.15); settings qsi_relative_error = 1e-3 (default 1e-6; at a0 = 0.5 hh changes 0.3 % Re, 0.02 % Im; at a0 = 0.001 rx_rx 0.4 %, see CHECKS.md)."),
+     "# (gmsh 4.15); settings qsi_relative_error = 1e-3 (default 1e-6; at a0 = 0.5 hh changes 0.3 % Re, 0.02 % Im; at a0 = 0.001 rx_rx < 0.01 %, uy_rx 0.04 %; see CHECKS.md)."),
     "# Load cases (unit rigid-cap motions about the cap centre at the soil surface, whole-group totals):",
     "#   uy: [symmetry planes] plane_n1 (x=0) symmetry, plane_n2 (y=0) antisymmetry -> uy_uy (Fy), rx_uy (Mx per unit uy)",
     "#   rx: same planes -> uy_rx (Fy per unit rx), rx_rx (Mx); rz: both planes antisymmetry -> rz_rz (Mz)",
@@ -95,6 +95,8 @@ hdr = [
     "# time factor exp(i Omega t): Im > 0 is dissipation. Axes right-handed, z up; rx about +x, rz about +z.",
     "# Row = force/moment, column = unit motion (rx_uy: moment Mx per unit uy; uy_rx: force Fy per unit rx).",
 ]
+hdr.append("# Frequencies were computed on a coarse subset of the 41-point grid for lack of time (one core, ~80-110 s per"
+           " frequency per load case); do not interpolate across the stratum layer modes (a0 ~ 0.105, 0.31, 0.52).")
 if missing:
     hdr.append(f"# PARTIAL: {len(rows)} of the 41 frequencies of the existing tables computed; NOT computed (rows absent): "
                + " ".join(f"{a:g}" for a in missing))

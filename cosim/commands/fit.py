@@ -239,13 +239,9 @@ def _add_impedance(sub):
                    help="nu > 1/3: leave out the trapped mass (it is an s^2 inertia; add it "
                    "to the platform instead)")
     c.add_argument("--dimensionless", action="store_true", help="write K/(G r0^n) vs a0")
-    c.add_argument("--six-dof", action="store_true",
-                   help="all six DOFs (ux, uy, uz, rx, ry, rz, torsion included) in the "
-                   "six-DOF columns <row>_<col>_re/_im, instead of the planar zz, hh, rr")
-    c.add_argument("--a0-max", type=float, default=2.0, help="largest a0 = Omega r0/cs [-]")
-    c.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
-    c.add_argument("-o", "--output", metavar="FILE.csv", required=True)
-    c.add_argument("--plot", metavar="FIG.png", default=None)
+    _add_table_options(c, "all six DOFs (ux, uy, uz, rx, ry, rz, torsion included) in the "
+                       "six-DOF columns <row>_<col>_re/_im, instead of the planar zz, hh, rr",
+                       2.0, "largest a0 = Omega r0/cs [-]")
     c.set_defaults(func=cmd_impedance_cone)
     g = kinds.add_parser("pile-group", formatter_class=fmt,
                          help="pile group: BDWF single piles + interaction factors",
@@ -268,15 +264,20 @@ def _add_impedance(sub):
     g.add_argument("--stratum", type=float, default=None, metavar="H_OVER_D",
                    help="layer depth H/d on rigid rock, end-bearing piles (default: "
                    "half-space, floating piles)")
-    g.add_argument("--six-dof", action="store_true",
-                   help="all six DOFs (the y pair and torsion too, see "
-                   "soil_fmu/pilegroup6.py) in the six-DOF columns <row>_<col>_re/_im")
-    g.add_argument("--a0-max", type=float, default=1.0, help="largest a0 [-]")
-    g.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
-    g.add_argument("-o", "--output", metavar="FILE.csv", required=True)
-    g.add_argument("--plot", metavar="FIG.png", default=None)
+    _add_table_options(g, "all six DOFs (the y pair and torsion too, see "
+                       "soil_fmu/pilegroup6.py) in the six-DOF columns <row>_<col>_re/_im",
+                       1.0, "largest a0 [-]")
     g.set_defaults(func=cmd_impedance_pile_group)
     p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
+
+
+def _add_table_options(p, six_dof_help: str, a0_max: float, a0_help: str) -> None:
+    """The options both table generators share: six DOFs, the grid, the output files."""
+    p.add_argument("--six-dof", action="store_true", help=six_dof_help)
+    p.add_argument("--a0-max", type=float, default=a0_max, help=a0_help)
+    p.add_argument("--points", type=int, default=100, help="frequencies, 0 < a0 <= a0-max")
+    p.add_argument("-o", "--output", metavar="FILE.csv", required=True)
+    p.add_argument("--plot", metavar="FIG.png", default=None)
 
 
 def _grid(a0_max, points):

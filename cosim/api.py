@@ -281,8 +281,11 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
         vf: fit K(0) and D1 freely instead of keeping them from the table.
     operating_speed : float
         The rotor's top speed [rad/s] for the response check.
-    platform : Platform, optional
-        The platform of the response check and weighting (default: the paper's).
+    platform : Platform or RigidPlatform, optional
+        The platform of the response check and weighting (default: the paper's); for a
+        six-DOF table a :class:`ssi_kernel.rigid_platform.RigidPlatform` (default:
+        :func:`ssi_kernel.rigid_platform.check_platform`, the paper's with its rotor off
+        the centre and its axis turned, so that every DOF responds).
     max_error : float
         Refuse a model whose worst RMS local relative error exceeds this.
     force : bool

@@ -129,8 +129,10 @@ def plot_response_check(table_si: ImpedanceTable, model: SoilModel, platform: Pl
     omega = np.unique(np.concatenate([omega, extra]))
     _, _, amp_t, _, _ = steady_state_from_table(table_si, platform, omega)
     amp_m = steady_state_from_model(model, platform, omega)
-    fig, axes = plt.subplots(1, len(dofs), figsize=(4.2 * len(dofs), 3.4), squeeze=False)
-    for i, (ax, d) in enumerate(zip(axes[0], dofs)):
+    ncol = min(len(dofs), 3)
+    nrow = -(-len(dofs) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
+    for i, (ax, d) in enumerate(zip(axes.ravel(), dofs)):
         ax.plot(omega, amp_t[:, i], color="k", lw=1.2, label="from the table")
         ax.plot(om_d, amp_d[:, i], "k.", ms=4)
         ax.plot(omega, amp_m[:, i], "--", color="tab:red", lw=1.2, label="from the model")
@@ -144,7 +146,7 @@ def plot_response_check(table_si: ImpedanceTable, model: SoilModel, platform: Pl
         ax.set_ylabel(f"amplitude of {d} [m]")
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
-    fig.suptitle(title)
+    fig.suptitle(title, fontsize=9 if len(title) > 90 else None)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

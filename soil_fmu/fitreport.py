@@ -119,12 +119,20 @@ def format_response_check(check: dict, platform_name: str) -> list[str]:
     return lines
 
 
-def platform_name(opts) -> str:
-    """"the paper's platform", or the given one with the parameters that differ."""
+def platform_name(opts, six_dof: bool = False) -> str:
+    """"the paper's platform", or the given one with the parameters that differ; with
+    ``six_dof`` the six-DOF check platform or "the given platform"."""
     from dataclasses import asdict
 
     from ssi_kernel.platform import Platform
+    from ssi_kernel.rigid_platform import RigidPlatform
 
+    if six_dof:
+        if isinstance(opts.platform, RigidPlatform):
+            return "the given platform (the platform file)"
+        return ("the check platform (the paper's, its rotor 1 m off the centre along x, "
+                "axis turned 30 degrees about z: every DOF responds; --platform FILE gives "
+                "yours)")
     mine = opts.response_platform()
     paper = Platform(L=mine.L)
     if mine == paper:
@@ -159,10 +167,10 @@ def format_report(result: FitResult) -> str:
              f"scaling length L = {opts.scaling_length:g} m, {sym}{weighting}"]
     if six:
         lines.append("six DOFs (rotations scaled by L: rxL = rx L, moments over L); the "
-                     "blocks are those the table couples; no response check (the "
-                     "platform is planar)")
+                     "blocks are those the table couples; the response check takes the "
+                     "whole model at once (the platform's mass and rotor couple the blocks)")
     check = result.response_check()
-    pname = platform_name(opts)
+    pname = platform_name(opts, six)
     for b in result.blocks:
         lines.append("")
         lines.append(f"block {b.dofs}: order M = {b.order}, {b.model.n_states} internal states, "

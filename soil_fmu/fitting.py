@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ssi_kernel.constants import PORT_OF_DOF
+from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
 
 from .deflation import DeflationError, deflate
 from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE, bounds, dashpot_limit, static_limit
@@ -75,11 +75,23 @@ class FitOptions:
     operating_speed: float | None = PAPER_OPERATING_SPEED  # rad/s, the response check
     progress: bool = False  # order "auto": a progress bar per block (tqdm, on stderr)
 
-    def response_platform(self):
-        """The platform of the response check and weighting (the paper's, with this fit's
-        L, if none is given)."""
-        from ssi_kernel.platform import Platform
+    def response_platform(self, six_dof: bool = False):
+        """The platform of the response check and weighting, on the model's scaled DOFs.
 
+        Planar: the given :class:`ssi_kernel.platform.Platform`, or the paper's with this
+        fit's L.  Six DOFs (``six_dof``): the given
+        :class:`ssi_kernel.rigid_platform.RigidPlatform`, or
+        :func:`ssi_kernel.rigid_platform.check_platform` (the paper's with its rotor off
+        the centre and its axis turned, so that every DOF responds), scaled by L."""
+        from ssi_kernel.platform import Platform
+        from ssi_kernel.rigid_platform import RigidPlatform, check_platform
+
+        if six_dof:
+            mine = self.platform if isinstance(self.platform, RigidPlatform) else None
+            return (mine or check_platform()).scaled(self.scaling_length)
+        if isinstance(self.platform, RigidPlatform):
+            raise FitError("a platform file describes a six-DOF platform; a planar fit's "
+                           "response check takes the planar platform's flags")
         return self.platform if self.platform is not None else Platform(L=self.scaling_length)
 
     def order_for(self, dofs):
@@ -148,16 +160,29 @@ class FitResult:
         if self._response is None:
             from .response import response_check
 
-            platform = self.options.response_platform()
+            six = self.six_dof
+            platform = self.options.response_platform(six)
             out = {}
-            if isinstance(self.table, MatrixTable):  # no six-DOF platform yet
-                self._response = out
-                return out
-            for b in self.blocks:
-                out.update(response_check(b.omega, b.K_data, b.model, b.dofs, platform,
-                                          self.options.operating_speed))
+            if six:  # the mass and the rotor couple the blocks: the whole model at once
+                dofs = list(self.model.dofs)
+                omega = self.blocks[0].omega
+                K = np.zeros((len(omega), len(dofs), len(dofs)), complex)
+                for b in self.blocks:
+                    idx = [dofs.index(d) for d in b.dofs]
+                    K[np.ix_(range(len(omega)), idx, idx)] = b.K_data
+                out = response_check(omega, K, self.model, dofs, platform,
+                                     self.options.operating_speed)
+            else:
+                for b in self.blocks:
+                    out.update(response_check(b.omega, b.K_data, b.model, b.dofs, platform,
+                                              self.options.operating_speed))
             self._response = out
         return self._response
+
+    @property
+    def six_dof(self) -> bool:
+        """Whether the model's DOFs are the six-DOF family (``ux ... rzL``)."""
+        return self.model.dofs[0] in DOF6_ORDER
 
 
 def component_errors(K_data: np.ndarray, K_model: np.ndarray, dofs, unit: float) -> dict:
@@ -444,8 +469,8 @@ def _vf_block(omega, Kb, dofs, M, opts: FitOptions, unit: float, chains=None,
         if not pool[-1][2].passive:
             for alt in sorted(fit.alternatives, key=lambda f: f.weighted_error)[:2]:
                 pool.append((label, alt, check_passivity(alt, omega)))
-    platform = opts.response_platform()
     by_response = opts.weighting == "response"
+    platform = opts.response_platform() if by_response else None
     asked = weightings[0]
     candidates = []
     for label, vf, rep in pool:
@@ -607,8 +632,8 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     without it, and the notes say so).  No platform enters the choice otherwise.  The
     vector fits are nested (their least-squares error does not rise with the order).  The
     block's notes say which order and why, with every order's error."""
-    platform = opts.response_platform()
     by_response = opts.method == "vf" and opts.weighting == "response"
+    platform = opts.response_platform() if by_response else None
     if opts.method == "vf":
         weightings = _vf_weightings(omega, Kb, dofs, opts)
         limits = fit_limits(omega, Kb) if opts.limits else None

@@ -128,6 +128,33 @@ class RigidPlatform:
         """``M`` (6 x 6) about B: both bodies', the rotor's own inertia included."""
         return self.foundation.mass_matrix() + self.rotor.body.mass_matrix()
 
+    def with_rotor(self, position=None, axis=None) -> RigidPlatform:
+        """The same platform with the rotor moved to ``position`` (3,) [m] and/or its
+        spin axis turned to ``axis`` (a horizontal unit vector); the rotor's own inertia
+        turns with the axis, about z: ``I' = R I R^T``, ``R`` the rotation about z that
+        takes the old axis to the new one."""
+        body, rotor = self.rotor.body, self.rotor
+        pos = tuple(float(v) for v in (position if position is not None else body.centre))
+        inertia = np.asarray(body.inertia, float)
+        new_axis = tuple(float(v) for v in (axis if axis is not None else rotor.axis))
+        if axis is not None:
+            a0, a1 = np.asarray(rotor.axis, float), np.asarray(new_axis, float)
+            if abs(np.linalg.norm(a1) - 1.0) > 1e-9 or abs(a1[2]) > 1e-9:
+                raise PlatformFileError(f"rotor axis {list(new_axis)} must be a horizontal "
+                                        "unit vector")
+            ang = math.atan2(a0[0] * a1[1] - a0[1] * a1[0], a0 @ a1)
+            c, s = math.cos(ang), math.sin(ang)
+            R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            inertia = R @ inertia @ R.T
+        return RigidPlatform(self.foundation,
+                             Rotor(Body(body.mass, pos, tuple(map(tuple, inertia.tolist()))),
+                                   new_axis, rotor.eccentricity, rotor.polar_inertia))
+
+    def scaled(self, L: float) -> ScaledPlatform:
+        """This platform on the soil model's selectively scaled DOFs (rotations times
+        ``L`` [m]): :class:`ScaledPlatform`."""
+        return ScaledPlatform(self, float(L))
+
     @classmethod
     def paper(cls) -> RigidPlatform:
         """The paper's platform in 3D (Cazzani & Ruge 2013, section 4).
@@ -241,6 +268,69 @@ class RigidPlatform:
             raise PlatformFileError(f"{path}: not valid JSON ({exc.msg} at line "
                                     f"{exc.lineno})") from None
         return cls.from_dict(data, path)
+
+
+#: the rotor's place of the six-DOF fit check: the paper's platform with its rotor moved
+#: 1 m off the centre along x and its axis turned 30 degrees about z, so that the
+#: unbalance loads every DOF (torsion through the offset, the y pair through the turn)
+CHECK_ROTOR_POSITION = (1.0, 0.0, 5.0)
+CHECK_ROTOR_AXIS = (-math.sin(math.radians(30.0)), math.cos(math.radians(30.0)), 0.0)
+
+
+def check_platform() -> RigidPlatform:
+    """The platform of a six-DOF fit's response check when none is given: the paper's
+    (:meth:`RigidPlatform.paper`) with its rotor at :data:`CHECK_ROTOR_POSITION` and its
+    axis along :data:`CHECK_ROTOR_AXIS`, so that every DOF responds."""
+    return RigidPlatform.paper().with_rotor(CHECK_ROTOR_POSITION, CHECK_ROTOR_AXIS)
+
+
+#: a six-DOF DOF of the soil model (rotations scaled by L) -> index in :data:`DOFS`
+_MODEL_INDEX = {"ux": 0, "uy": 1, "uz": 2, "rxL": 3, "ryL": 4, "rzL": 5}
+
+
+@dataclass(frozen=True)
+class ScaledPlatform:
+    """A :class:`RigidPlatform` on the soil model's DOFs ``ux, uy, uz, rxL, ryL, rzL``
+    (rotations times the scaling length ``L`` [m]), with the interface of the planar
+    :class:`ssi_kernel.platform.Platform` that the fit's response check uses.
+
+    With ``S = diag(1, 1, 1, L, L, L)`` and ``q_s = S q`` the mass matrix is
+    ``S^-1 M S^-1`` [kg] and the generalized forces ``S^-1 F`` [N] (moments / L).
+    """
+
+    platform: RigidPlatform
+    L: float
+
+    def _index(self, dofs):
+        try:
+            return [_MODEL_INDEX[d] for d in dofs]
+        except KeyError as exc:
+            raise PlatformFileError(f"a six-DOF platform has no DOF {exc.args[0]!r}; its "
+                                    f"DOFs are {', '.join(_MODEL_INDEX)}") from None
+
+    def _scale(self):
+        return np.array([1.0, 1.0, 1.0, self.L, self.L, self.L])
+
+    def mass_matrix(self, dofs=tuple(_MODEL_INDEX)) -> np.ndarray:
+        """``S^-1 M S^-1`` on ``dofs`` [kg], shape (n, n)."""
+        idx = self._index(dofs)
+        s = self._scale()
+        M = self.platform.mass_matrix() / np.outer(s, s)
+        return M[np.ix_(idx, idx)]
+
+    def harmonic_force(self, omega, dofs=tuple(_MODEL_INDEX)) -> np.ndarray:
+        """Complex amplitude of the steady unbalance at constant speed ``omega``
+        [rad/s], shape (len(omega), n), ``f = Re(F^ e^{i psi})``: the force
+        ``m_r e_r Omega^2 (e1 + i e_z)`` at the rotor's centre, its moment about B
+        divided by L."""
+        omega = np.atleast_1d(np.asarray(omega, float))
+        rotor = self.platform.rotor
+        F = rotor.body.mass * rotor.eccentricity * (
+            rotor.e1 + 1j * np.array([0.0, 0.0, 1.0]))
+        gen = np.concatenate([F, np.cross(np.asarray(rotor.body.centre, float), F)])
+        gen = gen / self._scale()
+        out = (omega ** 2)[:, None] * gen[None, :]
+        return out[:, self._index(dofs)]
 
 
 def _diag(a, b, c):

@@ -4,6 +4,8 @@ as six DOFs gives today's model."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from conftest import network_model, network_response
@@ -104,3 +106,86 @@ def test_runs_on_the_planar_platform_refuse_a_six_dof_model(tmp_path, capsys):
         assert "six DOFs" in err and "planar" in err and "Traceback" not in err, argv
     assert not (tmp_path / "r.csv").exists()
     assert not list((tmp_path / "sweep").glob("*"))  # the checked output folder, empty
+
+
+def test_the_six_dof_response_check_against_the_closed_form_platform_on_the_networks(
+        omega_grid):
+    """The six-DOF response check of the exactly rational soil: the model's peaks per DOF
+    against the platform's response computed here in SI, unscaled, from the networks'
+    closed form and the bodies' mass matrices written out by hand (slab, and the rotor
+    moved and turned as the check platform), on a dense grid refined by golden section."""
+    import math
+
+    from scipy.optimize import minimize_scalar
+
+    from ssi_kernel.rigid_platform import check_platform
+
+    table, exact = _six_dof_network(omega_grid)
+    res = fit_table(table, FitOptions(order="auto", tolerance=1e-6))
+    check = res.response_check()
+    assert list(check) == ["ux", "uy", "uz", "rxL", "ryL", "rzL"]  # every DOF responds
+
+    def body(m, c, Ic):  # [[m I, -m [c]x], [m [c]x, Ic + m (c.c I - c c^T)]]
+        c = np.asarray(c, float)
+        X = np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])
+        return np.block([[m * np.eye(3), -m * X], [m * X, Ic + m * (c @ c * np.eye(3)
+                                                                  - np.outer(c, c))]])
+    iy_r, iy_f = 196000.0 - 6000 * 25.0, 59960.0 - 18000 * 0.04
+    th = math.radians(30.0)
+    Rz = np.array([[math.cos(th), -math.sin(th), 0], [math.sin(th), math.cos(th), 0],
+                   [0, 0, 1]])
+    M = (body(18000.0, (0, 0, 0.2), np.diag([iy_f, iy_f, 2 * iy_f - 18000 * 0.16 / 6]))
+         + body(6000.0, (1.0, 0, 5.0), Rz @ np.diag([iy_r / 2, iy_r, iy_r / 2]) @ Rz.T))
+    assert np.allclose(M, check_platform().mass_matrix(), rtol=0, atol=1e-9)
+    a = Rz @ np.array([0.0, 1.0, 0.0])
+    me = 6000.0 * 5e-3 / 6
+    F = me * (np.cross(a, [0, 0, 1]) + 1j * np.array([0, 0, 1.0]))  # Re(F e^{i psi})
+    Fg = np.concatenate([F, np.cross([1.0, 0, 5.0], F)])
+    scale = np.array([1, 1, 1, L, L, L])  # amplitude of rxL = L rx
+
+    def amp(w, i):
+        q = np.linalg.solve(exact(np.array([w]))[0] - w ** 2 * M, w ** 2 * Fg)
+        return abs(q[i]) * scale[i]
+    for i, d in enumerate(check):
+        c = check[d]
+        grid = np.linspace(*c["band"], 4001)
+        vals = np.array([amp(w, i) for w in grid])
+        k = int(np.argmax(vals))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        r = minimize_scalar(lambda w, i=i: -amp(w, i), bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-10 * hi})
+        peak = max(-r.fun, vals.max())
+        # 8.9e-16 at worst: the same peak to round-off
+        assert abs(c["peak_model"] / peak - 1) < 1e-14, (d, c["peak_model"], peak)
+
+
+def test_cosim_fit_takes_a_platform_file_for_a_six_dof_table(tmp_path, capsys):
+    """``--platform FILE`` is the response check's platform of a six-DOF fit; beside the
+    planar flags, or on a planar table, it is refused naming both; nothing is written."""
+    from cosim.cli import main
+
+    spec = {"foundation": {"mass": 18000.0, "centre_of_mass": [0, 0, 0.2],
+                           "inertia": [[59240.0, 0, 0], [0, 59240.0, 0], [0, 0, 117999.0]]},
+            "rotor": {"mass": 6000.0, "position": [0.0, 1.5, 5.0], "axis": [1.0, 0, 0],
+                      "eccentricity": 1e-3, "inertia": [[46000.0, 0, 0], [0, 23000.0, 0],
+                                                        [0, 0, 23000.0]]}}
+    pf = tmp_path / "p.json"
+    pf.write_text(json.dumps(spec))
+    out = tmp_path / "m.json"
+    for argv, words in ((["cone-halfspace-6dof", "--platform", str(pf), "--m-r", "5000"],
+                         ("--m-r", "--platform")),
+                        (["cone-halfspace", "--platform", str(pf)], ("planar", "--platform"))):
+        assert main(["fit", *argv, "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert all(w in err for w in words) and "Traceback" not in err, err
+        assert not out.exists()
+    assert main(["fit", "cone-halfspace-6dof", "--platform", str(pf), "-o", str(out)]) == 0
+    report = capsys.readouterr().out
+    assert "response check: the steady-state unbalance response of the given platform" in report
+    # the rotor's axis along x at (0, 1.5, 5) m: the force turns in the y-z plane, its
+    # moment about B is about x only, and with the centre at x = 0 neither the mass nor the
+    # cone soil couples (uy, uz, rx) to (ux, ry, rz): exactly those three respond
+    lines = report.split("response check:")[1].splitlines()
+    named = {ln.split()[0] for ln in lines[1:] if ln.startswith("  ") and "peak" in ln
+             and not ln.strip().startswith("operating")}
+    assert named == {"uy", "uz", "rxL"}, named

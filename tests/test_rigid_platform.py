@@ -135,3 +135,34 @@ def test_the_default_platform_file_round_trip_and_refusals(tmp_path):
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(PlatformFileError, match="not valid JSON"):
         RigidPlatform.from_file(tmp_path / "bad.json")
+
+
+def test_the_scaled_platform_is_the_planar_one_and_its_phasor_the_unbalance():
+    """On the soil model's DOFs (rotations times L) the paper's platform is the planar
+    one exactly (mass matrix and harmonic force, L = 5 m); the check platform's phasor
+    ``Re(F^ e^{i psi})`` equals the unbalance of :meth:`Rotor.unbalance` at constant speed,
+    divided by S = diag(1, 1, 1, L, L, L); turning the rotor keeps its inertia about its
+    own axis and its centre's distance from B."""
+    from ssi_kernel.rigid_platform import check_platform
+
+    L = 5.0
+    sp = RigidPlatform.paper().scaled(L)
+    J = Platform(L=L).mass_matrix(["w", "u", "phiL"])
+    assert np.abs(sp.mass_matrix(["uz", "ux", "ryL"]) - J).max() <= 1e-12 * np.abs(J).max()
+    om = np.array([12.0, 95.0])
+    assert np.allclose(sp.harmonic_force(om, ["uz", "ux", "ryL"]),
+                       Platform(L=L).harmonic_force(om), rtol=1e-15, atol=0)
+    cp = check_platform()
+    psi = np.linspace(0.0, 2 * np.pi, 7)
+    phasor = cp.scaled(L).harmonic_force([40.0])[0]
+    direct = cp.rotor.unbalance(40.0, 0.0, psi) / np.array([1, 1, 1, L, L, L])
+    assert np.allclose((phasor[None, :] * np.exp(1j * psi)[:, None]).real, direct,
+                       rtol=0, atol=1e-12 * np.abs(direct).max())
+    a0 = np.asarray(RigidPlatform.paper().rotor.axis)
+    a1 = np.asarray(cp.rotor.axis)
+    I0 = np.asarray(RigidPlatform.paper().rotor.body.inertia)
+    I1 = np.asarray(cp.rotor.body.inertia)
+    assert abs(a1 @ I1 @ a1 - a0 @ I0 @ a0) < 1e-9 and np.allclose(I1, I1.T)
+    assert np.allclose(sorted(np.linalg.eigvalsh(I1)), sorted(np.linalg.eigvalsh(I0)))
+    with pytest.raises(PlatformFileError, match="horizontal unit vector"):
+        RigidPlatform.paper().with_rotor(axis=(0.0, 0.6, 0.8))

@@ -124,9 +124,35 @@ def backend_from_args(args) -> str:
     return backend
 
 
+def add_platform_file_arg(p):
+    p.add_argument("--platform", metavar="FILE.json", default=None,
+                   help="a six-DOF rigid platform (foundation and rotor, SI units, from the "
+                   "base point B; keys in docs/contracts.md, 'Platform file'); not with the "
+                   "planar platform's flags")
+
+
+def changed_platform_flags(args) -> list[str]:
+    """The planar platform's flags that differ from the paper's values."""
+    return ["--" + n.lower().replace("_", "-") for n in PLATFORM_INPUTS
+            if getattr(args, n.lower(), PAPER_PLATFORM[n][0]) != PAPER_PLATFORM[n][0]]
+
+
 def platform_from_args(args, L: float):
+    """The planar :class:`~ssi_kernel.platform.Platform` of the flags, or with
+    ``--platform FILE`` the :class:`~ssi_kernel.rigid_platform.RigidPlatform` of the
+    file (refused beside changed planar flags)."""
     from ssi_kernel.platform import Platform
 
+    path = getattr(args, "platform", None)
+    if path:
+        from ssi_kernel.rigid_platform import PlatformFileError, RigidPlatform
+
+        changed = changed_platform_flags(args)
+        if changed:
+            raise PlatformFileError(f"--platform {path} and {', '.join(changed)} together: "
+                                    "the file describes the whole platform; give one or "
+                                    "the other")
+        return RigidPlatform.from_file(path)
     return Platform(m_r=args.m_r, J_r=args.j_r, e_r=args.e_r, h_r=args.h_r, m_f=args.m_f,
                     J_f=args.j_f, h_f=args.h_f, L=L)
 

@@ -8,10 +8,18 @@ import sys
 from pathlib import Path
 
 from soil_fmu import datasets
+from soil_fmu.matrix_table import MatrixTable
+from soil_fmu.pade import FitError
 from soil_fmu.tables import TableError
 
 from .. import api
-from .common import add_platform_args, platform_from_args, warn
+from .common import (
+    add_platform_args,
+    add_platform_file_arg,
+    changed_platform_flags,
+    platform_from_args,
+    warn,
+)
 
 
 def add(sub):
@@ -114,6 +122,7 @@ def _add_fit(sub):
                    "table or a high order); without it such a fit is refused with the "
                    "estimate")
     add_platform_args(p, profile=False)
+    add_platform_file_arg(p)
     p.set_defaults(func=cmd_fit)
 
 
@@ -143,8 +152,9 @@ def plot_response_check(result, path) -> Path:
     fig = path.with_name(path.stem + "_response" + path.suffix)
     from soil_fmu.fitreport import platform_name
 
-    plot(si, result.model, result.options.response_platform(), fig,
-         f"steady-state unbalance response of {platform_name(result.options)}",
+    six = result.six_dof
+    plot(si, result.model, result.options.response_platform(six), fig,
+         f"steady-state unbalance response of {platform_name(result.options, six)}",
          check=result.response_check())
     return fig
 
@@ -157,6 +167,15 @@ def cmd_fit(args) -> int:
     warn(table.warnings)
     for line in table.checks.lines():
         print(line)
+    six = isinstance(table.table, MatrixTable) and not table.table.is_planar()
+    if six and changed_platform_flags(args):
+        raise FitError(f"{', '.join(changed_platform_flags(args))}: the planar platform's "
+                       f"flags do not describe a platform for the six-DOF table {args.data}; "
+                       "its response check takes --platform FILE.json")
+    if args.platform and not six:
+        raise FitError(f"--platform {args.platform}: a platform file is for a six-DOF "
+                       f"table's response check; {args.data} is planar (w, u, phi), whose "
+                       "check takes the planar platform's flags (--m-r ... --h-f)")
     fit = api.fit(table, method=args.method, order=getattr(args, "order", None),
                   order_vertical=getattr(args, "order_vertical", None),
                   order_horizontal=getattr(args, "order_horizontal", None),
@@ -179,7 +198,7 @@ def cmd_fit(args) -> int:
     if args.plot:
         plot_fit(fit.result, args.plot)
         print(f"wrote {args.plot}")
-        if set(model.dofs) == {"w", "u", "phiL"}:
+        if set(model.dofs) == {"w", "u", "phiL"} or six:
             print(f"wrote {plot_response_check(fit.result, args.plot)}")
     return 0
 

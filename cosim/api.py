@@ -45,7 +45,7 @@ from .master import ALGORITHMS, DEFAULT_ALGORITHM
 
 __all__ = ["Refused", "Table", "read_table", "Fit", "fit", "model_problems", "FMUs",
            "build_fmus", "Simulation", "simulate", "reference", "modal", "stability",
-           "sweep", "study", "load_model", "require_planar"]
+           "sweep", "study", "load_model", "require_planar", "campbell"]
 
 
 class Refused(SSIError, ValueError):
@@ -388,9 +388,30 @@ def require_planar(m: SoilModel) -> None:
             "ry_ry, or zz, hh, hr, rh, rr) for the planar platform")
 
 
-def _case(model, platform, profile, allow_unstable=False):
+def _case(model, platform, profile, allow_unstable=False, six_dof_ok=False):
+    """The model, the platform on its DOFs and the profile of a run.
+
+    A planar model takes a planar :class:`Platform` (default the paper's); a six-DOF
+    model (where ``six_dof_ok``) a :class:`~ssi_kernel.rigid_platform.RigidPlatform`
+    (default :meth:`~ssi_kernel.rigid_platform.RigidPlatform.paper`), returned scaled by
+    the model's L; either platform's L is the model's."""
+    from ssi_kernel.rigid_platform import RigidPlatform
+
     m = load_model(model, allow_unstable=allow_unstable)
-    require_planar(m)
+    six = m.dofs[0] in DOF6_ORDER
+    if six and not six_dof_ok:
+        require_planar(m)
+    if six:
+        if isinstance(platform, Platform) and platform != Platform(L=platform.L):
+            raise SSIError("the soil model has six DOFs and the platform given is planar "
+                           "(the flags --m-r ... --h-f); describe the six-DOF platform in a "
+                           "platform file (--platform FILE.json, docs/contracts.md)")
+        rigid = platform if isinstance(platform, RigidPlatform) else RigidPlatform.paper()
+        return m, rigid.scaled(m.scaling_length), profile or run_up()
+    if isinstance(platform, RigidPlatform):
+        raise SSIError("a platform file describes a six-DOF platform and the soil model is "
+                       f"planar ({', '.join(m.dofs)}): give the planar platform's flags "
+                       "(--m-r ... --h-f), or fit a six-DOF table for the platform file")
     pl = platform or Platform()
     if pl.L != m.scaling_length:  # the platform's scaled rocking is the model's
         pl = dataclasses.replace(pl, L=m.scaling_length)
@@ -640,7 +661,12 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
         raise SSIError(f"`mode` {mode!r} must be 'monolithic' or 'cosim'")
     if algorithm not in ALGORITHMS:
         raise SSIError(f"`algorithm` {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
-    m, pl, prof = _case(model, platform, profile, allow_unstable_soil)
+    m, pl, prof = _case(model, platform, profile, allow_unstable_soil, six_dof_ok=True)
+    six = m.dofs[0] in DOF6_ORDER
+    if six and mode == "cosim":
+        raise SSIError("the six-DOF soil model runs monolithically here (`mode` "
+                       "monolithic): the platform FMU is planar; the six-DOF soil FMU "
+                       "(`cosim build-fmus`) goes into your own 3D model")
     if output_step is None:
         output_step = default_output_step(step)
     nsteps = step_count(step, prof.t_end)
@@ -654,7 +680,8 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
     definition = {"mode": mode, "step": step, "output_step": output_step,
                   "profile": prof.describe(), "platform": dataclasses.asdict(pl),
                   "model": source, "dofs": list(m.dofs)}
-    writer = ResultWriter(output, m.dofs, warnings) if output is not None else None
+    writer = (ResultWriter(output, m.dofs, warnings, scaling_length=m.scaling_length)
+              if output is not None else None)
     cres = None
     if mode == "monolithic":
         with _writing(writer):
@@ -723,19 +750,42 @@ def reference(model, *, platform: Platform | None = None, profile: SpeedProfile 
     ``error``)."""
     from .reference import converged_reference
 
-    m, pl, prof = _case(model, platform, profile)
+    m, pl, prof = _case(model, platform, profile, six_dof_ok=True)
     return converged_reference(m, pl, prof, output_step, tol=tol)
 
 
-def modal(model, *, platform: Platform | None = None, deflate_coupled: bool = False):
+def modal(model, *, platform: Platform | None = None, deflate_coupled: bool = False,
+          speed: float | None = None):
     """Modal tables of the platform on the soil (the paper's Tables 1-4): per decoupled
     group the eigenvalues ``alpha + i beta`` [1/s], ``|lambda|``, damping
     ``nu = -alpha / |lambda|`` and the significant eigenvector components.  Returns a list
-    of ``cosim.modal.ModalTable``."""
+    of ``cosim.modal.ModalTable``.
+
+    A six-DOF model takes a :class:`~ssi_kernel.rigid_platform.RigidPlatform` (default
+    the paper's); with a spinning rotor (``J_p > 0``) the modes depend on the rotor speed
+    ``speed`` [rad/s] (default :data:`OPERATING_SPEED`, the paper's top speed)."""
     from .modal import modal_tables
 
-    m, pl, _ = _case(model, platform, None)
-    return modal_tables(m, pl, deflate_coupled)
+    m, pl, _ = _case(model, platform, None, six_dof_ok=True)
+    if speed is None and getattr(pl, "gyroscopic_inertia", 0.0) > 0:
+        speed = OPERATING_SPEED
+    return modal_tables(m, pl, deflate_coupled, omega=speed)
+
+
+#: the rotor speed [rad/s] of modal tables with gyroscopic terms when none is given: the
+#: paper's run-up's top speed
+OPERATING_SPEED = 180.0
+
+
+def campbell(model, *, platform=None, speeds=None):
+    """The coupled modes against the rotor speed (:func:`cosim.campbell.campbell`) for a
+    six-DOF model on a :class:`~ssi_kernel.rigid_platform.RigidPlatform` (default the
+    paper's); ``speeds`` [rad/s] default 0 .. 200 in 101 points."""
+    from .campbell import campbell as run
+
+    m, pl, _ = _case(model, platform, None, six_dof_ok=True)
+    speeds = np.linspace(0.0, 200.0, 101) if speeds is None else np.asarray(speeds, float)
+    return run(m, pl, speeds)
 
 
 def stability(model, *, platform: Platform | None = None, algorithms=ALGORITHMS,

@@ -64,14 +64,21 @@ class CoupledSystem:
         return np.linalg.eigvals(self.Ac)
 
 
-def build_coupled(model: SoilModel, platform: Platform) -> CoupledSystem:
+def build_coupled(model: SoilModel, platform: Platform, omega: float | None = None
+                  ) -> CoupledSystem:
     """Assemble ``z' = Ac z + Bc f`` (see module docstring).
 
     Parameters
     ----------
     model : SoilModel
         n DOFs, nx states; its scaling length must be the platform's L.
-    platform : Platform
+    platform : Platform or ssi_kernel.rigid_platform.ScaledPlatform
+        Planar, or six DOFs.  A six-DOF platform with a spinning rotor (``J_p > 0``) adds
+        its gyroscopic matrix at the rotor speed ``omega`` to the damping:
+        ``J v' = -(D1 + G(omega)) v - D0 q - C x + f``.
+    omega : float, optional
+        The (constant) rotor speed [rad/s] of the gyroscopic terms; required when
+        ``J_p > 0``.
 
     Returns
     -------
@@ -90,7 +97,7 @@ def build_coupled(model: SoilModel, platform: Platform) -> CoupledSystem:
     Ac = np.zeros((N, N))
     Ac[:n, n:2 * n] = np.eye(n)
     Ac[n:2 * n, :n] = -Jinv @ model.D0
-    Ac[n:2 * n, n:2 * n] = -Jinv @ model.D1
+    Ac[n:2 * n, n:2 * n] = -Jinv @ (model.D1 + gyroscopic_matrix(model, platform, omega))
     Ac[n:2 * n, 2 * n:] = -Jinv @ model.C
     Ac[2 * n:, :n] = model.B
     Ac[2 * n:, 2 * n:] = model.A
@@ -99,10 +106,29 @@ def build_coupled(model: SoilModel, platform: Platform) -> CoupledSystem:
     return CoupledSystem(model, platform, J, Ac, Bc)
 
 
-def paper_descriptor(model: SoilModel, platform: Platform):
+def gyroscopic_matrix(model: SoilModel, platform, omega: float | None) -> np.ndarray:
+    """The platform's gyroscopic matrix on the model's DOFs at ``omega`` [rad/s] (zero
+    for a planar platform or ``J_p = 0``); refused without a speed when ``J_p > 0``."""
+    if getattr(platform, "gyroscopic_inertia", 0.0) == 0.0:
+        return np.zeros((model.n_dofs, model.n_dofs))
+    if omega is None:
+        raise ModelError("the rotor spins with a polar inertia J_p > 0: its gyroscopic terms "
+                         "need the rotor speed, which must be constant (a constant-speed "
+                         "profile; the monolithic solver integrates a time-invariant system)")
+    return platform.gyroscopic(float(omega), model.dofs)
+
+
+#: the velocity state of each DOF, as the modal tables name it
+VELOCITY_NAMES = {"w": "v_z", "u": "v_x", "phiL": "omega_y L", "ux": "v_x", "uy": "v_y",
+                  "uz": "v_z", "rxL": "omega_x L", "ryL": "omega_y L", "rzL": "omega_z L"}
+
+
+def paper_descriptor(model: SoilModel, platform: Platform, omega: float | None = None):
     """``(E, Abar, f_rows, labels)`` in the paper's state order (see module docstring).
 
-    ``f_rows`` are the rows where the rotor force enters; ``labels`` name each state.
+    ``f_rows`` are the rows where the rotor force enters; ``labels`` name each state.  A
+    six-DOF platform's gyroscopic matrix at ``omega`` [rad/s] joins the damping:
+    ``-(D1 + G(omega))`` in the momentum rows.
     """
     J = platform.mass_matrix(model.dofs)
     n, nx = model.n_dofs, model.n_states
@@ -116,7 +142,7 @@ def paper_descriptor(model: SoilModel, platform: Platform):
     # momentum rows:  J v' = -D1 v - D0 q - C x + f
     rows_f = iv
     E[rows_f, iv] = J
-    Ab[rows_f, iv] = -model.D1
+    Ab[rows_f, iv] = -(model.D1 + gyroscopic_matrix(model, platform, omega))
     Ab[rows_f, iq] = -model.D0
     Ab[rows_f, ix] = -model.C
     # kinematic rows (times J):  J q' = J v
@@ -126,10 +152,9 @@ def paper_descriptor(model: SoilModel, platform: Platform):
     E[ix, ix] = np.eye(nx)
     Ab[ix, ix] = model.A
     Ab[ix, iq] = model.B
-    names_v = {"w": "v_z", "u": "v_x", "phiL": "omega_y L"}
     labels = [""] * N
     for k, d in enumerate(model.dofs):
-        labels[iv.start + k] = names_v[d]
+        labels[iv.start + k] = VELOCITY_NAMES[d]
         labels[iq.start + k] = d
     for k in range(nx):
         labels[2 * n + k] = f"z{k + 1}"

@@ -22,7 +22,7 @@ from scipy import linalg
 
 from soil_fmu.deflation import deflate
 from soil_fmu.model import SoilModel
-from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.constants import DOF6_ORDER, DOF_ORDER
 from ssi_kernel.platform import Platform
 
 from .coupled import paper_descriptor
@@ -70,10 +70,13 @@ class ModalTable:
     rows: list[ModalRow]
     labels: list[str]
     soil_deflated: list = field(default_factory=list)
+    speed: float | None = None  # the rotor speed [rad/s] of the gyroscopic terms, if any
 
     @property
     def name(self) -> str:
-        names = {("w",): "vertical", ("u", "phiL"): "horizontal-rocking"}
+        names = {("w",): "vertical", ("u", "phiL"): "horizontal-rocking",
+                 ("uz",): "vertical", ("ux", "ryL"): "x sway - rocking about y",
+                 ("uy", "rxL"): "y sway - rocking about x", ("rzL",): "torsion"}
         return names.get(tuple(self.dofs), "coupled " + "-".join(self.dofs))
 
     def stable(self) -> bool:
@@ -128,7 +131,7 @@ REPEATED = 1e-5
 
 
 def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = False,
-                threshold: float = 0.1) -> ModalTable:
+                threshold: float = 0.1, omega: float | None = None) -> ModalTable:
     """Modal table of one decoupled block of the coupled system.
 
     Parameters
@@ -140,12 +143,14 @@ def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = Fa
         Shift unstable coupled eigenvalues (marked, the paper's asterisk).
     threshold : float
         Relative size of the significant left-eigenvector components.
+    omega : float, optional
+        Rotor speed [rad/s] of a six-DOF platform's gyroscopic terms (``J_p > 0``).
 
     Returns
     -------
     ModalTable
     """
-    E, Ab, _, labels = paper_descriptor(model, platform)
+    E, Ab, _, labels = paper_descriptor(model, platform, omega)
     lam, vl, vr = linalg.eig(Ab, E, left=True, right=True)
     original = lam.copy()
     shifted = np.zeros(len(lam), bool)
@@ -167,19 +172,22 @@ def modal_table(model: SoilModel, platform: Platform, deflate_coupled: bool = Fa
         rows.append(ModalRow(i, complex(lam[k]), sig, bool(shifted[k]),
                              complex(original[k]) if shifted[k] else None,
                              bool(repeated[k])))
-    return ModalTable(list(model.dofs), rows, labels)
+    gyro = getattr(platform, "gyroscopic_inertia", 0.0) > 0
+    return ModalTable(list(model.dofs), rows, labels, speed=omega if gyro else None)
 
 
-def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = False):
+def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = False,
+                 omega: float | None = None):
     """One table per decoupled block of the model (its ``blocks``: vertical and
     horizontal-rocking for the fits here, one coupled block for a general soil whose w is
-    coupled with u and phiL, as the simulator takes it)."""
+    coupled with u and phiL, as the simulator takes it; six DOFs: the groups that neither
+    the soil, nor the platform's mass, nor its gyroscopic terms at ``omega`` couple)."""
     tables = []
     blocks_meta = (model.metadata or {}).get("blocks", [])
-    groups = decoupled_groups(model)
+    groups = decoupled_groups(model, platform, omega)
     for dofs in groups:
         sub = model.submodel(dofs)
-        t = modal_table(sub, platform, deflate_coupled)
+        t = modal_table(sub, platform, deflate_coupled, omega=omega)
         for bm in blocks_meta:
             if bm.get("dofs") == dofs:
                 t.soil_deflated = [(complex(*d["original"]) if isinstance(d["original"], list)
@@ -189,9 +197,14 @@ def modal_tables(model: SoilModel, platform: Platform, deflate_coupled: bool = F
     return tables
 
 
-def decoupled_groups(model: SoilModel) -> list[list[str]]:
+def decoupled_groups(model: SoilModel, platform=None, omega: float | None = None
+                     ) -> list[list[str]]:
     """The DOF groups of the model's blocks; the platform's inertia couples u and phiL, so
-    those stay in one group whatever the soil."""
+    those stay in one group whatever the soil.  Six DOFs: the soil's blocks joined
+    wherever the platform's mass matrix (the paper's by default) or its gyroscopic matrix
+    at ``omega`` couples two DOFs, each group in the family's order."""
+    if model.dofs[0] in DOF6_ORDER:
+        return _six_dof_groups(model, platform, omega)
     groups = [list(b["dofs"]) for b in model.blocks]
     merged = []
     for g in groups:
@@ -202,6 +215,33 @@ def decoupled_groups(model: SoilModel) -> list[list[str]]:
         else:
             merged.append(list(g))
     return [[d for d in DOF_ORDER if d in m] for m in merged]
+
+
+def _six_dof_groups(model: SoilModel, platform, omega) -> list[list[str]]:
+    from ssi_kernel.rigid_platform import RigidPlatform
+
+    from .coupled import gyroscopic_matrix
+
+    if platform is None:
+        platform = RigidPlatform.paper().scaled(model.scaling_length)
+    dofs = list(model.dofs)
+    link = np.abs(platform.mass_matrix(dofs)) > 0
+    link |= np.abs(gyroscopic_matrix(model, platform, omega)) > 0
+    for b in model.blocks:
+        ix = [dofs.index(d) for d in b["dofs"]]
+        link[np.ix_(ix, ix)] = True
+    label = list(range(len(dofs)))  # connected components of the coupling graph
+
+    def root(i):
+        while label[i] != i:
+            i = label[i]
+        return i
+    for i, j in zip(*np.nonzero(link)):
+        label[root(int(i))] = root(int(j))
+    groups: dict[int, list[str]] = {}
+    for i, d in enumerate(dofs):
+        groups.setdefault(root(i), []).append(d)
+    return sorted(groups.values(), key=lambda g: DOF6_ORDER.index(g[0]))
 
 
 def write_tables_csv(tables: list[ModalTable], path) -> None:

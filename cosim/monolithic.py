@@ -73,7 +73,7 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     t_end = profile.t_end
     nsteps = step_count(step, t_end)
     every = output_every(output_step, step)
-    sys = build_coupled(model, platform)
+    sys = build_coupled(model, platform, constant_speed(profile, platform))
     Ac = sys.Ac
     lam = np.linalg.eigvals(Ac)
     deflated = []
@@ -164,6 +164,29 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                      dict(zip(dofs, peak_t.tolist())), step, meta,
                      peak_velocities=dict(zip(dofs, vpeaks.tolist())),
                      envelope=windows.result(profile.speed))
+
+
+def constant_speed(profile: SpeedProfile, platform) -> float | None:
+    """The rotor speed [rad/s] of the gyroscopic terms: None without them (a planar
+    platform, or ``J_p = 0``); with them the profile's speed, which must be constant.
+
+    Raises
+    ------
+    SimulationError
+        ``J_p > 0`` and the speed changes: ``G(omega(t))`` makes the system time-varying,
+        which the exact recursion does not integrate.
+    """
+    if getattr(platform, "gyroscopic_inertia", 0.0) == 0.0:
+        return None
+    w = np.asarray(profile.omega, float)
+    if np.ptp(w) > 0:
+        raise SimulationError(
+            f"the rotor's polar inertia J_p = {platform.gyroscopic_inertia:g} kg m^2 couples "
+            "the rocking through G(omega), which changes with the speed of this profile "
+            f"({profile.describe()}); the monolithic solver integrates a time-invariant "
+            "system: run the gyroscopic platform at constant speed (--profile constant), "
+            "or set polar_inertia to 0 in the platform file for a run-up")
+    return float(w[0])
 
 
 class _Null:

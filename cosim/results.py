@@ -21,19 +21,30 @@ from pathlib import Path
 import numpy as np
 
 from ssi_kernel import sigint
-from ssi_kernel.constants import DOF_ORDER
+from ssi_kernel.constants import DOF6_ORDER, DOF_ORDER, PORT_OF_DOF, SCALED_ROTATIONS, dof_family
+
+
+def _ordered(dofs) -> list[str]:
+    family = dof_family(dofs) or DOF_ORDER
+    return [d for d in family if d in dofs]
 
 
 def result_columns(dofs) -> list[str]:
-    """Column names of the results CSV for ``dofs`` (module docstring)."""
-    dofs = [d for d in DOF_ORDER if d in dofs]
+    """Column names of the results CSV for ``dofs`` (module docstring); six DOFs by their
+    physical names (``rx`` for ``rxL``: rotations in rad, moments in N m)."""
+    dofs = [PORT_OF_DOF[d] if d in DOF6_ORDER else d for d in _ordered(dofs)]
     return (["t"] + dofs + [f"v_{d}" for d in dofs] + [f"f_{d}" for d in dofs]
             + [f"fr_{d}" for d in dofs] + ["omega_r", "psi"])
 
 
 def units_line(dofs) -> str:
     """The units of the result columns, for the CSV's first (comment) line."""
-    dofs = [d for d in DOF_ORDER if d in dofs]
+    dofs = _ordered(dofs)
+    if dofs and dofs[0] in DOF6_ORDER:
+        return ("t [s]; ux, uy, uz [m]; rx, ry, rz [rad] (about the x, y, z axes at the base "
+                "point B); v_* [m/s, rad/s]; f_* soil force [N] and moment [N m] (what the "
+                "platform applies to the soil); fr_* rotor force [N] and moment about B "
+                "[N m]; omega_r [rad/s]; psi [rad]")
     rot = ("phiL = phi L is in m (the paper's scaled rocking), v_phiL in m/s, f_phiL = M/L "
            "in N, fr_phiL = fr_u h_r / L (equal to fr_u when h_r = L); the FMUs' ports are "
            "phi = phiL / L [rad] and the moment f_phi = L f_phiL [N m]")
@@ -108,8 +119,10 @@ class RunResult:
             return self.psi
         raise KeyError(name)
 
-    def to_csv(self, path) -> None:
-        with ResultWriter(path, self.dofs) as w:
+    def to_csv(self, path, scaling_length: float | None = None) -> None:
+        """The results CSV (``scaling_length`` [m]: a six-DOF run's, for its rotations in
+        rad)."""
+        with ResultWriter(path, self.dofs, scaling_length=scaling_length) as w:
             w.write(self.t, self.q, self.v, self.f_soil, self.f_rotor, self.omega_r, self.psi)
 
 
@@ -129,11 +142,22 @@ class ResultWriter:
     run that wrote no row leaves nothing.
     """
 
-    def __init__(self, path, dofs, notes=()):
+    def __init__(self, path, dofs, notes=(), scaling_length: float | None = None):
         self.path = Path(path)
         self.notes = list(notes)
         self.partial = partial_path(self.path)
-        self.dofs = [d for d in DOF_ORDER if d in dofs]
+        if list(dofs) != _ordered(dofs):
+            raise ValueError(f"the DOFs {list(dofs)} are not in their family's order")
+        self.dofs = list(dofs)
+        # six DOFs: rotations and moments in physical units (rxL / L [rad], L f_rxL [N m])
+        six = bool(self.dofs) and self.dofs[0] in DOF6_ORDER
+        if six and scaling_length is None:
+            raise ValueError("a six-DOF results CSV needs the model's scaling length")
+        L = float(scaling_length) if six else 1.0
+        rot = np.array([d in SCALED_ROTATIONS and six for d in self.dofs])
+        self._factors = np.concatenate([[1.0], np.where(rot, 1 / L, 1.0),
+                                        np.where(rot, 1 / L, 1.0), np.where(rot, L, 1.0),
+                                        np.where(rot, L, 1.0), [1.0, 1.0]])
         self._fh = None
         self._depth = 0  # the writer may be entered by the caller and by the solver
         self.rows = 0
@@ -154,7 +178,7 @@ class ResultWriter:
         return self
 
     def write(self, t, q, v, f_soil, f_rotor, omega_r, psi) -> None:
-        block = np.column_stack([t, q, v, f_soil, f_rotor, omega_r, psi])
+        block = np.column_stack([t, q, v, f_soil, f_rotor, omega_r, psi]) * self._factors
         self._fh.write("\n".join(",".join(f"{x:.10g}" for x in row) for row in block))
         if len(block):
             self._fh.write("\n")

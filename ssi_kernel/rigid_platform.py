@@ -332,6 +332,45 @@ class ScaledPlatform:
         out = (omega ** 2)[:, None] * gen[None, :]
         return out[:, self._index(dofs)]
 
+    def forces_and_rates(self, t, profile, dofs=tuple(_MODEL_INDEX), left: bool = False):
+        """The rotor's generalized force ``S^-1 [F; r_R x F - J_p beta a]`` [N] and its
+        time derivative [N/s] at times ``t`` (shape (len(t), n) each), ``beta``
+        piecewise constant (``left=True``: its left limit at the profile's breakpoints).
+
+        ``F = f_u e1 + f_w e_z`` with the planar ``f_u, f_w`` of eq. 19-20 and their
+        rates (:func:`ssi_kernel.platform.unbalance_forces`)."""
+        from .platform import unbalance_forces
+
+        t = np.asarray(t, dtype=float)
+        w, b, psi = profile.at_segment(*profile.segment(t, left))
+        rotor = self.platform.rotor
+        fw, fu, _, dfw, dfu, _ = unbalance_forces(rotor.body.mass * rotor.eccentricity,
+                                                   0.0, w, b, psi)
+        ez = np.array([0.0, 0.0, 1.0])
+        r = np.asarray(rotor.body.centre, float)
+        a = np.asarray(rotor.axis, float)
+        F = fu[..., None] * rotor.e1 + fw[..., None] * ez
+        dF = dfu[..., None] * rotor.e1 + dfw[..., None] * ez
+        gen = np.concatenate([F, np.cross(r, F) - rotor.polar_inertia
+                              * np.asarray(b, float)[..., None] * a], axis=-1)
+        dgen = np.concatenate([dF, np.cross(r, dF)], axis=-1)
+        idx = self._index(dofs)
+        s = self._scale()
+        return (gen / s)[..., idx], (dgen / s)[..., idx]
+
+    @property
+    def gyroscopic_inertia(self) -> float:
+        """The rotor's polar inertia ``J_p`` [kg m^2] (0: no gyroscopic terms)."""
+        return float(self.platform.rotor.polar_inertia)
+
+    def gyroscopic(self, omega: float, dofs=tuple(_MODEL_INDEX)) -> np.ndarray:
+        """``S^-1 G(omega) S^-1`` on ``dofs`` [kg/s], shape (n, n): the gyroscopic matrix
+        (:meth:`Rotor.gyroscopic`) on the scaled DOFs."""
+        idx = self._index(dofs)
+        s = self._scale()
+        G = self.platform.rotor.gyroscopic(omega) / np.outer(s, s)
+        return G[np.ix_(idx, idx)]
+
 
 def _diag(a, b, c):
     return ((a, 0.0, 0.0), (0.0, b, 0.0), (0.0, 0.0, c))

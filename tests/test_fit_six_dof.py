@@ -89,21 +89,26 @@ def test_a_six_dof_fit_refuses_the_planar_platforms_weighting():
         fit_table(ds.load(), FitOptions(weighting="response"), **ds.conversion)
 
 
-def test_runs_on_the_planar_platform_refuse_a_six_dof_model(tmp_path, capsys):
-    """simulate, modal, stability and sweep name the reason, write nothing; build-fmus
-    builds the six-DOF soil FMU alone."""
+def test_what_runs_only_on_the_planar_platform_refuses_a_six_dof_model(tmp_path, capsys):
+    """stability and sweep (the co-simulation algorithms' maps, the planar platform's
+    parameters) and a co-simulated run name the reason and write nothing; the planar
+    platform's flags on a six-DOF model are refused naming the platform file."""
     from cosim.cli import main
 
     model, *_ = network_model(6, 1, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])
     path = tmp_path / "six.json"
     model.to_json(path)
-    for argv in (["simulate", "--soil", str(path), "-o", str(tmp_path / "r.csv")],
-                 ["modal", str(path)], ["stability", str(path)],
-                 ["sweep", "--soil", str(path), "--vary", "e_r=5e-4,8e-4", "-o",
-                  str(tmp_path / "sweep")]):
+    for argv, words in (
+            (["stability", str(path)], ("six DOFs", "planar")),
+            (["sweep", "--soil", str(path), "--vary", "e_r=5e-4,8e-4", "-o",
+              str(tmp_path / "sweep")], ("six DOFs", "planar")),
+            (["simulate", "--soil", str(path), "--mode", "cosim", "-o",
+              str(tmp_path / "r.csv")], ("six-DOF", "monolithic")),
+            (["simulate", "--soil", str(path), "--m-r", "5000", "-o",
+              str(tmp_path / "r.csv")], ("six DOFs", "--platform"))):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
-        assert "six DOFs" in err and "planar" in err and "Traceback" not in err, argv
+        assert all(w in err for w in words) and "Traceback" not in err, (argv, err)
     assert not (tmp_path / "r.csv").exists()
     assert not list((tmp_path / "sweep").glob("*"))  # the checked output folder, empty
 

@@ -47,7 +47,7 @@ def check_outputs(args) -> None:
     command)."""
     inputs = {Path(v).resolve() for a in ("data", "soil", "model", "speed_table")
               if (v := getattr(args, a, None)) and Path(v).exists()}
-    for attr in ("output", "plot", "csv", "markdown"):
+    for attr in ("output", "plot", "csv", "markdown", "campbell"):
         value = getattr(args, attr, None)
         if not value:
             continue
@@ -60,7 +60,7 @@ def check_outputs(args) -> None:
             raise OutputError(f"{value} is a file; -o needs a folder (created if missing)")
         if not folder and p.is_dir():
             raise OutputError(f"{value} is a folder; give a file name")
-        if attr == "plot" and p.suffix.lower().lstrip(".") not in PLOT_FORMATS:
+        if attr in ("plot", "campbell") and p.suffix.lower().lstrip(".") not in PLOT_FORMATS:
             raise OutputError(f"{value}: unknown figure format '{p.suffix}'; use one of "
                               f"{', '.join('.' + f for f in sorted(PLOT_FORMATS))}")
         where = p if folder else p.parent

@@ -10,12 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF, SCALED_ROTATIONS
+
 from .. import api
 from ..master import ALGORITHMS, DEFAULT_ALGORITHM
 from .common import (
     add_allow_large,
     add_backend_arg,
     add_platform_args,
+    add_platform_file_arg,
     backend_from_args,
     platform_from_args,
     profile_from_args,
@@ -63,6 +66,7 @@ def _add_simulate(sub):
     add_allow_large(p)
     p.add_argument("-o", "--output", metavar="RESULT.csv", required=True)
     add_platform_args(p)
+    add_platform_file_arg(p)
     p.set_defaults(func=cmd_simulate)
 
 
@@ -79,7 +83,17 @@ def _add_modal(sub):
     p.add_argument("--markdown", metavar="FILE.md", default=None, help="write Markdown tables")
     p.add_argument("--deflate-coupled", action="store_true",
                    help="shift unstable coupled eigenvalues (marked with *)")
+    p.add_argument("--speed", type=float, default=None, metavar="OMEGA",
+                   help="six DOFs with a spinning rotor (polar_inertia > 0): the rotor speed "
+                   "[rad/s] of the tables (default 180, the paper's top speed)")
+    p.add_argument("--campbell", metavar="FIG.png", default=None,
+                   help="six DOFs: the Campbell diagram (modes against the rotor speed, "
+                   "0 .. --campbell-max, the synchronous line and the critical speeds) as "
+                   "FIG.png, its numbers as FIG.csv")
+    p.add_argument("--campbell-max", type=float, default=200.0, metavar="OMEGA",
+                   help="top speed of the Campbell diagram [rad/s]")
     add_platform_args(p)
+    add_platform_file_arg(p)
     p.set_defaults(func=cmd_modal)
 
 
@@ -132,7 +146,8 @@ def cmd_simulate(args) -> int:
     warn(w for w in sim.warnings if w not in early)
     print(f"{profile.describe()}; step {args.step:g} s; wrote {args.output} ({len(res.t)} rows)")
     for d in res.dofs:
-        print(f"  peak |{d}| = {res.peaks[d]:.4e} m at t = {res.peak_times[d]:.3f} s "
+        name, value, unit = physical(d, res.peaks[d], model.scaling_length)
+        print(f"  peak |{name}| = {value:.4e} {unit} at t = {res.peak_times[d]:.3f} s "
               f"(omega_r = {float(profile.speed(res.peak_times[d])):.2f} rad/s)")
     if args.profile in ("coast-down", "constant"):
         # the run starts from rest with the full unbalance force: the peak above is the
@@ -146,21 +161,52 @@ def cmd_simulate(args) -> int:
         for i, d in enumerate(res.dofs):
             if sel.any():
                 k = np.flatnonzero(sel)[np.argmax(np.abs(res.q[sel, i]))]
-                print(f"    |{d}| = {abs(res.q[k, i]):.4e} m at t = {res.t[k]:.3f} s "
+                name, value, unit = physical(d, abs(res.q[k, i]), model.scaling_length)
+                print(f"    |{name}| = {value:.4e} {unit} at t = {res.t[k]:.3f} s "
                       f"(omega_r = {float(profile.speed(res.t[k])):.2f} rad/s)")
     if res.meta.get("deflated_coupled"):
         print(f"  deflated {len(res.meta['deflated_coupled'])} coupled eigenvalue(s)")
     return 0
 
 
+def physical(dof: str, value: float, L: float) -> tuple[str, float, str]:
+    """A model DOF's value as the user reads it: a planar DOF as it is [m]; a six-DOF
+    rotation (``rxL``) by its angle ``rx`` = value / L [rad]."""
+    if dof in DOF6_ORDER and dof in SCALED_ROTATIONS:
+        return PORT_OF_DOF[dof], value / L, "rad"
+    return dof, value, "m"
+
+
 def cmd_modal(args) -> int:
     from ..modal import write_tables_csv
 
     model = api.load_model(args.model)
-    tables = api.modal(model, platform=platform_from_args(args, model.scaling_length),
-                       deflate_coupled=args.deflate_coupled)
+    platform = platform_from_args(args, model.scaling_length)
+    six = model.dofs[0] in DOF6_ORDER
+    if args.campbell and not six:
+        raise api.SSIError("--campbell: the Campbell diagram is for a six-DOF model (its "
+                           "rotor's gyroscopic terms); a planar model's modes do not move "
+                           "with the speed")
+    if args.campbell_max <= 0:
+        raise api.SSIError(f"--campbell-max {args.campbell_max:g} must be a positive speed "
+                           "[rad/s]")
+    tables = api.modal(model, platform=platform, deflate_coupled=args.deflate_coupled,
+                       speed=args.speed)
     text = "\n\n".join(t.markdown() for t in tables)
+    if tables and tables[0].speed is not None:
+        text = (f"rotor speed {tables[0].speed:g} rad/s (the gyroscopic terms of the "
+                "spinning rotor; --speed sets it)\n\n" + text)
     print(text)
+    if args.campbell:
+        cb = api.campbell(model, platform=platform,
+                          speeds=np.linspace(0.0, args.campbell_max, 201))
+        fig = Path(args.campbell)
+        cb.plot(fig, f"Campbell diagram of {Path(args.model).name}")
+        cb.to_csv(fig.with_suffix(".csv"))
+        crit = ", ".join(f"{w:.2f}" for w, _ in cb.critical) or "none"
+        print(f"\ncritical speeds (a mode on the synchronous line) up to "
+              f"{args.campbell_max:g} rad/s: {crit}")
+        print(f"wrote {fig} and {fig.with_suffix('.csv')}")
     if args.csv:
         write_tables_csv(tables, args.csv)
         print(f"\nwrote {args.csv}")

@@ -663,10 +663,6 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
         raise SSIError(f"`algorithm` {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
     m, pl, prof = _case(model, platform, profile, allow_unstable_soil, six_dof_ok=True)
     six = m.dofs[0] in DOF6_ORDER
-    if six and mode == "cosim":
-        raise SSIError("the six-DOF soil model runs monolithically here (`mode` "
-                       "monolithic): the platform FMU is planar; the six-DOF soil FMU "
-                       "(`cosim build-fmus`) goes into your own 3D model")
     if output_step is None:
         output_step = default_output_step(step)
     nsteps = step_count(step, prof.t_end)
@@ -703,7 +699,9 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
                 if note:
                     warnings.append(note)
                 build_soil_fmu(m, soil_path, backend=be)
-                build_rotor_fmu(m.dofs, rotor_path, platform_parameters(pl, prof), backend=be)
+                # the six-DOF platform FMU is a Python one (the native one is planar)
+                build_rotor_fmu(m.dofs, rotor_path, platform_parameters(pl, prof),
+                                backend="python" if six else be)
             with _writing(writer):
                 cres = simulate_cosim(soil_path, rotor_path, pl, prof, step,
                                       algorithm=algorithm, output_step=output_step,

@@ -34,7 +34,7 @@ import rotor_fmu
 import soil_fmu
 import ssi_kernel
 from soil_fmu.model import SoilModel
-from ssi_kernel.constants import DOF_ORDER, PORT_OF_DOF
+from ssi_kernel.constants import DOF6_ORDER, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
 
 from .units import BASE_UNITS, rotor_unit, soil_unit
@@ -267,14 +267,21 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
 def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "auto",
                     name: str | None = None, default_step: float | None = None) -> Path:
     """``dest`` (``.../RotorPlatform.fmu``) for the DOFs ``dofs`` (w, u, phiL or the ports
-    w, u, phi); ``parameters`` override the start values (m_r, ..., h_f, profile, beta0,
-    t_E, omega0, t_hold, max_substep; ``L`` is ignored: the ports are physical).
+    w, u, phi; six DOFs ux .. rzL or ux .. rz, Python backend); ``parameters`` override
+    the start values (m_r, ..., h_f, profile, beta0, t_E, omega0, t_hold, max_substep; six
+    DOFs :data:`ssi_kernel.rigid_platform.PLATFORM6_PARAMETERS` instead of m_r .. h_f;
+    ``L`` is ignored: the ports are physical).
     ``backend``, ``name``, ``default_step`` as for :func:`build_soil_fmu`."""
-    ports = [PORT_OF_DOF[d] for d in DOF_ORDER if d in dofs or PORT_OF_DOF[d] in dofs]
+    six = any(d in dofs or PORT_OF_DOF[d] in dofs for d in DOF6_ORDER)
+    order = DOF6_ORDER if six else DOF_ORDER
+    ports = [PORT_OF_DOF[d] for d in order if d in dofs or PORT_OF_DOF[d] in dofs]
     if not ports:
         raise FMUBuildError("the platform needs at least one DOF of w, u, phi")
     par = {k: v for k, v in (parameters or {}).items() if k != "L"}
     backend, _ = resolve_backend(backend)
+    if six and backend == "native":
+        raise FMUBuildError("the six-DOF rotor-platform FMU is built with the Python backend "
+                            "(`backend` python); the native one is planar")
     if backend == "native":
         from .nativebuild import build_native_rotor_fmu
 

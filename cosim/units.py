@@ -9,6 +9,8 @@ and moments likewise.  A unit is built from its exponents of kg, m, s, rad
 
 from __future__ import annotations
 
+from ssi_kernel.rigid_platform import PLATFORM6_PARAMETERS
+
 #: unit name -> base-unit exponents (kg, m, s, rad), filled by si_unit
 BASE_UNITS: dict[str, dict[str, int]] = {}
 
@@ -97,6 +99,11 @@ PARAMETER_UNITS = {"m_r": si_unit(kg=1, name="kg"), "J_r": si_unit(kg=1, m=2, na
                    "J_f": si_unit(kg=1, m=2, name="kg.m2"), "h_f": si_unit(m=1),
                    "beta0": si_unit(rad=1, s=-2), "t_E": SECOND,
                    "omega0": si_unit(rad=1, s=-1), "t_hold": SECOND, "max_substep": SECOND}
+#: the six-DOF platform's parameters (ssi_kernel.rigid_platform.PLATFORM6_PARAMETERS)
+PARAMETER_UNITS.update({
+    name: {"kg": si_unit(kg=1, name="kg"), "kg.m2": si_unit(kg=1, m=2, name="kg.m2"),
+           "m": si_unit(m=1), "1": si_unit(name="1")}[u]
+    for name, _v, u, _d in PLATFORM6_PARAMETERS if name not in PARAMETER_UNITS})
 
 
 def _matrix_unit(base: str, idx: str, ports, stiffness: str, damping: str) -> str:

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .rigid_platform import PLATFORM6_PARAMETERS
+
 
 @dataclass(frozen=True)
 class Block:
@@ -179,6 +181,19 @@ PLATFORM_LAYOUT = (
           "soil-force representation: 0 f + df tau, 1 the energy-conserving projection "
           "with the soil's SJ", "parameter", type="Integer", extra={"start": "parameter"}),
 )
+
+
+#: the six-DOF platform's fixed Real parameters (the platform file's numbers, then the
+#: profile's and the stepper's), in their value-reference order
+PLATFORM6_PARAMETER_NAMES = tuple(p[0] for p in PLATFORM6_PARAMETERS) + PLATFORM_PARAMETER_NAMES[7:]
+
+#: the six-DOF rotor-platform FMU (rotor_slave.py): the planar one's blocks with the
+#: six-DOF platform's parameters
+PLATFORM6_LAYOUT = (
+    Block("PAR", (len(PLATFORM6_PARAMETER_NAMES), 0, 0, 0), "{name}", "parameter", "fixed",
+          "{doc}", "parameter", names=PLATFORM6_PARAMETER_NAMES,
+          extra={"start": "parameter"}),
+) + PLATFORM_LAYOUT[1:]
 
 
 def variables(layout, ports, nx: int = 0, docs: dict | None = None,

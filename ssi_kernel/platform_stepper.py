@@ -44,12 +44,14 @@ class PlatformStepper:
 
     Parameters
     ----------
-    platform : ssi_kernel.platform.Platform
-        Inertia and unbalance data.
+    platform : ssi_kernel.platform.Platform or ssi_kernel.rigid_platform.ScaledPlatform
+        Inertia and unbalance data, planar or six DOFs (a spinning rotor's gyroscopic
+        matrix joins the damping at the profile's constant speed).
     profile : ssi_kernel.speed.SpeedProfile
         Rotor speed over time.
     dofs : sequence of str
-        The platform's DOFs (a subset of ``w, u, phiL`` in that order), n of them.
+        The platform's DOFs (a subset of ``w, u, phiL`` or of ``ux .. rzL``, in that
+        order), n of them.
     K_if, C_if : ndarray, shape (n, n), optional
         Interface stiffness [N/m] and damping [N s/m] carried by the platform.
     SJ : ndarray, shape (3n, 3n), optional
@@ -75,12 +77,24 @@ class PlatformStepper:
         self.platform = platform
         self.profile = profile
         self.dofs = list(dofs)
-        self._codes = [DOF_ORDER.index(d) for d in self.dofs]
-        self._me, self._r = platform.m_r * platform.e_r, platform.h_r / platform.L
+        self._planar = all(d in DOF_ORDER for d in self.dofs)
+        if self._planar:
+            self._codes = [DOF_ORDER.index(d) for d in self.dofs]
+            self._me, self._r = platform.m_r * platform.e_r, platform.h_r / platform.L
         n = self.n = len(self.dofs)
         self.J = platform.mass_matrix(self.dofs)
         self.K_if = np.zeros((n, n)) if K_if is None else np.asarray(K_if, float)
         self.C_if = np.zeros((n, n)) if C_if is None else np.asarray(C_if, float)
+        self.G = np.zeros((n, n))  # a six-DOF platform's gyroscopic matrix (constant speed)
+        if getattr(platform, "gyroscopic_inertia", 0.0) > 0:
+            w = np.asarray(profile.omega, float)
+            if np.ptp(w) > 0:
+                raise ValueError(
+                    f"the rotor's polar inertia J_p = {platform.gyroscopic_inertia:g} kg m^2 "
+                    "makes the gyroscopic matrix G(omega) change with the speed of this "
+                    "profile; the exact stepper takes it at constant speed only (profile "
+                    "2), or set J_p = 0")
+            self.G = platform.gyroscopic(float(w[0]), self.dofs)
         ne = (PROJECTION_DEGREE + 1) * n
         self.SJ = np.zeros((ne, ne)) if SJ is None else np.asarray(SJ, float)
         if not (math.isfinite(max_substep) and max_substep > 0):
@@ -92,7 +106,7 @@ class PlatformStepper:
         Aa = np.zeros((na, na))
         Aa[:n, n:2 * n] = np.eye(n)
         Aa[n:2 * n, :n] = -Jinv @ self.K_if
-        Aa[n:2 * n, n:2 * n] = -Jinv @ self.C_if
+        Aa[n:2 * n, n:2 * n] = -Jinv @ (self.C_if + self.G)
         Aa[2 * n:3 * n, n:2 * n] = np.eye(n)
         for k in range(1, PROJECTION_DEGREE + 1):
             Aa[2 * n + k * n:2 * n + (k + 1) * n, 2 * n + (k - 1) * n:2 * n + k * n] = np.eye(n)
@@ -171,6 +185,10 @@ class PlatformStepper:
     def rotor_node(self, t: float, left: bool):
         """Rotor force [N] and rate [N/s] on the DOFs at one time, as lists (fast path);
         ``left`` takes the left limit of ``beta_r`` at a breakpoint of the profile."""
+        if not self._planar:
+            F, dF = self.platform.forces_and_rates(np.array([t]), self.profile, self.dofs,
+                                                   left)
+            return F[0].tolist(), dF[0].tolist()
         w, b, psi = self.profile.scalar_state(t, left)
         f = unbalance_forces(self._me, self._r, w, b, psi)
         return [f[c] for c in self._codes], [f[3 + c] for c in self._codes]

@@ -372,6 +372,65 @@ class ScaledPlatform:
         return G[np.ix_(idx, idx)]
 
 
+#: the inertia components of a body as FMU parameters (symmetric: six of nine)
+_INERTIA = (("xx", 0, 0), ("xy", 0, 1), ("xz", 0, 2), ("yy", 1, 1), ("yz", 1, 2),
+            ("zz", 2, 2))
+
+
+def _parameter_table():
+    P = RigidPlatform.paper()
+    f, r = P.foundation, P.rotor
+    rows = [("m_f", f.mass, "kg", "foundation mass")]
+    rows += [(f"c_f_{a}", f.centre[i], "m", f"foundation centre of mass, {a} from B")
+             for i, a in enumerate("xyz")]
+    rows += [(f"I_f_{k}", f.inertia[i][j], "kg.m2",
+              f"foundation inertia about its centre of mass, {k}") for k, i, j in _INERTIA]
+    rows += [("m_r", r.body.mass, "kg", "rotor mass")]
+    rows += [(f"r_{a}", r.body.centre[i], "m", f"rotor centre, {a} from B")
+             for i, a in enumerate("xyz")]
+    rows += [("a_x", r.axis[0], "1", "rotor spin axis, x (horizontal unit vector)"),
+             ("a_y", r.axis[1], "1", "rotor spin axis, y"),
+             ("e_r", r.eccentricity, "m", "rotor eccentricity")]
+    rows += [(f"I_r_{k}", r.body.inertia[i][j], "kg.m2",
+              f"rotor inertia about its centre, {k}") for k, i, j in _INERTIA]
+    rows += [("J_p", r.polar_inertia, "kg.m2",
+              "rotor polar inertia about its axis (gyroscopic terms; constant speed only)")]
+    return tuple(rows)
+
+
+def parameters_of(platform: RigidPlatform) -> dict:
+    """The six-DOF platform FMU's parameter values (:data:`PLATFORM6_PARAMETERS`) of a
+    platform: name -> value."""
+    f, r = platform.foundation, platform.rotor
+    out = {"m_f": f.mass, "m_r": r.body.mass, "a_x": r.axis[0], "a_y": r.axis[1],
+           "e_r": r.eccentricity, "J_p": r.polar_inertia}
+    for i, a in enumerate("xyz"):
+        out[f"c_f_{a}"] = f.centre[i]
+        out[f"r_{a}"] = r.body.centre[i]
+    for k, i, j in _INERTIA:
+        out[f"I_f_{k}"] = f.inertia[i][j]
+        out[f"I_r_{k}"] = r.body.inertia[i][j]
+    return {k: float(out[k]) for k, *_ in PLATFORM6_PARAMETERS}
+
+
+def platform_from_parameters(par: dict, source: str = "the platform FMU's parameters"
+                             ) -> RigidPlatform:
+    """The platform of the six-DOF platform FMU's parameters (checked as a platform file
+    is: :meth:`RigidPlatform.from_dict`, the messages naming the file's keys)."""
+    def inertia(p):
+        M = [[0.0] * 3 for _ in range(3)]
+        for k, i, j in _INERTIA:
+            M[i][j] = M[j][i] = float(par[f"{p}_{k}"])
+        return M
+    data = {"foundation": {"mass": par["m_f"],
+                           "centre_of_mass": [par[f"c_f_{a}"] for a in "xyz"],
+                           "inertia": inertia("I_f")},
+            "rotor": {"mass": par["m_r"], "position": [par[f"r_{a}"] for a in "xyz"],
+                      "axis": [par["a_x"], par["a_y"], 0.0], "eccentricity": par["e_r"],
+                      "inertia": inertia("I_r"), "polar_inertia": par["J_p"]}}
+    return RigidPlatform.from_dict(data, source)
+
+
 def _diag(a, b, c):
     return ((a, 0.0, 0.0), (0.0, b, 0.0), (0.0, 0.0, c))
 
@@ -387,3 +446,8 @@ def _array(source, name, value, shape):
     if not np.all(np.isfinite(arr)):
         raise PlatformFileError(f"{source}: '{name}' has a NaN or infinite entry")
     return arr
+
+
+#: the six-DOF platform FMU's platform parameters: (name, default = the paper's platform,
+#: unit, description); the profile's and the stepper's follow them
+PLATFORM6_PARAMETERS = _parameter_table()

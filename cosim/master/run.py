@@ -5,7 +5,15 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from ssi_kernel.constants import DOF_ORDER, MAX_SUBSTEP, PLATFORM_INPUTS, PORT_OF_DOF
+from ssi_kernel.constants import (
+    DOF6_ORDER,
+    DOF_ORDER,
+    MAX_SUBSTEP,
+    PLATFORM_INPUTS,
+    PORT_OF_DOF,
+    SCALED_ROTATIONS,
+)
+from ssi_kernel.rigid_platform import ScaledPlatform, parameters_of
 from ssi_kernel.speed import SpeedProfile
 
 from ..grid import output_every, step_count
@@ -29,7 +37,7 @@ def platform_parameters(platform, profile: SpeedProfile) -> dict:
 
     Parameters
     ----------
-    platform : ssi_kernel.platform.Platform
+    platform : ssi_kernel.platform.Platform or ssi_kernel.rigid_platform.ScaledPlatform
     profile : ssi_kernel.speed.SpeedProfile
         A run-up (eq. 21), a coast-down or a constant speed: the profiles the platform FMU
         offers (``profile`` = 0, 1, 2 with ``beta0, t_E, omega0, t_hold``).
@@ -41,7 +49,10 @@ def platform_parameters(platform, profile: SpeedProfile) -> dict:
     """
     if not isinstance(profile, SpeedProfile):
         raise CosimError("profile must be a ssi_kernel.speed.SpeedProfile")
-    par = {k: getattr(platform, k) for k in PLATFORM_DATA}
+    if isinstance(platform, ScaledPlatform):  # six DOFs: the rigid platform's numbers
+        par = parameters_of(platform.platform)
+    else:
+        par = {k: getattr(platform, k) for k in PLATFORM_DATA}
     t, w = profile.t, profile.omega
     if len(t) == 2 and w[0] == 0.0 and w[1] > 0:
         par.update({"profile": 0, "beta0": w[1] / t[1], "t_E": t[1]})
@@ -112,15 +123,17 @@ def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
     plat = None
     try:
         plat = Slave(rotor_fmu, "platform")
-        sports = [PORT_OF_DOF[d] for d in DOF_ORDER if soil.has(PORT_OF_DOF[d])]
-        pports = [PORT_OF_DOF[d] for d in DOF_ORDER if plat.has(PORT_OF_DOF[d])]
+        order = DOF6_ORDER if any(soil.has(PORT_OF_DOF[d]) for d in DOF6_ORDER) \
+            else DOF_ORDER
+        sports = [PORT_OF_DOF[d] for d in order if soil.has(PORT_OF_DOF[d])]
+        pports = [PORT_OF_DOF[d] for d in order if plat.has(PORT_OF_DOF[d])]
         if sports != pports:
             raise CosimError(f"the soil FMU has the ports {sports} but the platform FMU "
                              f"{pports}")
         if not sports:
             raise CosimError(f"{soil.path.name} has none of the ports w, u, phi (an FMU of "
                              "an older version? rebuild it with `cosim build-fmus`)")
-        dofs = [d for d in DOF_ORDER if PORT_OF_DOF[d] in sports]  # the results' DOFs
+        dofs = [d for d in order if PORT_OF_DOF[d] in sports]  # the results' DOFs
         ports = sports
         n = len(dofs)
         soil.initialize(0.0, {"interface_step": step})
@@ -156,7 +169,7 @@ def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
             # a diverging run overflows inside the FMUs before they refuse a step; the
             # master reports the divergence itself
             warnings.filterwarnings("ignore", "(overflow|invalid value)", RuntimeWarning)
-            scale = [platform.L if d == "phiL" else 1.0 for d in dofs]
+            scale = [platform.L if d in SCALED_ROTATIONS else 1.0 for d in dofs]
             return run_loop(alg, s_side, p_side, dofs, nsteps, step, every, writer, progress,
                             divergence_ratio, RunResult, interrupt=interrupt, scale=scale,
                             speed=profile.speed)

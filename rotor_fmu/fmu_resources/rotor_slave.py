@@ -4,9 +4,12 @@ PlatformStepper, built by ``cosim build-fmus`` for the DOFs listed in
 unbalance force, slave base) travels whole and unmodified beside this module as
 ``<module>_kernel``.
 
-Variables (physical ports q = w, u [m], phi [rad], the DOFs of the build; the stepper
-runs on them with the scaling length 1, so that phiL = phi and f_phiL = the moment):
-  parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f (the paper's data by default); profile
+Variables (physical ports q = w, u [m], phi [rad], or six DOFs ux, uy, uz [m], rx, ry, rz
+[rad], the DOFs of the build; the stepper runs on them with the scaling length 1, so that
+phiL = phi and f_phiL = the moment):
+  parameters m_r, J_r, e_r, h_r, m_f, J_f, h_f (the paper's data by default; six DOFs: the
+           rigid platform's m_f, c_f_x.., I_f_xx.., m_r, r_x.., a_x, a_y, e_r, I_r_xx.., J_p,
+           ssi_kernel.rigid_platform.PLATFORM6_PARAMETERS); profile
            (0 run-up eq. 21, 1 coast-down, 2 constant speed), beta0, t_E, omega0, t_hold;
            max_substep [s] of the rotor-force integration; coupling (0: soil force
            f + df tau over the step, 1: energy-conserving projection, see stepper);
@@ -48,8 +51,12 @@ SSIError = importlib.import_module(_KERNEL + ".errors").SSIError
 DOF_ORDER, FOREVER, DEFAULT_STEP = (_constants.DOF_ORDER, _constants.FOREVER,
                                     _constants.DEFAULT_STEP)
 PORT_OF_DOF, DOF_OF_PORT = _constants.PORT_OF_DOF, _constants.DOF_OF_PORT
+DOF6_ORDER = _constants.DOF6_ORDER
+_rigid = importlib.import_module(_KERNEL + ".rigid_platform")
 #: the parameters of this FMU (no scaling length: its ports are physical)
 FMU_PARAMETERS = tuple(p for p in PLATFORM_PARAMETERS if p[0] != "L")
+#: six DOFs: the rigid platform's parameters, then the profile's and the stepper's
+FMU6_PARAMETERS = _rigid.PLATFORM6_PARAMETERS + FMU_PARAMETERS[7:]
 
 
 class RotorPlatform(FastSlave):
@@ -61,11 +68,14 @@ class RotorPlatform(FastSlave):
         super().__init__(**kwargs)
         with open(os.path.join(self.resources, "platform.json")) as fh:
             cfg = json.load(fh)
-        self.ports = [PORT_OF_DOF[d] for d in DOF_ORDER if PORT_OF_DOF[d] in cfg["dofs"]]
+        self.six = any(PORT_OF_DOF[d] in cfg["dofs"] for d in DOF6_ORDER)
+        order = DOF6_ORDER if self.six else DOF_ORDER
+        self.ports = [PORT_OF_DOF[d] for d in order if PORT_OF_DOF[d] in cfg["dofs"]]
         self.dofs = [DOF_OF_PORT[p] for p in self.ports]  # the stepper's names
         n = self.n = len(self.dofs)
-        self.par = {name: float(cfg.get(name, default)) for name, default, _, _ in
-                    FMU_PARAMETERS}
+        params = FMU6_PARAMETERS if self.six else FMU_PARAMETERS
+        layout = fmu_layout.PLATFORM6_LAYOUT if self.six else fmu_layout.PLATFORM_LAYOUT
+        self.par = {name: float(cfg.get(name, default)) for name, default, _, _ in params}
         self.iparam = {"profile": int(cfg.get("profile", 0)), "coupling": 0}
         self.K_if = np.zeros((n, n))
         self.C_if = np.zeros((n, n))
@@ -77,10 +87,9 @@ class RotorPlatform(FastSlave):
             self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=250.0,
                                                         step_size=DEFAULT_STEP)
         # the variables of the layout table (ssi_kernel.fmu_layout: the native FMU's too)
-        docs = {name: doc for name, _default, _unit, doc in FMU_PARAMETERS}
+        docs = {name: doc for name, _default, _unit, doc in params}
         first = {}
-        for v in fmu_layout.variables(fmu_layout.PLATFORM_LAYOUT, self.ports, docs=docs,
-                                      python=True):
+        for v in fmu_layout.variables(layout, self.ports, docs=docs, python=True):
             b, i, name = v["block"], v["index"], v["name"]
             first.setdefault(b, len(first))
             kw = {"causality": Fmi2Causality[v["causality"]],
@@ -121,8 +130,11 @@ class RotorPlatform(FastSlave):
         """Platform, profile and stepper from the parameters; misuse is reported."""
         p = self.par
         try:
-            platform = Platform(p["m_r"], p["J_r"], p["e_r"], p["h_r"], p["m_f"], p["J_f"],
-                                p["h_f"], 1.0)  # physical ports: phiL = phi
+            if self.six:  # physical ports: rxL = rx with L = 1
+                platform = _rigid.platform_from_parameters(p).scaled(1.0)
+            else:
+                platform = Platform(p["m_r"], p["J_r"], p["e_r"], p["h_r"], p["m_f"],
+                                    p["J_f"], p["h_f"], 1.0)  # physical ports: phiL = phi
             prof_id = self.iparam["profile"]
             if prof_id == 0:
                 profile = _speed.run_up(p["beta0"], p["t_E"], FOREVER)

@@ -136,7 +136,11 @@ class PeakErrors:
 
     @property
     def error(self) -> np.ndarray:
-        return np.abs(self.scheme - self.exact) / self.exact
+        """Relative peak errors; 0 for a DOF the rotor does not load (its exact peak
+        below 1e-12 of the largest: a six-DOF platform whose rotor leaves DOFs at rest)."""
+        loaded = self.exact > 1e-12 * float(np.max(self.exact, initial=0.0))
+        return np.where(loaded, np.abs(self.scheme - self.exact)
+                        / np.where(loaded, self.exact, 1.0), 0.0)
 
     @property
     def worst(self) -> float:

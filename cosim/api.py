@@ -472,9 +472,11 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
         The soil model.
     out_dir : path
         Folder of ``SoilImpedance.fmu``, ``RotorPlatform.fmu``, ``system.ssp``.
-    platform : Platform, optional
+    platform : Platform or RigidPlatform, optional
         The platform (its data become the platform FMU's start values; default: the
-        paper's).
+        paper's); a six-DOF model takes a
+        :class:`~ssi_kernel.rigid_platform.RigidPlatform` (its platform FMU is a Python
+        one).
     profile : SpeedProfile, optional
         The speed profile (run-up, coast-down or constant; default: the paper's run-up).
     backend : {"auto", "native", "python"}
@@ -494,22 +496,36 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     if name is not None and not (name.isidentifier() and name.isascii()):
         raise SSIError(f"`name` {name!r} must be a C identifier (letters, digits, _)")
     m = load_model(model)
-    if m.dofs[0] in DOF6_ORDER:
-        return _build_six_dof_soil(m, Path(out_dir), backend, name)
-    m, pl, prof = _case(m, platform, profile)
+    six = m.dofs[0] in DOF6_ORDER
+    m, pl, prof = _case(m, platform, profile, six_dof_ok=True)
     backend, note = _backend(backend, name)
+    notes = [note] if note else []
     par = platform_parameters(pl, prof)
     h_c = critical_step(m, pl, "jacobi-importer")
-    declared = accurate_step(m, pl, prof)
-    h = declared.h or None
+    spinning = getattr(pl, "gyroscopic_inertia", 0.0) > 0
+    declared = None if spinning else accurate_step(m, pl, prof)
+    h = (declared.h or None) if declared is not None else None
     out = Path(out_dir)
     soil = build_soil_fmu(m, out / "SoilImpedance.fmu", backend=backend, name=name,
                           default_step=h, scales=soil_scales(m, pl, prof))
-    rotor = build_rotor_fmu(m.dofs, out / "RotorPlatform.fmu", par, backend=backend,
-                            name=f"{name}_Platform" if name else None, default_step=h)
+    rotor_backend = "python" if six else backend
+    rotor = build_rotor_fmu(m.dofs, out / "RotorPlatform.fmu", par, backend=rotor_backend,
+                            name=f"{name}_Platform" if name and not six else None,
+                            default_step=h)
     ssp = write_ssp(out / "system.ssp", soil, rotor, m.dofs, par, prof.t_end, step_size=h)
+    if six:
+        notes.append(f"six-DOF model ({', '.join(m.dofs)}): the soil FMU's ports are "
+                     + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] with their "
+                     "forces and moments [N, N m]; the rotor-platform FMU is a Python one "
+                     "(pythonfmu: its importer embeds Python with numpy), the native one "
+                     "being planar")
+    if spinning:
+        notes.append("the rotor spins with J_p > 0: its gyroscopic terms hold at constant "
+                     "speed only, and no declared step was computed (the accuracy analysis "
+                     "takes the speed as varying); choose the step with `cosim simulate "
+                     "--mode cosim` against the monolithic run")
     return FMUs(soil, rotor, ssp, backend, declared, h_c,
-                {p: validate(p) for p in (soil, rotor)}, [note] if note else [])
+                {p: validate(p) for p in (soil, rotor)}, notes)
 
 
 def _backend(backend: str, name: str | None):
@@ -522,21 +538,6 @@ def _backend(backend: str, name: str | None):
                        "model travels in its resources, so any number of them coexist): "
                        "leave out the name, or build native FMUs")
     return backend, note
-
-
-def _build_six_dof_soil(m: SoilModel, out: Path, backend: str, name: str | None) -> FMUs:
-    """The soil FMU of a six-DOF model alone: its ports are ux .. rz of its DOFs; the
-    platform FMU and the SSP are planar (w, u, phi) and are not built."""
-    from .fmubuild import build_soil_fmu, validate
-
-    backend, note = _backend(backend, name)
-    soil = build_soil_fmu(m, out / "SoilImpedance.fmu", backend=backend, name=name)
-    notes = [note] if note else []
-    notes.append(f"six-DOF soil model ({', '.join(m.dofs)}): only the soil FMU is built, "
-                 "with the ports " + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] "
-                 "and their forces and moments [N, N m]; the rotor platform FMU and the SSP "
-                 "are planar (w, u, phi), so couple the soil FMU to your own 3D model")
-    return FMUs(soil, None, None, backend, None, None, {soil: validate(soil)}, notes)
 
 
 # ---------------------------------------------------------------------------- runs

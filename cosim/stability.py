@@ -30,7 +30,8 @@ from .master.stepper_sides import StepperPlatform, StepperSoil
 def _sides(model: SoilModel, platform: Platform, algorithm: str, h: float):
     st = SoilStepper(model.A, model.B, model.C, model.D0, model.D1, h)
     alg = make_algorithm(algorithm, model.n_dofs, h, st.interface_jacobian)
-    pl = Platform(**{**platform.__dict__, "e_r": 0.0})
+    pl = (platform.unforced() if hasattr(platform, "unforced")  # six DOFs
+          else Platform(**{**platform.__dict__, "e_r": 0.0}))
     kw = {}
     if alg.carries_feedthrough:
         kw = {"K_if": model.D0, "C_if": model.D1}

@@ -53,11 +53,13 @@ def platform_scales(platform, omega: float, ports) -> dict:
 
     Parameters
     ----------
-    platform : ssi_kernel.platform.Platform
+    platform : ssi_kernel.platform.Platform or ssi_kernel.rigid_platform.ScaledPlatform
+        Planar, or six DOFs (``g = |[F^; r_R x F^]|`` per unit ``m_r e_r omega^2`` and
+        ``M`` the 6 x 6 mass matrix, in the physical ports).
     omega : float
         The highest rotor speed [rad/s] (``max(profile.omega)``, or :func:`top_speed`).
     ports : sequence of str
-        Subset of ``w, u, phi``.
+        Subset of ``w, u, phi`` or of ``ux .. rz``.
 
     Returns
     -------
@@ -65,9 +67,21 @@ def platform_scales(platform, omega: float, ports) -> dict:
         ``q`` [m, rad], ``v`` [m/s, rad/s], ``f`` [N, N m] (arrays, shape (n,)) and
         ``omega`` [rad/s].
     """
-    me = platform.m_r * platform.e_r
-    g = np.array([{"w": 1.0, "u": 1.0, "phi": platform.h_r}[p] for p in ports])
-    q = me * np.abs(np.linalg.inv(platform_inertia(platform, ports))) @ g
+    if hasattr(platform, "platform"):  # six DOFs (ScaledPlatform): physical ports
+        from .rigid_platform import DOFS
+
+        rotor = platform.platform.rotor
+        me = rotor.body.mass * rotor.eccentricity
+        F = rotor.e1 + 1j * np.array([0.0, 0.0, 1.0])  # per unit m_r e_r omega^2
+        gen = np.concatenate([F, np.cross(np.asarray(rotor.body.centre, float), F)])
+        idx = [DOFS.index(p) for p in ports]
+        g = np.abs(gen)[idx]
+        M = platform.platform.mass_matrix()[np.ix_(idx, idx)]
+        q = me * np.abs(np.linalg.inv(M)) @ g
+    else:
+        me = platform.m_r * platform.e_r
+        g = np.array([{"w": 1.0, "u": 1.0, "phi": platform.h_r}[p] for p in ports])
+        q = me * np.abs(np.linalg.inv(platform_inertia(platform, ports))) @ g
     q = np.where(q > 0, q, DEFAULT_MOTION)  # no unbalance: a plain default
     omega = float(omega) if omega > 0 else 1.0
     return {"q": q, "v": q * omega, "f": np.maximum(me * omega ** 2 * g, 1e-300),

@@ -78,6 +78,8 @@ class PlatformStepper:
         self.profile = profile
         self.dofs = list(dofs)
         self._planar = all(d in DOF_ORDER for d in self.dofs)
+        if not self._planar:
+            self._index6 = platform._index(self.dofs)
         if self._planar:
             self._codes = [DOF_ORDER.index(d) for d in self.dofs]
             self._me, self._r = platform.m_r * platform.e_r, platform.h_r / platform.L
@@ -186,9 +188,7 @@ class PlatformStepper:
         """Rotor force [N] and rate [N/s] on the DOFs at one time, as lists (fast path);
         ``left`` takes the left limit of ``beta_r`` at a breakpoint of the profile."""
         if not self._planar:
-            F, dF = self.platform.forces_and_rates(np.array([t]), self.profile, self.dofs,
-                                                   left)
-            return F[0].tolist(), dF[0].tolist()
+            return self.platform.node(t, self.profile, self._index6, left)
         w, b, psi = self.profile.scalar_state(t, left)
         f = unbalance_forces(self._me, self._r, w, b, psi)
         return [f[c] for c in self._codes], [f[3 + c] for c in self._codes]

@@ -35,6 +35,8 @@ its rate adds ``J_p omega (phi' x a) + J_p beta a`` to the rotational rows, so
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import math
 from dataclasses import dataclass
@@ -311,12 +313,15 @@ class ScaledPlatform:
     def _scale(self):
         return np.array([1.0, 1.0, 1.0, self.L, self.L, self.L])
 
+    @functools.cached_property
+    def _mass(self) -> np.ndarray:
+        s = self._scale()
+        return self.platform.mass_matrix() / np.outer(s, s)
+
     def mass_matrix(self, dofs=tuple(_MODEL_INDEX)) -> np.ndarray:
         """``S^-1 M S^-1`` on ``dofs`` [kg], shape (n, n)."""
         idx = self._index(dofs)
-        s = self._scale()
-        M = self.platform.mass_matrix() / np.outer(s, s)
-        return M[np.ix_(idx, idx)]
+        return self._mass[np.ix_(idx, idx)].copy()
 
     def harmonic_force(self, omega, dofs=tuple(_MODEL_INDEX)) -> np.ndarray:
         """Complex amplitude of the steady unbalance at constant speed ``omega``
@@ -325,12 +330,23 @@ class ScaledPlatform:
         divided by L."""
         omega = np.atleast_1d(np.asarray(omega, float))
         rotor = self.platform.rotor
-        F = rotor.body.mass * rotor.eccentricity * (
-            rotor.e1 + 1j * np.array([0.0, 0.0, 1.0]))
-        gen = np.concatenate([F, np.cross(np.asarray(rotor.body.centre, float), F)])
-        gen = gen / self._scale()
+        gh, gv, _ = self._directions  # F = m_r e_r Omega^2 (e1 + i e_z), at the rotor
+        gen = rotor.body.mass * rotor.eccentricity * (gh + 1j * gv)
         out = (omega ** 2)[:, None] * gen[None, :]
         return out[:, self._index(dofs)]
+
+    @functools.cached_property
+    def _directions(self):
+        """``S^-1 [e1; r_R x e1]``, ``S^-1 [e_z; r_R x e_z]`` and ``S^-1 [0; a]``: the
+        generalized force is linear in the planar ``f_u, f_w`` and in ``beta``."""
+        rotor = self.platform.rotor
+        r = np.asarray(rotor.body.centre, float)
+        ez = np.array([0.0, 0.0, 1.0])
+        s = self._scale()
+        gh = np.concatenate([rotor.e1, np.cross(r, rotor.e1)]) / s
+        gv = np.concatenate([ez, np.cross(r, ez)]) / s
+        ga = np.concatenate([np.zeros(3), np.asarray(rotor.axis, float)]) / s
+        return gh, gv, ga
 
     def forces_and_rates(self, t, profile, dofs=tuple(_MODEL_INDEX), left: bool = False):
         """The rotor's generalized force ``S^-1 [F; r_R x F - J_p beta a]`` [N] and its
@@ -346,17 +362,44 @@ class ScaledPlatform:
         rotor = self.platform.rotor
         fw, fu, _, dfw, dfu, _ = unbalance_forces(rotor.body.mass * rotor.eccentricity,
                                                    0.0, w, b, psi)
-        ez = np.array([0.0, 0.0, 1.0])
-        r = np.asarray(rotor.body.centre, float)
-        a = np.asarray(rotor.axis, float)
-        F = fu[..., None] * rotor.e1 + fw[..., None] * ez
-        dF = dfu[..., None] * rotor.e1 + dfw[..., None] * ez
-        gen = np.concatenate([F, np.cross(r, F) - rotor.polar_inertia
-                              * np.asarray(b, float)[..., None] * a], axis=-1)
-        dgen = np.concatenate([dF, np.cross(r, dF)], axis=-1)
+        gh, gv, ga = self._directions
         idx = self._index(dofs)
-        s = self._scale()
-        return (gen / s)[..., idx], (dgen / s)[..., idx]
+        gh, gv, ga = gh[idx], gv[idx], ga[idx]
+        b = np.asarray(b, float)
+        F = (np.multiply.outer(fu, gh) + np.multiply.outer(fw, gv)
+             - rotor.polar_inertia * np.multiply.outer(b, ga))
+        dF = np.multiply.outer(dfu, gh) + np.multiply.outer(dfw, gv)
+        return F, dF
+
+    def node(self, t: float, profile, idx, left: bool = False):
+        """:meth:`forces_and_rates` at one time on the DOF indices ``idx`` (0..5), as
+        lists (the stepper's fast path)."""
+        from .platform import unbalance_forces
+
+        w, b, psi = profile.scalar_state(t, left)
+        rotor = self.platform.rotor
+        fw, fu, _, dfw, dfu, _ = unbalance_forces(rotor.body.mass * rotor.eccentricity,
+                                                   0.0, w, b, psi)
+        gh, gv, ga = self._directions
+        jb = rotor.polar_inertia * b
+        return ([fu * gh[i] + fw * gv[i] - jb * ga[i] for i in idx],
+                [dfu * gh[i] + dfw * gv[i] for i in idx])
+
+    def forces(self, t, profile, dofs=tuple(_MODEL_INDEX)) -> np.ndarray:
+        """The generalized rotor force [N] at times ``t``, shape (len(t), n)
+        (:meth:`forces_and_rates`)."""
+        return self.forces_and_rates(t, profile, dofs)[0]
+
+    def unforced(self) -> ScaledPlatform:
+        """The same platform with no unbalance and no spin (``e_r = J_p = 0``): the
+        free motion, for the stability analysis."""
+        rotor = dataclasses.replace(self.platform.rotor, eccentricity=0.0, polar_inertia=0.0)
+        return ScaledPlatform(dataclasses.replace(self.platform, rotor=rotor), self.L)
+
+    @property
+    def unbalanced(self) -> bool:
+        """Whether the rotor has an unbalance (``m_r e_r > 0``)."""
+        return self.platform.rotor.eccentricity * self.platform.rotor.body.mass > 0
 
     @property
     def gyroscopic_inertia(self) -> float:

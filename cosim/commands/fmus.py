@@ -6,10 +6,17 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ssi_kernel.constants import PORT_OF_DOF
+from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
 
 from .. import api
-from .common import add_backend_arg, add_platform_args, platform_from_args, profile_from_args, warn
+from .common import (
+    add_backend_arg,
+    add_platform_args,
+    add_platform_file_arg,
+    platform_from_args,
+    profile_from_args,
+    warn,
+)
 
 
 def add(sub):
@@ -36,6 +43,7 @@ def add(sub):
                    help="modelIdentifier of the native soil FMU (a C identifier; the "
                    "platform gets NAME_Platform); default: SoilImpedance_<hash of the model>")
     add_platform_args(p)
+    add_platform_file_arg(p)
     p.set_defaults(func=cmd_build_fmus)
 
 
@@ -48,12 +56,16 @@ def cmd_build_fmus(args) -> int:
                            name=args.name)
     for note in built.notes:
         print(note, file=sys.stderr)
+    six = model.dofs[0] in DOF6_ORDER
     for path, problems in built.problems.items():
         state = "valid" if not problems else "PROBLEMS: " + "; ".join(problems)
-        print(f"wrote {path} ({built.backend}; fmpy.validate_fmu: {state})")
-    if built.ssp is None:  # a six-DOF soil: its FMU alone
-        return 0
+        kind = "python" if six and path == built.rotor else built.backend
+        print(f"wrote {path} ({kind}; fmpy.validate_fmu: {state})")
     print(f"wrote {built.ssp}")
+    if built.declared is None:  # a spinning rotor: no accuracy analysis
+        print(f"plain Jacobi importers are stable up to h = {built.critical_step * 1e3:.3g} "
+              "ms on this model")
+        return 0
     print(describe_declared_step(built.declared, built.critical_step,
                                  profile_from_args(args).t_end))
     if not built.declared.h:

@@ -59,7 +59,10 @@ class StepperPlatform:
 
     def outputs(self):
         st = self.st
-        F = np.zeros(self.n) if st.platform.e_r == 0 else st.rotor_force(st.t)
+        unbalanced = getattr(st.platform, "unbalanced", None)
+        if unbalanced is None:  # the planar platform
+            unbalanced = st.platform.e_r != 0
+        F = st.rotor_force(st.t) if unbalanced else np.zeros(self.n)
         w, _, psi = st.profile.scalar_state(st.t)
         return np.concatenate([st.q, st.v, F, st.d, [w, psi]])
 

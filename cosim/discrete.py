@@ -102,6 +102,15 @@ class _Propagator:
         R = (Rz @ self.V) * self.weight[None, :]
         return np.ascontiguousarray(R.real), np.ascontiguousarray(R.imag)
 
+    def state(self) -> np.ndarray:
+        """The physical state ``z = Re(V (weight p))`` after the last step."""
+        return (self.V @ (self.weight * self.p)).real
+
+    def set_state(self, z) -> None:
+        """Start the next step from the physical state ``z`` (another propagator's, e.g.
+        of a system whose coefficients changed): ``p`` with ``Re(V (weight p)) = z``."""
+        self.p = self._coordinates(np.asarray(z, float))
+
 
 class ModalPropagator(_Propagator):
     """Modal recursion (module docstring): one filter per mode, one member per pair."""
@@ -114,11 +123,15 @@ class ModalPropagator(_Propagator):
         if len(keep) + int(np.sum(lam.imag > 0)) != len(lam):  # not in exact pairs
             keep, weight = np.arange(len(lam)), np.ones(len(lam))
         self.V, self.weight = X[:, keep], weight
+        self._Xinv = Xinv[keep]
         G = (Xinv @ Bc)[keep]
         self.a, W0, W1, W2, W3 = hermite_weights(lam[keep], h)
         Gw = np.hstack([G * W[:, None] for W in (W0, W1, W2, W3)])
         self.Gw_re, self.Gw_im = np.ascontiguousarray(Gw.real), np.ascontiguousarray(Gw.imag)
         self.p = np.zeros(len(keep), complex)
+
+    def _coordinates(self, z):
+        return self._Xinv @ z  # a conjugate pair's kept member carries weight 2
 
     def advance(self, FsT: np.ndarray) -> np.ndarray:
         m = FsT.shape[1]
@@ -144,6 +157,7 @@ class SchurPropagator(_Propagator):
         Ab, (d, _) = linalg.matrix_balance(Ac, permute=False, separate=True)
         T, Z = linalg.schur(Ab.astype(complex), output="complex")
         self.V, self.weight = d[:, None] * Z, np.ones(Z.shape[1])
+        self._Z, self._d = Z, d
         Phi, W0, W1, W2, W3 = hermite_weights(T, h)
         G = Z.conj().T @ (Bc / d[:, None])
         self.Phi = np.triu(Phi)
@@ -151,6 +165,9 @@ class SchurPropagator(_Propagator):
         Gw = np.hstack([W @ G for W in (W0, W1, W2, W3)])
         self.Gw_re, self.Gw_im = np.ascontiguousarray(Gw.real), np.ascontiguousarray(Gw.imag)
         self.p = np.zeros(Z.shape[1], complex)
+
+    def _coordinates(self, z):
+        return self._Z.conj().T @ (z / self._d)  # Z unitary: V p = d Z Z^H (z / d) = z
 
     def advance(self, FsT: np.ndarray) -> np.ndarray:
         N, m = len(self.p), FsT.shape[1]

@@ -12,6 +12,12 @@ representation of the unbalance force, whose relative error is about
 first-order IIR filters (``scipy.signal.lfilter``) over chunks of steps, so a 250 s run
 at h = 1e-4 s takes about a second.
 
+A spinning rotor (a six-DOF platform with ``J_p > 0``) adds its gyroscopic matrix
+``G(omega)`` to the damping; in a run-up ``G`` changes with the speed, and the recursion
+holds it at each block's mid speed over blocks short enough for the speed to change by
+at most :data:`GYRO_DOMEGA` (the state carried
+from one block's system to the next).
+
 The coupled system must be stable; an unstable one (a non-passive soil model can make a
 stable soil model unstable once coupled) is refused unless ``deflate_coupled=True``
 shifts its unstable eigenvalues as the paper did (section 7), which is then recorded.
@@ -73,7 +79,15 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     t_end = profile.t_end
     nsteps = step_count(step, t_end)
     every = output_every(output_step, step)
-    sys = build_coupled(model, platform, constant_speed(profile, platform))
+    varying = _varying_gyroscopic(profile, platform)
+    if varying and deflate_coupled:
+        raise SimulationError("`deflate_coupled` shifts the eigenvalues of one coupled "
+                              "system; with a spinning rotor in a run-up the system changes "
+                              "with the speed: refit a passive soil model instead")
+    block = gyroscopic_block(profile, step)
+    sys = build_coupled(model, platform,
+                        float(profile.speed(0.5 * min(block, nsteps) * step)) if varying
+                        else constant_speed(profile, platform))
     Ac = sys.Ac
     lam = np.linalg.eigvals(Ac)
     deflated = []
@@ -93,9 +107,17 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     R = sys.output_matrix()
     dofs = sys.dofs
     n = sys.n
-    Rre, Rim = prop.outputs(R)
-    Rq_re, Rq_im = np.ascontiguousarray(Rre[:n]), np.ascontiguousarray(Rim[:n])
-    Rv_re, Rv_im = np.ascontiguousarray(Rre[n:2 * n]), np.ascontiguousarray(Rim[n:2 * n])
+
+    def readout(prop):
+        Rre, Rim = prop.outputs(R)
+        return (Rre, Rim, np.ascontiguousarray(Rre[:n]), np.ascontiguousarray(Rim[:n]),
+                np.ascontiguousarray(Rre[n:2 * n]), np.ascontiguousarray(Rim[n:2 * n]))
+    Rre, Rim, Rq_re, Rq_im, Rv_re, Rv_im = readout(prop)
+    if varying:  # G(omega) frozen over blocks (GYRO_DOMEGA) at each block's mid speed
+        segments = [(k, min(k + block, nsteps)) for k in range(0, nsteps, block)]
+        facts["gyroscopic_blocks"] = {"seconds": block * step, "count": len(segments)}
+    else:
+        segments = [(k, min(k + chunk, nsteps)) for k in range(0, nsteps, chunk)]
     # breakpoints of the speed profile: the end-of-step force uses the left limit of beta
     bp_steps = np.round(profile.breakpoints / step).astype(np.int64)
     t_out, q_out, v_out, f_out, fr_out = [], [], [], [], []
@@ -104,15 +126,27 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     vpeaks = np.zeros(n)
     windows = WindowMax(t_end, n)
     ctx = writer if writer is not None else _Null()
-    it = range(0, nsteps, chunk)
+    it = segments
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(it, total=math.ceil(nsteps / chunk), desc="monolithic", unit="chunk",
-                  leave=False)
+        it = tqdm(it, total=len(segments), desc="monolithic",
+                  unit="block" if varying else "chunk", leave=False)
     with ctx:
-        for k0 in it:
-            k1 = min(k0 + chunk, nsteps)
+        for k0, k1 in it:
+            if varying and k0 > 0:  # the next block's system, from the state reached
+                w_mid = float(profile.speed(0.5 * (k0 + k1) * step))
+                nxt = build_coupled(model, platform, w_mid)
+                z = prop.state()
+                prop, more = propagator(nxt.Ac, nxt.Bc, step)
+                lam = np.asarray(more["coupled_eigenvalues"])
+                if lam.real.max() >= 0:
+                    raise SimulationError(
+                        f"the coupled system is unstable at the rotor speed {w_mid:.4g} "
+                        "rad/s (gyroscopic terms): an eigenvalue with Re >= 0; the soil "
+                        "model is probably not passive")
+                prop.set_state(z)
+                Rre, Rim, Rq_re, Rq_im, Rv_re, Rv_im = readout(prop)
             ks = np.arange(k0, k1 + 1)
             tk = ks * step
             F, dF = platform.forces_and_rates(tk, profile, dofs)
@@ -166,6 +200,27 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                      envelope=windows.result(profile.speed))
 
 
+#: a spinning rotor in a run-up: the gyroscopic matrix G(omega(t)) is held at each
+#: block's mid speed over blocks in which the speed changes by at most this [rad/s]
+#: (blocks of 10 ms at the paper's 1 rad/s^2, never shorter than the step nor longer
+#: than 0.1 s); the midpoint rule's error falls with the block's square
+#: (tests/test_monolithic_six_dof.py compares with solve_ivp)
+GYRO_DOMEGA = 0.01
+
+
+def gyroscopic_block(profile: SpeedProfile, step: float) -> int:
+    """Steps per block of the frozen gyroscopic matrix (:data:`GYRO_DOMEGA`)."""
+    t, w = np.asarray(profile.t, float), np.asarray(profile.omega, float)
+    beta = float(np.abs(np.diff(w) / np.diff(t)).max()) if len(t) > 1 else 0.0
+    seconds = min(0.1, GYRO_DOMEGA / beta) if beta > 0 else 0.1
+    return max(1, int(seconds / step + 1e-9))
+
+
+def _varying_gyroscopic(profile: SpeedProfile, platform) -> bool:
+    return (getattr(platform, "gyroscopic_inertia", 0.0) > 0
+            and np.ptp(np.asarray(profile.omega, float)) > 0)
+
+
 def constant_speed(profile: SpeedProfile, platform) -> float | None:
     """The rotor speed [rad/s] of the gyroscopic terms: None without them (a planar
     platform, or ``J_p = 0``); with them the profile's speed, which must be constant.
@@ -179,7 +234,7 @@ def constant_speed(profile: SpeedProfile, platform) -> float | None:
     if getattr(platform, "gyroscopic_inertia", 0.0) == 0.0:
         return None
     w = np.asarray(profile.omega, float)
-    if np.ptp(w) > 0:
+    if np.ptp(w) > 0:  # the monolithic solver holds G over blocks (GYRO_DOMEGA) instead
         raise SimulationError(
             f"the rotor's polar inertia J_p = {platform.gyroscopic_inertia:g} kg m^2 couples "
             "the rocking through G(omega), which changes with the speed of this profile "

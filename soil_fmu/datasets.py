@@ -175,6 +175,29 @@ register(Dataset(
     _cone6(20.0), es=CONE_G, diameter=CONE_R0, cs=CONE_CS,
 ))
 
+def _packaged6(filename: str, name: str):
+    def load():
+        from .matrix_table import read_matrix_table
+
+        ref = resources.files("soil_fmu") / "data" / filename
+        return read_matrix_table(f"builtin:{name}", text=ref.read_text())
+
+    return load
+
+
+register(Dataset(
+    "halfspace-6dof",
+    "six DOFs: BEM-FEM, the paper's 3x3 group raked 10 deg, floating piles in a half-space "
+    "(case 1), the y pair and torsion added; 21 points 0.001 <= a0 <= 1",
+    _packaged6("halfspace_3x3_theta10_6dof.csv", "halfspace-6dof"),
+))
+register(Dataset(
+    "stratum-6dof",
+    "six DOFs: BEM-FEM, the same group end-bearing in a stratum H/d = 15 on rigid bedrock "
+    "(case 2), the y pair and torsion added; 21 points 0.001 <= a0 <= 1",
+    _packaged6("stratum_3x3_theta10_6dof.csv", "stratum-6dof"),
+))
+
 #: the two cases of the paper's study, the defaults of ``cosim run``
 PAPER_CASES = ("halfspace", "stratum")
 

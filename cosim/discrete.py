@@ -62,9 +62,15 @@ def hermite_weights(T: np.ndarray, h: float):
         ``int_0^1 e^(T h (1 - sigma)) sigma^m / m! d sigma``.
     """
     T = np.asarray(T, dtype=complex)
-    if T.ndim == 1:  # eigenvalues: one 5 x 5 exponential per mode
-        parts = [hermite_weights(np.array([[lam]]), h) for lam in T]
-        return tuple(np.array([p[k][0, 0] for p in parts]) for k in range(5))
+    if T.ndim == 1:  # eigenvalues: a 5 x 5 exponential per mode, all in one call
+        M = np.zeros((len(T), 5, 5), complex)
+        M[:, 0, 0] = T * h
+        for b in range(4):
+            M[:, b, b + 1] = 1.0
+        E = linalg.expm(M) if len(T) else np.zeros((0, 5, 5), complex)
+        Phi, I0, I1, I2, I3 = (E[:, 0, b] for b in range(5))
+        return (Phi, h * (I0 - 6 * I2 + 12 * I3), h ** 2 * (I1 - 4 * I2 + 6 * I3),
+                h * (6 * I2 - 12 * I3), h ** 2 * (-2 * I2 + 6 * I3))
     N = T.shape[0]
     I = np.eye(N)
     # on the unit interval (tau = h sigma) every block is O(1): the exponential of
@@ -187,14 +193,19 @@ class SchurPropagator(_Propagator):
         return P
 
 
-def propagator(Ac: np.ndarray, Bc: np.ndarray, h: float) -> tuple[_Propagator, dict]:
+def propagator(Ac: np.ndarray, Bc: np.ndarray, h: float, kind: str | None = None
+               ) -> tuple[_Propagator, dict]:
     """The exact recursion of ``z' = Ac z + Bc f`` on steps of ``h`` (module docstring):
-    modal while the eigenvectors are well conditioned, Schur otherwise.  Returns the
-    propagator and facts for the run's metadata (``eigenvalues``, the eigenvector
-    condition number, the kind)."""
+    modal while the eigenvectors are well conditioned, Schur otherwise (``kind``
+    ``"modal"`` or ``"Schur"`` takes that one without the condition number: a system
+    close to one already judged).  Returns the propagator and facts for the run's
+    metadata (``eigenvalues``, the eigenvector condition number, the kind)."""
     lam, X = np.linalg.eig(Ac)
-    with np.errstate(all="ignore"):
-        cond = float(np.linalg.cond(X))
+    if kind is None:
+        with np.errstate(all="ignore"):
+            cond = float(np.linalg.cond(X))
+    else:
+        cond = 0.0 if kind == "modal" else float("inf")
     facts = {"coupled_eigenvalues": lam.tolist(), "eigenvector_condition": cond}
     if np.isfinite(cond) and cond <= MODAL_CONDITION:
         prop = ModalPropagator(lam, X, np.linalg.inv(X), Bc, h)

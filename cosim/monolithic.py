@@ -138,7 +138,7 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                 w_mid = float(profile.speed(0.5 * (k0 + k1) * step))
                 nxt = build_coupled(model, platform, w_mid)
                 z = prop.state()
-                prop, more = propagator(nxt.Ac, nxt.Bc, step)
+                prop, more = propagator(nxt.Ac, nxt.Bc, step, kind=prop.kind)
                 lam = np.asarray(more["coupled_eigenvalues"])
                 if lam.real.max() >= 0:
                     raise SimulationError(
@@ -202,10 +202,12 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
 
 #: a spinning rotor in a run-up: the gyroscopic matrix G(omega(t)) is held at each
 #: block's mid speed over blocks in which the speed changes by at most this [rad/s]
-#: (blocks of 10 ms at the paper's 1 rad/s^2, never shorter than the step nor longer
-#: than 0.1 s); the midpoint rule's error falls with the block's square
-#: (tests/test_monolithic_six_dof.py compares with solve_ivp)
-GYRO_DOMEGA = 0.01
+#: (blocks of 50 ms at the paper's 1 rad/s^2, never shorter than the step nor longer
+#: than 0.1 s); the midpoint rule's error falls with the block's square: at 20 rad/s^2 on
+#: the fully coupled test soil, blocks of 0.4 / 0.2 / 0.1 / 0.05 rad/s leave 1.4e-5,
+#: 9.2e-7, 1.6e-7, 4.5e-8 of the peaks against solve_ivp (the Hermite forcing's floor there
+#: 3.4e-8; tests/test_monolithic_six_dof.py)
+GYRO_DOMEGA = 0.05
 
 
 def gyroscopic_block(profile: SpeedProfile, step: float) -> int:

@@ -889,15 +889,23 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
 
 
 def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
-          cosim: bool = True, backend: str = "auto", report: bool = True, log=print):
+          cosim: bool = True, backend: str = "auto", report: bool = True,
+          six_dof: bool = True, log=print):
     """The paper's study on the built-in data, as ``cosim run``: both tables fitted (the
     paper's ``Q^-1 P`` and vector fitting), modal tables, monolithic run-ups, spectra,
     steady state from the tables, the FMUs' co-simulation against the converged
-    reference, and (``report``) the HTML report.  Returns ``(StudyResult, report path or
-    None)``."""
+    reference, with ``six_dof`` the six-DOF study beside it (:mod:`cosim.study6`: the
+    rotor off the centre and turned, the modes, the Campbell diagram, the run-up, the
+    six-DOF FMUs' co-simulation), and (``report``) the HTML report.  Returns
+    ``(StudyResult, report path or None)``; the six-DOF study is ``StudyResult.six_dof``."""
+    import json
+
+    from soil_fmu.files import write_text_atomic
+
     from .fmubuild import resolve_backend
     from .report import write_report
     from .study import run_study
+    from .study6 import run_study6, six_dof_section, summary6
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -906,4 +914,14 @@ def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
         log(note)
     res = run_study(out, step=step, output_step=output_step, cosim="vf" if cosim else None,
                     backend=be, log=log)
-    return res, (write_report(res, out) if report else None)
+    extra = []
+    res.six_dof = None
+    if six_dof:
+        log("six DOFs: the rotor off the centre, its axis turned")
+        res.six_dof = run_study6(out, step=step, output_step=output_step, cosim=cosim,
+                                 backend=be, log=log)
+        if report:
+            extra.append(six_dof_section(res.six_dof, out))
+        write_text_atomic(out / "summary_6dof.json",
+                          json.dumps(summary6(res.six_dof), indent=1, default=str))
+    return res, (write_report(res, out, extra_sections=extra) if report else None)

@@ -25,8 +25,6 @@ shifts its unstable eigenvalues as the paper did (section 7), which is then reco
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from soil_fmu.deflation import deflate

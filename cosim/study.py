@@ -87,6 +87,7 @@ class StudyResult:
     seconds: float
     cosim_method: str | None = None  # which fit was co-simulated
     stability: dict = field(default_factory=dict)  # case -> StabilityMap
+    six_dof: object = None  # cosim.study6.Study6, when run beside
 
 
 def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: float = 5e-3,

@@ -90,3 +90,20 @@ def test_run_produces_the_report(tmp_path):
             # most for the others)
             for d in ("w", "u", "phiL"):
                 assert abs(peaks[d] / steady[d] - 1) < 0.05, (case, method, d)
+
+    # the six-DOF study beside it: every DOF responds; the slow run-up's peaks (time
+    # domain) are the model's steady-state peaks (frequency domain) within 0.42 % (the
+    # stratum's rz, measured 2026-12-17), and those straight from the tables within the
+    # fit's response check (7.7 % at most: the stratum's rz)
+    assert "<h2>Six degrees of freedom" in page and "Campbell" in page
+    six = json.loads((out / "summary_6dof.json").read_text())
+    assert set(six) == {"halfspace-6dof", "stratum-6dof"}
+    for case, s in six.items():
+        for d in ("ux", "uy", "uz", "rx", "ry", "rz"):
+            peak = s["peaks_m_rad"][d]
+            model = s["steady_state_from_model_peaks_m_rad"][d]
+            table = s["steady_state_from_table_peaks_m_rad"][d]
+            assert peak > 0 and abs(peak / model - 1) < 0.01, (case, d, peak, model)
+            assert abs(peak / table - 1) < 0.1, (case, d, peak, table)
+    cs = six["halfspace-6dof"]["cosim"]
+    assert cs["step"] == 5e-3 and max(cs["history_errors"].values()) < 2e-3

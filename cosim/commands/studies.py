@@ -24,7 +24,10 @@ def _add_run(sub):
         description="Half-space against stratum on bedrock (the built-in BEM-FEM tables): fit "
         "(the paper's Q^-1 P at its orders, and vector fitting), modal tables, monolithic run-up "
         "of vertical and horizontal-rocking motion, spectra, steady state from the tables, "
-        "figures and one self-contained HTML report.",
+        "the FMUs' co-simulation against the converged reference; beside it the six-DOF "
+        "study (the group's six-DOF tables, the rotor off the centre and its axis turned: "
+        "modes, Campbell diagram, run-up, co-simulation); figures and one self-contained "
+        "HTML report.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("-o", "--output", metavar="DIR", default="results", help="output folder")
     p.add_argument("--step", type=float, default=1e-3, help="monolithic time step [s]")
@@ -32,6 +35,10 @@ def _add_run(sub):
                    help="interval of the time-history rows written [s]")
     p.add_argument("--no-cosim", action="store_true",
                    help="skip the FMUs and their co-simulation")
+    p.add_argument("--no-six-dof", action="store_true",
+                   help="skip the six-DOF study (the BEM-FEM group in six DOFs with the "
+                   "rotor off the centre and turned: modes, Campbell diagram, run-up, the "
+                   "six-DOF FMUs' co-simulation)")
     add_backend_arg(p)
     p.set_defaults(func=cmd_run)
 
@@ -85,7 +92,7 @@ def cmd_run(args) -> int:
     print(f"cosim run: the paper's study, results in {out}/")
     _, page = api.study(out, step=args.step, output_step=args.output_step,
                         cosim=not args.no_cosim, backend=args.backend,
-                        log=lambda line: print(line))
+                        six_dof=not args.no_six_dof, log=lambda line: print(line))
     print(f"wrote {page} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

@@ -5,7 +5,8 @@ gyroscopic matrix ``G(Omega)`` (:mod:`ssi_kernel.rigid_platform`), and the eigen
 the coupled system ``z' = Ac(Omega) z`` (:func:`cosim.coupled.build_coupled`) move with
 the speed: a rocking pair coupled by the spin splits into a forward and a backward
 whirl.  A mode's damped frequency ``beta_j(Omega) = Im lambda_j`` that crosses the
-synchronous line ``beta = Omega`` (the unbalance's frequency) is a critical speed.
+synchronous line ``beta = Omega`` (the unbalance's frequency) is a critical speed, if the
+mode is damped little enough to peak and the unbalance excites it.
 Without spin (``J_p = 0``) the lines are flat.
 """
 
@@ -21,6 +22,12 @@ from .coupled import build_coupled
 #: a damped oscillator's response to a force of rising frequency has a peak only for
 #: nu < 1 / sqrt(2)
 RESONANT_DAMPING = 1.0 / np.sqrt(2.0)
+
+
+#: a crossing counts as a critical speed when its mode's resonant response to the
+#: unbalance (modal force over |Re lambda|, in the displacements) is at least this share
+#: of the largest crossing's: the modes the rotor hardly excites are left out
+CRITICAL_SHARE = 0.1
 
 
 @dataclass
@@ -39,7 +46,7 @@ class Campbell:
     critical : list of (float, float)
         ``(speed, frequency)`` [rad/s] where a mode with damping below
         :data:`RESONANT_DAMPING` crosses the synchronous line ``beta = Omega`` (linear
-        interpolation between speeds).
+        interpolation between speeds) and the unbalance excites it (:data:`CRITICAL_SHARE`).
     """
 
     speeds: np.ndarray
@@ -110,22 +117,35 @@ def campbell(model, platform, speeds) -> Campbell:
     Campbell
     """
     speeds = np.asarray(speeds, float)
-    freqs, damp = [], []
+    freqs, damp, resp = [], [], []
+    n = model.n_dofs
     for w in speeds:
-        lam = build_coupled(model, platform, float(w)).eigenvalues()
-        osc = lam[lam.imag > 0]
-        osc = osc[np.argsort(osc.imag)]
+        sys = build_coupled(model, platform, float(w))
+        lam, X = np.linalg.eig(sys.Ac)
+        sel = np.flatnonzero(lam.imag > 0)
+        sel = sel[np.argsort(lam[sel].imag)]
+        osc = lam[sel]
         freqs.append(osc.imag)
         damp.append(-osc.real / np.abs(osc))
+        # each mode's resonant response to the unbalance at this speed: the modal force
+        # (X^-1 Bc F^)_j over |Re lambda_j|, in the displacements X[:n, j]
+        F = platform.harmonic_force(np.array([max(float(w), 1e-9)]), model.dofs)[0]
+        with np.errstate(all="ignore"):
+            modal = np.linalg.solve(X, sys.Bc @ F)[sel]
+        resp.append(np.linalg.norm(X[:n, sel], axis=0) * np.abs(modal)
+                    / np.maximum(-osc.real, 1e-300))
     k = min(len(f) for f in freqs)  # a pair that turns real at some speed is dropped
     F = np.array([f[:k] for f in freqs])
     D = np.array([d[:k] for d in damp])
-    critical = []
+    R = np.array([r[:k] for r in resp])
+    found = []
     for j in range(k):
         g = F[:, j] - speeds
         for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
             if max(D[i, j], D[i + 1, j]) >= RESONANT_DAMPING:
                 continue  # so damped that the unbalance response has no peak there
             s = speeds[i] + (speeds[i + 1] - speeds[i]) * g[i] / (g[i] - g[i + 1])
-            critical.append((float(s), float(s)))
-    return Campbell(speeds, F, D, sorted(critical))
+            found.append((float(s), float(max(R[i, j], R[i + 1, j]))))
+    top = max((r for _, r in found), default=0.0)
+    critical = sorted((s, s) for s, r in found if r >= CRITICAL_SHARE * top)
+    return Campbell(speeds, F, D, critical)

@@ -801,7 +801,7 @@ def stability(model, *, platform: Platform | None = None, algorithms=ALGORITHMS,
     if bad:
         raise SSIError(f"unknown algorithm(s) {', '.join(bad)}; choose from "
                        f"{', '.join(ALGORITHMS)}")
-    m, pl, _ = _case(model, platform, None)
+    m, pl, _ = _case(model, platform, None, six_dof_ok=True)
     return stability_map(m, pl, list(algorithms), steps)
 
 

@@ -85,3 +85,35 @@ def test_the_six_dof_platform_fmu_alone_against_solve_ivp(tmp_path):
     err = np.abs(q - ref).max(axis=0) / np.abs(ref).max(axis=0)
     # 1.1e-8 here: the rotor force's Hermite form, (60 h)^4 / 384 = 3.4e-8
     assert err.max() < 5e-8, err
+
+
+def test_ecp_is_stable_at_every_step_in_six_dofs_and_plain_jacobi_is_not(tmp_path, capsys):
+    """``cosim stability`` of the fully coupled six-DOF soil on the off-centre platform: the
+    spectral radius of ECP's one-step map stays below 1 from 0.1 to 20 ms; the plain
+    importer's Jacobi passes 1 within that range (the test can fail)."""
+    import json
+
+    import numpy as np
+
+    from cosim.cli import main
+
+    soil, *_ = network_model(6, 2, seed=11, dofs=SIX)
+    mpath = tmp_path / "six.json"
+    soil.to_json(mpath)
+    pf = tmp_path / "p.json"
+    p = _block_platform().rotor
+    spec = {"foundation": {"mass": 20000.0, "centre_of_mass": [0.3, -0.2, 0.25],
+                           "inertia": [[6.0e4, 2.0e3, 0.0], [2.0e3, 5.0e4, 1.0e3],
+                                       [0.0, 1.0e3, 9.0e4]]},
+            "rotor": {"mass": 5000.0, "position": list(p.body.centre), "axis": list(p.axis),
+                      "eccentricity": 1e-3, "inertia": [list(r) for r in p.body.inertia]}}
+    pf.write_text(json.dumps(spec))
+    csv = tmp_path / "rho.csv"
+    assert main(["stability", str(mpath), "--platform", str(pf), "--h-max", "0.02",
+                 "--points", "9", "--csv", str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert "ecp: stable up to h = 20 ms" in out
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+    head = csv.read_text().splitlines()[0].split(",")
+    ecp, plain = rows[:, head.index("ecp")], rows[:, head.index("jacobi-importer")]
+    assert ecp.max() < 1.0 and plain.max() > 1.0, (ecp, plain)

@@ -90,20 +90,16 @@ def test_a_six_dof_fit_refuses_the_planar_platforms_weighting():
 
 
 def test_what_runs_only_on_the_planar_platform_refuses_a_six_dof_model(tmp_path, capsys):
-    """stability and sweep (the co-simulation algorithms' maps, the planar platform's
-    parameters) and a co-simulated run name the reason and write nothing; the planar
-    platform's flags on a six-DOF model are refused naming the platform file."""
+    """sweep (the planar platform's parameters) names the reason and writes nothing; the
+    planar platform's flags on a six-DOF model are refused naming the platform file."""
     from cosim.cli import main
 
     model, *_ = network_model(6, 1, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])
     path = tmp_path / "six.json"
     model.to_json(path)
     for argv, words in (
-            (["stability", str(path)], ("six DOFs", "planar")),
             (["sweep", "--soil", str(path), "--vary", "e_r=5e-4,8e-4", "-o",
               str(tmp_path / "sweep")], ("six DOFs", "planar")),
-            (["simulate", "--soil", str(path), "--mode", "cosim", "-o",
-              str(tmp_path / "r.csv")], ("six-DOF", "monolithic")),
             (["simulate", "--soil", str(path), "--m-r", "5000", "-o",
               str(tmp_path / "r.csv")], ("six DOFs", "--platform"))):
         assert main(argv) == 2, argv

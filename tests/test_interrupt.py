@@ -44,12 +44,15 @@ def _wait_for(stage, out, before, tmp_root, proc, deadline=120.0):
 @pytest.mark.parametrize("stage", ["fmus", "rows", "mid"])
 def test_sigint_at_any_moment_stops_cleanly(model_path, tmp_path, stage):
     out = tmp_path / "cosim.csv"
-    tmp_root = tempfile.gettempdir()
+    # a temporary folder of the run's own: other tests' runs (in parallel workers) make
+    # and remove their temporary FMUs in the shared one meanwhile
+    tmp_root = tmp_path / "tmp"
+    tmp_root.mkdir()
     before = set(glob.glob(f"{tmp_root}/cosim_fmus_*"))
     proc = subprocess.Popen([COSIM, "simulate", "--soil",
                              str(model_path), "--mode", "cosim", "--step", "1e-3", "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, env={**os.environ, "TMPDIR": str(tmp_root)})
     _wait_for(stage, out, before, tmp_root, proc)
     assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(signal.SIGINT)

@@ -166,3 +166,17 @@ def test_the_scaled_platform_is_the_planar_one_and_its_phasor_the_unbalance():
     assert np.allclose(sorted(np.linalg.eigvalsh(I1)), sorted(np.linalg.eigvalsh(I0)))
     with pytest.raises(PlatformFileError, match="horizontal unit vector"):
         RigidPlatform.paper().with_rotor(axis=(0.0, 0.6, 0.8))
+
+
+def test_the_example_platform_file_is_the_six_dof_studys_platform():
+    """examples/platform_off_centre.json (docs/contracts.md) is the platform of the six-DOF
+    study in `cosim run`: the same mass matrix and unbalance, to the digits written."""
+    from pathlib import Path
+
+    from cosim.study6 import study_platform
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "platform_off_centre.json"
+    a, b = RigidPlatform.from_file(path), study_platform()
+    assert np.abs(a.mass_matrix() - b.mass_matrix()).max() < 1e-9 * 6000 * 25
+    assert np.allclose(a.rotor.unbalance(50.0, 1.0, 0.7), b.rotor.unbalance(50.0, 1.0, 0.7),
+                       rtol=1e-14, atol=0)

@@ -113,6 +113,7 @@ def _add_stability(sub):
     p.add_argument("--csv", metavar="FILE.csv", default=None)
     p.add_argument("--plot", metavar="FIG.png", default=None)
     add_platform_args(p)
+    add_platform_file_arg(p)
     p.set_defaults(func=cmd_stability)
 
 

@@ -522,7 +522,8 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     if spinning:
         notes.append("the rotor spins with J_p > 0: its gyroscopic terms hold at constant "
                      "speed only, and no declared step was computed (the accuracy analysis "
-                     "takes the speed as varying); choose the step with `cosim simulate "
+                     "sweeps the speed, and the gyroscopic terms change with it); choose the "
+                     "step with `cosim simulate "
                      "--mode cosim` against the monolithic run")
     return FMUs(soil, rotor, ssp, backend, declared, h_c,
                 {p: validate(p) for p in (soil, rotor)}, notes)

@@ -342,7 +342,11 @@ def write_report(study: StudyResult, outdir: Path, extra_sections: list[str] | N
     h.append("<h1>Rotor platform on pile groups running through resonance</h1>")
     h.append(f"<p>Cazzani &amp; Ruge (2013) study on the built-in BEM-FEM tables: "
              f"{html.escape(study.profile.describe())}; monolithic reference, exact modal "
-             f"integration, step {study.step:g} s; wall time {study.seconds:.1f} s.</p>")
+             f"integration, step {study.step:g} s; wall time {study.seconds:.1f} s."
+             + (" Beside it, after the co-simulation: <a href='#six-dof'>six degrees of "
+                "freedom</a>, the rotor off the centre and turned (wall time "
+                f"{study.six_dof.seconds:.1f} s)." if getattr(study, "six_dof", None) else "")
+             + "</p>")
     # summary table
     h.append("<h2>Peaks during the run-up</h2><table><tr><th>case</th><th>source</th>"
              "<th>w [m]</th><th>u [m]</th><th>phi L [m]</th><th class=l>where</th></tr>")

@@ -203,7 +203,8 @@ def six_dof_section(study: Study6, outdir: Path) -> str:
 
     outdir = Path(outdir)
     rot = study.platform.rotor
-    h = ["<h2>Six degrees of freedom: the rotor off the centre, its axis turned</h2>",
+    h = ["<h2 id='six-dof'>Six degrees of freedom: the rotor off the centre, its axis "
+         "turned</h2>",
          "<p>The paper's group in six DOFs (the BEM-FEM datasets with the y pair and torsion) "
          f"under the paper's platform with the rotor's centre at {list(rot.body.centre)} m "
          f"from the cap centre and its spin axis along [{rot.axis[0]:.3f}, {rot.axis[1]:.3f}, 0] "

@@ -95,7 +95,7 @@ def test_run_produces_the_report(tmp_path):
     # domain) are the model's steady-state peaks (frequency domain) within 0.42 % (the
     # stratum's rz, measured 2026-12-17), and those straight from the tables within the
     # fit's response check (7.7 % at most: the stratum's rz)
-    assert "<h2>Six degrees of freedom" in page and "Campbell" in page
+    assert "id='six-dof'>Six degrees of freedom" in page and "Campbell" in page
     six = json.loads((out / "summary_6dof.json").read_text())
     assert set(six) == {"halfspace-6dof", "stratum-6dof"}
     for case, s in six.items():

@@ -154,10 +154,17 @@ def speed_range(profile: SpeedProfile) -> tuple[float, float]:
     return max(float(np.min(profile.omega)), 0.01 * top), top
 
 
+#: the local maxima refined for the peak: those of at least this share of the largest
+#: sample (the grid with the model's resonances added resolves a maximum's height to far
+#: better than this; a six-DOF model's many small wiggles cost minutes otherwise)
+REFINE_FLOOR = 0.5
+
+
 def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
                 algorithm: str = "jacobi-importer") -> PeakErrors:
     """The scheme's steady peaks against the exact ones over the profile's speeds
-    (:func:`speed_range`), refined at every local maximum (module docstring)."""
+    (:func:`speed_range`), refined at every local maximum of at least
+    :data:`REFINE_FLOOR` of the largest (module docstring)."""
     lo, hi = speed_range(profile)
     hints = [w for w in model_resonances(model, platform) if lo <= w <= hi]
     grid = np.unique(np.concatenate([np.linspace(lo, hi, GRID), hints]))
@@ -174,8 +181,9 @@ def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: 
     ex, om, sc = [], [], []
     for i in range(n):
         pe, we = refined_peak(lambda w, i=i: steady_state_from_model(
-            model, platform, np.array([w]))[0, i], grid, exact_amp[:, i])
-        ps, _ = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i])
+            model, platform, np.array([w]))[0, i], grid, exact_amp[:, i], REFINE_FLOOR)
+        ps, _ = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i],
+                             REFINE_FLOOR)
         ex.append(pe)
         om.append(we)
         sc.append(ps)

@@ -100,12 +100,14 @@ def model_resonances(model, platform) -> np.ndarray:
     return np.sort(lam.imag[lam.imag > 0])
 
 
-def refined_peak(amp_fun, grid, values):
+def refined_peak(amp_fun, grid, values, floor: float = 0.0):
     """The largest value of the scalar function ``amp_fun`` (of rad/s) near the samples
-    ``values`` on ``grid``: every local maximum of the samples refined by a bounded
-    maximization between its neighbours.  Returns ``(peak, omega)``."""
+    ``values`` on ``grid``: every local maximum of the samples (at least ``floor`` times
+    the largest sample; 0: all) refined by a bounded maximization between its neighbours.
+    Returns ``(peak, omega)``."""
     best = (float(values.max()), float(grid[int(np.argmax(values))]))
     inner = np.flatnonzero((values[1:-1] >= values[:-2]) & (values[1:-1] >= values[2:])) + 1
+    inner = inner[values[inner] >= floor * values.max()]
     ends = [k for k in (0, len(grid) - 1) if values[k] == values.max()]
     for k in list(inner) + ends:
         lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]

@@ -20,6 +20,7 @@ Prints a Markdown table with the ratios to the planar case.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import tempfile
@@ -91,7 +92,7 @@ def main() -> None:
                     str(d / "r.csv")]
             if model.dofs[0] == "ux":
                 pf = d / "p.json"
-                pf.write_text(_platform_json(pl.platform))
+                pf.write_text(json.dumps(pl.platform.to_dict()))
                 argv += ["--platform", str(pf)]
             command = best(subprocess.run, argv, check=True, capture_output=True)
             rows.append((name, model.n_dofs, model.n_states, mono, us, command))
@@ -106,18 +107,6 @@ def main() -> None:
     for name, n, nx, mono, us, command in rows:
         print(f"| {name} | {n} | {nx} | {mono:.2f} s | {mono / base[3]:.2f} | {us:.0f} us | "
               f"{us / base[4]:.2f} | {command:.1f} s | {command / base[5]:.2f} |")
-
-
-def _platform_json(p) -> str:
-    import json
-
-    f, r = p.foundation, p.rotor
-    return json.dumps({"foundation": {"mass": f.mass, "centre_of_mass": list(f.centre),
-                                      "inertia": [list(x) for x in f.inertia]},
-                       "rotor": {"mass": r.body.mass, "position": list(r.body.centre),
-                                 "axis": list(r.axis), "eccentricity": r.eccentricity,
-                                 "inertia": [list(x) for x in r.body.inertia],
-                                 "polar_inertia": r.polar_inertia}})
 
 
 if __name__ == "__main__":

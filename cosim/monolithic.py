@@ -83,9 +83,9 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                               "system; with a spinning rotor in a run-up the system changes "
                               "with the speed: refit a passive soil model instead")
     block = gyroscopic_block(profile, step)
-    sys = build_coupled(model, platform,
-                        float(profile.speed(0.5 * min(block, nsteps) * step)) if varying
-                        else constant_speed(profile, platform))
+    spinning = getattr(platform, "gyroscopic_inertia", 0.0) > 0  # the first block's speed
+    sys = build_coupled(model, platform, float(profile.speed(0.5 * min(block, nsteps) * step))
+                        if spinning else None)
     Ac = sys.Ac
     lam = np.linalg.eigvals(Ac)
     deflated = []
@@ -219,29 +219,6 @@ def gyroscopic_block(profile: SpeedProfile, step: float) -> int:
 def _varying_gyroscopic(profile: SpeedProfile, platform) -> bool:
     return (getattr(platform, "gyroscopic_inertia", 0.0) > 0
             and np.ptp(np.asarray(profile.omega, float)) > 0)
-
-
-def constant_speed(profile: SpeedProfile, platform) -> float | None:
-    """The rotor speed [rad/s] of the gyroscopic terms: None without them (a planar
-    platform, or ``J_p = 0``); with them the profile's speed, which must be constant.
-
-    Raises
-    ------
-    SimulationError
-        ``J_p > 0`` and the speed changes: ``G(omega(t))`` makes the system time-varying,
-        which the exact recursion does not integrate.
-    """
-    if getattr(platform, "gyroscopic_inertia", 0.0) == 0.0:
-        return None
-    w = np.asarray(profile.omega, float)
-    if np.ptp(w) > 0:  # the monolithic solver holds G over blocks (GYRO_DOMEGA) instead
-        raise SimulationError(
-            f"the rotor's polar inertia J_p = {platform.gyroscopic_inertia:g} kg m^2 couples "
-            "the rocking through G(omega), which changes with the speed of this profile "
-            f"({profile.describe()}); the monolithic solver integrates a time-invariant "
-            "system: run the gyroscopic platform at constant speed (--profile constant), "
-            "or set polar_inertia to 0 in the platform file for a run-up")
-    return float(w[0])
 
 
 class _Null:

@@ -24,6 +24,15 @@ from ssi_kernel import sigint
 from ssi_kernel.constants import DOF6_ORDER, DOF_ORDER, PORT_OF_DOF, SCALED_ROTATIONS, dof_family
 
 
+def physical(dof: str, value: float, L: float) -> tuple[str, float, str]:
+    """A model DOF's value as the user reads it: a planar DOF as it is [m]; a six-DOF
+    DOF by its physical name, a rotation (``rxL``) as its angle ``rx`` = value / L [rad].
+    Returns ``(name, value, unit)``."""
+    if dof in DOF6_ORDER and dof in SCALED_ROTATIONS:
+        return PORT_OF_DOF[dof], value / L, "rad"
+    return PORT_OF_DOF[dof] if dof in DOF6_ORDER else dof, value, "m"
+
+
 def _ordered(dofs) -> list[str]:
     family = dof_family(dofs) or DOF_ORDER
     return [d for d in family if d in dofs]

@@ -32,7 +32,7 @@ from ssi_kernel.speed import SpeedProfile, run_up
 from .campbell import Campbell, campbell
 from .modal import ModalTable, modal_tables, write_tables_csv
 from .monolithic import simulate_monolithic
-from .results import ResultWriter, RunResult
+from .results import ResultWriter, RunResult, physical
 
 #: the six-DOF cases (built-in datasets)
 CASES6 = ("halfspace-6dof", "stratum-6dof")
@@ -58,8 +58,7 @@ def study_platform(polar_inertia: float = 0.0) -> RigidPlatform:
 
 def physical_peaks(run: RunResult, L: float) -> dict:
     """Peaks by physical DOF: ``ux, uy, uz`` [m], ``rx, ry, rz`` [rad] (``rxL / L``)."""
-    return {PORT_OF_DOF[d]: run.peaks[d] / (L if d in SCALED_ROTATIONS else 1.0)
-            for d in run.dofs}
+    return dict(physical(d, run.peaks[d], L)[:2] for d in run.dofs)
 
 
 @dataclass
@@ -109,12 +108,8 @@ def run_study6(outdir: Path | None = None, *, step: float = 1e-3, output_step: f
         t2 = time.perf_counter()
         writer = (ResultWriter(Path(outdir) / f"{case}_monolithic.csv", model.dofs,
                                scaling_length=L) if outdir is not None else None)
-        if writer is not None:
-            with writer:
-                run = simulate_monolithic(model, sp, profile, step, output_step=output_step,
-                                          writer=writer)
-        else:
-            run = simulate_monolithic(model, sp, profile, step, output_step=output_step)
+        run = simulate_monolithic(model, sp, profile, step, output_step=output_step,
+                                  writer=writer)  # the solver enters the writer
         t3 = time.perf_counter()
         c = Case6(case, ds.description, fit, tables, cb, run, physical_peaks(run, L),
                   {"fit": t1 - t0, "modes": t2 - t1, "monolithic": t3 - t2})
@@ -258,11 +253,8 @@ def steady_peaks(c: Case6, source: str = "table") -> dict:
     response check's), straight from the table (``source="table"``) or from the fitted
     model (``"model"``), by physical DOF [m, rad]."""
     L = c.fit.model.scaling_length
-    out = {}
-    for d, v in c.fit.response_check().items():
-        top = v.get("operating", v)
-        out[PORT_OF_DOF[d]] = top[f"peak_{source}"] / (L if d in SCALED_ROTATIONS else 1.0)
-    return out
+    return dict(physical(d, v.get("operating", v)[f"peak_{source}"], L)[:2]
+                for d, v in c.fit.response_check().items())
 
 
 def summary6(study: Study6) -> dict:

@@ -68,14 +68,15 @@ def platform_scales(platform, omega: float, ports) -> dict:
         ``omega`` [rad/s].
     """
     if hasattr(platform, "platform"):  # six DOFs (ScaledPlatform): physical ports
+        from .constants import DOF_OF_PORT
         from .rigid_platform import DOFS
 
         rotor = platform.platform.rotor
         me = rotor.body.mass * rotor.eccentricity
-        F = rotor.e1 + 1j * np.array([0.0, 0.0, 1.0])  # per unit m_r e_r omega^2
-        gen = np.concatenate([F, np.cross(np.asarray(rotor.body.centre, float), F)])
         idx = [DOFS.index(p) for p in ports]
-        g = np.abs(gen)[idx]
+        # the harmonic unbalance per unit m_r e_r omega^2, in the physical ports (L = 1)
+        g = np.abs(platform.platform.scaled(1.0).harmonic_force(
+            [1.0], [DOF_OF_PORT[p] for p in ports])[0]) / (me if me > 0 else 1.0)
         M = platform.platform.mass_matrix()[np.ix_(idx, idx)]
         q = me * np.abs(np.linalg.inv(M)) @ g
     else:

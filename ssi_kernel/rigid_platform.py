@@ -255,6 +255,16 @@ class RigidPlatform:
                       num("rotor", "polar_inertia", r.get("polar_inertia", 0.0), False))
         return cls(foundation, rotor)
 
+    def to_dict(self) -> dict:
+        """The platform file's JSON object of this platform (:meth:`from_dict`'s inverse)."""
+        f, r = self.foundation, self.rotor
+        return {"foundation": {"mass": f.mass, "centre_of_mass": list(f.centre),
+                               "inertia": [list(row) for row in f.inertia]},
+                "rotor": {"mass": r.body.mass, "position": list(r.body.centre),
+                          "axis": list(r.axis), "eccentricity": r.eccentricity,
+                          "inertia": [list(row) for row in r.body.inertia],
+                          "polar_inertia": r.polar_inertia}}
+
     @classmethod
     def from_file(cls, path) -> RigidPlatform:
         """:meth:`from_dict` of a JSON file."""

@@ -101,13 +101,7 @@ def test_ecp_is_stable_at_every_step_in_six_dofs_and_plain_jacobi_is_not(tmp_pat
     mpath = tmp_path / "six.json"
     soil.to_json(mpath)
     pf = tmp_path / "p.json"
-    p = _block_platform().rotor
-    spec = {"foundation": {"mass": 20000.0, "centre_of_mass": [0.3, -0.2, 0.25],
-                           "inertia": [[6.0e4, 2.0e3, 0.0], [2.0e3, 5.0e4, 1.0e3],
-                                       [0.0, 1.0e3, 9.0e4]]},
-            "rotor": {"mass": 5000.0, "position": list(p.body.centre), "axis": list(p.axis),
-                      "eccentricity": 1e-3, "inertia": [list(r) for r in p.body.inertia]}}
-    pf.write_text(json.dumps(spec))
+    pf.write_text(json.dumps(_block_platform().to_dict()))
     csv = tmp_path / "rho.csv"
     assert main(["stability", str(mpath), "--platform", str(pf), "--h-max", "0.02",
                  "--points", "9", "--csv", str(csv)]) == 0

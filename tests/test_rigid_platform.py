@@ -180,3 +180,13 @@ def test_the_example_platform_file_is_the_six_dof_studys_platform():
     assert np.abs(a.mass_matrix() - b.mass_matrix()).max() < 1e-9 * 6000 * 25
     assert np.allclose(a.rotor.unbalance(50.0, 1.0, 0.7), b.rotor.unbalance(50.0, 1.0, 0.7),
                        rtol=1e-14, atol=0)
+
+
+def test_a_platform_written_as_a_file_reads_back_the_same():
+    """``to_dict`` is the platform file of the platform: through JSON and ``from_dict``
+    the same bodies, axis and polar inertia."""
+    from ssi_kernel.rigid_platform import check_platform
+
+    p = check_platform()
+    p = RigidPlatform(p.foundation, Rotor(p.rotor.body, p.rotor.axis, p.rotor.eccentricity, 7.0))
+    assert RigidPlatform.from_dict(json.loads(json.dumps(p.to_dict()))) == p

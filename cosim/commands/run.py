@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF, SCALED_ROTATIONS
+from ssi_kernel.constants import DOF6_ORDER
 
 from .. import api
 from ..master import ALGORITHMS, DEFAULT_ALGORITHM
+from ..results import physical
 from .common import (
     add_allow_large,
     add_backend_arg,
@@ -168,14 +169,6 @@ def cmd_simulate(args) -> int:
     if res.meta.get("deflated_coupled"):
         print(f"  deflated {len(res.meta['deflated_coupled'])} coupled eigenvalue(s)")
     return 0
-
-
-def physical(dof: str, value: float, L: float) -> tuple[str, float, str]:
-    """A model DOF's value as the user reads it: a planar DOF as it is [m]; a six-DOF
-    rotation (``rxL``) by its angle ``rx`` = value / L [rad]."""
-    if dof in DOF6_ORDER and dof in SCALED_ROTATIONS:
-        return PORT_OF_DOF[dof], value / L, "rad"
-    return dof, value, "m"
 
 
 def cmd_modal(args) -> int:

@@ -508,23 +508,18 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     out = Path(out_dir)
     soil = build_soil_fmu(m, out / "SoilImpedance.fmu", backend=backend, name=name,
                           default_step=h, scales=soil_scales(m, pl, prof))
-    rotor_backend = "python" if six else backend
-    rotor = build_rotor_fmu(m.dofs, out / "RotorPlatform.fmu", par, backend=rotor_backend,
-                            name=f"{name}_Platform" if name and not six else None,
-                            default_step=h)
+    rotor = build_rotor_fmu(m.dofs, out / "RotorPlatform.fmu", par, backend=backend,
+                            name=f"{name}_Platform" if name else None, default_step=h)
     ssp = write_ssp(out / "system.ssp", soil, rotor, m.dofs, par, prof.t_end, step_size=h)
     if six:
-        notes.append(f"six-DOF model ({', '.join(m.dofs)}): the soil FMU's ports are "
+        notes.append(f"six-DOF model ({', '.join(m.dofs)}): both FMUs' ports are "
                      + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] with their "
-                     "forces and moments [N, N m]; the rotor-platform FMU is a Python one "
-                     "(pythonfmu: its importer embeds Python with numpy), the native one "
-                     "being planar")
+                     "forces and moments [N, N m]")
     if spinning:
-        notes.append("the rotor spins with J_p > 0: its gyroscopic terms hold at constant "
-                     "speed only, and no declared step was computed (the accuracy analysis "
-                     "sweeps the speed, and the gyroscopic terms change with it); choose the "
-                     "step with `cosim simulate "
-                     "--mode cosim` against the monolithic run")
+        notes.append("the rotor spins with J_p > 0: no declared step was computed (the "
+                     "accuracy analysis sweeps the speed, and the gyroscopic terms change "
+                     "with it); choose the step with `cosim simulate --mode cosim` against "
+                     "the monolithic run")
     return FMUs(soil, rotor, ssp, backend, declared, h_c,
                 {p: validate(p) for p in (soil, rotor)}, notes)
 
@@ -664,7 +659,6 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
     if algorithm not in ALGORITHMS:
         raise SSIError(f"`algorithm` {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
     m, pl, prof = _case(model, platform, profile, allow_unstable_soil, six_dof_ok=True)
-    six = m.dofs[0] in DOF6_ORDER
     if output_step is None:
         output_step = default_output_step(step)
     nsteps = step_count(step, prof.t_end)
@@ -701,9 +695,8 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
                 if note:
                     warnings.append(note)
                 build_soil_fmu(m, soil_path, backend=be)
-                # the six-DOF platform FMU is a Python one (the native one is planar)
                 build_rotor_fmu(m.dofs, rotor_path, platform_parameters(pl, prof),
-                                backend="python" if six else be)
+                                backend=be)
             with _writing(writer):
                 cres = simulate_cosim(soil_path, rotor_path, pl, prof, step,
                                       algorithm=algorithm, output_step=output_step,

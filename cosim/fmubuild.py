@@ -267,7 +267,7 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
 def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "auto",
                     name: str | None = None, default_step: float | None = None) -> Path:
     """``dest`` (``.../RotorPlatform.fmu``) for the DOFs ``dofs`` (w, u, phiL or the ports
-    w, u, phi; six DOFs ux .. rzL or ux .. rz, Python backend); ``parameters`` override
+    w, u, phi; six DOFs ux .. rzL or ux .. rz); ``parameters`` override
     the start values (m_r, ..., h_f, profile, beta0, t_E, omega0, t_hold, max_substep; six
     DOFs :data:`ssi_kernel.rigid_platform.PLATFORM6_PARAMETERS` instead of m_r .. h_f;
     ``L`` is ignored: the ports are physical).
@@ -279,9 +279,6 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "
         raise FMUBuildError("the platform needs at least one DOF of w, u, phi")
     par = {k: v for k, v in (parameters or {}).items() if k != "L"}
     backend, _ = resolve_backend(backend)
-    if six and backend == "native":
-        raise FMUBuildError("the six-DOF rotor-platform FMU is built with the Python backend "
-                            "(`backend` python); the native one is planar")
     if backend == "native":
         from .nativebuild import build_native_rotor_fmu
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from soil_fmu.deflation import deflate
 from soil_fmu.model import SoilModel
+from ssi_kernel.constants import GYRO_DOMEGA
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile
 
@@ -199,13 +200,12 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
 
 
 #: a spinning rotor in a run-up: the gyroscopic matrix G(omega(t)) is held at each
-#: block's mid speed over blocks in which the speed changes by at most this [rad/s]
-#: (blocks of 50 ms at the paper's 1 rad/s^2, never shorter than the step nor longer
-#: than 0.1 s); the midpoint rule's error falls with the block's square: at 20 rad/s^2 on
-#: the fully coupled test soil, blocks of 0.4 / 0.2 / 0.1 / 0.05 rad/s leave 1.4e-5,
-#: 9.2e-7, 1.6e-7, 4.5e-8 of the peaks against solve_ivp (the Hermite forcing's floor there
-#: 3.4e-8; tests/test_monolithic_six_dof.py)
-GYRO_DOMEGA = 0.05
+#: block's mid speed over blocks in which the speed changes by at most GYRO_DOMEGA
+#: (ssi_kernel.constants; blocks of 50 ms at the paper's 1 rad/s^2, never shorter than the
+#: step nor longer than 0.1 s); the midpoint rule's error falls with the block's square:
+#: at 20 rad/s^2 on the fully coupled test soil, blocks of 0.4 / 0.2 / 0.1 / 0.05 rad/s
+#: leave 1.4e-5, 9.2e-7, 1.6e-7, 4.5e-8 of the peaks against solve_ivp (the Hermite
+#: forcing's floor there 3.4e-8; tests/test_monolithic_six_dof.py)
 
 
 def gyroscopic_block(profile: SpeedProfile, step: float) -> int:

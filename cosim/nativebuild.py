@@ -33,7 +33,7 @@ import rotor_fmu
 import soil_fmu
 import ssi_kernel
 from ssi_kernel import fmu_layout
-from ssi_kernel.constants import DEFAULT_STEP, DOF_ORDER, PORT_OF_DOF
+from ssi_kernel.constants import DEFAULT_STEP, DOF6_ORDER, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
 
 from . import units
@@ -51,7 +51,8 @@ CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "res
 ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",
                                      SOIL_NATIVE_DIR / "soil_config.h"), ("-lm",)),
            "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",
-                                        ROTOR_NATIVE_DIR / "platform_config.h"), ("-lm",))}
+                                        ROTOR_NATIVE_DIR / "platform_config.h",
+                                        ROTOR_NATIVE_DIR / "platform6_config.h"), ("-lm",))}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared",
           "-fvisibility=hidden")
 
@@ -239,13 +240,13 @@ def soil_variables(ports, nx: int) -> list[dict]:
 
 def platform_variables(ports, parameters: dict) -> list[dict]:
     """The native platform FMU's variables in value-reference order: the blocks of
-    :data:`ssi_kernel.fmu_layout.PLATFORM_LAYOUT` (platform_model.c reads them through
-    ``platform_config.h``), with their units and the parameters' start values."""
-    from ssi_kernel.platform import PLATFORM_PARAMETERS
-
-    default = {name: (value, doc) for name, value, _unit, doc in PLATFORM_PARAMETERS}
-    out = fmu_layout.variables(fmu_layout.PLATFORM_LAYOUT, ports,
-                               docs={k: d for k, (_, d) in default.items()})
+    :data:`ssi_kernel.fmu_layout.PLATFORM_LAYOUT` (six DOFs ``PLATFORM6_LAYOUT``;
+    platform_model.c reads them through ``platform_config.h``, ``platform6_config.h``),
+    with their units and the parameters' start values."""
+    six = _is_six(ports)
+    default = {name: (value, doc) for name, value, _unit, doc in fmu_layout.fmu_parameters(six)}
+    out = fmu_layout.variables(fmu_layout.PLATFORM6_LAYOUT if six else fmu_layout.PLATFORM_LAYOUT,
+                               ports, docs={k: d for k, (_, d) in default.items()})
     for v in out:
         v["unit"] = units.rotor_unit(v["name"], ports) if v["type"] == "Real" else None
         if v.get("start") == "parameter":
@@ -494,6 +495,11 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
                        "model.json": model.to_json()}, sources, libs)
 
 
+def _is_six(ports) -> bool:
+    """Whether ``ports`` are six-DOF ones (``ux .. rz``)."""
+    return any(p in {PORT_OF_DOF[d] for d in DOF6_ORDER} for p in ports)
+
+
 def platform_nominals(variables, ports, parameters: dict) -> None:
     """Set ``nominal`` on the platform FMU's states and inputs from the start values
     (:func:`ssi_kernel.nominals.platform_scales`; the C model computes the states' nominals
@@ -501,9 +507,13 @@ def platform_nominals(variables, ports, parameters: dict) -> None:
     from ssi_kernel.constants import PAPER_PLATFORM
     from ssi_kernel.nominals import platform_scales, top_speed
     from ssi_kernel.platform import Platform
+    from ssi_kernel.rigid_platform import platform_from_parameters
 
-    platform = Platform(**{k: float(parameters.get(k, PAPER_PLATFORM[k][0]))
-                           for k in PAPER_PLATFORM if k != "L"})
+    if _is_six(ports):
+        platform = platform_from_parameters(parameters).scaled(1.0)
+    else:
+        platform = Platform(**{k: float(parameters.get(k, PAPER_PLATFORM[k][0]))
+                               for k in PAPER_PLATFORM if k != "L"})
     sc = platform_scales(platform, top_speed(parameters), ports)
     omega = sc["omega"]
     for i, d in enumerate(ports):
@@ -519,17 +529,19 @@ def platform_nominals(variables, ports, parameters: dict) -> None:
 def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
                            name: str | None = None, *,
                            default_step: float = DEFAULT_STEP) -> Path:
-    """Write the native rotor-platform FMU for the ports ``ports`` (w, u, phi).
+    """Write the native rotor-platform FMU for the ports ``ports`` (w, u, phi; or six
+    DOFs ux, uy, uz, rx, ry, rz).
 
     Parameters
     ----------
     ports : sequence of str
-        The platform's ports, a subset of ``w, u, phi``.
+        The platform's ports, a subset of ``w, u, phi`` or of ``ux .. rz``.
     dest : path
         The ``.fmu`` to write.
     parameters : dict, optional
         Start values of the parameters (m_r, ..., h_f, profile, beta0, t_E, omega0, t_hold,
-        max_substep); the scaling length ``L`` is ignored (the ports are physical).
+        max_substep; six DOFs :data:`ssi_kernel.rigid_platform.PLATFORM6_PARAMETERS` instead
+        of m_r .. h_f); the scaling length ``L`` is ignored (the ports are physical).
     name : str, optional
         modelIdentifier; default ``RotorPlatform_<hash of the ports and start values>``.
     default_step : float
@@ -539,10 +551,12 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
     -------
     Path
     """
-    order = [PORT_OF_DOF[d] for d in DOF_ORDER]
+    six = _is_six(ports)
+    order = [PORT_OF_DOF[d] for d in (DOF6_ORDER if six else DOF_ORDER)]
     ports = [p for p in order if p in ports]
     if not ports:
-        raise NativeBuildError("the platform needs at least one port of w, u, phi")
+        raise NativeBuildError("the platform needs at least one port of w, u, phi (or of "
+                               "ux .. rz)")
     par = {k: v for k, v in (parameters or {}).items() if k != "L"}
     digest = hashlib.sha256(repr((ports, sorted(par.items()))).encode()).hexdigest()[:10]
     ident = _identifier(name, f"RotorPlatform_{digest}")
@@ -567,14 +581,21 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
             d = v["derivative"]
             if not d.startswith("v_"):
                 return [index[f"v_{d}"]]  # der(q) = v
-            # J der(v) = f_rotor - K_if q - C_if v - f: the vertical decouples from the
-            # horizontal-rocking pair in J (K_if, C_if are parameters: any pattern)
-            block = ["w"] if d == "v_w" else [p for p in ports if p != "w"]
+            # J der(v) = f_rotor - K_if q - (C_if + omega G1) v - f: planar, the vertical
+            # decouples from the horizontal-rocking pair in J; six DOFs, J couples every
+            # DOF in general (K_if, C_if are parameters: any pattern)
+            if six:
+                block = ports
+            else:
+                block = ["w"] if d == "v_w" else [p for p in ports if p != "w"]
             return states + [index[f"f_{p}"] for p in block]
         return []  # fr, pv, omega_r, psi depend on time and the past
 
     md = model_description(
         variables, "RotorPlatform", ident, guid, [p.name for p in sources if p.suffix == ".c"],
+        ("Rigid rotor platform in six DOFs (a rigid foundation and an unbalanced rotor "
+         "anywhere on it, gyroscopic terms; docs/theory.md) running up; exact stepping; "
+         "ports ux, uy, uz [m], rx, ry, rz [rad]") if six else
         "Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced rotor "
         "running up; exact stepping; ports w, u [m], phi [rad]", deps, default_step)
     return _write_fmu(dest, md, engines_for("platform", engine), ident,

@@ -128,7 +128,7 @@ def run_study6(outdir: Path | None = None, *, step: float = 1e-3, output_step: f
 
 
 def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -> None:
-    """The six-DOF FMUs of ``c``'s model (soil ``backend``, platform Python) under
+    """The six-DOF FMUs of ``c``'s model (``backend``, both) under
     ``outdir/fmus/<case>/``, co-simulated with the default algorithm at
     :data:`COSIM_STEP6`, against the converged reference on the same grid."""
     from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, soil_scales
@@ -145,7 +145,7 @@ def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -
     par = platform_parameters(sp, profile)
     soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend,
                           scales=soil_scales(model, sp, profile))
-    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend="python")
+    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend)
     write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end)
     with ResultWriter(outdir / f"{c.case}_cosim.csv", model.dofs, scaling_length=L) as w:
         r = simulate_cosim(soil, rotor, sp, profile, h, output_step=h, writer=w)
@@ -158,7 +158,7 @@ def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -
                "reference_step": ref.step,
                "reference_error": max(ref.error.values()),
                "energy_residual_J": r.energy_residual, "rotor_work_J": r.rotor_work,
-               "backend": f"soil {backend}, platform python", "fmus": str(d)}
+               "backend": backend, "fmus": str(d)}
     log(f"  {c.case:<15} co-simulation ({DEFAULT_ALGORITHM}, h = {h:g} s) {r.seconds:5.1f} s: "
         "history errors " + ", ".join(f"{k} {v:.1e}" for k, v in
                                       c.cosim["history_errors"].items()))

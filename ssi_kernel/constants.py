@@ -67,5 +67,11 @@ FOREVER = 1e12
 #: number of step sizes whose discrete maps a stepper keeps before it starts afresh
 MAP_CACHE_SIZE = 64
 
+#: a spinning rotor in a run-up: the gyroscopic matrix G(omega(t)) is held over a block of
+#: time (the monolithic solver) or a step (the platform FMUs) at the mid speed, in blocks
+#: in which the speed changes by at most this [rad/s]; the FMUs round the mid speed to a
+#: multiple of it (their step maps are then reused while the speed stays in one bin)
+GYRO_DOMEGA = 0.05
+
 #: degree of the polynomials onto which the coupling projects force and velocity
 PROJECTION_DEGREE = 2

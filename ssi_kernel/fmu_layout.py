@@ -187,8 +187,22 @@ PLATFORM_LAYOUT = (
 #: profile's and the stepper's), in their value-reference order
 PLATFORM6_PARAMETER_NAMES = tuple(p[0] for p in PLATFORM6_PARAMETERS) + PLATFORM_PARAMETER_NAMES[7:]
 
-#: the six-DOF rotor-platform FMU (rotor_slave.py): the planar one's blocks with the
-#: six-DOF platform's parameters
+
+def fmu_parameters(six: bool) -> tuple:
+    """``(name, default, unit, description)`` of the platform FMU's fixed Real parameters
+    in their value-reference order: planar m_r .. h_f (the paper's numbers; no scaling
+    length, the ports are physical) or six DOFs the platform file's numbers
+    (:data:`PLATFORM6_PARAMETERS`), then the profile's and the stepper's."""
+    from .platform import PLATFORM_PARAMETERS
+
+    own = tuple(p for p in PLATFORM_PARAMETERS if p[0] != "L")
+    out = (PLATFORM6_PARAMETERS + own[7:]) if six else own
+    names = PLATFORM6_PARAMETER_NAMES if six else PLATFORM_PARAMETER_NAMES
+    assert tuple(p[0] for p in out) == names
+    return out
+
+#: the six-DOF rotor-platform FMU (rotor_fmu/native/platform_model.c, rotor_slave.py): the
+#: planar one's blocks with the six-DOF platform's parameters
 PLATFORM6_LAYOUT = (
     Block("PAR", (len(PLATFORM6_PARAMETER_NAMES), 0, 0, 0), "{name}", "parameter", "fixed",
           "{doc}", "parameter", names=PLATFORM6_PARAMETER_NAMES,
@@ -294,7 +308,9 @@ def c_header(layout, prefix: str, source: str) -> str:
 #: the generated headers: (layout, prefix, table name, path relative to the project)
 HEADERS = ((SOIL_LAYOUT, "soil", "SOIL_LAYOUT", "soil_fmu/native/soil_config.h"),
            (PLATFORM_LAYOUT, "platform", "PLATFORM_LAYOUT",
-            "rotor_fmu/native/platform_config.h"))
+            "rotor_fmu/native/platform_config.h"),
+           (PLATFORM6_LAYOUT, "platform6", "PLATFORM6_LAYOUT",
+            "rotor_fmu/native/platform6_config.h"))
 
 
 def _main(argv=None) -> int:

@@ -26,6 +26,12 @@ communication step h the state is advanced *exactly* for
 
 The velocity moments ``int_0^h (h - tau)^k / k! v d tau`` come from repeated integrators
 appended to the platform's state, so everything is one exact linear map per step size.
+
+A spinning rotor (six DOFs, ``J_p > 0``) adds its gyroscopic matrix ``G(omega) = omega G1``
+to the damping: exactly at a constant speed; while the speed changes, ``G`` is held over
+each step at the step's mid speed rounded to a multiple of
+:data:`~ssi_kernel.constants.GYRO_DOMEGA` (:meth:`PlatformStepper.gyro_speed`; the maps are
+reused while the speed stays in one bin), as the native platform FMU does.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ import math
 
 import numpy as np
 
-from .constants import DOF_ORDER, MAP_CACHE_SIZE, MAX_SUBSTEP, PROJECTION_DEGREE
+from .constants import DOF_ORDER, GYRO_DOMEGA, MAP_CACHE_SIZE, MAX_SUBSTEP, PROJECTION_DEGREE
 from .lti import hermite_weights, moment_matrix, polynomial_input_maps
 from .platform import unbalance_forces
 
@@ -46,7 +52,7 @@ class PlatformStepper:
     ----------
     platform : ssi_kernel.platform.Platform or ssi_kernel.rigid_platform.ScaledPlatform
         Inertia and unbalance data, planar or six DOFs (a spinning rotor's gyroscopic
-        matrix joins the damping at the profile's constant speed).
+        matrix joins the damping, module docstring).
     profile : ssi_kernel.speed.SpeedProfile
         Rotor speed over time.
     dofs : sequence of str
@@ -87,16 +93,9 @@ class PlatformStepper:
         self.J = platform.mass_matrix(self.dofs)
         self.K_if = np.zeros((n, n)) if K_if is None else np.asarray(K_if, float)
         self.C_if = np.zeros((n, n)) if C_if is None else np.asarray(C_if, float)
-        self.G = np.zeros((n, n))  # a six-DOF platform's gyroscopic matrix (constant speed)
-        if getattr(platform, "gyroscopic_inertia", 0.0) > 0:
-            w = np.asarray(profile.omega, float)
-            if np.ptp(w) > 0:
-                raise ValueError(
-                    f"the rotor's polar inertia J_p = {platform.gyroscopic_inertia:g} kg m^2 "
-                    "makes the gyroscopic matrix G(omega) change with the speed of this "
-                    "profile; the exact stepper takes it at constant speed only (profile "
-                    "2), or set J_p = 0")
-            self.G = platform.gyroscopic(float(w[0]), self.dofs)
+        # a six-DOF platform's gyroscopic matrix per unit speed, G(omega) = omega G1
+        self.G1 = (platform.gyroscopic(1.0, self.dofs)
+                   if getattr(platform, "gyroscopic_inertia", 0.0) > 0 else None)
         ne = (PROJECTION_DEGREE + 1) * n
         self.SJ = np.zeros((ne, ne)) if SJ is None else np.asarray(SJ, float)
         if not (math.isfinite(max_substep) and max_substep > 0):
@@ -108,7 +107,8 @@ class PlatformStepper:
         Aa = np.zeros((na, na))
         Aa[:n, n:2 * n] = np.eye(n)
         Aa[n:2 * n, :n] = -Jinv @ self.K_if
-        Aa[n:2 * n, n:2 * n] = -Jinv @ (self.C_if + self.G)
+        Aa[n:2 * n, n:2 * n] = -Jinv @ self.C_if
+        self._JG1 = None if self.G1 is None else Jinv @ self.G1
         Aa[2 * n:3 * n, n:2 * n] = np.eye(n)
         for k in range(1, PROJECTION_DEGREE + 1):
             Aa[2 * n + k * n:2 * n + (k + 1) * n, 2 * n + (k - 1) * n:2 * n + k * n] = np.eye(n)
@@ -124,8 +124,18 @@ class PlatformStepper:
         self._cache = {}
 
     # ------------------------------------------------------------------ discretization
-    def maps(self, h: float):
-        """One-step linear maps for step size ``h`` (cached).
+    def gyro_speed(self, t: float, h: float) -> float:
+        """The speed [rad/s] at which a step of ``h`` from ``t`` holds the gyroscopic
+        matrix: the mid speed, rounded to a multiple of ``GYRO_DOMEGA`` where the speed
+        changes (exact on a constant-speed segment); 0 without a spinning rotor."""
+        if self.G1 is None:
+            return 0.0
+        w, b, _ = self.profile.scalar_state(t + 0.5 * h)
+        return float(w) if b == 0 else GYRO_DOMEGA * math.floor(w / GYRO_DOMEGA + 0.5)
+
+    def maps(self, h: float, omega: float = 0.0):
+        """One-step linear maps for step size ``h`` with the gyroscopic matrix at the
+        speed ``omega`` [rad/s] (:meth:`gyro_speed`; cached).
 
         With ``k = ceil(h / max_substep)`` substeps of ``hs = h / k``, the rotor force is
         the cubic Hermite interpolant on each substep of its values and rates at the
@@ -140,16 +150,20 @@ class PlatformStepper:
             to ``[q1, v1, d]`` (coupling 1); ``Fs, dFs, Fe, dFe`` have ``k n`` entries each
             (node-major).
         """
-        key = float(h)
+        key = (float(h), float(omega))
         c = self._cache.get(key)
         if c is not None:
             return c
         if len(self._cache) > MAP_CACHE_SIZE:
             self._cache.clear()
         n, na = self.n, self.Aa.shape[0]
+        Aa = self.Aa
+        if omega != 0 and self._JG1 is not None:
+            Aa = Aa.copy()
+            Aa[n:2 * n, n:2 * n] -= omega * self._JG1
         k = max(1, int(math.ceil(h / self.max_substep - 1e-9)))
         hs = h / k
-        Phi_s, G_s = polynomial_input_maps(self.Aa, self.Ba, hs, 3)
+        Phi_s, G_s = polynomial_input_maps(Aa, self.Ba, hs, 3)
         Ws = hermite_weights(Phi_s, G_s, hs)
         # compose the substeps: substep i's data propagate through Phi_s^(k-1-i)
         W = np.zeros((4, k, na, n))  # start value, start rate, end value, end rate
@@ -160,7 +174,7 @@ class PlatformStepper:
             P = P @ Phi_s
         Phi = P[:, :2 * n]  # the moments start at zero
         Wf = W.transpose(2, 0, 1, 3).reshape(na, -1)
-        _, G = polynomial_input_maps(self.Aa, self.Ba, h, 3)  # soil force, Taylor form
+        _, G = polynomial_input_maps(Aa, self.Ba, h, 3)  # soil force, Taylor form
         base = np.hstack([Phi, Wf])  # [q; v; Fs; dFs; Fe; dFe] -> augmented state
         deg = PROJECTION_DEGREE
         Hinv = np.kron(np.linalg.inv(moment_matrix(h, deg)), np.eye(n))
@@ -217,7 +231,7 @@ class PlatformStepper:
         e_free : ndarray, shape (3n,)
             Coupling 1: the soil's projected force for the motion held [N, N/s, N/s^2].
         """
-        c = self.maps(h)
+        c = self.maps(h, self.gyro_speed(self.t, h))
         n, k = self.n, c["k"]
         t1 = self.t + h
         if k == 1:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
+from ssi_kernel.constants import PORT_OF_DOF
 
 from .. import api
 from .common import (
@@ -56,11 +56,9 @@ def cmd_build_fmus(args) -> int:
                            name=args.name)
     for note in built.notes:
         print(note, file=sys.stderr)
-    six = model.dofs[0] in DOF6_ORDER
     for path, problems in built.problems.items():
         state = "valid" if not problems else "PROBLEMS: " + "; ".join(problems)
-        kind = "python" if six and path == built.rotor else built.backend
-        print(f"wrote {path} ({kind}; fmpy.validate_fmu: {state})")
+        print(f"wrote {path} ({built.backend}; fmpy.validate_fmu: {state})")
     print(f"wrote {built.ssp}")
     if built.declared is None:  # a spinning rotor: no accuracy analysis
         print(f"plain Jacobi importers are stable up to h = {built.critical_step * 1e3:.3g} "

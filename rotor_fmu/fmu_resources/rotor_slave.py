@@ -46,17 +46,16 @@ _speed = importlib.import_module(_KERNEL + ".speed")
 _constants = importlib.import_module(_KERNEL + ".constants")
 PlatformStepper = importlib.import_module(_KERNEL + ".platform_stepper").PlatformStepper
 fmu_layout = importlib.import_module(_KERNEL + ".fmu_layout")
-PLATFORM_PARAMETERS, Platform = _platform.PLATFORM_PARAMETERS, _platform.Platform
+Platform = _platform.Platform
 SSIError = importlib.import_module(_KERNEL + ".errors").SSIError
 DOF_ORDER, FOREVER, DEFAULT_STEP = (_constants.DOF_ORDER, _constants.FOREVER,
                                     _constants.DEFAULT_STEP)
 PORT_OF_DOF, DOF_OF_PORT = _constants.PORT_OF_DOF, _constants.DOF_OF_PORT
 DOF6_ORDER = _constants.DOF6_ORDER
 _rigid = importlib.import_module(_KERNEL + ".rigid_platform")
-#: the parameters of this FMU (no scaling length: its ports are physical)
-FMU_PARAMETERS = tuple(p for p in PLATFORM_PARAMETERS if p[0] != "L")
-#: six DOFs: the rigid platform's parameters, then the profile's and the stepper's
-FMU6_PARAMETERS = _rigid.PLATFORM6_PARAMETERS + FMU_PARAMETERS[7:]
+#: the parameters of this FMU (no scaling length: its ports are physical); six DOFs: the
+#: rigid platform's parameters, then the profile's and the stepper's
+FMU_PARAMETERS, FMU6_PARAMETERS = fmu_layout.fmu_parameters(False), fmu_layout.fmu_parameters(True)
 
 
 class RotorPlatform(FastSlave):

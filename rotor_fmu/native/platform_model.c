@@ -1,34 +1,52 @@
 /* The rigid rotor platform of the native platform FMU (model side of ssi_kernel/c/model.h).
  *
- * Physical DOFs (a subset of w, u [m], phi [rad], in that order), inertia about the
- * foundation base (Cazzani & Ruge 2013, eq. 23-24) and the unbalance force (eq. 19-20):
+ * Planar: physical DOFs a subset of w, u [m], phi [rad] (in that order), inertia about
+ * the foundation base (Cazzani & Ruge 2013, eq. 23-24) and the unbalance force (eq. 19-20):
  *
  *     J = [[m_t, 0, 0], [0, m_t, S_t], [0, S_t, J_t]],  m_t = m_r + m_f,
  *     S_t = m_r h_r + m_f h_f / 2,  J_t = J_r + J_f,
  *     f_w = m_r e_r (beta cos psi - omega^2 sin psi),  f_u = m_r e_r (beta sin psi +
- *     omega^2 cos psi),  f_phi = h_r f_u [N m],
+ *     omega^2 cos psi),  f_phi = h_r f_u [N m].
  *
- *     J v' = f_rotor(t) - K_if q - C_if v - f,   q' = v,
+ * Six DOFs: a subset of ux, uy, uz [m], rx, ry, rz [rad] at the base point B (x, y
+ * horizontal, z up), two rigid bodies (foundation: m_f, centre c_f, inertia I_f about it;
+ * rotor: m_r, centre r, I_r, horizontal spin axis a = (a_x, a_y, 0), eccentricity e_r,
+ * polar inertia J_p), docs/theory.md section 7:
+ *
+ *     J = sum over bodies [[m I, -m [c]x], [m [c]x, I_c + m (c.c I - c c^T)]],
+ *     F_rotor = f_u g_h + f_w g_v - J_p beta g_a,  g_h = [e1; r x e1], g_v = [e_z; r x e_z],
+ *     g_a = [0; a],  e1 = a x e_z,
+ *     G(omega) = omega G1,  G1 = [[0, 0], [0, -J_p [a]x]]   (gyroscopic, skew).
+ *
+ * The planar platform is the same with g_h = (0, 1, h_r), g_v = (1, 0, 0) on (w, u, phi),
+ * g_a = 0, G1 = 0.  Either way
+ *
+ *     J v' = F_rotor(t) - K_if q - (C_if + omega(t) G1) v - f,   q' = v,
  *
  * f the force the platform applies to the soil (input), K_if, C_if an interface
  * spring-dashpot carried by the platform.  Speed profiles: 0 run-up (beta0 until t_E,
  * eq. 21), 1 coast-down (omega0 until t_hold, then -beta0 to rest), 2 constant omega0;
  * psi is integrated exactly.
  *
- * Co-simulation: the state is advanced exactly over a step for the rotor force as cubic
+ * Co-simulation: the state is advanced exactly over a step (G1 = 0, or a constant speed:
+ * omega(t) G1 is then a constant matrix) for the rotor force as cubic
  * Hermite interpolants on ceil(h / max_substep) substeps (values and rates at the nodes,
  * left limits at the ends) and the soil force given by the inputs: coupling 0,
  * f + df tau; coupling 1, the energy-conserving projection e = pf + SJ d, d being the
  * L2 projection onto quadratics of the platform's velocity over the step (solved inside
- * the step and output as pv0..pv2).  The same algorithm as
- * ssi_kernel/platform_stepper.py (the Python platform FMU).
+ * the step and output as pv0..pv2).  A spinning rotor (J_p > 0) whose speed changes over
+ * the step has its G held at the speed of the step's midpoint rounded to a multiple of
+ * GYRO_DOMEGA (the maps are reused while the speed stays in one bin).  The same
+ * algorithm as ssi_kernel/platform_stepper.py (the Python platform FMU).
  *
- * Model exchange: states [q; v] with the derivatives above (inputs f; df, pf unused).
+ * Model exchange: states [q; v] with the derivatives above (omega(t) exact; inputs f;
+ * df, pf unused).
  *
- * Value references (n DOFs): the blocks of platform_config.h, generated from the table
- * that writes the modelDescription (ssi_kernel/fmu_layout.py, PLATFORM_LAYOUT):
- *   m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_E, omega0, t_hold, max_substep (fixed
- *   parameters); K_if (n^2), C_if (n^2), SJ (9 n^2) (fixed parameters); inputs f, df,
+ * Value references (n DOFs): the blocks of platform_config.h (planar) or
+ * platform6_config.h (six DOFs), generated from the tables that write the
+ * modelDescription (ssi_kernel/fmu_layout.py, PLATFORM_LAYOUT, PLATFORM6_LAYOUT):
+ *   the platform's parameters (planar m_r, J_r, e_r, h_r, m_f, J_f, h_f; six DOFs m_f ..
+ *   J_p), then beta0, t_E, omega0, t_hold, max_substep (fixed parameters); K_if (n^2), C_if (n^2), SJ (9 n^2) (fixed parameters); inputs f, df,
  *   pf0, pf1, pf2 (n each); outputs q, v, fr, pv0, pv1, pv2 (n each), omega_r, psi;
  *   der(q) (n), der(v) (n); Integer parameters profile, coupling.  The code relies on
  *   the blocks of each group being consecutive in that order.
@@ -41,14 +59,31 @@
 #include <string.h>
 
 #include "linalg.h"
+#include "platform6_config.h"
 #include "platform_config.h"
 #include "resource.h"
 #include "stepmap.h"
 
-#define NPAR PLATFORM_PAR_COUNT
+#define NPAR_MAX PLATFORM6_PAR_COUNT
+#define NFULL_MAX 6
 #define TIME_TOL 1e-9
+/* a spinning rotor in a run-up: G held at the step's mid speed rounded to this [rad/s]
+ * (GYRO_DOMEGA of ssi_kernel/constants.py, which the Python platform FMU uses) */
+#define GYRO_DOMEGA 0.05
 
-#define PAR_NAMES PLATFORM_PAR_NAMES
+/* the two layouts differ only in their parameter block; the profile's five parameters
+ * (beta0, t_E, omega0, t_hold, max_substep) end it, consecutive, in both */
+enum { PROF_BETA0, PROF_T_E, PROF_OMEGA0, PROF_T_HOLD, PROF_MAX_SUBSTEP, PROF_COUNT };
+typedef char layouts_agree[((int)PLATFORM6_NBLOCKS == (int)PLATFORM_NBLOCKS &&
+                            (int)PLATFORM6_Q == (int)PLATFORM_Q &&
+                            (int)PLATFORM6_PROFILE == (int)PLATFORM_PROFILE &&
+                            PLATFORM_PAR_MAX_SUBSTEP - PLATFORM_PAR_BETA0 == 4 &&
+                            PLATFORM6_PAR_MAX_SUBSTEP - PLATFORM6_PAR_BETA0 == 4 &&
+                            PLATFORM_PAR_MAX_SUBSTEP == PLATFORM_PAR_COUNT - 1 &&
+                            PLATFORM6_PAR_MAX_SUBSTEP == PLATFORM6_PAR_COUNT - 1 &&
+                            PLATFORM_PAR_COUNT <= NPAR_MAX) ? 1 : -1];
+/* the profile's parameter k (PROF_*) */
+#define PROF(m, k) ((m)->par[(m)->npar - PROF_COUNT + (k)])
 
 typedef struct {
     size_t k;  /* substeps */
@@ -60,17 +95,23 @@ typedef struct {
 struct Model {
     char guid[128];
     size_t n;
-    int code[3]; /* 0 w, 1 u, 2 phi per DOF */
-    unsigned off[PLATFORM_NBLOCKS + 1]; /* value-reference layout (platform_config.h) */
-    double par[NPAR];
+    int six; /* six DOFs (ux .. rz), else planar (w, u, phi) */
+    int code[NFULL_MAX]; /* per DOF its index in the full set: 0 w, 1 u, 2 phi; 0 ux .. 5 rz */
+    unsigned off[PLATFORM_NBLOCKS + 1]; /* value-reference layout (platform*_config.h) */
+    size_t npar; /* PLATFORM_PAR_COUNT or PLATFORM6_PAR_COUNT */
+    const char *const *par_names;
+    double par[NPAR_MAX];
     double *K_if, *C_if, *SJ;
     int profile, coupling;
     /* derived (rebuilt when a parameter changes) */
     int dirty;
-    double me, r;
+    double me, Jp;
+    double gh[NFULL_MAX], gv[NFULL_MAX], ga[NFULL_MAX]; /* force directions on the DOFs */
     double prof_t[3], prof_w[3], prof_b[3], prof_psi[3];
     size_t nprof;
     double *Jinv, *Aa, *Ba;
+    double *JG; /* n x n: J^-1 G1 (zero without a spinning rotor) */
+    double *Aw; /* na x na: Aa with the gyroscopic term at a speed (scratch) */
     StepMap maps[MAP_CACHE];
     MapRing ring; /* the step sizes of maps[] */
     /* evolving */
@@ -119,22 +160,30 @@ static int is_breakpoint(const Model *m, double t)
 /* rotor force F and rate dF on the DOFs at t (left limit of beta at a breakpoint) */
 static void rotor_node(const Model *m, double t, int left, double *F, double *dF)
 {
-    double w, b, psi, s, c, w2, f[3], df[3];
+    double w, b, psi, s, c, w2, fu, fw, dfu, dfw;
     size_t i;
     speed_state(m, t, left, &w, &b, &psi);
     s = sin(psi);
     c = cos(psi);
     w2 = w * w;
-    f[1] = m->me * (b * s + w2 * c);
-    f[0] = m->me * (b * c - w2 * s);
-    df[1] = m->me * (3 * b * w * c - w2 * w * s);
-    df[0] = m->me * (-3 * b * w * s - w2 * w * c);
-    f[2] = m->r * f[1];
-    df[2] = m->r * df[1];
+    fu = m->me * (b * s + w2 * c);
+    fw = m->me * (b * c - w2 * s);
+    dfu = m->me * (3 * b * w * c - w2 * w * s);
+    dfw = m->me * (-3 * b * w * s - w2 * w * c);
     for (i = 0; i < m->n; i++) {
-        F[i] = f[m->code[i]];
-        dF[i] = df[m->code[i]];
+        F[i] = fu * m->gh[i] + fw * m->gv[i] - m->Jp * b * m->ga[i];
+        dF[i] = dfu * m->gh[i] + dfw * m->gv[i];
     }
+}
+
+/* The speed [rad/s] at which a step from t of h holds the gyroscopic matrix: the mid
+ * speed, rounded to a multiple of GYRO_DOMEGA where the speed changes (0 without spin). */
+static double gyro_speed(const Model *m, double t, double h)
+{
+    double w, b, psi;
+    if (m->Jp == 0.0) return 0.0;
+    speed_state(m, t + 0.5 * h, 0, &w, &b, &psi);
+    return b == 0.0 ? w : GYRO_DOMEGA * floor(w / GYRO_DOMEGA + 0.5);
 }
 
 /* ------------------------------------------------------------------ building */
@@ -151,17 +200,155 @@ static void clear_maps(Model *m)
     map_ring_clear(&m->ring);
 }
 
+/* Cholesky of the symmetric n x n A (n <= NFULL_MAX): 0 if positive definite, else -1 */
+static int positive_definite(size_t n, const double *A)
+{
+    double L[NFULL_MAX * NFULL_MAX] = {0};
+    size_t i, j, k;
+    for (i = 0; i < n; i++) {
+        for (j = 0; j <= i; j++) {
+            double s = A[i * n + j];
+            for (k = 0; k < j; k++) s -= L[i * n + k] * L[j * n + k];
+            if (i == j) {
+                if (!(s > 0)) return -1;
+                L[i * n + i] = sqrt(s);
+            } else {
+                L[i * n + j] = s / L[j * n + j];
+            }
+        }
+    }
+    return 0;
+}
+
+/* The planar platform's full 3 x 3 inertia and force directions (eq. 19-24). */
+static int planar_platform(const Model *m, double *full, double *gh, double *gv, char *msg)
+{
+    const double *p = m->par;
+    const int pos[5] = {PLATFORM_PAR_M_R, PLATFORM_PAR_M_F, PLATFORM_PAR_J_R, PLATFORM_PAR_J_F, -1};
+    const int nonneg[4] = {PLATFORM_PAR_E_R, PLATFORM_PAR_H_F, PLATFORM_PAR_H_R, -1};
+    double mt, St, Jt;
+    size_t i;
+    for (i = 0; pos[i] >= 0; i++) {
+        if (!(p[pos[i]] > 0)) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must be "
+                     "positive", m->par_names[pos[i]], p[pos[i]]);
+            return -1;
+        }
+    }
+    for (i = 0; nonneg[i] >= 0; i++) {
+        if (p[nonneg[i]] < 0) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must not "
+                     "be negative", m->par_names[nonneg[i]], p[nonneg[i]]);
+            return -1;
+        }
+    }
+    mt = p[PLATFORM_PAR_M_R] + p[PLATFORM_PAR_M_F];
+    St = p[PLATFORM_PAR_M_R] * p[PLATFORM_PAR_H_R] + p[PLATFORM_PAR_M_F] * p[PLATFORM_PAR_H_F] / 2;
+    Jt = p[PLATFORM_PAR_J_R] + p[PLATFORM_PAR_J_F];
+    memset(full, 0, 9 * sizeof(double));
+    full[0] = mt; full[4] = mt; full[5] = full[7] = St; full[8] = Jt;
+    gh[0] = 0.0; gh[1] = 1.0; gh[2] = p[PLATFORM_PAR_H_R];
+    gv[0] = 1.0; gv[1] = 0.0; gv[2] = 0.0;
+    return 0;
+}
+
+/* Add a rigid body's 6 x 6 mass matrix about B to full (mass mb, centre c, inertia I about
+ * the centre as xx, xy, xz, yy, yz, zz) */
+static void add_body(double *full, double mb, const double *c, const double *I6)
+{
+    const double I[9] = {I6[0], I6[1], I6[2], I6[1], I6[3], I6[4], I6[2], I6[4], I6[5]};
+    const double C[9] = {0, -c[2], c[1], c[2], 0, -c[0], -c[1], c[0], 0}; /* [c]x */
+    const double cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+    size_t i, j;
+    for (i = 0; i < 3; i++) {
+        full[i * 6 + i] += mb;
+        for (j = 0; j < 3; j++) {
+            full[i * 6 + 3 + j] -= mb * C[i * 3 + j];
+            full[(3 + i) * 6 + j] += mb * C[i * 3 + j];
+            full[(3 + i) * 6 + 3 + j] += I[i * 3 + j] + mb * ((i == j ? cc : 0.0) - c[i] * c[j]);
+        }
+    }
+}
+
+static void cross(const double *a, const double *b, double *out)
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* The six-DOF platform's full 6 x 6 mass matrix, force directions and G1 (header). */
+static int six_dof_platform(const Model *m, double *full, double *gh, double *gv, double *ga,
+                            double *G1, char *msg)
+{
+    const double *p = m->par;
+    const int pos[4] = {PLATFORM6_PAR_M_F, PLATFORM6_PAR_M_R, PLATFORM6_PAR_E_R, -1};
+    const double *cf = p + PLATFORM6_PAR_C_F_X, *r = p + PLATFORM6_PAR_R_X;
+    const double a[3] = {p[PLATFORM6_PAR_A_X], p[PLATFORM6_PAR_A_Y], 0.0}, ez[3] = {0, 0, 1};
+    double e1[3], t[3], I[9];
+    size_t i, b;
+    for (i = 0; pos[i] >= 0; i++) {
+        if (!(p[pos[i]] > 0)) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must be "
+                     "positive", m->par_names[pos[i]], p[pos[i]]);
+            return -1;
+        }
+    }
+    if (p[PLATFORM6_PAR_J_P] < 0) {
+        snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter J_p = %g must not be "
+                 "negative", p[PLATFORM6_PAR_J_P]);
+        return -1;
+    }
+    if (fabs(a[0] * a[0] + a[1] * a[1] - 1.0) > 2e-9) {
+        snprintf(msg, MODEL_MSG, "invalid parameters: the rotor axis (a_x, a_y) = (%g, %g) must "
+                 "be a unit vector (a_x^2 + a_y^2 = 1)", a[0], a[1]);
+        return -1;
+    }
+    for (b = 0; b < 2; b++) {
+        const double *I6 = p + (b == 0 ? PLATFORM6_PAR_I_F_XX : PLATFORM6_PAR_I_R_XX);
+        const double Ib[9] = {I6[0], I6[1], I6[2], I6[1], I6[3], I6[4], I6[2], I6[4], I6[5]};
+        if (positive_definite(3, Ib) != 0) {
+            snprintf(msg, MODEL_MSG, "invalid parameters: the %s inertia %s_xx .. %s_zz is not "
+                     "positive definite", b == 0 ? "foundation" : "rotor",
+                     b == 0 ? "I_f" : "I_r", b == 0 ? "I_f" : "I_r");
+            return -1;
+        }
+    }
+    memset(full, 0, 36 * sizeof(double));
+    add_body(full, p[PLATFORM6_PAR_M_F], cf, p + PLATFORM6_PAR_I_F_XX);
+    add_body(full, p[PLATFORM6_PAR_M_R], r, p + PLATFORM6_PAR_I_R_XX);
+    cross(a, ez, e1);
+    for (i = 0; i < 3; i++) {
+        gh[i] = e1[i];
+        gv[i] = ez[i];
+        ga[i] = 0.0;
+        ga[3 + i] = a[i];
+    }
+    cross(r, e1, t);
+    for (i = 0; i < 3; i++) gh[3 + i] = t[i];
+    cross(r, ez, t);
+    for (i = 0; i < 3; i++) gv[3 + i] = t[i];
+    /* G1 rotational block: -J_p [a]x */
+    I[0] = 0; I[1] = -a[2]; I[2] = a[1]; I[3] = a[2]; I[4] = 0; I[5] = -a[0];
+    I[6] = -a[1]; I[7] = a[0]; I[8] = 0;
+    memset(G1, 0, 36 * sizeof(double));
+    for (i = 0; i < 3; i++)
+        for (b = 0; b < 3; b++) G1[(3 + i) * 6 + 3 + b] = -p[PLATFORM6_PAR_J_P] * I[i * 3 + b];
+    return 0;
+}
+
 /* Check the parameters; J, the augmented system and the profile from them. */
 static int rebuild(Model *m, char *msg)
 {
-    const size_t n = m->n, na = 5 * n;
+    const size_t n = m->n, na = 5 * n, nf = m->six ? 6 : 3;
     const double *p = m->par;
-    double full[9], J[9], mt, St, Jt, *Jc, *I;
-    size_t i, j, piv[3];
-    for (i = 0; i < NPAR; i++) {
+    double full[36], G1f[36] = {0}, ghf[6] = {0}, gvf[6] = {0}, gaf[6] = {0};
+    double J[36], G1[36], *Jc, *I;
+    size_t i, j, piv[6];
+    for (i = 0; i < m->npar; i++) {
         if (!isfinite(p[i])) {
             snprintf(msg, MODEL_MSG, "invalid parameters: %s = %g must be a finite number",
-                     PAR_NAMES[i], p[i]);
+                     m->par_names[i], p[i]);
             return -1;
         }
     }
@@ -171,27 +358,12 @@ static int rebuild(Model *m, char *msg)
             return -1;
         }
     }
-    {
-        const int pos[5] = {PLATFORM_PAR_M_R, PLATFORM_PAR_M_F, PLATFORM_PAR_J_R, PLATFORM_PAR_J_F, -1};
-        const int nonneg[4] = {PLATFORM_PAR_E_R, PLATFORM_PAR_H_F, PLATFORM_PAR_H_R, -1};
-        for (i = 0; pos[i] >= 0; i++) {
-            if (!(p[pos[i]] > 0)) {
-                snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must be "
-                         "positive", PAR_NAMES[pos[i]], p[pos[i]]);
-                return -1;
-            }
-        }
-        for (i = 0; nonneg[i] >= 0; i++) {
-            if (p[nonneg[i]] < 0) {
-                snprintf(msg, MODEL_MSG, "invalid parameters: platform parameter %s = %g must not "
-                         "be negative", PAR_NAMES[nonneg[i]], p[nonneg[i]]);
-                return -1;
-            }
-        }
-    }
-    if (!(p[PLATFORM_PAR_MAX_SUBSTEP] > 0)) {
+    if (m->six ? six_dof_platform(m, full, ghf, gvf, gaf, G1f, msg) != 0
+               : planar_platform(m, full, ghf, gvf, msg) != 0)
+        return -1;
+    if (!(PROF(m, PROF_MAX_SUBSTEP) > 0)) {
         snprintf(msg, MODEL_MSG, "invalid parameters: max_substep = %g s must be positive",
-                 p[PLATFORM_PAR_MAX_SUBSTEP]);
+                 PROF(m, PROF_MAX_SUBSTEP));
         return -1;
     }
     if (m->coupling != 0 && m->coupling != 1) {
@@ -200,35 +372,36 @@ static int rebuild(Model *m, char *msg)
     }
     /* profile */
     if (m->profile == 0) {
-        if (!(p[PLATFORM_PAR_BETA0] > 0 && p[PLATFORM_PAR_T_E] > 0)) {
+        if (!(PROF(m, PROF_BETA0) > 0 && PROF(m, PROF_T_E) > 0)) {
             snprintf(msg, MODEL_MSG, "invalid parameters: beta0 = %g and t_E = %g must be positive",
-                     p[PLATFORM_PAR_BETA0], p[PLATFORM_PAR_T_E]);
+                     PROF(m, PROF_BETA0), PROF(m, PROF_T_E));
             return -1;
         }
         m->nprof = 2;
-        m->prof_t[0] = 0.0; m->prof_t[1] = p[PLATFORM_PAR_T_E];
-        m->prof_w[0] = 0.0; m->prof_w[1] = p[PLATFORM_PAR_BETA0] * p[PLATFORM_PAR_T_E];
+        m->prof_t[0] = 0.0; m->prof_t[1] = PROF(m, PROF_T_E);
+        m->prof_w[0] = 0.0; m->prof_w[1] = PROF(m, PROF_BETA0) * PROF(m, PROF_T_E);
     } else if (m->profile == 1) {
+        const double w0 = PROF(m, PROF_OMEGA0), b0 = PROF(m, PROF_BETA0), th = PROF(m, PROF_T_HOLD);
         double t_stop;
-        if (!(p[PLATFORM_PAR_OMEGA0] > 0 && p[PLATFORM_PAR_BETA0] > 0 && p[PLATFORM_PAR_T_HOLD] >= 0)) {
+        if (!(w0 > 0 && b0 > 0 && th >= 0)) {
             snprintf(msg, MODEL_MSG, "invalid parameters: omega0 = %g and beta0 = %g must be "
-                     "positive, t_hold = %g >= 0", p[PLATFORM_PAR_OMEGA0], p[PLATFORM_PAR_BETA0], p[PLATFORM_PAR_T_HOLD]);
+                     "positive, t_hold = %g >= 0", w0, b0, th);
             return -1;
         }
-        t_stop = p[PLATFORM_PAR_T_HOLD] + p[PLATFORM_PAR_OMEGA0] / p[PLATFORM_PAR_BETA0];
-        if (p[PLATFORM_PAR_T_HOLD] > 0) {
+        t_stop = th + w0 / b0;
+        if (th > 0) {
             m->nprof = 3;
-            m->prof_t[0] = 0.0; m->prof_t[1] = p[PLATFORM_PAR_T_HOLD]; m->prof_t[2] = t_stop;
-            m->prof_w[0] = p[PLATFORM_PAR_OMEGA0]; m->prof_w[1] = p[PLATFORM_PAR_OMEGA0]; m->prof_w[2] = 0.0;
+            m->prof_t[0] = 0.0; m->prof_t[1] = th; m->prof_t[2] = t_stop;
+            m->prof_w[0] = w0; m->prof_w[1] = w0; m->prof_w[2] = 0.0;
         } else {
             m->nprof = 2;
             m->prof_t[0] = 0.0; m->prof_t[1] = t_stop;
-            m->prof_w[0] = p[PLATFORM_PAR_OMEGA0]; m->prof_w[1] = 0.0;
+            m->prof_w[0] = w0; m->prof_w[1] = 0.0;
         }
     } else if (m->profile == 2) {
         m->nprof = 1;
         m->prof_t[0] = 0.0;
-        m->prof_w[0] = p[PLATFORM_PAR_OMEGA0];
+        m->prof_w[0] = PROF(m, PROF_OMEGA0);
     } else {
         snprintf(msg, MODEL_MSG, "invalid parameters: profile = %d must be 0, 1 or 2", m->profile);
         return -1;
@@ -240,36 +413,25 @@ static int rebuild(Model *m, char *msg)
         m->prof_psi[i + 1] = m->prof_psi[i] + (m->prof_w[i] * dt + 0.5 * m->prof_b[i] * (dt * dt));
     }
     m->prof_b[m->nprof - 1] = 0.0;
-    /* inertia */
-    mt = p[PLATFORM_PAR_M_R] + p[PLATFORM_PAR_M_F];
-    St = p[PLATFORM_PAR_M_R] * p[PLATFORM_PAR_H_R] + p[PLATFORM_PAR_M_F] * p[PLATFORM_PAR_H_F] / 2;
-    Jt = p[PLATFORM_PAR_J_R] + p[PLATFORM_PAR_J_F];
-    memset(full, 0, sizeof full);
-    full[0] = mt; full[4] = mt; full[5] = full[7] = St; full[8] = Jt;
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) J[i * n + j] = full[m->code[i] * 3 + m->code[j]];
-    /* positive definite: Cholesky */
-    {
-        double L[9] = {0};
-        size_t k;
-        for (i = 0; i < n; i++) {
-            for (j = 0; j <= i; j++) {
-                double s = J[i * n + j];
-                for (k = 0; k < j; k++) s -= L[i * n + k] * L[j * n + k];
-                if (i == j) {
-                    if (!(s > 0)) {
-                        snprintf(msg, MODEL_MSG, "invalid parameters: the platform inertia is not "
-                                 "positive definite (J_t = %g kg m^2 is too small for S_t = %g kg m); "
-                                 "check J_r and J_f, which are referred to the foundation base",
-                                 Jt, St);
-                        return -1;
-                    }
-                    L[i * n + i] = sqrt(s);
-                } else {
-                    L[i * n + j] = s / L[j * n + j];
-                }
-            }
+    /* the DOFs' inertia, directions and gyroscopic matrix */
+    for (i = 0; i < n; i++) {
+        m->gh[i] = ghf[m->code[i]];
+        m->gv[i] = gvf[m->code[i]];
+        m->ga[i] = gaf[m->code[i]];
+        for (j = 0; j < n; j++) {
+            J[i * n + j] = full[m->code[i] * nf + m->code[j]];
+            G1[i * n + j] = G1f[m->code[i] * 6 + m->code[j]];
         }
+    }
+    if (positive_definite(n, J) != 0) {
+        if (m->six)
+            snprintf(msg, MODEL_MSG, "invalid parameters: the platform's mass matrix on its "
+                     "DOFs is not positive definite");
+        else
+            snprintf(msg, MODEL_MSG, "invalid parameters: the platform inertia is not positive "
+                     "definite (J_t = %g kg m^2 is too small for S_t = %g kg m); check J_r and "
+                     "J_f, which are referred to the foundation base", full[8], full[5]);
+        return -1;
     }
     Jc = (double *)malloc(n * n * sizeof(double));
     I = (double *)calloc(n * n, sizeof(double));
@@ -292,19 +454,22 @@ static int rebuild(Model *m, char *msg)
         m->Aa[(3 * n + i) * na + 2 * n + i] = 1.0;
         m->Aa[(4 * n + i) * na + 3 * n + i] = 1.0;
         for (j = 0; j < n; j++) {
-            double sk = 0.0, sc = 0.0;
+            double sk = 0.0, sc = 0.0, sg = 0.0;
             size_t l;
             for (l = 0; l < n; l++) {
                 sk += m->Jinv[i * n + l] * m->K_if[l * n + j];
                 sc += m->Jinv[i * n + l] * m->C_if[l * n + j];
+                sg += m->Jinv[i * n + l] * G1[l * n + j];
             }
             m->Aa[(n + i) * na + j] = -sk;
             m->Aa[(n + i) * na + n + j] = -sc;
+            m->JG[i * n + j] = sg;
             m->Ba[(n + i) * n + j] = m->Jinv[i * n + j];
         }
     }
-    m->me = p[PLATFORM_PAR_M_R] * p[PLATFORM_PAR_E_R];
-    m->r = p[PLATFORM_PAR_H_R];
+    m->me = p[m->six ? PLATFORM6_PAR_M_R : PLATFORM_PAR_M_R] *
+            p[m->six ? PLATFORM6_PAR_E_R : PLATFORM_PAR_E_R];
+    m->Jp = m->six ? p[PLATFORM6_PAR_J_P] : 0.0;
     clear_maps(m);
     m->start_t = NAN;
     m->end_t = NAN;
@@ -312,9 +477,9 @@ static int rebuild(Model *m, char *msg)
     return 0;
 }
 
-/* Phi = e^(Aa h) (na x na) and G_k (na x n, k = 0..3), polynomial input maps: the force
- * f(tau) = sum_k f_k tau^k / k! drives v' through Ba (vl_chain_map) */
-static int input_maps(const Model *m, double h, double *Phi, double *G)
+/* Phi = e^(A h) (na x na) and G_k (na x n, k = 0..3), polynomial input maps: the force
+ * f(tau) = sum_k f_k tau^k / k! drives v' through Ba (vl_chain_map); A is Aa, or Aw */
+static int input_maps(const Model *m, const double *A, double h, double *Phi, double *G)
 {
     const size_t n = m->n, na = 5 * n, ni = 4 * n;
     double *Gz = (double *)calloc(na * ni, sizeof(double));
@@ -324,7 +489,7 @@ static int input_maps(const Model *m, double h, double *Phi, double *G)
     if (Gz && Gam) {
         for (i = 0; i < na; i++)
             for (j = 0; j < n; j++) Gz[i * ni + j] = m->Ba[i * n + j];
-        rc = vl_chain_map(na, n, 4, m->Aa, Gz, h, Phi, Gam);
+        rc = vl_chain_map(na, n, 4, A, Gz, h, Phi, Gam);
     }
     if (rc == 0)
         for (i = 0; i < na; i++)
@@ -351,7 +516,8 @@ static int inverse(size_t n, const double *A, double *Ainv)
     return rc;
 }
 
-static const StepMap *step_map(Model *m, double h)
+/* The maps of a step h with the gyroscopic matrix at the speed w (gyro_speed) */
+static const StepMap *step_map(Model *m, double h, double w)
 {
     const size_t n = m->n, na = 5 * n, ne = 3 * n;
     StepMap *s;
@@ -363,11 +529,11 @@ static const StepMap *step_map(Model *m, double h)
     double ay0, ady0, ay1, ady1, by0, bdy0, by1, bdy1;
     size_t slot;
     int ok = 0, found;
-    slot = map_ring_slot(&m->ring, h, &found);
+    slot = map_ring_slot(&m->ring, h, w, &found);
     s = &m->maps[slot];
     if (found) return s;
     free_map(s);
-    k = (size_t)ceil(h / m->par[PLATFORM_PAR_MAX_SUBSTEP] - 1e-9);
+    k = (size_t)ceil(h / PROF(m, PROF_MAX_SUBSTEP) - 1e-9);
     if (k < 1) k = 1;
     if (k > 100000) return NULL;
     hs = h / (double)k;
@@ -394,7 +560,13 @@ static const StepMap *step_map(Model *m, double h)
     if (!Phi_s || !G_s || !W || !P || !T || !base || !G || !Phi || !Hinv || !A1 || !A2 ||
         !Minv || !mu_map || !e_map || !SJH || !s->M0 || !s->M1)
         goto done;
-    if (input_maps(m, hs, Phi_s, G_s) != 0 || input_maps(m, h, Phi, G) != 0) goto done;
+    /* Aw = Aa with -w J^-1 G1 in the velocity rows' velocity columns */
+    memcpy(m->Aw, m->Aa, na * na * sizeof(double));
+    if (w != 0.0)
+        for (i = 0; i < n; i++)
+            for (j = 0; j < n; j++) m->Aw[(n + i) * na + n + j] -= w * m->JG[i * n + j];
+    if (input_maps(m, m->Aw, hs, Phi_s, G_s) != 0 || input_maps(m, m->Aw, h, Phi, G) != 0)
+        goto done;
     /* Hermite weights of (y0, dy0, y1, dy1) on the substep */
     ay0 = 12 / (hs * hs * hs); ady0 = 6 / (hs * hs); ay1 = -12 / (hs * hs * hs);
     ady1 = 6 / (hs * hs);
@@ -490,7 +662,7 @@ static const StepMap *step_map(Model *m, double h)
         la_matmul(ne, ne, c1, Hinv, mu_map, s->M1 + 2 * n * c1);
         free(Ge); free(rhs); free(zm);
     }
-    map_ring_set(&m->ring, slot, h);
+    map_ring_set(&m->ring, slot, h, w);
     s->k = k;
     s->hs = hs;
     ok = 1;
@@ -509,7 +681,8 @@ void model_free(Model *m)
 {
     if (!m) return;
     clear_maps(m);
-    free(m->K_if); free(m->C_if); free(m->SJ); free(m->Jinv); free(m->Aa); free(m->Ba);
+    free(m->K_if); free(m->C_if); free(m->SJ); free(m->Jinv); free(m->Aa); free(m->Aw);
+    free(m->JG); free(m->Ba);
     free(m->q); free(m->v); free(m->d); free(m->inp); free(m->end_F); free(m->start_F);
     free(m->X); free(m->y);
     free(m);
@@ -552,21 +725,40 @@ Model *model_load(const char *dir, char *msg)
     }
     m->profile = 0;
     m->coupling = 0;
-    m->par[PLATFORM_PAR_MAX_SUBSTEP] = 1e-3;
     while ((t = res_token(&p)) != NULL) {
         char *val = NULL, *end;
         if (strcmp(t, "end") == 0) break;
         if (strcmp(t, "dofs") == 0) {
+            static const char *const planar[3] = {"w", "u", "phi"};
+            static const char *const six[6] = {"ux", "uy", "uz", "rx", "ry", "rz"};
+            int kind = -1; /* 0 planar, 1 six DOFs */
+            if (n > 0) {
+                snprintf(msg, MODEL_MSG, "platform.dat: 'dofs' given twice");
+                goto fail;
+            }
             while ((val = res_token(&p)) != NULL && strcmp(val, ";") != 0) {
-                if (n >= 3) break;
-                if (strcmp(val, "w") == 0) m->code[n++] = 0;
-                else if (strcmp(val, "u") == 0) m->code[n++] = 1;
-                else if (strcmp(val, "phi") == 0) m->code[n++] = 2;
-                else {
-                    snprintf(msg, MODEL_MSG, "platform.dat: unknown DOF '%.40s' (w, u, phi)", val);
+                int code = -1, k;
+                for (k = 0; k < 3; k++)
+                    if (strcmp(val, planar[k]) == 0 && kind != 1) code = k, kind = 0;
+                for (k = 0; k < 6 && code < 0; k++)
+                    if (strcmp(val, six[k]) == 0 && kind != 0) code = k, kind = 1;
+                if (code < 0 || n >= (kind == 1 ? 6u : 3u)) {
+                    snprintf(msg, MODEL_MSG, "platform.dat: DOF '%.40s' unknown, repeated or "
+                             "mixed (w, u, phi; or ux, uy, uz, rx, ry, rz)", val);
                     goto fail;
                 }
+                for (i = 0; i < n; i++)
+                    if (m->code[i] >= code) {
+                        snprintf(msg, MODEL_MSG, "platform.dat: the DOFs must be listed once "
+                                 "each, in their order");
+                        goto fail;
+                    }
+                m->code[n++] = code;
             }
+            m->six = kind == 1;
+            m->npar = m->six ? PLATFORM6_PAR_COUNT : PLATFORM_PAR_COUNT;
+            m->par_names = m->six ? PLATFORM6_PAR_NAMES : PLATFORM_PAR_NAMES;
+            PROF(m, PROF_MAX_SUBSTEP) = 1e-3;
             continue;
         }
         val = res_token(&p);
@@ -591,9 +783,14 @@ Model *model_load(const char *dir, char *msg)
             else m->coupling = (int)v;
         } else {
             double v = 0.0;
-            for (i = 0; i < NPAR; i++)
-                if (strcmp(t, PAR_NAMES[i]) == 0) break;
-            if (i == NPAR || res_number(val, &v) != 0) {
+            if (n == 0) {
+                snprintf(msg, MODEL_MSG, "platform.dat: 'dofs ... ;' must come before the "
+                         "parameters");
+                goto fail;
+            }
+            for (i = 0; i < m->npar; i++)
+                if (strcmp(t, m->par_names[i]) == 0) break;
+            if (i == m->npar || res_number(val, &v) != 0) {
                 snprintf(msg, MODEL_MSG, "platform.dat: bad entry '%.40s %.40s'", t, val);
                 goto fail;
             }
@@ -607,12 +804,15 @@ Model *model_load(const char *dir, char *msg)
     free(text);
     text = NULL;
     m->n = n;
-    platform_offsets(n, 0, m->off);
+    if (m->six) platform6_offsets(n, 0, m->off);
+    else platform_offsets(n, 0, m->off);
     m->K_if = (double *)calloc(n * n, sizeof(double));
     m->C_if = (double *)calloc(n * n, sizeof(double));
     m->SJ = (double *)calloc(9 * n * n, sizeof(double));
     m->Jinv = (double *)calloc(n * n, sizeof(double));
     m->Aa = (double *)calloc(25 * n * n, sizeof(double));
+    m->Aw = (double *)calloc(25 * n * n, sizeof(double));
+    m->JG = (double *)calloc(n * n, sizeof(double));
     m->Ba = (double *)calloc(5 * n * n, sizeof(double));
     m->q = (double *)calloc(n, sizeof(double));
     m->v = (double *)calloc(n, sizeof(double));
@@ -621,7 +821,8 @@ Model *model_load(const char *dir, char *msg)
     m->end_F = (double *)calloc(2 * n, sizeof(double));
     m->start_F = (double *)calloc(2 * n, sizeof(double));
     m->y = (double *)calloc(5 * n, sizeof(double));
-    if (!m->K_if || !m->C_if || !m->SJ || !m->Jinv || !m->Aa || !m->Ba || !m->q || !m->v ||
+    if (!m->K_if || !m->C_if || !m->SJ || !m->Jinv || !m->Aa || !m->Aw || !m->JG || !m->Ba ||
+        !m->q || !m->v ||
         !m->d || !m->inp || !m->end_F || !m->start_F || !m->y) {
         snprintf(msg, MODEL_MSG, "out of memory");
         goto fail;
@@ -663,7 +864,7 @@ int model_exit_initialization(Model *m, char *msg)
 void model_get_derivatives(Model *m, double *dx)
 {
     const size_t n = m->n;
-    double F[3], dF[3], r[3];
+    double F[NFULL_MAX], dF[NFULL_MAX], r[NFULL_MAX], w = 0.0, b, psi;
     size_t i, j;
     char msg[MODEL_MSG];
     if (m->dirty && rebuild(m, msg) != 0) {
@@ -671,6 +872,7 @@ void model_get_derivatives(Model *m, double *dx)
         return;
     }
     rotor_node(m, m->time, 0, F, dF);
+    if (m->Jp != 0.0) speed_state(m, m->time, 0, &w, &b, &psi);
     for (i = 0; i < n; i++) {
         double s = F[i] - m->inp[i];
         for (j = 0; j < n; j++) s -= m->K_if[i * n + j] * m->q[j] + m->C_if[i * n + j] * m->v[j];
@@ -678,7 +880,7 @@ void model_get_derivatives(Model *m, double *dx)
     }
     for (i = 0; i < n; i++) {
         double s = 0.0;
-        for (j = 0; j < n; j++) s += m->Jinv[i * n + j] * r[j];
+        for (j = 0; j < n; j++) s += m->Jinv[i * n + j] * r[j] - w * m->JG[i * n + j] * m->v[j];
         dx[i] = m->v[i];
         dx[n + i] = s;
     }
@@ -687,7 +889,7 @@ void model_get_derivatives(Model *m, double *dx)
 int model_get_real(Model *m, unsigned vr, double *value, char *msg)
 {
     const size_t n = m->n;
-    if (vr < NPAR) *value = m->par[vr];
+    if (vr < m->npar) *value = m->par[vr];
     else if (vr < VR_CIF(m)) *value = m->K_if[vr - VR_KIF(m)];
     else if (vr < VR_SJ(m)) *value = m->C_if[vr - VR_CIF(m)];
     else if (vr < VR_IN(m)) *value = m->SJ[vr - VR_SJ(m)];
@@ -698,7 +900,7 @@ int model_get_real(Model *m, unsigned vr, double *value, char *msg)
         else if (k < 2 * n) *value = m->v[k - n];
         else if (k < 6 * n && k >= 3 * n) *value = m->d[k - 3 * n];
         else {
-            double w = 0, b = 0, psi = 0, F[3] = {0}, dF[3] = {0};
+            double w = 0, b = 0, psi = 0, F[NFULL_MAX] = {0}, dF[NFULL_MAX] = {0};
             if (m->dirty && rebuild(m, msg) != 0) {
                 *value = 0.0;
                 return 0;
@@ -715,7 +917,7 @@ int model_get_real(Model *m, unsigned vr, double *value, char *msg)
             }
         }
     } else if (vr < VR_INT(m)) {
-        double dx[6];
+        double dx[2 * NFULL_MAX];
         model_get_derivatives(m, dx);
         *value = dx[vr - VR_DER(m)];
     } else {
@@ -728,7 +930,7 @@ int model_get_real(Model *m, unsigned vr, double *value, char *msg)
 int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *msg)
 {
     if (vr < VR_IN(m)) {
-        const char *name = vr < NPAR ? PAR_NAMES[vr] : vr < VR_CIF(m) ? "K_if" :
+        const char *name = vr < m->npar ? m->par_names[vr] : vr < VR_CIF(m) ? "K_if" :
                            vr < VR_SJ(m) ? "C_if" : "SJ";
         if (phase != PHASE_INSTANTIATED && phase != PHASE_INITIALIZATION) {
             snprintf(msg, MODEL_MSG, "'%s' is a fixed parameter: it cannot be set after "
@@ -739,7 +941,7 @@ int model_set_real(Model *m, unsigned vr, double value, ModelPhase phase, char *
             snprintf(msg, MODEL_MSG, "non-finite value %g for '%s' refused", value, name);
             return -1;
         }
-        if (vr < NPAR) m->par[vr] = value;
+        if (vr < m->npar) m->par[vr] = value;
         else if (vr < VR_CIF(m)) m->K_if[vr - VR_KIF(m)] = value;
         else if (vr < VR_SJ(m)) m->C_if[vr - VR_CIF(m)] = value;
         else m->SJ[vr - VR_SJ(m)] = value;
@@ -819,7 +1021,7 @@ int model_do_step(Model *m, double t, double h, char *msg)
         return -1;
     }
     if (m->dirty && rebuild(m, msg) != 0) return -1;
-    s = step_map(m, h);
+    s = step_map(m, h, gyro_speed(m, t, h));
     if (!s) {
         snprintf(msg, MODEL_MSG, "the step maps for h = %g s could not be computed", h);
         return -1;
@@ -913,12 +1115,13 @@ int model_set_states(Model *m, const double *x, char *msg)
 }
 
 /* The motion scale (ssi_kernel/nominals.py, the same formula): the platform's response to
- * its unbalance where inertia dominates, q_i = m_r e_r sum_j |J^-1_ij| g_j with g = 1 on w, u
- * and h_r on phi; velocities q_i omega_top (the profile's highest speed). */
+ * its unbalance where inertia dominates, q_i = m_r e_r sum_j |J^-1_ij| g_j with g_j the
+ * modulus of the harmonic force's direction, |g_h + i g_v| (planar: 1 on w, u and h_r on
+ * phi); velocities q_i omega_top (the profile's highest speed). */
 void model_get_nominals(const Model *m, double *nominal)
 {
     const size_t n = m->n;
-    const double me = m->par[PLATFORM_PAR_M_R] * m->par[PLATFORM_PAR_E_R];
+    const double me = m->me;
     double omega = 0.0;
     size_t i, j;
     for (i = 0; i < m->nprof; i++)
@@ -927,7 +1130,7 @@ void model_get_nominals(const Model *m, double *nominal)
     for (i = 0; i < n; i++) {
         double q = 0.0;
         for (j = 0; j < n; j++)
-            q += fabs(m->Jinv[i * n + j]) * me * (m->code[j] == 2 ? m->par[PLATFORM_PAR_H_R] : 1.0);
+            q += fabs(m->Jinv[i * n + j]) * me * sqrt(m->gh[j] * m->gh[j] + m->gv[j] * m->gv[j]);
         if (!(q > 0.0 && isfinite(q))) q = 1e-3;
         nominal[i] = q;
         nominal[n + i] = q * omega;
@@ -938,13 +1141,13 @@ void model_get_nominals(const Model *m, double *nominal)
 size_t model_state_size(const Model *m)
 {
     const size_t n = m->n;
-    return NPAR + 11 * n * n + 2 + 10 * n + 5 * n + 6 + 4 * n;
+    return NPAR_MAX + 11 * n * n + 2 + 10 * n + 5 * n + 6 + 4 * n;
 }
 
 void model_state_save(const Model *m, double *b)
 {
     const size_t n = m->n;
-    memcpy(b, m->par, NPAR * sizeof(double)); b += NPAR;
+    memcpy(b, m->par, NPAR_MAX * sizeof(double)); b += NPAR_MAX;
     memcpy(b, m->K_if, n * n * sizeof(double)); b += n * n;
     memcpy(b, m->C_if, n * n * sizeof(double)); b += n * n;
     memcpy(b, m->SJ, 9 * n * n * sizeof(double)); b += 9 * n * n;
@@ -967,13 +1170,13 @@ void model_state_save(const Model *m, double *b)
 int model_state_restore(Model *m, const double *b, char *msg)
 {
     const size_t n = m->n;
-    int changed = memcmp(b, m->par, NPAR * sizeof(double)) != 0 ||
-                  memcmp(b + NPAR, m->K_if, n * n * sizeof(double)) != 0 ||
-                  memcmp(b + NPAR + n * n, m->C_if, n * n * sizeof(double)) != 0 ||
-                  memcmp(b + NPAR + 2 * n * n, m->SJ, 9 * n * n * sizeof(double)) != 0 ||
-                  b[NPAR + 11 * n * n] != m->profile || b[NPAR + 11 * n * n + 1] != m->coupling;
+    int changed = memcmp(b, m->par, NPAR_MAX * sizeof(double)) != 0 ||
+                  memcmp(b + NPAR_MAX, m->K_if, n * n * sizeof(double)) != 0 ||
+                  memcmp(b + NPAR_MAX + n * n, m->C_if, n * n * sizeof(double)) != 0 ||
+                  memcmp(b + NPAR_MAX + 2 * n * n, m->SJ, 9 * n * n * sizeof(double)) != 0 ||
+                  b[NPAR_MAX + 11 * n * n] != m->profile || b[NPAR_MAX + 11 * n * n + 1] != m->coupling;
     (void)msg;
-    memcpy(m->par, b, NPAR * sizeof(double)); b += NPAR;
+    memcpy(m->par, b, NPAR_MAX * sizeof(double)); b += NPAR_MAX;
     memcpy(m->K_if, b, n * n * sizeof(double)); b += n * n;
     memcpy(m->C_if, b, n * n * sizeof(double)); b += n * n;
     memcpy(m->SJ, b, 9 * n * n * sizeof(double)); b += 9 * n * n;
@@ -1016,16 +1219,18 @@ int model_next_event(const Model *m, double t, double *t_event)
     return 0;
 }
 
-/* d der(v) / d(f, q, v) = -J^-1 (I, K_if, C_if); der(q) = v; the outputs q, v are states,
+/* d der(v) / d(f, q, v) = -J^-1 (I, K_if, C_if + omega(t) G1); der(q) = v; the outputs q, v are states,
  * the rotor force, the projected velocity, omega_r and psi do not depend on the knowns. */
 int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
                                  const unsigned *known, size_t nk, const double *dknown,
                                  double *dunknown, char *msg)
 {
     const size_t n = m->n;
-    double df[3] = {0}, dq[3] = {0}, dv[3] = {0}, r[3];
+    double df[NFULL_MAX] = {0}, dq[NFULL_MAX] = {0}, dv[NFULL_MAX] = {0}, r[NFULL_MAX];
+    double w = 0.0, b, psi;
     size_t i, j, k;
     if (m->dirty && rebuild(m, msg) != 0) return -1;
+    if (m->Jp != 0.0) speed_state(m, m->time, 0, &w, &b, &psi);
     for (k = 0; k < nk; k++) {
         const unsigned vr = known[k];
         if (vr >= VR_IN(m) && vr < VR_IN(m) + n) df[vr - VR_IN(m)] += dknown[k];
@@ -1051,7 +1256,7 @@ int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
         else if (vr >= VR_DER(m) + n && vr < VR_INT(m)) {
             const size_t row = vr - VR_DER(m) - n;
             double s = 0.0;
-            for (j = 0; j < n; j++) s += m->Jinv[row * n + j] * r[j];
+            for (j = 0; j < n; j++) s += m->Jinv[row * n + j] * r[j] - w * m->JG[row * n + j] * dv[j];
             dunknown[k] = s;
         } else {
             snprintf(msg, MODEL_MSG, "value reference %u is neither an output nor a derivative",

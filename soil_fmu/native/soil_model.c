@@ -187,7 +187,7 @@ static const StepMap *step_map(Model *m, double h)
     StepMap *s;
     size_t i, k, slot;
     int found;
-    slot = map_ring_slot(&m->ring, h, &found);
+    slot = map_ring_slot(&m->ring, h, 0.0, &found);
     s = &m->maps[slot];
     if (found) return s;
     free_map(s);
@@ -207,7 +207,7 @@ static const StepMap *step_map(Model *m, double h)
                                 {0.0, 0.0, 0.0, 1.0}};
         for (k = 0; k < 16; k++) s->E[((k / 4) * n + i) * q + (k % 4) * n + i] = c[k / 4][k % 4];
     }
-    map_ring_set(&m->ring, slot, h);
+    map_ring_set(&m->ring, slot, h, 0.0);
     return s;
 }
 

@@ -37,15 +37,15 @@ int vl_chain_map(size_t nz, size_t nu, size_t nc, const double *F, const double 
 void map_ring_clear(MapRing *r)
 {
     size_t i;
-    for (i = 0; i < MAP_CACHE; i++) r->h[i] = -1.0;
+    for (i = 0; i < MAP_CACHE; i++) r->h[i] = r->w[i] = -1.0;
     r->count = r->next = 0;
 }
 
-size_t map_ring_slot(MapRing *r, double h, int *found)
+size_t map_ring_slot(MapRing *r, double h, double w, int *found)
 {
     size_t i, slot;
     for (i = 0; i < r->count; i++) {
-        if (r->h[i] == h) {
+        if (r->h[i] == h && r->w[i] == w) {
             *found = 1;
             return i;
         }
@@ -58,4 +58,8 @@ size_t map_ring_slot(MapRing *r, double h, int *found)
     return slot;
 }
 
-void map_ring_set(MapRing *r, size_t slot, double h) { r->h[slot] = h; }
+void map_ring_set(MapRing *r, size_t slot, double h, double w)
+{
+    r->h[slot] = h;
+    r->w[slot] = w;
+}

@@ -1,5 +1,5 @@
 /* What the two models' exact steps share: the Van Loan exponential of a linear system
- * driven by a polynomial input, and a small cache of step maps keyed by the step size.
+ * driven by a polynomial input, and a small cache of step maps keyed by the step size (and a speed).
  */
 #ifndef SSI_STEPMAP_H
 #define SSI_STEPMAP_H
@@ -20,17 +20,18 @@
 SSI_HIDDEN int vl_chain_map(size_t nz, size_t nu, size_t nc, const double *F,
                               const double *G, double h, double *Phi, double *Gamma);
 
-/* A ring of MAP_CACHE slots keyed by the step size.  map_ring_slot gives the slot that
- * holds h (*found = 1) or the one to fill for it (the oldest, *found = 0; the caller frees
+/* A ring of MAP_CACHE slots keyed by the step size h and a second number w (the platform's
+ * gyroscopic rotor speed; 0 for the soil).  map_ring_slot gives the slot that
+ * holds (h, w) (*found = 1) or the one to fill for it (the oldest, *found = 0; the caller frees
  * its old contents, fills it and calls map_ring_set, or map_ring_set(.., -1) if it could
  * not).  map_ring_clear forgets every slot (the caller frees their contents). */
 typedef struct {
-    double h[MAP_CACHE];
+    double h[MAP_CACHE], w[MAP_CACHE];
     size_t count, next;
 } MapRing;
 
 SSI_HIDDEN void map_ring_clear(MapRing *r);
-SSI_HIDDEN size_t map_ring_slot(MapRing *r, double h, int *found);
-SSI_HIDDEN void map_ring_set(MapRing *r, size_t slot, double h);
+SSI_HIDDEN size_t map_ring_slot(MapRing *r, double h, double w, int *found);
+SSI_HIDDEN void map_ring_set(MapRing *r, size_t slot, double h, double w);
 
 #endif /* SSI_STEPMAP_H */

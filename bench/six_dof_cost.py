@@ -10,9 +10,8 @@ and turned, ``cosim.study6.study_platform``).  Measured in this one process, bes
 ``REPEAT``:
 
 * the monolithic 250 s run-up at 1 ms (``cosim.monolithic.simulate_monolithic``);
-* the co-simulation loop (ECP, 1 ms) over the first ``COSIM_SECONDS`` s, the soil FMU
-  native, the platform FMU Python for both (the six-DOF platform FMU is Python only), in
-  microseconds per step;
+* the co-simulation loop (ECP, 1 ms) over the first ``COSIM_SECONDS`` s, both FMUs
+  native (C), in microseconds per step;
 * the whole command ``cosim simulate`` (monolithic, 250 s at 1 ms) as a process.
 
 Prints a Markdown table with the ratios to the planar case.
@@ -83,7 +82,7 @@ def main() -> None:
             d = Path(tmp) / str(k)
             soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend="native")
             rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu",
-                                    platform_parameters(pl, short), backend="python")
+                                    platform_parameters(pl, short), backend="native")
             cos = best(simulate_cosim, soil, rotor, pl, short, 1e-3, output_step=5e-3)
             us = cos / (COSIM_SECONDS / 1e-3) * 1e6
             mpath = d / "model.json"
@@ -100,7 +99,7 @@ def main() -> None:
                   f"command {command:.1f} s", file=sys.stderr, flush=True)
     base = rows[0]
     print(f"# six DOFs against planar, {date.today()} (best of {REPEAT}; co-simulation: "
-          f"ECP at 1 ms over {COSIM_SECONDS:g} s, soil FMU native, platform FMU Python)\n")
+          f"ECP at 1 ms over {COSIM_SECONDS:g} s, both FMUs native)\n")
     print("| model | DOFs | states | monolithic 250 s run-up | ratio | co-simulation per step "
           "| ratio | `cosim simulate` (process) | ratio |")
     print("|---|---|---|---|---|---|---|---|---|")

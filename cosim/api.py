@@ -45,7 +45,7 @@ from .master import ALGORITHMS, DEFAULT_ALGORITHM
 
 __all__ = ["Refused", "Table", "read_table", "Fit", "fit", "model_problems", "FMUs",
            "build_fmus", "Simulation", "simulate", "reference", "modal", "stability",
-           "sweep", "study", "load_model", "require_planar", "campbell"]
+           "sweep", "study", "load_model", "campbell"]
 
 
 class Refused(SSIError, ValueError):
@@ -371,36 +371,17 @@ def load_model(model, *, allow_unstable: bool = False) -> SoilModel:
     return SoilModel.from_json(model, allow_unstable=allow_unstable)
 
 
-def require_planar(m: SoilModel) -> None:
-    """Refuse a six-DOF model where the planar platform would run on it.
-
-    Raises
-    ------
-    SSIError
-        The model's DOFs are six-DOF ones (``ux .. rzL``), with what to do instead.
-    """
-    if m.dofs[0] in DOF6_ORDER:
-        raise SSIError(
-            f"the soil model has six DOFs ({', '.join(m.dofs)}) and the rotor platform "
-            "is planar (w, u, phi): runs, modal tables, stability and sweeps need a planar "
-            "model. Build the six-DOF soil FMU for your own 3D model (`build_fmus`, `cosim "
-            "build-fmus`), or fit a table of the planar entries (uz_uz, ux_ux, ry_ux, ux_ry, "
-            "ry_ry, or zz, hh, hr, rh, rr) for the planar platform")
-
-
-def _case(model, platform, profile, allow_unstable=False, six_dof_ok=False):
+def _case(model, platform, profile, allow_unstable=False):
     """The model, the platform on its DOFs and the profile of a run.
 
     A planar model takes a planar :class:`Platform` (default the paper's); a six-DOF
-    model (where ``six_dof_ok``) a :class:`~ssi_kernel.rigid_platform.RigidPlatform`
+    model a :class:`~ssi_kernel.rigid_platform.RigidPlatform`
     (default :meth:`~ssi_kernel.rigid_platform.RigidPlatform.paper`), returned scaled by
     the model's L; either platform's L is the model's."""
     from ssi_kernel.rigid_platform import RigidPlatform
 
     m = load_model(model, allow_unstable=allow_unstable)
     six = m.dofs[0] in DOF6_ORDER
-    if six and not six_dof_ok:
-        require_planar(m)
     if six:
         if isinstance(platform, Platform) and platform != Platform(L=platform.L):
             raise SSIError("the soil model has six DOFs and the platform given is planar "
@@ -497,7 +478,7 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
         raise SSIError(f"`name` {name!r} must be a C identifier (letters, digits, _)")
     m = load_model(model)
     six = m.dofs[0] in DOF6_ORDER
-    m, pl, prof = _case(m, platform, profile, six_dof_ok=True)
+    m, pl, prof = _case(m, platform, profile)
     backend, note = _backend(backend, name)
     notes = [note] if note else []
     par = platform_parameters(pl, prof)
@@ -658,7 +639,7 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
         raise SSIError(f"`mode` {mode!r} must be 'monolithic' or 'cosim'")
     if algorithm not in ALGORITHMS:
         raise SSIError(f"`algorithm` {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
-    m, pl, prof = _case(model, platform, profile, allow_unstable_soil, six_dof_ok=True)
+    m, pl, prof = _case(model, platform, profile, allow_unstable_soil)
     if output_step is None:
         output_step = default_output_step(step)
     nsteps = step_count(step, prof.t_end)
@@ -743,7 +724,7 @@ def reference(model, *, platform: Platform | None = None, profile: SpeedProfile 
     ``error``)."""
     from .reference import converged_reference
 
-    m, pl, prof = _case(model, platform, profile, six_dof_ok=True)
+    m, pl, prof = _case(model, platform, profile)
     return converged_reference(m, pl, prof, output_step, tol=tol)
 
 
@@ -759,7 +740,7 @@ def modal(model, *, platform: Platform | None = None, deflate_coupled: bool = Fa
     ``speed`` [rad/s] (default :data:`OPERATING_SPEED`, the paper's top speed)."""
     from .modal import modal_tables
 
-    m, pl, _ = _case(model, platform, None, six_dof_ok=True)
+    m, pl, _ = _case(model, platform, None)
     if speed is None and getattr(pl, "gyroscopic_inertia", 0.0) > 0:
         speed = OPERATING_SPEED
     return modal_tables(m, pl, deflate_coupled, omega=speed)
@@ -776,7 +757,7 @@ def campbell(model, *, platform=None, speeds=None):
     paper's); ``speeds`` [rad/s] default 0 .. 200 in 101 points."""
     from .campbell import campbell as run
 
-    m, pl, _ = _case(model, platform, None, six_dof_ok=True)
+    m, pl, _ = _case(model, platform, None)
     speeds = np.linspace(0.0, 200.0, 101) if speeds is None else np.asarray(speeds, float)
     return run(m, pl, speeds)
 
@@ -795,29 +776,35 @@ def stability(model, *, platform: Platform | None = None, algorithms=ALGORITHMS,
     if bad:
         raise SSIError(f"unknown algorithm(s) {', '.join(bad)}; choose from "
                        f"{', '.join(ALGORITHMS)}")
-    m, pl, _ = _case(model, platform, None, six_dof_ok=True)
+    m, pl, _ = _case(model, platform, None)
     return stability_map(m, pl, list(algorithms), steps)
 
 
 def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
-          scheduler: str | None = None, workers: int | None = None,
+          platform=None, scheduler: str | None = None, workers: int | None = None,
           limits: dict | None = None, fresh: bool = False, allow_large: bool = False,
           progress: bool = False):
     """A parameter study on Dask, as ``cosim sweep``: the Cartesian product of ``varied``
-    (name -> values; names: the platform's ``m_r ... h_f``, the profile's ``beta0, t_e,
-    t_end, omega0, t_hold``, and ``soil_stiffness``, a factor on the soil's shear modulus),
-    one run-up per case, rows in ``out_dir/sweep.csv`` as they finish.
+    (name -> values; names: the planar platform's ``m_r ... h_f`` or a six-DOF model's
+    platform-file keys, :data:`ssi_kernel.rigid_platform.PLATFORM_FILE_KEYS`, the
+    profile's ``beta0, t_e, t_end, omega0, t_hold``, and ``soil_stiffness``, a factor on
+    the soil's shear modulus), one run-up per case, rows in ``out_dir/sweep.csv`` as they
+    finish.
 
     Parameters
     ----------
     soil : SoilModel, Fit, path or dataset name
-        A built-in dataset name is fitted at the paper's orders by vector fitting.
+        A built-in dataset name is fitted at the paper's orders by vector fitting (a
+        six-DOF one by its default fit).
     varied : dict
     out_dir : path
     base : dict, optional
-        The base case: platform and profile parameters, ``profile`` (run-up, coast-down,
-        constant), ``step``, ``mode``, ``algorithm`` (defaults: the paper's run-up,
-        monolithic, 1 ms).
+        The base case: planar platform and profile parameters, ``profile`` (run-up,
+        coast-down, constant), ``step``, ``mode``, ``algorithm`` (defaults: the paper's
+        run-up, monolithic, 1 ms).
+    platform : ssi_kernel.rigid_platform.RigidPlatform, optional
+        A six-DOF model's base platform (default the paper's in six DOFs); the varied
+        platform-file keys change its numbers case by case.
     scheduler : str, optional
         A running Dask scheduler's address; default: a local cluster of ``workers``.
     limits : dict, optional
@@ -834,7 +821,9 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
 
     from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS
 
-    from .sweep import PLATFORM_PARAMS, SweepError, run_sweep
+    from ssi_kernel.rigid_platform import PLATFORM_FILE_KEYS
+
+    from .sweep import PLATFORM_PARAMS, SweepError, check_variables, expand, run_sweep
 
     b = {k: PAPER_PLATFORM[k][0] for k in PLATFORM_INPUTS}
     b.update({"profile": "run-up", "beta0": 1.0, "t_e": None, "t_end": None,
@@ -865,19 +854,43 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
     if isinstance(soil, (SoilModel, Fit)) or Path(str(soil)).exists() or \
             str(soil).endswith(".json"):
         model = load_model(soil)
-        require_planar(model)
         source = str(soil) if isinstance(soil, (str, Path)) else \
             model.metadata.get("source", "the given model")
     else:
         from soil_fmu.fitting import FitOptions, fit_table
 
         ds = datasets.get(str(soil))
-        model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
-                          **ds.conversion).model
-        source = f"builtin:{ds.name} (vector fit at the paper's orders)"
-    base_case = {k: b[k] for k in PLATFORM_PARAMS + ("profile", "beta0", "t_e", "t_end",
-                                                     "omega0", "t_hold", "step", "mode",
-                                                     "algorithm")}
+        if ds.paper_order is None:  # a six-DOF table: its default fit
+            model = fit_table(ds.load(), **ds.conversion).model
+            source = f"builtin:{ds.name} (default fit)"
+        else:
+            model = fit_table(ds.load(), FitOptions(method="vf", order=ds.paper_order),
+                              **ds.conversion).model
+            source = f"builtin:{ds.name} (vector fit at the paper's orders)"
+    six = model.dofs[0] in DOF6_ORDER
+    check_variables(varied, six)
+    run_options = ("profile", "beta0", "t_e", "t_end", "omega0", "t_hold", "step", "mode",
+                   "algorithm")
+    if six:
+        from ssi_kernel.rigid_platform import RigidPlatform, with_values
+
+        changed = [k for k in PLATFORM_PARAMS if b[k] != PAPER_PLATFORM[k][0]]
+        if changed:
+            raise SweepError(f"the soil model has six DOFs and the base case changes the "
+                             f"planar platform's {', '.join(changed)}; describe the six-DOF "
+                             "platform in a platform file (--platform FILE.json)")
+        rigid = platform if platform is not None else RigidPlatform.paper()
+        data = rigid.to_dict()
+        for case in expand({k: v for k, v in varied.items() if k in PLATFORM_FILE_KEYS}):
+            RigidPlatform.from_dict(with_values(data, case),  # every case's platform
+                                    f"the platform with {case}")
+        base_case = {"platform_file": data, **{k: b[k] for k in run_options}}
+    else:
+        if platform is not None:
+            raise SweepError("a platform file describes a six-DOF platform and the soil "
+                             f"model is planar ({', '.join(model.dofs)}): give the planar "
+                             "platform's flags (--m-r ... --h-f)")
+        base_case = {k: b[k] for k in PLATFORM_PARAMS + run_options}
     return run_sweep(model, base_case, varied, out_dir, scheduler=scheduler, workers=workers,
                      limits=limits or {}, progress=progress, fresh=fresh, source=source)
 

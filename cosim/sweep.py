@@ -2,10 +2,14 @@
 
 A *case* is one run-up (monolithic or co-simulated) of the platform on the soil model,
 with the base options of ``cosim simulate`` and the varied values.  Variable names are
-those of the library: the platform's ``m_r, J_r, e_r, h_r, m_f, J_f, h_f``, the speed
-profile's ``beta0, t_e, t_end, omega0, t_hold``, and ``soil_stiffness``: a factor alpha on
-the soil's shear modulus with density and Poisson's ratio kept, applied exactly to the
-fitted model (:meth:`soil_fmu.model.SoilModel.scaled_stiffness`, no refit).
+those of the library: the planar platform's ``m_r, J_r, e_r, h_r, m_f, J_f, h_f`` (a
+six-DOF model's platform: the platform file's numbers by their dotted keys,
+:data:`ssi_kernel.rigid_platform.PLATFORM_FILE_KEYS`, e.g. ``rotor.position.x``,
+``rotor.axis_angle``), the speed profile's ``beta0, t_e, t_end, omega0, t_hold``, and
+``soil_stiffness``: a factor alpha on the soil's shear modulus with density and Poisson's
+ratio kept, applied exactly to the fitted model
+(:meth:`soil_fmu.model.SoilModel.scaled_stiffness`, no refit).  A six-DOF study's rows
+carry the peaks of ``ux, uy, uz`` [m] and ``rx, ry, rz`` [rad].
 
 :func:`run_sweep` sends the model to the workers once (``Client.scatter``, broadcast),
 submits one task per case not yet finished, and appends each row to ``sweep.csv`` as it
@@ -34,10 +38,14 @@ import numpy as np
 
 from ssi_kernel.constants import DOF_ORDER, PLATFORM_INPUTS
 from ssi_kernel.errors import SSIError
+from ssi_kernel.rigid_platform import DOFS as DOFS6
+from ssi_kernel.rigid_platform import PLATFORM_FILE_KEYS
 
 PLATFORM_PARAMS = PLATFORM_INPUTS
 PROFILE_PARAMS = ("beta0", "t_e", "t_end", "omega0", "t_hold")
 VARIABLES = PLATFORM_PARAMS + PROFILE_PARAMS + ("soil_stiffness",)
+#: what a six-DOF study varies: the platform file's numbers, the profile, the soil
+VARIABLES6 = tuple(PLATFORM_FILE_KEYS) + PROFILE_PARAMS + ("soil_stiffness",)
 
 #: result columns of sweep.csv and their units
 RESULT_UNITS = {
@@ -46,6 +54,17 @@ RESULT_UNITS = {
     **{f"peak_v_{d}": "m/s" for d in DOF_ORDER},
 }
 RESULT_COLUMNS = tuple(RESULT_UNITS)
+#: a six-DOF study's result columns (physical rotations) and their units
+RESULT_UNITS6 = {
+    **{f"peak_{d}": "m" if d[0] == "u" else "rad" for d in DOFS6},
+    **{f"omega_at_peak_{d}": "rad/s" for d in DOFS6},
+    **{f"peak_v_{d}": "m/s" if d[0] == "u" else "rad/s" for d in DOFS6},
+}
+
+
+def result_units(six: bool) -> dict:
+    """The result columns of sweep.csv and their units (planar or six DOFs)."""
+    return RESULT_UNITS6 if six else RESULT_UNITS
 
 
 class SweepError(SSIError, ValueError):
@@ -68,8 +87,10 @@ def parse_vary(spec: str) -> tuple[str, list[float]]:
     name = name.strip()
     if not sep or not rest.strip():
         raise SweepError(f"'{spec}': expected NAME=V1,V2,... or NAME=START:STOP:N")
-    if name not in VARIABLES:
-        raise SweepError(f"'{name}' cannot be varied; choose one of {', '.join(VARIABLES)}")
+    if name not in VARIABLES and name not in VARIABLES6:
+        raise SweepError(f"'{name}' cannot be varied; choose one of {', '.join(VARIABLES)} "
+                         "(a planar model), or of a six-DOF model's platform file "
+                         f"{', '.join(PLATFORM_FILE_KEYS)}")
     try:
         if ":" in rest:
             a, b, n = rest.split(":")
@@ -87,6 +108,27 @@ def parse_vary(spec: str) -> tuple[str, list[float]]:
     if len(set(values)) != len(values):
         raise SweepError(f"'{spec}': a value is given twice")
     return name, values
+
+
+def check_variables(names, six: bool) -> None:
+    """Refuse varied names that do not belong to the model's kind of platform.
+
+    Raises
+    ------
+    SweepError
+        A planar platform parameter on a six-DOF model, or a platform-file key on a
+        planar one, with what to vary instead.
+    """
+    allowed = VARIABLES6 if six else VARIABLES
+    bad = [n for n in names if n not in allowed]
+    if bad and six:
+        raise SweepError(f"{', '.join(bad)}: the soil model has six DOFs, and its platform "
+                         "is the platform file's (--platform); vary its numbers by their "
+                         f"keys: {', '.join(PLATFORM_FILE_KEYS)}")
+    if bad:
+        raise SweepError(f"{', '.join(bad)}: a key of the six-DOF platform file, and the soil "
+                         "model is planar; vary the planar platform's "
+                         f"{', '.join(PLATFORM_PARAMS)}")
 
 
 def expand(varied: dict[str, list[float]]) -> list[dict]:
@@ -120,10 +162,11 @@ def run_case(model_dict: dict, base: dict, case: dict) -> dict:
     Returns
     -------
     dict
-        The varied values, the :data:`RESULT_COLUMNS` (NaN for DOFs the model lacks) and
-        ``status`` (``ok`` or the error message).
+        The varied values, the :func:`result_units` columns (NaN for DOFs the model
+        lacks) and ``status`` (``ok`` or the error message).
     """
-    row = {**case, **{c: math.nan for c in RESULT_COLUMNS}, "status": "ok"}
+    six = "platform_file" in base
+    row = {**case, **{c: math.nan for c in result_units(six)}, "status": "ok"}
     try:
         row.update(_simulate(model_dict, {**base, **case}))
     except SSIError as exc:
@@ -136,6 +179,7 @@ def run_case(model_dict: dict, base: dict, case: dict) -> dict:
 def _simulate(model_dict: dict, p: dict) -> dict:
     from soil_fmu.model import SoilModel
     from ssi_kernel.platform import Platform
+    from ssi_kernel.rigid_platform import RigidPlatform, with_values
     from ssi_kernel.speed import profile_from_options
 
     from .monolithic import simulate_monolithic
@@ -144,7 +188,13 @@ def _simulate(model_dict: dict, p: dict) -> dict:
     alpha = float(p.get("soil_stiffness", 1.0))
     if alpha != 1.0:
         model = model.scaled_stiffness(alpha)
-    platform = Platform(**{k: float(p[k]) for k in PLATFORM_PARAMS}, L=model.scaling_length)
+    L = model.scaling_length
+    if "platform_file" in p:  # six DOFs: the file's numbers, the varied ones put in
+        data = with_values(p["platform_file"], {k: v for k, v in p.items()
+                                                if k in PLATFORM_FILE_KEYS})
+        platform = RigidPlatform.from_dict(data, "the platform of this case").scaled(L)
+    else:
+        platform = Platform(**{k: float(p[k]) for k in PLATFORM_PARAMS}, L=L)
     profile = profile_from_options(p["profile"], beta0=p["beta0"], t_e=p["t_e"],
                                    t_end=p["t_end"], omega0=p["omega0"], t_hold=p["t_hold"])
     step = float(p["step"])
@@ -159,11 +209,12 @@ def _simulate(model_dict: dict, p: dict) -> dict:
                              algorithm=p.get("algorithm", "ecp")).run
     out = {}
     for d in run.dofs:
-        out[f"peak_{d}"] = run.peaks[d]
-        out[f"omega_at_peak_{d}"] = float(profile.speed(run.peak_times[d]))
-        out[f"peak_v_{d}"] = run.peak_velocities[d]
+        name, scale = (d, 1.0) if not d.endswith("L") or d == "phiL" else (d[:-1], 1.0 / L)
+        out[f"peak_{name}"] = run.peaks[d] * scale
+        out[f"omega_at_peak_{name}"] = float(profile.speed(run.peak_times[d]))
+        out[f"peak_v_{name}"] = run.peak_velocities[d] * scale
     if "phiL" in run.dofs:
-        out["peak_phi"] = run.peaks["phiL"] / model.scaling_length
+        out["peak_phi"] = run.peaks["phiL"] / L
     return out
 
 
@@ -216,10 +267,15 @@ class SweepResult:
     chart: Path | None = None
 
 
+#: the translations a displacement or velocity limit applies to (planar, six DOFs)
+LIMITED = ("w", "u", "ux", "uy", "uz")
+
+
 def over_limit(row: dict, limits: dict) -> bool:
-    """Whether a row exceeds ``limits`` (``displacement`` [m]: peak of w or u;
-    ``velocity`` [m/s]: peak of v_w or v_u)."""
-    checks = (("displacement", ("peak_w", "peak_u")), ("velocity", ("peak_v_w", "peak_v_u")))
+    """Whether a row exceeds ``limits`` (``displacement`` [m]: peak of a translation,
+    w or u, six DOFs ux, uy or uz; ``velocity`` [m/s]: peak of its velocity)."""
+    checks = (("displacement", tuple(f"peak_{d}" for d in LIMITED)),
+              ("velocity", tuple(f"peak_v_{d}" for d in LIMITED)))
     for kind, cols in checks:
         lim = limits.get(kind)
         if lim is not None and any(float(row.get(c, math.nan)) > lim for c in cols):
@@ -356,7 +412,8 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
         for p in (path, study_path, out / "sweep.png"):
             p.unlink(missing_ok=True)
     _check_study(path, study_path, definition)
-    columns = ["case", *names, *RESULT_COLUMNS, "over_limit", "status"]
+    units = result_units("platform_file" in base)
+    columns = ["case", *names, *units, "over_limit", "status"]
     old = read_rows(path)
     if old and list(old[0].keys()) != columns:
         raise SweepError(f"{path} belongs to a study with the columns {list(old[0].keys())}; "
@@ -374,11 +431,13 @@ def run_sweep(model, base: dict, varied: dict, out_dir, *, scheduler: str | None
             writer = csv.DictWriter(fh, fieldnames=columns)
             if new_file:
                 fh.write(f"# study: soil {source} (sha256 {definition['soil_sha256'][:12]}), "
-                         + ", ".join(f"{k} = {v}" for k, v in definition["base"].items())
-                         + f"; the whole definition in {STUDY_FILE}\n")
-                fh.write("# units: " + ", ".join(f"{c} [{u}]" for c, u in RESULT_UNITS.items())
-                         + "; peak_v_phiL is phi' L; over_limit: 1 above --limit-*, empty "
-                         "for a failed case\n")
+                         + ", ".join(f"{k} = {v}" for k, v in definition["base"].items()
+                                     if k != "platform_file")
+                         + ("; the platform file's numbers" if "platform_file" in base
+                            else "") + f"; the whole definition in {STUDY_FILE}\n")
+                fh.write("# units: " + ", ".join(f"{c} [{u}]" for c, u in units.items())
+                         + ("" if "platform_file" in base else "; peak_v_phiL is phi' L")
+                         + "; over_limit: 1 above --limit-*, empty for a failed case\n")
                 writer.writeheader()
                 fh.flush()
             if todo:

@@ -504,3 +504,61 @@ def _array(source, name, value, shape):
 #: the six-DOF platform FMU's platform parameters: (name, default = the paper's platform,
 #: unit, description); the profile's and the stepper's follow them
 PLATFORM6_PARAMETERS = _parameter_table()
+
+
+def _file_keys() -> dict:
+    """Dotted key -> (part, field, index, unit) of every number a study can vary."""
+    out = {}
+    for part, vec, fields in (("foundation", "centre_of_mass", ("mass",)),
+                              ("rotor", "position", ("mass", "eccentricity",
+                                                     "polar_inertia"))):
+        for f in fields:
+            out[f"{part}.{f}"] = (part, f, None, {"mass": "kg", "eccentricity": "m",
+                                                 "polar_inertia": "kg m^2"}[f])
+        for i, a in enumerate("xyz"):
+            out[f"{part}.{vec}.{a}"] = (part, vec, i, "m")
+        for k, i, j in _INERTIA:
+            out[f"{part}.inertia.{k}"] = (part, "inertia", (i, j), "kg m^2")
+    out["rotor.axis_angle"] = ("rotor", "axis", "angle", "deg")
+    return out
+
+
+#: the platform file's numbers a parameter study varies (``cosim sweep --vary
+#: rotor.position.x=0:2:5``): dotted keys of the file, ``.x .y .z`` for a vector's
+#: components, ``.xx .xy ...`` for an inertia's (kept symmetric), and
+#: ``rotor.axis_angle`` [deg], the axis ``a = (-sin theta, cos theta, 0)`` (0: along y,
+#: the paper's; positive turns it about z, from y toward -x); key -> unit
+PLATFORM_FILE_KEYS = {k: v[3] for k, v in _file_keys().items()}
+
+
+def with_values(data: dict, values: dict) -> dict:
+    """The platform file's object ``data`` with the numbers ``values`` (dotted key ->
+    value, :data:`PLATFORM_FILE_KEYS`) put in; a copy, checked by
+    :meth:`RigidPlatform.from_dict` where it is used.
+
+    Raises
+    ------
+    PlatformFileError
+        A key that is not one of :data:`PLATFORM_FILE_KEYS`.
+    """
+    import copy
+
+    keys = _file_keys()
+    out = copy.deepcopy(data)
+    for key, value in values.items():
+        if key not in keys:
+            raise PlatformFileError(f"'{key}' is not a number of the platform file; the keys "
+                                    f"are {', '.join(keys)}")
+        part, name, index, _ = keys[key]
+        d = out[part]
+        if index is None:
+            d[name] = float(value)
+        elif index == "angle":
+            th = math.radians(float(value))
+            d[name] = [-math.sin(th), math.cos(th), 0.0]
+        elif isinstance(index, tuple):
+            i, j = index
+            d[name][i][j] = d[name][j][i] = float(value)
+        else:
+            d[name][index] = float(value)
+    return out

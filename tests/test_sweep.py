@@ -212,3 +212,78 @@ def test_sweep_charts_mark_each_peak_with_its_own_limit():
     assert list(_over(rows, "peak_w", limits)) == [False, True]
     assert list(_over(rows, "peak_phiL", limits)) == [False, False]
     assert list(_over(rows, "peak_u", {"velocity": 1e-3})) == [False, False]
+
+
+def test_six_dof_sweep_over_platform_file_keys_equals_separate_runs(tmp_path, capsys):
+    """A six-DOF soil and a platform file, the rotor's position and axis varied by the
+    file's keys: each row's peaks (ux .. uz [m], rx .. rz [rad]) equal those of ``cosim
+    simulate --platform`` on a platform file edited by hand for that case."""
+    import json
+    import math
+
+    from conftest import network_model
+    from test_monolithic_six_dof import _block_platform
+
+    six = ["ux", "uy", "uz", "rxL", "ryL", "rzL"]
+    soil, *_ = network_model(6, 2, seed=11, dofs=six)
+    mpath = tmp_path / "six.json"
+    soil.to_json(mpath)
+    data = _block_platform().to_dict()
+    pf = tmp_path / "p.json"
+    pf.write_text(json.dumps(data))
+    prof = ["--beta0", "20", "--t-e", "3", "--t-end", "4"]
+    out = tmp_path / "study"
+    assert main(["sweep", "--soil", str(mpath), "--platform", str(pf), "--vary",
+                 "rotor.position.x=0,1.5", "--vary", "rotor.axis_angle=0,45", "--step",
+                 "1e-3", "--workers", "2", *prof, "-o", str(out)]) == 0
+    rows = read_rows(out / "sweep.csv")
+    assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
+    head = (out / "sweep.csv").read_text().splitlines()[1]
+    assert "peak_rx [rad]" in head and "peak_v_rz [rad/s]" in head
+    for r in rows:
+        x, angle = float(r["rotor.position.x"]), math.radians(float(r["rotor.axis_angle"]))
+        case = json.loads(json.dumps(data))
+        case["rotor"]["position"][0] = x
+        case["rotor"]["axis"] = [-math.sin(angle), math.cos(angle), 0.0]
+        cpath = tmp_path / f"p_{x}_{r['rotor.axis_angle']}.json"
+        cpath.write_text(json.dumps(case))
+        res = tmp_path / f"r_{cpath.stem}.csv"
+        assert main(["simulate", "--soil", str(mpath), "--platform", str(cpath), "--step",
+                     "1e-3", "--output-step", "1e-3", *prof, "-o", str(res)]) == 0
+        hist = read_results(res)
+        for d in ("ux", "uy", "uz", "rx", "ry", "rz"):
+            assert float(r[f"peak_{d}"]) == pytest.approx(float(np.abs(hist[d]).max()),
+                                                         rel=1e-12), (r["case"], d)
+    assert (out / "sweep.png").stat().st_size > 10000
+
+
+def test_six_dof_sweep_refusals_name_the_key(stratum, tmp_path, capsys):
+    """Planar names on a six-DOF model, platform-file keys on a planar one, a case whose
+    platform is impossible, planar flags beside a platform file: one line each, before a
+    case runs or a row is written."""
+    import json
+
+    from conftest import network_model
+
+    soil, *_ = network_model(6, 2, seed=11, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])
+    six = tmp_path / "six.json"
+    soil.to_json(six)
+    _, planar = stratum
+    pf = tmp_path / "p.json"
+    from ssi_kernel.rigid_platform import RigidPlatform
+    pf.write_text(json.dumps(RigidPlatform.paper().to_dict()))
+    for argv, msg in (
+            (["--soil", str(six), "--vary", "m_r=1000,2000"], "the soil model has six DOFs"),
+            (["--soil", str(planar), "--vary", "rotor.mass=1000"],
+             "a key of the six-DOF platform file, and the soil model is planar"),
+            (["--soil", str(six), "--vary", "rotor.mass=1000,-5"],
+             "'rotor.mass' = -5.0 must be a positive number"),
+            (["--soil", str(six), "--platform", str(pf), "--m-r", "5000", "--vary",
+              "rotor.mass=1000"], "together"),
+            (["--soil", str(planar), "--platform", str(pf), "--vary", "e_r=1e-4"],
+             "the soil model is planar")):
+        out = tmp_path / "x"
+        assert main(["sweep", *argv, "-o", str(out)]) == 2, argv
+        err = capsys.readouterr().err
+        assert msg in err and "Traceback" not in err, (argv, err)
+        assert not (out / "sweep.csv").exists()

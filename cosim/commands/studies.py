@@ -10,7 +10,8 @@ from pathlib import Path
 
 from .. import api
 from ..master import ALGORITHMS, DEFAULT_ALGORITHM
-from .common import add_allow_large, add_backend_arg, add_platform_args, warn
+from .common import (add_allow_large, add_backend_arg, add_platform_args, add_platform_file_arg,
+                     platform_from_args, warn)
 
 
 def add(sub):
@@ -57,7 +58,11 @@ def _add_sweep(sub):
         "platform or speed-profile parameter (m_r, J_r, e_r, h_r, m_f, J_f, h_f, beta0, t_e, "
         "t_end, omega0, t_hold) or soil_stiffness: a factor alpha on the soil's shear "
         "modulus (density and Poisson's ratio kept), applied exactly to the model "
-        "(K_alpha(w) = alpha K(w / sqrt(alpha))). The other options set the base case.",
+        "(K_alpha(w) = alpha K(w / sqrt(alpha))). A six-DOF soil model's platform is the "
+        "--platform file's (default the paper's in six DOFs), varied by the file's dotted "
+        "keys (rotor.position.x, rotor.eccentricity, rotor.polar_inertia, rotor.axis_angle "
+        "[deg], foundation.mass, foundation.inertia.xx, ...: docs/contracts.md), its rows the "
+        "peaks of ux, uy, uz [m] and rx, ry, rz [rad]. The other options set the base case.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--soil", metavar="MODEL.json|DATASET", required=True,
                    help="soil model, or a built-in dataset (fitted by vector fitting)")
@@ -83,6 +88,7 @@ def _add_sweep(sub):
                    "study: soil model, base case, varied parameters, limits)")
     p.add_argument("-o", "--output", metavar="DIR", required=True)
     add_platform_args(p)
+    add_platform_file_arg(p)
     p.set_defaults(func=cmd_sweep)
 
 
@@ -118,14 +124,15 @@ def cmd_sweep(args) -> int:
         n_cases *= len(v)
     where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
     shape = " x ".join(f"{k}: {len(v)}" for k, v in varied.items())
+    platform = platform_from_args(args, 1.0) if args.platform else None  # checked first
     if Path(args.soil).exists() or args.soil.endswith(".json"):
         model = api.load_model(args.soil)
-        api.require_planar(model)  # before anything is written
         warn(api.passivity_warnings(model, args.soil))
     print(f"cosim sweep: {n_cases} cases ({shape}) on {where}; rows in "
           f"{Path(args.output) / 'sweep.csv'}")
     try:
-        res = api.sweep(args.soil, varied, args.output, base=base, scheduler=args.scheduler,
+        res = api.sweep(args.soil, varied, args.output, base=base, platform=platform,
+                        scheduler=args.scheduler,
                         workers=args.workers, limits=limits, fresh=args.fresh,
                         allow_large=args.allow_large, progress=sys.stderr.isatty())
     except SweepInterrupted as exc:

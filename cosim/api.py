@@ -820,7 +820,6 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
     import os
 
     from ssi_kernel.constants import PAPER_PLATFORM, PLATFORM_INPUTS
-
     from ssi_kernel.rigid_platform import PLATFORM_FILE_KEYS
 
     from .sweep import PLATFORM_PARAMS, SweepError, check_variables, expand, run_sweep
@@ -897,14 +896,16 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
 
 def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
           cosim: bool = True, backend: str = "auto", report: bool = True,
-          six_dof: bool = True, log=print):
+          six_dof: bool = True, platform=None, platform_source: str = "", log=print):
     """The paper's study on the built-in data, as ``cosim run``: both tables fitted (the
     paper's ``Q^-1 P`` and vector fitting), modal tables, monolithic run-ups, spectra,
     steady state from the tables, the FMUs' co-simulation against the converged
     reference, with ``six_dof`` the six-DOF study beside it (:mod:`cosim.study6`: the
     rotor off the centre and turned, the modes, the Campbell diagram, the run-up, the
-    six-DOF FMUs' co-simulation), and (``report``) the HTML report.  Returns
-    ``(StudyResult, report path or None)``; the six-DOF study is ``StudyResult.six_dof``."""
+    six-DOF FMUs' co-simulation), and (``report``) the HTML report.  ``platform`` (a
+    :class:`~ssi_kernel.rigid_platform.RigidPlatform`; ``platform_source`` names its file)
+    replaces the six-DOF study's platform.  Returns ``(StudyResult, report path or
+    None)``; the six-DOF study is ``StudyResult.six_dof``."""
     import json
 
     from soil_fmu.files import write_text_atomic
@@ -914,6 +915,9 @@ def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
     from .study import run_study
     from .study6 import run_study6, six_dof_section, summary6
 
+    if platform is not None and not six_dof:
+        raise SSIError("a platform file is the six-DOF study's platform, and the six-DOF "
+                       "study is left out (--no-six-dof): leave out one of them")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     be, note = resolve_backend(backend)
@@ -924,9 +928,11 @@ def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
     extra = []
     res.six_dof = None
     if six_dof:
-        log("six DOFs: the rotor off the centre, its axis turned")
+        log("six DOFs: the rotor off the centre, its axis turned"
+            + (f" ({platform_source})" if platform_source else ""))
         res.six_dof = run_study6(out, step=step, output_step=output_step, cosim=cosim,
-                                 backend=be, log=log)
+                                 backend=be, platform=platform, source=platform_source,
+                                 log=log)
         if report:
             extra.append(six_dof_section(res.six_dof, out))
         write_text_atomic(out / "summary_6dof.json",

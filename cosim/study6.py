@@ -2,7 +2,8 @@
 
 The paper's 3x3 group in six DOFs (the built-in BEM-FEM datasets ``halfspace-6dof`` and
 ``stratum-6dof``) under the paper's platform with its rotor moved off the centre and its
-axis turned (:func:`study_platform`), so that every DOF responds.  Per case
+axis turned (:func:`study_platform`), so that every DOF responds (or a user's platform
+file: ``cosim run --platform FILE``).  Per case
 :func:`run_study6` fits the table (the default fit; its response check on this platform),
 builds the modal tables of the coupled system, the Campbell diagram of a spinning rotor
 (the rotor's polar inertia :data:`CAMPBELL_POLAR`: the modes against the rotor speed, the
@@ -43,8 +44,8 @@ STUDY_ROTOR_AXIS = (-math.sin(math.radians(30.0)), math.cos(math.radians(30.0)),
 #: the rotor's polar inertia [kg m^2] of the Campbell diagram: its own inertia about its
 #: axis (the paper's J_r - m_r h_r^2 = 46000 kg m^2, the whole rotor spinning)
 CAMPBELL_POLAR = 46000.0
-#: the co-simulation's step [s] (the Python platform FMU's cost per step makes 1 ms long)
-COSIM_STEP6 = 5e-3
+#: the co-simulation's step [s]: the planar study's, whose target is 1e-5 of the peaks
+COSIM_STEP6 = 1e-3
 
 
 def study_platform(polar_inertia: float = 0.0) -> RigidPlatform:
@@ -77,20 +78,33 @@ class Case6:
 @dataclass
 class Study6:
     cases: dict
-    platform: RigidPlatform
+    platform: RigidPlatform  # of the run-up and the FMUs (no spin)
     profile: SpeedProfile
     step: float
     seconds: float = 0.0
+    polar_inertia: float = CAMPBELL_POLAR  # of the Campbell diagram [kg m^2]
+    source: str = ""  # where the platform came from (a file), empty: the study's own
 
 
 def run_study6(outdir: Path | None = None, *, step: float = 1e-3, output_step: float = 5e-3,
                cases=CASES6, profile: SpeedProfile | None = None, cosim: bool = True,
-               backend: str = "auto", log=print) -> Study6:
+               backend: str = "auto", platform: RigidPlatform | None = None,
+               source: str = "", log=print) -> Study6:
     """Fit, modes, Campbell diagram and run-up of every six-DOF case (module docstring);
     with ``cosim`` (and ``outdir``) the first case's FMUs co-simulated at
-    :data:`COSIM_STEP6` against the converged reference."""
+    :data:`COSIM_STEP6` against the converged reference.
+
+    ``platform`` (default :func:`study_platform`; ``source`` names where it came from)
+    is the platform of every part; its rotor's polar inertia, if any, that of the Campbell
+    diagram (else :data:`CAMPBELL_POLAR`), the run-up and the FMUs taking the rotor
+    without the spin, as the paper does."""
     t_start = time.perf_counter()
-    platform = study_platform()
+    given = platform or study_platform()
+    polar = given.rotor.polar_inertia or CAMPBELL_POLAR
+    platform = dataclasses.replace(given, rotor=dataclasses.replace(given.rotor,
+                                                                    polar_inertia=0.0))
+    spinning = dataclasses.replace(given, rotor=dataclasses.replace(given.rotor,
+                                                                    polar_inertia=polar))
     profile = profile or run_up()
     out = {}
     for case in cases:
@@ -103,8 +117,7 @@ def run_study6(outdir: Path | None = None, *, step: float = 1e-3, output_step: f
         L = model.scaling_length
         sp = platform.scaled(L)
         tables = modal_tables(model, sp)
-        cb = campbell(model, study_platform(CAMPBELL_POLAR).scaled(L),
-                      np.linspace(0.0, 200.0, 201))
+        cb = campbell(model, spinning.scaled(L), np.linspace(0.0, 200.0, 201))
         t2 = time.perf_counter()
         writer = (ResultWriter(Path(outdir) / f"{case}_monolithic.csv", model.dofs,
                                scaling_length=L) if outdir is not None else None)
@@ -119,7 +132,7 @@ def run_study6(outdir: Path | None = None, *, step: float = 1e-3, output_step: f
             + ", ".join(f"{d} {v:.3e}" for d, v in c.peaks.items())
             + "; response check " + " ".join(f"{d} {v['peak_deviation']:+.1%}"
                                               for d, v in check.items()))
-    study = Study6(out, platform, profile, step)
+    study = Study6(out, platform, profile, step, polar_inertia=polar, source=source)
     if cosim and outdir is not None and out:
         _cosimulate6(next(iter(out.values())), platform, profile, Path(outdir), log,
                      backend)
@@ -198,16 +211,20 @@ def six_dof_section(study: Study6, outdir: Path) -> str:
 
     outdir = Path(outdir)
     rot = study.platform.rotor
+    turned = math.degrees(math.atan2(-rot.axis[0], rot.axis[1]))
+    where = (f"under the platform of {html.escape(study.source)} (rotor's centre at "
+             if study.source else "under the paper's platform with the rotor's centre at ")
     h = ["<h2 id='six-dof'>Six degrees of freedom: the rotor off the centre, its axis "
          "turned</h2>",
          "<p>The paper's group in six DOFs (the BEM-FEM datasets with the y pair and torsion) "
-         f"under the paper's platform with the rotor's centre at {list(rot.body.centre)} m "
+         f"{where}{list(rot.body.centre)} m "
          f"from the cap centre and its spin axis along [{rot.axis[0]:.3f}, {rot.axis[1]:.3f}, 0] "
-         "(turned 30 degrees about z), so that every DOF responds; the default fit (order "
+         f"(turned {turned:.3g} degrees about z){')' if study.source else ''}, so that every "
+         "DOF responds; the default fit (order "
          "auto, relative weighting), its response check on this platform, the modes, the "
-         f"Campbell diagram of the rotor spinning with J_p = {CAMPBELL_POLAR:g} kg m^2 (its "
-         "own inertia about its axis), and the run-up of eq. (21) without the spin, as in the "
-         f"paper ({html.escape(study.profile.describe())}, exact recursion at "
+         f"Campbell diagram of the rotor spinning with J_p = {study.polar_inertia:g} kg m^2 "
+         "(its own inertia about its axis), and the run-up of eq. (21) without the spin, as "
+         f"in the paper ({html.escape(study.profile.describe())}, exact recursion at "
          f"h = {study.step:g} s). Rotations in rad.</p>"]
     dofs = ["ux", "uy", "uz", "rx", "ry", "rz"]
     h.append("<table><tr><th>case</th>" + "".join(f"<th>{d}</th>" for d in dofs)
@@ -224,7 +241,7 @@ def six_dof_section(study: Study6, outdir: Path) -> str:
         c.campbell.to_csv(outdir / f"campbell_{case}.csv")
         fig_c = outdir / f"campbell_{case}.png"
         c.campbell.plot(fig_c, f"{case}: modes against the rotor speed (J_p = "
-                        f"{CAMPBELL_POLAR:g} kg m^2)")
+                        f"{study.polar_inertia:g} kg m^2)")
         fig_e = outdir / f"envelope_{case}.png"
         _figure_envelopes(c, fig_e)
         h.append(f"<h3>{html.escape(case)}: {html.escape(c.description)}</h3>")
@@ -266,5 +283,7 @@ def summary6(study: Study6) -> dict:
                    "response_check": {d: v["peak_deviation"]
                                       for d, v in c.fit.response_check().items()},
                    "cosim": {k: v for k, v in c.cosim.items() if k != "fmus"},
-                   "seconds": c.seconds}
+                   "seconds": c.seconds,
+                   "platform": {"file": study.source or None, **study.platform.to_dict()},
+                   "campbell_polar_inertia_kg_m2": study.polar_inertia}
             for case, c in study.cases.items()}

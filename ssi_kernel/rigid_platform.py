@@ -447,7 +447,7 @@ def _parameter_table():
     rows += [(f"I_r_{k}", r.body.inertia[i][j], "kg.m2",
               f"rotor inertia about its centre, {k}") for k, i, j in _INERTIA]
     rows += [("J_p", r.polar_inertia, "kg.m2",
-              "rotor polar inertia about its axis (gyroscopic terms; constant speed only)")]
+              "rotor polar inertia about its axis (gyroscopic terms)")]
     return tuple(rows)
 
 

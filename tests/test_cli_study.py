@@ -106,4 +106,49 @@ def test_run_produces_the_report(tmp_path):
             assert peak > 0 and abs(peak / model - 1) < 0.01, (case, d, peak, model)
             assert abs(peak / table - 1) < 0.1, (case, d, peak, table)
     cs = six["halfspace-6dof"]["cosim"]
-    assert cs["step"] == 5e-3 and max(cs["history_errors"].values()) < 2e-3
+    # 1 ms: 0.73-1.5e-6 of the peaks, every DOF (2026-12-18)
+    assert cs["step"] == 1e-3 and max(cs["history_errors"].values()) < 1.5e-5
+
+
+def test_the_six_dof_study_takes_the_users_platform_file(tmp_path, capsys):
+    """``cosim run --platform FILE``: the six-DOF study runs on the file's platform (its
+    run-up without the spin, its polar inertia the Campbell diagram's): the study's peaks
+    are those of the monolithic run on that platform, its critical speeds those of the
+    Campbell diagram at that J_p; a bad file, or the file with --no-six-dof, is refused in
+    one line before anything is written (the output folder is created first, as for every
+    command)."""
+    import dataclasses
+
+    from cosim.campbell import campbell
+    from cosim.monolithic import simulate_monolithic
+    from cosim.study6 import run_study6
+    from ssi_kernel.rigid_platform import RigidPlatform
+    from ssi_kernel.speed import run_up
+
+    mine = RigidPlatform.paper().with_rotor((0.5, -1.0, 4.0), (-0.6, 0.8, 0.0))
+    mine = dataclasses.replace(mine, rotor=dataclasses.replace(mine.rotor,
+                                                               polar_inertia=2.0e4))
+    prof = run_up(beta0=6.0, t_e=25.0, t_f=26.0)
+    st = run_study6(None, cases=("halfspace-6dof",), profile=prof, cosim=False,
+                    platform=mine, source="mine.json", log=lambda line: None)
+    assert st.polar_inertia == 2.0e4 and st.platform.rotor.polar_inertia == 0.0
+    c = st.cases["halfspace-6dof"]
+    L = c.fit.model.scaling_length
+    spinless = dataclasses.replace(mine, rotor=dataclasses.replace(mine.rotor,
+                                                                   polar_inertia=0.0))
+    run = simulate_monolithic(c.fit.model, spinless.scaled(L), prof, 1e-3, output_step=0.1)
+    assert run.peaks == c.run.peaks
+    cb = campbell(c.fit.model, mine.scaled(L), np.linspace(0.0, 200.0, 201))
+    assert cb.critical == c.campbell.critical and cb.critical
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({**mine.to_dict(), "rotor": {**mine.to_dict()["rotor"],
+                                                           "axis": [1.0, 1.0, 0.0]}}))
+    good = tmp_path / "p.json"
+    good.write_text(json.dumps(mine.to_dict()))
+    for argv, msg in ((["--platform", str(bad)], "'rotor.axis' = [1.0, 1.0, 0.0] must be"),
+                      (["--platform", str(good), "--no-six-dof"], "--no-six-dof")):
+        out = tmp_path / "r"
+        assert main(["run", "-o", str(out), *argv]) == 2
+        err = capsys.readouterr().err
+        assert msg in err and "Traceback" not in err, err
+        assert not out.exists() or not any(out.iterdir())  # nothing written

@@ -10,8 +10,14 @@ from pathlib import Path
 
 from .. import api
 from ..master import ALGORITHMS, DEFAULT_ALGORITHM
-from .common import (add_allow_large, add_backend_arg, add_platform_args, add_platform_file_arg,
-                     platform_from_args, warn)
+from .common import (
+    add_allow_large,
+    add_backend_arg,
+    add_platform_args,
+    add_platform_file_arg,
+    platform_from_args,
+    warn,
+)
 
 
 def add(sub):
@@ -40,6 +46,10 @@ def _add_run(sub):
                    help="skip the six-DOF study (the BEM-FEM group in six DOFs with the "
                    "rotor off the centre and turned: modes, Campbell diagram, run-up, the "
                    "six-DOF FMUs' co-simulation)")
+    p.add_argument("--platform", metavar="FILE.json", default=None,
+                   help="the six-DOF study's platform (keys in docs/contracts.md, 'Platform "
+                   "file'; default: the paper's with the rotor at (1, 0.5, 5) m and its axis "
+                   "turned 30 degrees); its polar inertia, if any, is the Campbell diagram's")
     add_backend_arg(p)
     p.set_defaults(func=cmd_run)
 
@@ -93,12 +103,16 @@ def _add_sweep(sub):
 
 
 def cmd_run(args) -> int:
+    from ssi_kernel.rigid_platform import RigidPlatform
+
     t0 = time.perf_counter()
     out = Path(args.output)
+    platform = RigidPlatform.from_file(args.platform) if args.platform else None
     print(f"cosim run: the paper's study, results in {out}/")
     _, page = api.study(out, step=args.step, output_step=args.output_step,
                         cosim=not args.no_cosim, backend=args.backend,
-                        six_dof=not args.no_six_dof, log=lambda line: print(line))
+                        six_dof=not args.no_six_dof, platform=platform,
+                        platform_source=args.platform or "", log=lambda line: print(line))
     print(f"wrote {page} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

@@ -204,6 +204,36 @@ def _figure_envelopes(c: Case6, path: Path) -> None:
     plt.close(fig)
 
 
+def _figure_spectra(c: Case6, path: Path) -> None:
+    """Amplitude spectra of the run-up per DOF (semi-log), translations and rotations."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .spectra import amplitude_spectrum
+
+    run, L = c.run, c.fit.model.scaling_length
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 3.6))
+    for d in run.dofs:
+        rot = d in SCALED_ROTATIONS
+        f, a = amplitude_spectrum(run.t, run.column(d) / (L if rot else 1.0))
+        w = 2 * np.pi * f  # rad/s, as every other axis of the report
+        m = (w > 0) & (w <= 250)
+        axes[1 if rot else 0].semilogy(w[m], a[m], lw=0.7, label=PORT_OF_DOF[d])
+    axes[0].set_ylabel("amplitude [m]")
+    axes[1].set_ylabel("amplitude [rad]")
+    for ax in axes:
+        ax.set_xlabel("Omega [rad/s]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8, ncol=3)
+    fig.suptitle(f"{c.case}: amplitude spectra of the run-up, every DOF (semi-log)",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def six_dof_section(study: Study6, outdir: Path) -> str:
     """Write the six-DOF figures, models, modal and Campbell CSVs into ``outdir`` and return
     the report's HTML section."""
@@ -244,8 +274,10 @@ def six_dof_section(study: Study6, outdir: Path) -> str:
                         f"{study.polar_inertia:g} kg m^2)")
         fig_e = outdir / f"envelope_{case}.png"
         _figure_envelopes(c, fig_e)
+        fig_s = outdir / f"spectra_{case}.png"
+        _figure_spectra(c, fig_s)
         h.append(f"<h3>{html.escape(case)}: {html.escape(c.description)}</h3>")
-        h.append(_img(fig_e) + _img(fig_c))
+        h.append(_img(fig_e) + _img(fig_s) + _img(fig_c))
         h.append("<p>Response check of the fit (the steady-state unbalance response of this "
                  "platform from the model against the table's):</p>"
                  + _response_table(c.fit.response_check()))

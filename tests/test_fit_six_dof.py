@@ -89,9 +89,10 @@ def test_a_six_dof_fit_refuses_the_planar_platforms_weighting():
         fit_table(ds.load(), FitOptions(weighting="response"), **ds.conversion)
 
 
-def test_what_runs_only_on_the_planar_platform_refuses_a_six_dof_model(tmp_path, capsys):
-    """sweep (the planar platform's parameters) names the reason and writes nothing; the
-    planar platform's flags on a six-DOF model are refused naming the platform file."""
+def test_the_planar_platforms_parameters_on_a_six_dof_model_are_refused(tmp_path, capsys):
+    """A sweep of a planar platform parameter on a six-DOF model names the platform file's
+    keys and writes nothing; the planar platform's flags on a six-DOF model are refused
+    naming the platform file."""
     from cosim.cli import main
 
     model, *_ = network_model(6, 1, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])
@@ -99,7 +100,7 @@ def test_what_runs_only_on_the_planar_platform_refuses_a_six_dof_model(tmp_path,
     model.to_json(path)
     for argv, words in (
             (["sweep", "--soil", str(path), "--vary", "e_r=5e-4,8e-4", "-o",
-              str(tmp_path / "sweep")], ("six DOFs", "planar")),
+              str(tmp_path / "sweep")], ("six DOFs", "platform file", "rotor.position.x")),
             (["simulate", "--soil", str(path), "--m-r", "5000", "-o",
               str(tmp_path / "r.csv")], ("six DOFs", "--platform"))):
         assert main(argv) == 2, argv

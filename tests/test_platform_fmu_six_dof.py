@@ -170,3 +170,22 @@ def test_the_six_dof_platform_engine_under_the_sanitizers(runs, host, tmp_path):
     rows = [line.split() for line in res.stdout.splitlines() if line[:1].isdigit()]
     assert len(rows) == 2000 and all(math.isfinite(float(x)) for x in rows[-1])
     assert "set after init: 3" in res.stdout  # fmi2Error
+
+
+@needs_cc
+def test_the_native_six_dof_platform_fmu_passes_fmutool_check(runs):
+    """fmutool's check of the modelDescription (both interfaces in one source FMU)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from fmpy import read_model_description
+
+    path, *_ = runs("native", "run-up")
+    res = subprocess.run([str(Path(sys.executable).with_name("fmutool")), "-input",
+                          str(path), "-check"], capture_output=True, text=True, timeout=120)
+    log = res.stdout + res.stderr
+    assert res.returncode == 0 and "No semantic error" in log, log
+    md = read_model_description(str(path))
+    assert md.modelExchange and md.coSimulation and md.buildConfigurations
+    assert [v.name for v in md.modelVariables if v.causality == "output"][:6] == list(DOFS)

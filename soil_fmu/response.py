@@ -3,10 +3,11 @@
 At constant rotor speed ``Omega`` the harmonic response of the rigid platform on the
 soil's dynamic stiffness ``K(Omega)`` (selectively scaled DOFs) is
 
-    q^ = (K(Omega) - Omega^2 J)^-1 F^(Omega),
+    q^ = (K(Omega) - Omega^2 J + i Omega G(Omega))^-1 F^(Omega),
 
 ``J`` the platform's mass matrix on those DOFs, ``F^`` the unbalance force
-(``ssi_kernel.platform.Platform.harmonic_force``).  Between a table's frequencies ``K``
+(``ssi_kernel.platform.Platform.harmonic_force``), ``G(Omega) = Omega G1`` the gyroscopic
+matrix of a six-DOF platform's spinning rotor (``J_p > 0``; zero otherwise).  Between a table's frequencies ``K``
 is a cubic spline of its real and imaginary parts (the stated interpolation of the
 table).
 
@@ -33,13 +34,15 @@ GRID_POINTS = 2000
 
 
 def steady_amplitudes(Kfun, platform, omega, dofs) -> np.ndarray:
-    """Amplitudes ``|q^|`` [m], shape (len(omega), n), of the unbalance response.
+    """Amplitudes ``|q^|`` [m], shape (len(omega), n), of the unbalance response
+    ``(K(Omega) - Omega^2 J + i Omega^2 G1) q^ = F^`` (module docstring).
 
     Parameters
     ----------
     Kfun : callable
         ``Kfun(omega)`` -> (m, n, n) dynamic stiffness [N/m] on ``dofs``.
-    platform : ssi_kernel.platform.Platform
+    platform : ssi_kernel.platform.Platform or ssi_kernel.rigid_platform.ScaledPlatform
+        With a spinning rotor its gyroscopic matrix ``G(Omega) = Omega G1`` joins.
     omega : ndarray, shape (m,)
         Rotor speeds [rad/s].
     dofs : list of str
@@ -48,6 +51,8 @@ def steady_amplitudes(Kfun, platform, omega, dofs) -> np.ndarray:
     J = platform.mass_matrix(dofs)
     F = platform.harmonic_force(omega, dofs)
     Z = Kfun(omega) - (omega ** 2)[:, None, None] * J[None]
+    if getattr(platform, "gyroscopic_inertia", 0.0) > 0:  # i Omega G(Omega), G = Omega G1
+        Z = Z + 1j * (omega ** 2)[:, None, None] * platform.gyroscopic(1.0, dofs)[None]
     return np.abs(np.linalg.solve(Z, F[:, :, None])[:, :, 0])
 
 

@@ -314,3 +314,24 @@ def test_cosim_modal_six_dof_with_a_platform_file_and_the_campbell_diagram(tmp_p
     assert main(["modal", str(ppath), "--campbell", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err
     assert "six-DOF" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("speed", [40.0, 60.0])
+def test_the_steady_response_of_a_spinning_rotor_is_the_time_domain_one(speed):
+    """The steady unbalance amplitudes of the frequency domain (fit checks, spectra, the
+    accuracy analysis: ``(K - Omega^2 J + i Omega^2 G1) q^ = F^``) against the monolithic
+    run at constant speed after the transient (30 s on damped springs, the last 2 s): with
+    the gyroscopic term they agree to sampling (6.2e-7 at 60 rad/s); without it they
+    would be 2.9-4.4 % off at J_p = 40000 kg m^2."""
+    from soil_fmu.response import steady_amplitudes
+    from ssi_kernel.speed import constant
+
+    sp = _block_platform(polar=4.0e4).scaled(L)
+    soil = _springs_and_dashpots(sp.mass_matrix())
+    run = simulate_monolithic(soil, sp, constant(speed, 30.0), 1e-3, output_step=1e-3)
+    amp = np.abs(run.q[run.t > 28.0]).max(axis=0)
+    ss = steady_amplitudes(soil.frequency_response, sp, [speed], soil.dofs)[0]
+    assert np.abs(amp / ss - 1).max() < 5e-6, amp / ss - 1
+    spinless = steady_amplitudes(soil.frequency_response, _block_platform().scaled(L),
+                                 [speed], soil.dofs)[0]
+    assert np.abs(amp / spinless - 1).max() > 0.02  # the gyroscopic term matters here

@@ -456,8 +456,7 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     platform : Platform or RigidPlatform, optional
         The platform (its data become the platform FMU's start values; default: the
         paper's); a six-DOF model takes a
-        :class:`~ssi_kernel.rigid_platform.RigidPlatform` (its platform FMU is a Python
-        one).
+        :class:`~ssi_kernel.rigid_platform.RigidPlatform`.
     profile : SpeedProfile, optional
         The speed profile (run-up, coast-down or constant; default: the paper's run-up).
     backend : {"auto", "native", "python"}
@@ -469,9 +468,7 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     FMUs
     """
     from .accuracy import accurate_step
-    from .fmubuild import build_rotor_fmu, build_soil_fmu, soil_scales, validate
-    from .master import platform_parameters
-    from .ssp import write_ssp
+    from .fmubuild import build_pair, validate
     from .stability import critical_step
 
     if name is not None and not (name.isidentifier() and name.isascii()):
@@ -481,17 +478,11 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     m, pl, prof = _case(m, platform, profile)
     backend, note = _backend(backend, name)
     notes = [note] if note else []
-    par = platform_parameters(pl, prof)
     h_c = critical_step(m, pl, "jacobi-importer")
     spinning = getattr(pl, "gyroscopic_inertia", 0.0) > 0
     declared = None if spinning else accurate_step(m, pl, prof)
     h = (declared.h or None) if declared is not None else None
-    out = Path(out_dir)
-    soil = build_soil_fmu(m, out / "SoilImpedance.fmu", backend=backend, name=name,
-                          default_step=h, scales=soil_scales(m, pl, prof))
-    rotor = build_rotor_fmu(m.dofs, out / "RotorPlatform.fmu", par, backend=backend,
-                            name=f"{name}_Platform" if name else None, default_step=h)
-    ssp = write_ssp(out / "system.ssp", soil, rotor, m.dofs, par, prof.t_end, step_size=h)
+    soil, rotor, ssp = build_pair(m, pl, prof, out_dir, backend, h, name)
     if six:
         notes.append(f"six-DOF model ({', '.join(m.dofs)}): both FMUs' ports are "
                      + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] with their "

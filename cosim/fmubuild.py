@@ -297,6 +297,32 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "
                   Path(dest), complete)
 
 
+def build_pair(model: SoilModel, platform, profile, folder, backend: str = "auto",
+               default_step: float | None = None, name: str | None = None):
+    """Both FMUs of ``model`` on ``platform`` running ``profile`` and the SSP connecting
+    them, in ``folder``: ``(SoilImpedance.fmu, RotorPlatform.fmu, system.ssp)`` paths.
+
+    ``backend`` (``native``, ``python``; resolved by the caller), ``default_step`` (the
+    step written into both FMUs and the SSP, or None) and ``name`` (the soil FMU's
+    modelIdentifier, the platform's ``<name>_Platform``) as for :func:`build_soil_fmu`;
+    the soil FMU's nominals from the platform's motion (:func:`soil_scales`), the
+    platform FMU's start values :func:`cosim.master.platform_parameters`."""
+    from .master import platform_parameters
+    from .ssp import write_ssp
+
+    d = Path(folder)
+    par = platform_parameters(platform, profile)
+    soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, name=name,
+                          default_step=default_step,
+                          scales=soil_scales(model, platform, profile))
+    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend,
+                            name=f"{name}_Platform" if name else None,
+                            default_step=default_step)
+    ssp = write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end,
+                    step_size=default_step)
+    return soil, rotor, ssp
+
+
 def validate(path) -> list[str]:
     """Problems ``fmpy.validate_fmu`` finds (empty list: valid)."""
     from fmpy.validation import validate_fmu

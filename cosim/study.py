@@ -151,21 +151,15 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
     """FMUs of the fit under ``outdir/fmus/<case>/`` (``backend``: native, python or
     auto), co-simulation, errors."""
     from .accuracy import accurate_step
-    from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, soil_scales
-    from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
+    from .fmubuild import build_pair, resolve_backend
+    from .master import DEFAULT_ALGORITHM, simulate_cosim
     from .reference import converged_reference
-    from .ssp import write_ssp
 
     model = cm.fit.model
     d = outdir / "fmus" / cm.case
     backend, _ = resolve_backend(backend)
-    par = platform_parameters(platform, profile)
     h_plain = accurate_step(model, platform, profile).h or None
-    soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend, default_step=h_plain,
-                          scales=soil_scales(model, platform, profile))
-    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend,
-                            default_step=h_plain)
-    write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end, step_size=h_plain)
+    soil, rotor, _ = build_pair(model, platform, profile, d, backend, h_plain)
     with ResultWriter(outdir / f"{cm.case}_{cm.method}_cosim.csv", model.dofs) as w:
         r = simulate_cosim(soil, rotor, platform, profile, step, output_step=output_step,
                            writer=w)

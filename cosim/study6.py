@@ -144,10 +144,9 @@ def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -
     """The six-DOF FMUs of ``c``'s model (``backend``, both) under
     ``outdir/fmus/<case>/``, co-simulated with the default algorithm at
     :data:`COSIM_STEP6`, against the converged reference on the same grid."""
-    from .fmubuild import build_rotor_fmu, build_soil_fmu, resolve_backend, soil_scales
-    from .master import DEFAULT_ALGORITHM, platform_parameters, simulate_cosim
+    from .fmubuild import build_pair, resolve_backend
+    from .master import DEFAULT_ALGORITHM, simulate_cosim
     from .reference import converged_reference, history_errors
-    from .ssp import write_ssp
 
     model = c.fit.model
     L = model.scaling_length
@@ -155,11 +154,7 @@ def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -
     h = COSIM_STEP6
     d = outdir / "fmus" / c.case
     backend, _ = resolve_backend(backend)
-    par = platform_parameters(sp, profile)
-    soil = build_soil_fmu(model, d / "SoilImpedance.fmu", backend=backend,
-                          scales=soil_scales(model, sp, profile))
-    rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend)
-    write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end)
+    soil, rotor, _ = build_pair(model, sp, profile, d, backend)
     with ResultWriter(outdir / f"{c.case}_cosim.csv", model.dofs, scaling_length=L) as w:
         r = simulate_cosim(soil, rotor, sp, profile, h, output_step=h, writer=w)
     ref = converged_reference(model, sp, profile, h)

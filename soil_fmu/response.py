@@ -7,9 +7,9 @@ soil's dynamic stiffness ``K(Omega)`` (selectively scaled DOFs) is
 
 ``J`` the platform's mass matrix on those DOFs, ``F^`` the unbalance force
 (``ssi_kernel.platform.Platform.harmonic_force``), ``G(Omega) = Omega G1`` the gyroscopic
-matrix of a six-DOF platform's spinning rotor (``J_p > 0``; zero otherwise).  Between a table's frequencies ``K``
-is a cubic spline of its real and imaginary parts (the stated interpolation of the
-table).
+matrix of a six-DOF platform's spinning rotor (``J_p > 0``; zero otherwise).  Between a
+table's frequencies ``K`` is a cubic spline of its real and imaginary parts (the stated
+interpolation of the table).
 
 Both curves, from the table and from a model, are evaluated on a grid over the table's
 band that is **refined at every peak** of either: each local maximum of the amplitude on

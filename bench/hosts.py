@@ -5,10 +5,15 @@ Reproduce:  python bench/hosts.py                       (both paper tables, ever
                                                          found; about 1 h, fmpy dominates)
             python bench/hosts.py --cases stratum --hosts libcosim omsimulator
             python bench/hosts.py --stop-time 20        (a shorter run, for a quick look)
+            python bench/hosts.py --cases halfspace-6dof --hosts omsimulator fmusim cosim
+                                                        (six DOFs: the six-DOF study's
+                                                         platform, cosim.study6)
 
-For each built-in paper table (``--cases``) the default fit is built into native FMUs and
-an SSP exactly as ``cosim build-fmus`` does; the step declared there
-(``cosim.accuracy.accurate_step``: peaks within 1 %) is what every host runs:
+For each built-in paper table (``--cases``; the six-DOF tables ``halfspace-6dof``,
+``stratum-6dof`` on the six-DOF study's platform, the rotor off the centre and turned) the
+default fit is built into native FMUs and an SSP exactly as ``cosim build-fmus`` does; the
+step declared there (``cosim.accuracy.accurate_step``: peaks within 1 %) is what every
+host runs:
 
 * ``fmpy``: ``fmpy.ssp.simulation.simulate_ssp`` on the SSP (Jacobi, zero-order hold);
 * ``libcosim``: ``libcosimpy`` on the unpacked SSP (libcosim's fixed-step Jacobi);
@@ -20,7 +25,7 @@ an SSP exactly as ``cosim build-fmus`` does; the step declared there
 * ``fmusim``: the Reference FMUs' ``fmusim`` cannot couple two FMUs nor read an SSP: it
   runs the platform FMU alone (no soil) at constant speed, in co-simulation at the
   declared step and in model exchange (its CVODE), against the closed form
-  ``q = Re(J^-1 F (1 + i W t - e^(i W t))) / W^2``;
+  ``q = Re(J^-1 F (1 + i W t - e^(i W t))) / W^2`` (six DOFs: J the 6 x 6 mass matrix);
 * ``cosim``: our own master, the energy-conserving coupling at 1 ms, for comparison.
 
 Per host and DOF: the peak error ``| max|q| - max|q_ref| | / max|q_ref|`` and the history
@@ -52,9 +57,10 @@ from cosim.fmubuild import build_rotor_fmu, build_soil_fmu, soil_scales
 from cosim.master import platform_parameters, simulate_cosim
 from cosim.reference import converged_reference
 from cosim.ssp import extract_ssp, write_ssp
+from cosim.study6 import CASES6, study_platform
 from soil_fmu import datasets
 from soil_fmu.fitting import fit_table
-from ssi_kernel.constants import PORT_OF_DOF
+from ssi_kernel.constants import PORT_OF_DOF, SCALED_ROTATIONS
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, run_up
 
@@ -93,8 +99,9 @@ def errors(t, q, ref, grid: float = OUTPUT_STEP) -> dict:
 
 
 def to_ports(q, model):
-    """Physical ports (phi [rad]) -> the model's DOFs (phiL = L phi)."""
-    s = np.array([model.scaling_length if d == "phiL" else 1.0 for d in model.dofs])
+    """Physical ports (phi, rx .. rz [rad]) -> the model's DOFs (phiL = L phi, rxL ...)."""
+    s = np.array([model.scaling_length if d in SCALED_ROTATIONS else 1.0
+                  for d in model.dofs])
     return np.asarray(q) * s
 
 
@@ -168,15 +175,18 @@ def run_omsimulator(exe, ssp, t_end, model, workdir, extrapolate=False):
     return t, to_ports(np.array([last[x] for x in t]), model)
 
 
-def run_fmusim(exe, rotor_fmu, h, platform, workdir):
+def run_fmusim(exe, rotor_fmu, h, platform, model, workdir):
     """The platform alone at constant speed W (no soil force) in fmusim, CS and ME,
     against the closed form; returns {interface: (error, seconds)}."""
     import dataclasses
 
     W, T = 50.0, 2.0
-    pl1 = dataclasses.replace(platform, L=1.0)
-    J = pl1.mass_matrix(["w", "u", "phiL"])
-    a = np.linalg.solve(J, pl1.harmonic_force(W, ["w", "u", "phiL"]))
+    # the FMU's ports are physical: the platform with L = 1
+    pl1 = (platform.platform.scaled(1.0) if hasattr(platform, "platform")
+           else dataclasses.replace(platform, L=1.0))
+    J = pl1.mass_matrix(model.dofs)
+    a = np.linalg.solve(J, pl1.harmonic_force(np.array([W]), model.dofs)[0])
+    ports = [PORT_OF_DOF[d] for d in model.dofs]
     out = {}
     for iface in ("cs", "me"):
         csv_path = workdir / f"fmusim_{iface}.csv"
@@ -193,7 +203,7 @@ def run_fmusim(exe, rotor_fmu, h, platform, workdir):
             continue
         data = np.genfromtxt(csv_path, delimiter=",", names=True)
         t = data["time"]
-        got = np.column_stack([data[p] for p in ("w", "u", "phi")])
+        got = np.column_stack([data[p] for p in ports])
         exact = ((a[None] * (1 + 1j * W * t[:, None] - np.exp(1j * W * t[:, None])))
                  / W ** 2).real
         out[iface] = (float((np.abs(got - exact).max(axis=0) / np.abs(exact).max(axis=0))
@@ -204,7 +214,7 @@ def run_fmusim(exe, rotor_fmu, h, platform, workdir):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=["stratum", "halfspace"],
-                    choices=datasets.PAPER_CASES)
+                    choices=datasets.PAPER_CASES + CASES6)
     ap.add_argument("--hosts", nargs="+", default=list(HOSTS), choices=HOSTS)
     ap.add_argument("--stop-time", type=float, default=None,
                     help="end of the run [s] (default: the paper's run-up, 250 s)")
@@ -217,7 +227,9 @@ def main():
     for case in args.cases:
         ds = datasets.get(case)
         model = fit_table(ds.load(), **ds.conversion).model
-        pl = Platform(L=model.scaling_length)
+        pl = (study_platform().scaled(model.scaling_length) if case in CASES6
+              else Platform(L=model.scaling_length))
+        ports = [PORT_OF_DOF[d] for d in model.dofs]
         prof = run_up()
         t_end = args.stop_time or prof.t_end
         if args.stop_time:
@@ -231,8 +243,8 @@ def main():
               f"{declared.h_stable * 1e3:g} ms); predicted peak errors "
               + ", ".join(f"{PORT_OF_DOF[d]} {100 * e:.2g} %"
                           for d, e in zip(declared.errors.dofs, declared.errors.error)))
-        print("\n| host | step | wall time [s] | peak error w, u, phi | history error w, u, "
-              "phi |\n|---|---|---|---|---|")
+        print(f"\n| host | step | wall time [s] | peak error {', '.join(ports)} | history "
+              f"error {', '.join(ports)} |\n|---|---|---|---|---|")
         rows = {}
         with tempfile.TemporaryDirectory(prefix="hosts_") as tmp:
             tmp = Path(tmp)
@@ -276,7 +288,7 @@ def main():
                             print("| fmusim | - | - | not found | |")
                             continue
                         versions[host] = host_version(exe)
-                        fs = run_fmusim(exe, rotor, h, pl, tmp)
+                        fs = run_fmusim(exe, rotor, h, pl, model, tmp)
                         rows[host] = {k: {"error": v[0], "seconds": v[1]} for k, v in fs.items()}
                         for k, (err, secs) in fs.items():
                             text = f"{err:.1e}" if isinstance(err, float) else err

@@ -46,8 +46,9 @@
  * platform6_config.h (six DOFs), generated from the tables that write the
  * modelDescription (ssi_kernel/fmu_layout.py, PLATFORM_LAYOUT, PLATFORM6_LAYOUT):
  *   the platform's parameters (planar m_r, J_r, e_r, h_r, m_f, J_f, h_f; six DOFs m_f ..
- *   J_p), then beta0, t_E, omega0, t_hold, max_substep (fixed parameters); K_if (n^2), C_if (n^2), SJ (9 n^2) (fixed parameters); inputs f, df,
- *   pf0, pf1, pf2 (n each); outputs q, v, fr, pv0, pv1, pv2 (n each), omega_r, psi;
+ *   J_p), then beta0, t_E, omega0, t_hold, max_substep (fixed parameters); K_if (n^2),
+ *   C_if (n^2), SJ (9 n^2) (fixed parameters); inputs f, df, pf0, pf1, pf2 (n each);
+ *   outputs q, v, fr, pv0, pv1, pv2 (n each), omega_r, psi;
  *   der(q) (n), der(v) (n); Integer parameters profile, coupling.  The code relies on
  *   the blocks of each group being consecutive in that order.
  */
@@ -1174,7 +1175,8 @@ int model_state_restore(Model *m, const double *b, char *msg)
                   memcmp(b + NPAR_MAX, m->K_if, n * n * sizeof(double)) != 0 ||
                   memcmp(b + NPAR_MAX + n * n, m->C_if, n * n * sizeof(double)) != 0 ||
                   memcmp(b + NPAR_MAX + 2 * n * n, m->SJ, 9 * n * n * sizeof(double)) != 0 ||
-                  b[NPAR_MAX + 11 * n * n] != m->profile || b[NPAR_MAX + 11 * n * n + 1] != m->coupling;
+                  b[NPAR_MAX + 11 * n * n] != m->profile ||
+                  b[NPAR_MAX + 11 * n * n + 1] != m->coupling;
     (void)msg;
     memcpy(m->par, b, NPAR_MAX * sizeof(double)); b += NPAR_MAX;
     memcpy(m->K_if, b, n * n * sizeof(double)); b += n * n;
@@ -1219,7 +1221,8 @@ int model_next_event(const Model *m, double t, double *t_event)
     return 0;
 }
 
-/* d der(v) / d(f, q, v) = -J^-1 (I, K_if, C_if + omega(t) G1); der(q) = v; the outputs q, v are states,
+/* d der(v) / d(f, q, v) = -J^-1 (I, K_if, C_if + omega(t) G1); der(q) = v; the outputs q, v
+ * are states,
  * the rotor force, the projected velocity, omega_r and psi do not depend on the knowns. */
 int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
                                  const unsigned *known, size_t nk, const double *dknown,
@@ -1256,7 +1259,8 @@ int model_directional_derivative(Model *m, const unsigned *unknown, size_t nu,
         else if (vr >= VR_DER(m) + n && vr < VR_INT(m)) {
             const size_t row = vr - VR_DER(m) - n;
             double s = 0.0;
-            for (j = 0; j < n; j++) s += m->Jinv[row * n + j] * r[j] - w * m->JG[row * n + j] * dv[j];
+            for (j = 0; j < n; j++)
+                s += m->Jinv[row * n + j] * r[j] - w * m->JG[row * n + j] * dv[j];
             dunknown[k] = s;
         } else {
             snprintf(msg, MODEL_MSG, "value reference %u is neither an output nor a derivative",

@@ -83,11 +83,13 @@ def errors(t, q, ref, grid: float = OUTPUT_STEP) -> dict:
     """Peak and history errors per DOF of ``q`` (rows at times ``t``) against the
     reference run on the grid ``k grid``: each row is compared with the reference's row at
     its own time, and its peak with the reference's over the same rows (a host whose rows
-    are not on the output grid, as OMSimulator's, is compared on the step grid)."""
+    are not on the output grid, as OMSimulator's, is compared on the step grid; a host that
+    records every step, as fmpy does, on the rows that fall on the grid)."""
     t = np.asarray(t)
     k = np.rint(t / grid).astype(int)
     keep = (k >= 0) & (k < len(ref.t)) & (np.abs(t - k * grid) < 1e-3 * grid)
-    if keep.sum() < 0.9 * len(t):
+    points = min(len(t), round((t.max() - t.min()) / grid) + 1)  # grid points in its span
+    if keep.sum() < 0.9 * points:
         raise RuntimeError(f"only {keep.sum()} of {len(t)} rows on the reference's grid")
     out = {}
     for i, d in enumerate(ref.dofs):

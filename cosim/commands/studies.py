@@ -75,7 +75,8 @@ def _add_sweep(sub):
         "peaks of ux, uy, uz [m] and rx, ry, rz [rad]. The other options set the base case.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--soil", metavar="MODEL.json|DATASET", required=True,
-                   help="soil model, or a built-in dataset (fitted by vector fitting)")
+                   help="soil model, or a built-in dataset (fitted by vector fitting at the "
+                   "paper's orders; a six-DOF one by its default fit)")
     p.add_argument("--vary", metavar="NAME=V1,V2,...|NAME=START:STOP:N", action="append",
                    required=True, help="a varied parameter (repeat for more)")
     p.add_argument("--mode", choices=["monolithic", "cosim"], default="monolithic")
@@ -88,9 +89,11 @@ def _add_sweep(sub):
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--limit-velocity", type=float, default=None, metavar="V",
-                   help="mark the cases whose peak velocity of w or u exceeds V [m/s]")
+                   help="mark the cases whose peak velocity of w or u (six DOFs: ux, uy or "
+                   "uz) exceeds V [m/s]")
     p.add_argument("--limit-displacement", type=float, default=None, metavar="D",
-                   help="mark the cases whose peak displacement w or u exceeds D [m]")
+                   help="mark the cases whose peak displacement w or u (six DOFs: ux, uy or "
+                   "uz) exceeds D [m]")
     add_allow_large(p)
     p.add_argument("--fresh", action="store_true",
                    help="start over: delete the rows, chart and study definition of an "

@@ -846,11 +846,13 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
         model = load_model(soil)
         source = str(soil) if isinstance(soil, (str, Path)) else \
             model.metadata.get("source", "the given model")
+        check_variables(varied, model.dofs[0] in DOF6_ORDER)
     else:
         from soil_fmu.fitting import FitOptions, fit_table
 
         ds = datasets.get(str(soil))
-        if ds.paper_order is None:  # a six-DOF table: its default fit
+        check_variables(varied, ds.six_dof)  # before the fit
+        if ds.six_dof:  # its default fit
             model = fit_table(ds.load(), **ds.conversion).model
             source = f"builtin:{ds.name} (default fit)"
         else:
@@ -858,7 +860,6 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
                               **ds.conversion).model
             source = f"builtin:{ds.name} (vector fit at the paper's orders)"
     six = model.dofs[0] in DOF6_ORDER
-    check_variables(varied, six)
     run_options = ("profile", "beta0", "t_e", "t_end", "omega0", "t_hold", "step", "mode",
                    "algorithm")
     if six:

@@ -174,11 +174,9 @@ def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -
 
 # ---------------------------------------------------------------------------- report
 def _figure_envelopes(c: Case6, path: Path) -> None:
-    import matplotlib
+    from .report import _plt
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _plt()
     run, L = c.run, c.fit.model.scaling_length
     fig, axes = plt.subplots(2, 1, figsize=(8.5, 5.6), sharex=True)
     e = run.envelope
@@ -201,13 +199,10 @@ def _figure_envelopes(c: Case6, path: Path) -> None:
 
 def _figure_spectra(c: Case6, path: Path) -> None:
     """Amplitude spectra of the run-up per DOF (semi-log), translations and rotations."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from .report import _plt
     from .spectra import amplitude_spectrum
 
+    plt = _plt()
     run, L = c.run, c.fit.model.scaling_length
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 3.6))
     for d in run.dofs:

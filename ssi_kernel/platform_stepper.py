@@ -93,9 +93,6 @@ class PlatformStepper:
         self.J = platform.mass_matrix(self.dofs)
         self.K_if = np.zeros((n, n)) if K_if is None else np.asarray(K_if, float)
         self.C_if = np.zeros((n, n)) if C_if is None else np.asarray(C_if, float)
-        # a six-DOF platform's gyroscopic matrix per unit speed, G(omega) = omega G1
-        self.G1 = (platform.gyroscopic(1.0, self.dofs)
-                   if getattr(platform, "gyroscopic_inertia", 0.0) > 0 else None)
         ne = (PROJECTION_DEGREE + 1) * n
         self.SJ = np.zeros((ne, ne)) if SJ is None else np.asarray(SJ, float)
         if not (math.isfinite(max_substep) and max_substep > 0):
@@ -108,7 +105,9 @@ class PlatformStepper:
         Aa[:n, n:2 * n] = np.eye(n)
         Aa[n:2 * n, :n] = -Jinv @ self.K_if
         Aa[n:2 * n, n:2 * n] = -Jinv @ self.C_if
-        self._JG1 = None if self.G1 is None else Jinv @ self.G1
+        # a spinning rotor's J^-1 G1 (G(omega) = omega G1, six DOFs), else None
+        self._JG1 = (Jinv @ platform.gyroscopic(1.0, self.dofs)
+                     if getattr(platform, "gyroscopic_inertia", 0.0) > 0 else None)
         Aa[2 * n:3 * n, n:2 * n] = np.eye(n)
         for k in range(1, PROJECTION_DEGREE + 1):
             Aa[2 * n + k * n:2 * n + (k + 1) * n, 2 * n + (k - 1) * n:2 * n + k * n] = np.eye(n)
@@ -128,7 +127,7 @@ class PlatformStepper:
         """The speed [rad/s] at which a step of ``h`` from ``t`` holds the gyroscopic
         matrix: the mid speed, rounded to a multiple of ``GYRO_DOMEGA`` where the speed
         changes (exact on a constant-speed segment); 0 without a spinning rotor."""
-        if self.G1 is None:
+        if self._JG1 is None:
             return 0.0
         w, b, _ = self.profile.scalar_state(t + 0.5 * h)
         return float(w) if b == 0 else GYRO_DOMEGA * math.floor(w / GYRO_DOMEGA + 0.5)

@@ -135,6 +135,12 @@ class Platform:
     def J_t(self) -> float:
         return self.J_r + self.J_f
 
+    @property
+    def unbalanced(self) -> bool:
+        """Whether the rotor has an unbalance (``m_r e_r > 0``; as the six-DOF
+        :class:`~ssi_kernel.rigid_platform.ScaledPlatform`)."""
+        return self.m_r * self.e_r > 0
+
     def mass_matrix(self, dofs=DOF_ORDER) -> np.ndarray:
         """Inertia matrix ``J`` (eq. 23-24) on ``dofs`` (a subset of w, u, phiL), shape
         (n, n) [kg]; refused if not positive definite."""

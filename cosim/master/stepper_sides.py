@@ -59,10 +59,7 @@ class StepperPlatform:
 
     def outputs(self):
         st = self.st
-        unbalanced = getattr(st.platform, "unbalanced", None)
-        if unbalanced is None:  # the planar platform
-            unbalanced = st.platform.e_r != 0
-        F = st.rotor_force(st.t) if unbalanced else np.zeros(self.n)
+        F = st.rotor_force(st.t) if st.platform.unbalanced else np.zeros(self.n)
         w, _, psi = st.profile.scalar_state(st.t)
         return np.concatenate([st.q, st.v, F, st.d, [w, psi]])
 

@@ -410,6 +410,38 @@ def passivity_warnings(model, source: str = "the soil model") -> list[str]:
             "and the results may be wrong; refit it with `method=vf`"]
 
 
+def band_warnings(model, speed: float, what: str = "the rotor",
+                  source: str = "the soil model") -> list[str]:
+    """A one-line warning when ``speed`` [rad/s] lies above the band the model was fitted
+    on (:func:`soil_fmu.band.band_warning`), else none."""
+    from soil_fmu.band import band_warning
+
+    line = band_warning(load_model(model, allow_unstable=True), float(speed), what, source)
+    return [line] if line else []
+
+
+def modal_band_warnings(model, tables, source: str = "the soil model") -> list[str]:
+    """A warning naming the platform's modes (a platform DOF among the significant
+    components of the eigenvector) whose frequency lies above the model's band: their
+    frequency and damping come from the model's extrapolation (:mod:`soil_fmu.band`)."""
+    from soil_fmu.band import EXTRAPOLATION_RULE, model_band
+
+    band = model_band(load_model(model, allow_unstable=True))
+    if band is None:
+        return []
+    out = []
+    for t in tables:
+        n_platform = 2 * len(t.dofs)
+        high = [r for r in t.rows if r.beta > band[1] * (1 + 1e-9)
+                and any(i <= n_platform for i in r.significant)]
+        if high:
+            out.append(f"{t.name}: mode(s) " + ", ".join(
+                f"{r.index} ({r.beta:.4g} rad/s)" for r in high)
+                + f" above the band of {source} ({band[0]:.4g}-{band[1]:.4g} rad/s, the "
+                f"table's rows): {EXTRAPOLATION_RULE}")
+    return out
+
+
 # ---------------------------------------------------------------------------- FMUs
 @dataclass
 class FMUs:
@@ -640,7 +672,8 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
     check_run("this run", nsteps, kind, rows=prof.t_end / output_step, output=output,
               allow=allow_large)
     source = source or (str(model) if isinstance(model, (str, Path)) else "the soil model")
-    warnings = passivity_warnings(m, source)
+    warnings = passivity_warnings(m, source) + band_warnings(m, prof.max_speed(),
+                                                             "the rotor", source)
     definition = {"mode": mode, "step": step, "output_step": output_step,
                   "profile": prof.describe(), "platform": dataclasses.asdict(pl),
                   "model": source, "dofs": list(m.dofs)}
@@ -882,8 +915,41 @@ def sweep(soil, varied: dict, out_dir, *, base: dict | None = None,
                              f"model is planar ({', '.join(model.dofs)}): give the planar "
                              "platform's flags (--m-r ... --h-f)")
         base_case = {k: b[k] for k in PLATFORM_PARAMS + run_options}
-    return run_sweep(model, base_case, varied, out_dir, scheduler=scheduler, workers=workers,
-                     limits=limits or {}, progress=progress, fresh=fresh, source=source)
+    result = run_sweep(model, base_case, varied, out_dir, scheduler=scheduler,
+                       workers=workers, limits=limits or {}, progress=progress, fresh=fresh,
+                       source=source)
+    result.warnings = _sweep_band_warnings(model, b, varied, source)
+    return result
+
+
+def _sweep_band_warnings(model, base: dict, varied: dict, source: str) -> list[str]:
+    """One warning if some cases run the rotor above the soil model's band (a case's
+    ``soil_stiffness`` alpha moves the band by sqrt(alpha))."""
+    import math
+
+    from soil_fmu.band import EXTRAPOLATION_RULE, model_band
+    from ssi_kernel.speed import profile_from_options
+
+    from .sweep import expand
+
+    band = model_band(model)
+    if band is None:
+        return []
+    over = []
+    for case in expand(varied):
+        p = {**base, **case}
+        top = profile_from_options(p["profile"], beta0=p["beta0"], t_e=p["t_e"],
+                                   t_end=p["t_end"], omega0=p["omega0"],
+                                   t_hold=p["t_hold"]).max_speed()
+        hi = band[1] * math.sqrt(float(case.get("soil_stiffness", 1.0)))
+        if top > hi * (1 + 1e-9):
+            over.append((top, hi))
+    if not over:
+        return []
+    worst = max(over, key=lambda o: o[0] / o[1])
+    return [f"{len(over)} of {len(expand(varied))} cases run the rotor above the band of "
+            f"{source} (worst: {worst[0]:.4g} rad/s against a band up to {worst[1]:.4g} "
+            f"rad/s): {EXTRAPOLATION_RULE}"]
 
 
 def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,

@@ -184,13 +184,15 @@ def compile_engine(kind: str = "soil", *, compiler: str | None = None,
 
 
 # ---------------------------------------------------------------------------- resources
-def model_dat(matrices, guid: str, nominal=None) -> str:
+def model_dat(matrices, guid: str, nominal=None, band=None) -> str:
     """The soil model as ``resources/model.dat`` (read by soil_model.c).
 
     Plain text: ``ssi-soil-model 1``, ``guid G``, ``n N``, ``nx NX``, then ``A``, ``B``,
     ``C``, ``D0``, ``D1`` each followed by its entries row-major (``repr`` of the doubles:
     exact round trip), optionally ``nominal`` and the nx + 2 states' nominals
-    (:func:`ssi_kernel.nominals.soil_state_nominals`; 1 without), then ``end``.
+    (:func:`ssi_kernel.nominals.soil_state_nominals`; 1 without), optionally ``band``
+    and the band [rad/s] the model was fitted on (:func:`soil_fmu.band.model_band`; the
+    FMU logs it on instantiation), then ``end``.
     ``matrices`` = ``(A, B, C, D0, D1)`` in the physical ports
     (:func:`ssi_kernel.contract.physical_matrices`).
     """
@@ -205,6 +207,8 @@ def model_dat(matrices, guid: str, nominal=None) -> str:
         lines.append(name)
         lines += [" ".join(repr(float(v)) for v in values[i:i + 6])
                   for i in range(0, len(values), 6)]
+    if band is not None:
+        lines += ["band", f"{float(band[0])!r} {float(band[1])!r}"]
     lines.append("end")
     return "\n".join(lines) + "\n"
 
@@ -450,6 +454,7 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
     -------
     Path
     """
+    from soil_fmu.band import band_description, model_band
     from ssi_kernel.contract import parse_model, physical_matrices
     from ssi_kernel.nominals import DEFAULT_MOTION, soil_state_nominals
 
@@ -485,13 +490,15 @@ def build_native_soil_fmu(model, dest, name: str | None = None, *,
         return ([index[ports[j]] for j in p["q"]] + [index[f"v_{ports[j]}"] for j in p["v"]]
                 + [index[f"x[{k + 1}]"] for k in p["x"]])
 
+    band = model_band(model)
     md = model_description(
         variables, "SoilImpedance", ident, guid, [p.name for p in sources if p.suffix == ".c"],
         "Frequency-dependent soil impedance of a pile group as a rational model with internal "
         "states (Cazzani & Ruge 2013); exact stepping in co-simulation, its states for the "
-        "importer's solver in model exchange; ports w, u [m], phi [rad]", deps, default_step)
+        "importer's solver in model exchange; ports " + ", ".join(ports) + "; "
+        + band_description(band), deps, default_step)
     return _write_fmu(dest, md, engines_for("soil", engine), ident,
-                      {"model.dat": model_dat((A, B, C, D0, D1), guid, nominal),
+                      {"model.dat": model_dat((A, B, C, D0, D1), guid, nominal, band),
                        "model.json": model.to_json()}, sources, libs)
 
 

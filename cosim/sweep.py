@@ -256,6 +256,8 @@ class SweepResult:
         Cases run now, skipped as already finished, and failed (of those run now).
     chart : Path or None
         ``DIR/sweep.png``.
+    warnings : list of str
+        Set by :func:`cosim.api.sweep`: cases whose rotor runs above the soil model's band.
     """
 
     csv: Path
@@ -265,6 +267,7 @@ class SweepResult:
     skipped: int = 0
     failed: int = 0
     chart: Path | None = None
+    warnings: list = field(default_factory=list)
 
 
 #: the translations a displacement or velocity limit applies to (planar, six DOFs)

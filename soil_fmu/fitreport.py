@@ -58,28 +58,61 @@ def band_errors(blk, omega1: float | None) -> list[tuple[str, float, float]]:
     return out
 
 
-def hysteretic_note(blk) -> str | None:
-    """Why the fit misses the table's lowest frequencies, if it is the table's
-    frequency-independent material damping: a diagonal entry whose lowest row has
-    ``Im K / Re K`` far above a causal model's (``soil_fmu.vectfit.looks_hysteretic``)."""
-    from .vectfit import looks_hysteretic
+def loss_lines(blk) -> list[str]:
+    """The block's loss factors ``Im K / Re K`` (table / model) per diagonal entry at the
+    lowest rows and at 0.1 and 1 Hz, and from which frequency the model holds the table's
+    within 10 % (:func:`soil_fmu.losses.loss_factors`), as report lines."""
+    from .losses import KEEP_TOLERANCE, loss_factors
 
-    if not looks_hysteretic(blk.omega, blk.K_data):
-        return None
-    j = int(np.argmin(blk.omega))
-    Km = blk.model.frequency_response(blk.omega[j:j + 1])[0]
-    parts = []
-    for i, dof in enumerate(blk.dofs):
-        k, m = blk.K_data[j, i, i], Km[i, i]
-        if k.real > 0:
-            parts.append(f"{entry_name(dof, dof)} {k.imag / k.real:.3f} (model "
-                         f"{m.imag / m.real:.3f}; its error there: Re "
-                         f"{abs(m.real - k.real) / abs(k):.1%}, Im "
-                         f"{abs(m.imag - k.imag) / abs(k):.1%} of |K|)")
-    return ("the table's damping at its lowest frequency is hysteretic (frequency "
-            f"independent): Im K / Re K at {blk.omega[j]:.4g} rad/s = {', '.join(parts)}. "
-            "A causal model's Im K vanishes as Omega -> 0 (Kramers-Kronig), so no stable "
-            "model follows the table there")
+    lf = loss_factors(blk.omega, blk.K_data, blk.model, blk.dofs)
+    pts = lf["points"]
+    lines = ["  loss factor Im K / Re K, table / model (the table's interpolated in log "
+             "Omega; below its lowest row held at that row's value):"]
+    lines.append("    " + f"{'entry':<10}" + "".join(f"{p['label'].split(' (')[0]:>22}"
+                                                       for p in pts))
+    top = float(np.max(blk.omega))
+    given_up = []
+    for d, e in lf["entries"].items():
+        cells = "".join(f"{t:>12.3g} / {m:<7.3g}" for t, m in zip(e["table"], e["model"]))
+        lines.append(f"    {entry_name(d, d):<10}{cells}")
+        kf = e["kept_from"]
+        given_up.append(f"{entry_name(d, d)} from {kf:.4g} rad/s ({kf / (2 * np.pi):.3g} Hz)"
+                        if kf < top else f"{entry_name(d, d)} nowhere up to the top row")
+    if any(p["label"].endswith("held)") for p in pts):
+        lines.append("    (0.1 Hz / 1 Hz below the lowest row: the table's value there is "
+                     "its lowest row's, assuming frequency-independent material damping)")
+    lines.append(f"    the model holds the table's loss factor within {KEEP_TOLERANCE:.0%} "
+                 f"up to the top row: {'; '.join(given_up)}; below that it gives the damping "
+                 "up (a causal model's Im K vanishes as Omega -> 0; --keep-damping-from F "
+                 "holds it from F Hz by relaxation terms)")
+    return lines
+
+
+def band_lines(result: FitResult) -> list[str]:
+    """The model's band and what it does above it (:mod:`soil_fmu.band`)."""
+    from .band import EXTRAPOLATION_RULE, beyond_band, model_band
+
+    band = model_band(result.model)
+    if band is None:
+        return []
+    lines = [f"band: fitted on {band[0]:.4g}-{band[1]:.4g} rad/s (the table's rows; written "
+             f"into the model and its FMU); {EXTRAPOLATION_RULE}. Above the top row, per "
+             "diagonal entry, Re K against its value at the top row and Im K / Omega "
+             "against D1 (the asymptote's damping):"]
+    rows = beyond_band(result.model)
+    by_entry = {}
+    for r in rows:
+        by_entry.setdefault(r["entry"], []).append(r)
+    for d, rs in by_entry.items():
+        lines.append(f"  {d:<5} " + "; ".join(
+            f"x{r['factor']:g} ({r['omega']:.4g} rad/s): Re {r['re_ratio']:.3g}, "
+            f"Im/(Omega D1) {r['damping_ratio']:.3g}" for r in rs))
+    speed = result.options.operating_speed
+    if speed is not None and speed > band[1] * (1 + 1e-9):
+        lines.append(f"WARNING: the operating speed {speed:.4g} rad/s is above the band "
+                     f"({band[1]:.4g} rad/s): the response check above {band[1]:.4g} rad/s "
+                     "compares the model's extrapolation with the table's end value")
+    return lines
 
 
 def _fmt_matrix_dev(lim: dict, dofs) -> list[str]:
@@ -205,9 +238,7 @@ def format_report(result: FitResult) -> str:
             "table's response)" if omega1 else "") + ", worst entry, RMS / max:")
         for name, rms, mx in band_errors(b, omega1):
             lines.append(f"    {name}: {rms:.2%} / {mx:.2%}")
-        hyst = hysteretic_note(b) if b.method == "vf" else None
-        if hyst:
-            lines.append(f"  note: {hyst}")
+        lines += loss_lines(b)
         gaps = between_rows(b)
         if gaps:
             lines.append(
@@ -255,6 +286,10 @@ def format_report(result: FitResult) -> str:
     if resp:
         lines.append("")
         lines += resp
+    band = band_lines(result)
+    if band:
+        lines.append("")
+        lines += band
     return "\n".join(lines)
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
 
+from .band import fitted_band
 from .deflation import DeflationError, deflate
 from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE, bounds, dashpot_limit, static_limit
 from .matrix_table import MatrixTable, model_dof
@@ -895,6 +896,7 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         "weighting": opts.weighting if opts.method == "vf" else None,
         "limits_honoured": bool(opts.method == "vf" and opts.limits),
         "error_unit": unit[1],
+        "band": fitted_band(omega),
         "blocks": [_block_meta(b) for b in blocks],
     }
     model = SoilModel.combine([b.model for b in blocks], metadata=meta)

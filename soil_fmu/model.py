@@ -29,6 +29,7 @@ import numpy as np
 from ssi_kernel.constants import dof_family
 from ssi_kernel.contract import ModelData, ModelError, parse_model, read_model
 
+from .band import scaled_band
 from .files import write_text_atomic
 
 __all__ = ["ModelError", "SoilModel"]
@@ -142,6 +143,8 @@ class SoilModel:
             raise ModelError(f"soil_stiffness = {alpha!r} must be a positive number")
         r = math.sqrt(alpha)
         meta = {**self.metadata, "soil_stiffness": float(alpha)}
+        if "band" in meta:  # its frequencies scale by sqrt(alpha)
+            meta["band"] = scaled_band(meta["band"], r)
         return SoilModel(r * self.A, self.B, alpha * r * self.C, alpha * self.D0,
                          r * self.D1, self.dofs, self.scaling_length,
                          [dict(b) for b in self.blocks], meta)

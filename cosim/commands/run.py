@@ -130,7 +130,8 @@ def cmd_simulate(args) -> int:
     if est["seconds"] > 10:
         print(f"estimate: {est['steps']:.3g} steps, about {est['seconds']:.0f} s, "
               f"{est['bytes'] / 1e6:.3g} MB of rows", file=sys.stderr)
-    early = api.passivity_warnings(model, args.soil)
+    early = (api.passivity_warnings(model, args.soil)
+             + api.band_warnings(model, profile.max_speed(), "the rotor", args.soil))
     warn(early)  # before a long run
     sim = api.simulate(model, platform=platform, profile=profile, mode=args.mode,
                        step=args.step, output_step=output_step, algorithm=args.algorithm,
@@ -191,10 +192,15 @@ def cmd_modal(args) -> int:
         text = (f"rotor speed {tables[0].speed:g} rad/s (the gyroscopic terms of the "
                 "spinning rotor; --speed sets it)\n\n" + text)
     print(text)
+    warn(api.modal_band_warnings(model, tables, args.model))
+    if tables and tables[0].speed is not None:
+        warn(api.band_warnings(model, tables[0].speed, "the modes' rotor speed", args.model))
     if args.campbell:
         cb = api.campbell(model, platform=platform,
                           speeds=np.linspace(0.0, args.campbell_max, 201))
         fig = Path(args.campbell)
+        warn(api.band_warnings(model, args.campbell_max, "the Campbell diagram",
+                               args.model))
         cb.plot(fig, f"Campbell diagram of {Path(args.model).name}")
         cb.to_csv(fig.with_suffix(".csv"))
         crit = ", ".join(f"{w:.2f}" for w, _ in cb.critical) or "none"

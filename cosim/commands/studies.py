@@ -155,6 +155,7 @@ def cmd_sweep(args) -> int:
     except SweepInterrupted as exc:
         print(f"cosim sweep: interrupted: {exc}", file=sys.stderr)
         return 130
+    warn(res.warnings)
     print(f"ran {res.ran} cases ({res.failed} failed), skipped {res.skipped} already "
           f"finished; wrote {res.csv}" + (f" and {res.chart}" if res.chart else ""))
     over = sum(str(r.get("over_limit")) == "1" for r in res.rows)

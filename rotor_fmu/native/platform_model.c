@@ -840,6 +840,8 @@ fail:
 
 const char *model_guid(const Model *m) { return m->guid; }
 
+const char *model_info(const Model *m) { (void)m; return NULL; }
+
 /* the first value references of the blocks of platform_config.h */
 #define VR_KIF(m) ((m)->off[PLATFORM_K_IF])
 #define VR_CIF(m) ((m)->off[PLATFORM_C_IF])

@@ -45,14 +45,24 @@ DEFAULT_STEP = importlib.import_module(_KERNEL + ".constants").DEFAULT_STEP
 fmu_layout = importlib.import_module(_KERNEL + ".fmu_layout")
 
 
+#: the modelDescription's description; the band the model was fitted on follows it (an
+#: instance attribute: pythonfmu prefers a class attribute of that name to the instance's)
+DESCRIPTION = ("Frequency-dependent soil impedance of a pile group as a rational model with "
+               "internal states (Cazzani & Ruge 2013); exact stepping")
+
+
 class SoilImpedance(FastSlave):
     author = "ssi-cosim"
-    description = ("Frequency-dependent soil impedance of a pile group as a rational model with "
-                   "internal states (Cazzani & Ruge 2013); exact stepping")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         data = read_model(os.path.join(self.resources, "model.json"))  # else: no instance
+        band = (data.metadata or {}).get("band") or {}
+        self.description = DESCRIPTION
+        if "omega_max" in band:  # the band the model was fitted on (soil_fmu.band)
+            self.description += (f"; fitted band {band['omega_min']:.6g}-"
+                                 f"{band['omega_max']:.6g} rad/s (the table's rows); "
+                                 f"{band.get('extrapolation', '')}")
         self.dofs, A, B, C, D0, D1 = physical_matrices(data)
         n = self.n = len(self.dofs)
         self.stepper = SoilStepper(A, B, C, D0, D1, DEFAULT_STEP)

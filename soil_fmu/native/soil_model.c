@@ -55,6 +55,7 @@ typedef struct {
 
 struct Model {
     char guid[128];
+    char info[MODEL_MSG]; /* logged on instantiation: the band the model was fitted on */
     size_t n, nx;
     double *A, *B, *C, *D0, *D1, *CA, *CB;
     /* interface */
@@ -336,6 +337,21 @@ Model *model_load(const char *dir, char *msg)
         }
         t = res_token(&p);
     }
+    if (t && strcmp(t, "band") == 0) { /* optional: the fitted band [rad/s] */
+        double *band = read_numbers(&p, "band", 2, msg);
+        if (!band) goto fail;
+        if (!(band[0] >= 0.0 && band[1] > band[0])) {
+            snprintf(msg, MODEL_MSG, "model.dat: band %g-%g rad/s is not an interval",
+                     band[0], band[1]);
+            free(band);
+            goto fail;
+        }
+        snprintf(m->info, sizeof m->info, "the soil model was fitted on %.4g-%.4g rad/s (the "
+                 "table's rows); above %.4g rad/s it extrapolates (K -> D0 + i Omega D1) "
+                 "and no data checks it", band[0], band[1], band[1]);
+        free(band);
+        t = res_token(&p);
+    }
     if (!t || strcmp(t, "end") != 0) {
         snprintf(msg, MODEL_MSG, "model.dat: expected 'end', found '%s'", t ? t : "the end of "
                  "the file");
@@ -377,6 +393,8 @@ fail:
 }
 
 const char *model_guid(const Model *m) { return m->guid; }
+
+const char *model_info(const Model *m) { return m->info[0] ? m->info : NULL; }
 unsigned model_num_variables(const Model *m) { return m->off[SOIL_NBLOCKS]; }
 
 /* ------------------------------------------------------------------ values */

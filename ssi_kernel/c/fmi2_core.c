@@ -209,6 +209,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     in->logging_on = loggingOn;
     in->phase = PHASE_INSTANTIATED;
     in->model = tmp.model;
+    if (model_info(in->model)) logf_(in, fmi2OK, "fmi2Instantiate: %s", model_info(in->model));
     return in;
 }
 

@@ -40,6 +40,8 @@ typedef struct Model Model;
 SSI_HIDDEN Model *model_load(const char *dir, char *msg);
 SSI_HIDDEN void model_free(Model *m);
 SSI_HIDDEN const char *model_guid(const Model *m);
+/* What the core logs (fmi2OK, when logging is on) after instantiation, or NULL. */
+SSI_HIDDEN const char *model_info(const Model *m);
 SSI_HIDDEN unsigned model_num_variables(const Model *m);
 
 /* Real variables by value reference (checked by the core: vr < model_num_variables). */

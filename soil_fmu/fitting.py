@@ -589,6 +589,14 @@ AUTO_KNEE = 1.1
 #: order "auto" stops after this many orders in a row that did not bring the error below
 #: 1 / AUTO_KNEE of the best so far (a plateau: the next orders are no better than it)
 AUTO_PLATEAU = 6
+#: order "auto" past the tolerance: an order counts as a gain if it divides the error by
+#: at least this factor (a table made from a rational model falls to round-off at its
+#: true order) ...
+AUTO_GAIN = 2.0
+#: ... and the search ends after this many orders in a row without a gain; below this
+#: error (round-off of the fit's least squares) no order gains anything
+AUTO_PAST = 2
+AUTO_ROUNDOFF = 1e-10
 
 
 def _measure_name(opts: FitOptions) -> str:
@@ -621,10 +629,14 @@ def _progress(opts: FitOptions, dofs, total: int):
 
 
 def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
-    """The smallest order whose fit is sound and reaches ``opts.tolerance`` in the fit's
-    own measure, trying 1 .. ``opts.max_order`` (until ``AUTO_PLATEAU`` orders in a row
-    have not lowered the error by the factor ``AUTO_KNEE``); if none does, the smallest
-    sound order within ``AUTO_KNEE`` of the smallest error reached.
+    """The order of a sound fit that reaches ``opts.tolerance`` in the fit's own measure,
+    trying 1 .. ``opts.max_order``: the first that reaches it, or a higher one while each
+    higher order divides the error by ``AUTO_GAIN`` (the tolerance is a bound, not a
+    target: a table made from a rational model is recovered at its true order, to
+    round-off), ending after ``AUTO_PAST`` orders without that gain; the scan also ends
+    once ``AUTO_PLATEAU`` orders in a row have not lowered the error by the factor
+    ``AUTO_KNEE``.  If no order reaches the tolerance, the smallest sound order within
+    ``AUTO_KNEE`` of the smallest error reached.
 
     Sound: vf passive, pade stable after deflation; with response weighting also the
     peaks of the platform's steady-state unbalance response from the block's model within
@@ -662,9 +674,11 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     name = _measure_name(opts)
     rows = []  # (block, sound, response deviation or nan)
     best_seen, since = np.inf, 0
+    reached = None  # the order chosen once the tolerance is reached (goes on while it gains)
+    past = 0  # orders tried since, without a gain of AUTO_GAIN
     for M in range(1, opts.max_order + 1):
-        if since >= AUTO_PLATEAU:
-            break  # the error has not fallen below 1/AUTO_KNEE of its best for a while
+        if since >= AUTO_PLATEAU or (reached is not None and past >= AUTO_PAST):
+            break  # a plateau, or no gain for AUTO_PAST orders past the tolerance
         blk = fit(M)
         ok = sound(blk)
         since += 1
@@ -679,15 +693,28 @@ def _auto_order(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
         rows.append((blk, ok, dev))
         bar.update()
         peaks_ok = not by_response or dev <= opts.response_tolerance
-        if ok and peaks_ok and blk.measure <= opts.tolerance:
-            bar.close()
-            blk.notes.insert(0, f"order {M} chosen automatically: the smallest whose {what} "
-                             f"fit reaches the tolerance {opts.tolerance:.2%} ({name}: "
-                             f"{blk.measure:.3%})" + (
-                                 f" with the response peaks within "
-                                 f"{opts.response_tolerance:.2%} ({dev:.2%})"
-                                 if by_response else ""))
-            return blk
+        good = ok and peaks_ok and blk.measure <= opts.tolerance
+        if reached is None:
+            if good:
+                reached, first = (blk, dev), M
+            continue
+        past += 1
+        if good and reached[0].measure > AUTO_ROUNDOFF \
+                and blk.measure < reached[0].measure / AUTO_GAIN:
+            reached, past = (blk, dev), 0
+    if reached is not None:
+        bar.close()
+        blk, dev = reached
+        gained = blk.order > first
+        blk.notes.insert(0, f"order {blk.order} chosen automatically: " + (
+            f"the {what} fit reaches the tolerance {opts.tolerance:.2%} at order {first} "
+            f"and its error falls by at least {AUTO_GAIN:g}x per order up to {blk.order}"
+            if gained else f"the smallest whose {what} fit reaches the tolerance "
+            f"{opts.tolerance:.2%}") + f" ({name}: {blk.measure:.3%}; "
+            f"the next {len(rows) - blk.order} order(s) gain less than {AUTO_GAIN:g}x)"
+            + (f" with the response peaks within {opts.response_tolerance:.2%} ({dev:.2%})"
+               if by_response else ""))
+        return blk
     bar.close()
 
     def row_text(M, b, ok, d):

@@ -191,3 +191,46 @@ def test_cosim_fit_takes_a_platform_file_for_a_six_dof_table(tmp_path, capsys):
     named = {ln.split()[0] for ln in lines[1:] if ln.startswith("  ") and "peak" in ln
              and not ln.strip().startswith("operating")}
     assert named == {"uy", "uz", "rxL"}, named
+
+
+@pytest.mark.parametrize("dimensionless", [False, True])
+def test_the_default_fit_recovers_an_exactly_rational_soil_at_its_true_orders(dimensionless):
+    """All defaults (``cosim fit``: order auto with the 0.5 % tolerance): the tolerance is
+    a bound, not a target, so order auto goes on while the error falls and stops at the
+    networks' true orders, at round-off, in SI and as a dimensionless (a0) table; and the
+    planar table of a two-DOF and a one-DOF network the same."""
+    from soil_fmu.matrix_table import exponent
+
+    om = np.geomspace(0.5, 200.0, 60)
+    table, exact = _six_dof_network(om)
+    conv = {}
+    if dimensionless:  # k = K / (Es d^n) against a0 = Omega d / cs
+        es, d, cs = 2.5e6, 2.0, 400.0
+        entries = {(r, c): table.entry(r, c) / (es * d ** exponent(r, c))
+                   for r in DOFS for c in DOFS if np.any(table.entry(r, c) != 0)}
+        table = _assemble(om * d / cs, "a0", entries, [" six-DOF network"], "network",
+                          where="network")
+        conv = {"es": es, "diameter": d, "cs": cs}
+    res = fit_table(table, **conv)
+    orders = {tuple(b.dofs): b.order for b in res.blocks}
+    assert orders == {("ux", "ryL", "rzL"): 4, ("uy", "rxL"): 2, ("uz",): 4}, [
+        b.notes[0] for b in res.blocks]
+    for b in res.blocks:
+        assert max(e["rel_rms"] for e in b.errors.values()) < 1e-13, b.dofs  # 4e-16
+    t = np.array([L if d_.endswith("L") else 1.0 for d_ in res.model.dofs])
+    w = np.geomspace(0.05, 2000.0, 200)
+    Km = res.model.frequency_response(w) * t[None, :, None] * t[None, None, :]
+    assert np.max(np.abs(Km - exact(w))) / np.max(np.abs(exact(w))) < 1e-13
+    # planar: zz of a one-mass network, hh/hr/rr of a two-mass one
+    from soil_fmu.tables import ImpedanceTable
+
+    _, Kv, Cv, mv = network_model(1, 1, seed=4)
+    _, Kh, Ch, mh = network_model(2, 2, seed=5)
+    zz = network_response(Kv, Cv, mv, 1, 1j * om)[:, 0, 0]
+    H = network_response(Kh, Ch, mh, 2, 1j * om)
+    planar = ImpedanceTable(om, "omega", {"zz": zz, "hh": H[:, 0, 0], "hr": H[:, 1, 0] * L,
+                                          "rh": H[:, 0, 1] * L, "rr": H[:, 1, 1] * L ** 2},
+                            source="networks")
+    res = fit_table(planar)
+    assert [b.order for b in res.blocks] == [2, 4], [b.notes[0] for b in res.blocks]
+    assert max(max(e["rel_rms"] for e in b.errors.values()) for b in res.blocks) < 1e-13

@@ -240,6 +240,7 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
         cs: float | None = None, hysteretic_damping: float = 0.0, symmetrize: bool = True,
         deflate: bool = True, refit: bool = False, enforce_passivity: bool = True,
         weighting: str = "relative", free_limits: bool = False,
+        keep_damping_from: float | None = None,
         operating_speed: float = 180.0, platform: Platform | None = None,
         max_error: float = 0.15, force: bool = False, allow_unstable: bool = False,
         allow_large: bool = False, progress: bool = False, symmetry: str = "none") -> Fit:
@@ -279,6 +280,11 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
         per-entry RMS.
     free_limits : bool
         vf: fit K(0) and D1 freely instead of keeping them from the table.
+    keep_damping_from : float, optional
+        [Hz]: hold the table's loss factor from this frequency to its top row by
+        relaxation terms (:mod:`soil_fmu.relaxation`); ``Re K`` then drifts as causality
+        demands (the table's at this frequency, ``K(0)`` the causal model's).  Default:
+        ``K(0)`` kept, the damping given up below the frequency the report names.
     operating_speed : float
         The rotor's top speed [rad/s] for the response check.
     platform : Platform or RigidPlatform, optional
@@ -324,6 +330,11 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
         raise SSIError(f"`operating_speed` {operating_speed!r} must be positive")
     if not max_error > 0:
         raise SSIError(f"`max_error` {max_error!r} must be positive")
+    if keep_damping_from is not None:
+        top = float(np.max(t.si().frequency)) / (2 * np.pi)
+        if not (method == "vf" and 0 < keep_damping_from < top):
+            raise SSIError(f"`keep_damping_from` {keep_damping_from!r} Hz must be positive "
+                           f"and below the table's top row ({top:.4g} Hz), with method vf")
     orders = _orders(order, order_vertical, order_horizontal, method, t.dataset)
     fixed = [v for v in orders.values() if v != "auto"]
     check_fit(len(t.table), max(fixed + ([max_order] if "auto" in orders.values() else [])
@@ -340,6 +351,7 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
                       tolerance=tolerance, max_order=max_order,
                       response_tolerance=response_tolerance, progress=progress,
                       weighting=weighting, limits=not free_limits,
+                      keep_damping_from=keep_damping_from,
                       operating_speed=operating_speed,
                       platform=platform or Platform(L=scaling_length),
                       symmetrize=symmetrize, deflate=deflate,

@@ -67,7 +67,8 @@ def loss_lines(blk) -> list[str]:
     lf = loss_factors(blk.omega, blk.K_data, blk.model, blk.dofs)
     pts = lf["points"]
     lines = ["  loss factor Im K / Re K, table / model (the table's interpolated in log "
-             "Omega; below its lowest row held at that row's value):"]
+             "Omega; below its lowest row Im K = H0 + Omega C through the two lowest rows, "
+             "material damping and radiation, Re K the lowest row's):"]
     lines.append("    " + f"{'entry':<10}" + "".join(f"{p['label'].split(' (')[0]:>22}"
                                                        for p in pts))
     top = float(np.max(blk.omega))
@@ -78,13 +79,24 @@ def loss_lines(blk) -> list[str]:
         kf = e["kept_from"]
         given_up.append(f"{entry_name(d, d)} from {kf:.4g} rad/s ({kf / (2 * np.pi):.3g} Hz)"
                         if kf < top else f"{entry_name(d, d)} nowhere up to the top row")
-    if any(p["label"].endswith("held)") for p in pts):
-        lines.append("    (0.1 Hz / 1 Hz below the lowest row: the table's value there is "
-                     "its lowest row's, assuming frequency-independent material damping)")
+    if blk.relaxation is None:
+        lines.append(f"    the model holds the table's loss factor within {KEEP_TOLERANCE:.0%} "
+                     f"up to the top row: {'; '.join(given_up)}; below that it gives the "
+                     "damping up (a causal model's Im K vanishes as Omega -> 0; "
+                     "--keep-damping-from F holds it from F Hz by relaxation terms)")
+        return lines
+    r = blk.relaxation
     lines.append(f"    the model holds the table's loss factor within {KEEP_TOLERANCE:.0%} "
-                 f"up to the top row: {'; '.join(given_up)}; below that it gives the damping "
-                 "up (a causal model's Im K vanishes as Omega -> 0; --keep-damping-from F "
-                 "holds it from F Hz by relaxation terms)")
+                 f"up to the top row: {'; '.join(given_up)} (asked: from "
+                 f"{r['omega_f'] / (2 * np.pi):g} Hz, by {len(r['relaxation_rad_s'])} "
+                 f"relaxation terms, {r['states']} states)")
+    lines.append("  Re K against the table's (the drift causality demands of the held loss; "
+                 f"equal at {r['omega_f'] / (2 * np.pi):g} Hz), per entry at 0 (K(0)) / the "
+                 "lowest row / the top row: " + "; ".join(
+                     f"{entry_name(d, d)} {z - 1:+.1%} / {lo - 1:+.1%} / {hi - 1:+.1%}"
+                     for d, z, lo, hi in zip(r["dofs"], r["drift"]["zero"],
+                                             r["drift"]["lowest_row"],
+                                             r["drift"]["top_row"])))
     return lines
 
 

@@ -75,6 +75,9 @@ class FitOptions:
     platform: object = None  # ssi_kernel.platform.Platform of the response check/weighting
     operating_speed: float | None = PAPER_OPERATING_SPEED  # rad/s, the response check
     progress: bool = False  # order "auto": a progress bar per block (tqdm, on stderr)
+    #: [Hz]: hold the table's low-frequency loss factor from this frequency up by
+    #: relaxation terms (soil_fmu.relaxation); None: keep K(0), give the damping up below
+    keep_damping_from: float | None = None
 
     def response_platform(self, six_dof: bool = False):
         """The platform of the response check and weighting, on the model's scaled DOFs.
@@ -141,6 +144,7 @@ class BlockFit:
     uniform_error: float | None = None  # vf: worst error of the uniformly weighted fit
     response_deviation: float | None = None  # vf: largest deviation of the response peaks
     limits: dict | None = None  # K(0) and D1: the table's, the model's, how (fit_limits)
+    relaxation: dict | None = None  # keep_damping_from: soil_fmu.relaxation.causal_target
 
 
 @dataclass
@@ -907,8 +911,11 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
                 f"{opts.method} fit of order {M} needs; lower `order`")
         idx = [dofs.index(d) for d in bd]
         Kb = K[:, idx][:, :, idx]
-        blk = _fit_block(omega, Kb, bd, bopts, unit[0])
-        if opts.method == "vf" and blk.order > 0:
+        if opts.keep_damping_from is not None:
+            blk = _fit_with_relaxation(omega, Kb, bd, bopts, unit[0])
+        else:
+            blk = _fit_block(omega, Kb, bd, bopts, unit[0])
+        if opts.method == "vf" and blk.order > 0 and blk.relaxation is None:
             _causality_note(blk, unit[0], opts.weighting)
         if blk.limits is None:
             blk.limits = _limits_meta(None, blk.model, omega, Kb)
@@ -922,6 +929,7 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
         "symmetrized": opts.symmetrize,
         "weighting": opts.weighting if opts.method == "vf" else None,
         "limits_honoured": bool(opts.method == "vf" and opts.limits),
+        "keep_damping_from_hz": opts.keep_damping_from,
         "error_unit": unit[1],
         "band": fitted_band(omega),
         "blocks": [_block_meta(b) for b in blocks],
@@ -930,6 +938,57 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
     conv = ({"es": float(es), "diameter": float(diameter), "cs": float(cs)}
             if None not in (es, diameter, cs) else None)
     return FitResult(model, blocks, unit, table, opts, conv)
+
+
+def _fit_with_relaxation(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
+    """The block with its low-frequency loss factor held from ``opts.keep_damping_from``
+    [Hz] up (:mod:`soil_fmu.relaxation`): the table's elastic part ``K / (1 + i eta)``
+    (``eta`` its frequency-independent loss at the lowest rows,
+    :func:`~soil_fmu.relaxation.block_loss`) fitted as any table, times the causal
+    constant-loss factor ``S(s)`` of relaxation terms spread from F to the top row
+    (:func:`~soil_fmu.relaxation.modulus_factor`, :func:`~soil_fmu.relaxation.times_factor`).
+    The block's data, errors and response check are then against the causal target
+    ``K / (1 + i eta) S(i Omega)``, equal to the table at F; its ``relaxation`` gives the
+    drift of ``Re K`` the held loss demands."""
+    from .relaxation import block_loss, factor_response, modulus_factor, times_factor
+
+    f = float(opts.keep_damping_from)
+    top = float(np.max(omega))
+    if not (math.isfinite(f) and 0 < 2 * math.pi * f < top):
+        raise FitError(f"keep_damping_from = {f!r} Hz must be positive and below the "
+                       f"table's top row ({top / (2 * math.pi):.4g} Hz)")
+    eta = block_loss(omega, Kb)
+    if not eta > 0:
+        raise FitError(f"block {dofs}: the table has no frequency-independent damping at its "
+                       "lowest rows (Im K ~ H0 + Omega C through them gives H0 = 0): there "
+                       "is no loss to keep; fit without keep_damping_from")
+    w, res, d = modulus_factor(2 * math.pi * f, top, eta)
+    K_el = Kb / (1 + 1j * eta)
+    blk = _fit_block(omega, K_el, dofs, opts, unit)
+    S = factor_response(omega, w, res, d)
+    T = K_el * S[:, None, None]
+    model = times_factor(blk.model, w, res, d)
+    blk.model, blk.K_data = model, T
+    blk.errors = component_errors(T, model.frequency_response(omega), dofs, unit)
+    rep = check_passivity(model, omega)
+    rep.passive = rep.passive and passivity_problem(model) is None
+    blk.passivity = rep.to_dict()
+    lo, hi = int(np.argmin(omega)), int(np.argmax(omega))
+    re = np.diagonal(Kb.real, axis1=1, axis2=2)
+    drift = {"zero": np.diag(model.static_stiffness()) / re[lo],
+             "lowest_row": np.diagonal(T[lo].real) / re[lo],
+             "top_row": np.diagonal(T[hi].real) / re[hi]}
+    blk.relaxation = {"omega_f": 2 * math.pi * f, "eta": eta, "dofs": list(dofs),
+                      "relaxation_rad_s": w.tolist(), "states": len(w) * len(dofs),
+                      "drift": {k: v.tolist() for k, v in drift.items()}}
+    blk.notes.insert(0, (
+        f"loss factor held from {f:g} Hz ({2 * math.pi * f:.4g} rad/s) to the top row: the "
+        f"table's frequency-independent loss at its lowest rows, eta = {eta:.3f}, by "
+        f"{len(w)} relaxation terms ({len(w) * len(dofs)} states, {w[0]:.3g}-{w[-1]:.3g} "
+        "rad/s) on the fit of its elastic part K / (1 + i eta). Causality then demands a "
+        f"drift of Re K (equal to the table's at {f:g} Hz): the model follows the table made "
+        "causal, and the errors and the response check are against it"))
+    return blk
 
 
 def _causality_note(blk: BlockFit, unit: float, weighting: str) -> None:
@@ -975,6 +1034,7 @@ def _block_meta(b: BlockFit) -> dict:
         "ls_condition": b.condition,
         "causality": b.causality,
         "limits": b.limits,
+        "relaxation": b.relaxation,
         "between_rows": between_rows(b),
         "notes": b.notes,
     }

@@ -10,8 +10,10 @@ the lowest frequency from which the model holds the table's loss factor within
 :data:`KEEP_TOLERANCE` up to the top row.
 
 Between rows the table's ``eta`` is interpolated linearly in ``log Omega``; below its
-lowest row it is held at the lowest row's value (what hysteretic damping means; the
-report says so).  Frequencies in rad/s; ``K`` (nf, n, n) [N/m] scaled as the model.
+lowest row the table's ``Im K`` is split into a hysteretic and a viscous part from its two
+lowest rows, ``Im K ~ H0 + Omega C`` (:func:`hysteretic_part`: the material damping and
+the radiation's low-frequency slope), and ``Re K`` held at the lowest row's.
+Frequencies in rad/s; ``K`` (nf, n, n) [N/m] scaled as the model.
 """
 
 from __future__ import annotations
@@ -28,6 +30,31 @@ KEEP_TOLERANCE = 0.10
 GRID_PER_DECADE = 40
 
 
+def hysteretic_part(omega, K) -> tuple[np.ndarray, np.ndarray]:
+    """``(H0, C)``, both (n, n): the table's ``Im K ~ H0 + Omega C`` through its two lowest
+    rows (``H0``: the frequency-independent part, material damping; ``C``: the viscous
+    part, the radiation's slope), ``H0`` clipped to ``[0, Im K(Omega_min)]`` entrywise in
+    its symmetric part's eigenvalues (positive semidefinite), ``C = (Im K_1 - H0) /
+    Omega_1``.  One row: ``H0 = Im K`` there, ``C = 0``."""
+    omega = np.asarray(omega, float)
+    K = np.asarray(K, complex)
+    order = np.argsort(omega)
+    j1 = order[0]
+    im1 = 0.5 * (K[j1].imag + K[j1].imag.T)
+    if len(order) < 2 or omega[j1] <= 0:
+        H0 = im1
+    else:
+        j2 = order[1]
+        w1, w2 = omega[j1], omega[j2]
+        im2 = 0.5 * (K[j2].imag + K[j2].imag.T)
+        H0 = (w2 * im1 - w1 * im2) / (w2 - w1)
+    lam, V = np.linalg.eigh(H0)
+    lam1 = np.linalg.eigvalsh(im1)
+    H0 = (V * np.clip(lam, 0.0, max(float(lam1.max()), 0.0))) @ V.T
+    C = (im1 - H0) / omega[j1] if omega[j1] > 0 else np.zeros_like(H0)
+    return H0, C
+
+
 def table_loss(omega, K, at) -> np.ndarray:
     """The table's loss factor of every diagonal entry at the frequencies ``at``.
 
@@ -42,8 +69,9 @@ def table_loss(omega, K, at) -> np.ndarray:
     Returns
     -------
     ndarray, shape (m, n)
-        ``Im K_ii / Re K_ii`` interpolated linearly in ``log Omega``, held constant below
-        the lowest row and above the top one; NaN where ``Re K_ii <= 0`` at a row.
+        ``Im K_ii / Re K_ii`` interpolated linearly in ``log Omega`` between rows, held
+        above the top one; below the lowest row ``(H0_ii + Omega C_ii) / Re K_ii`` of the
+        lowest row (:func:`hysteretic_part`); NaN where ``Re K_ii <= 0`` at a row.
     """
     omega = np.asarray(omega, float)
     order = np.argsort(omega)
@@ -54,7 +82,15 @@ def table_loss(omega, K, at) -> np.ndarray:
     at = np.atleast_1d(np.asarray(at, float))
     x = np.log(np.maximum(om, 1e-300))
     xa = np.log(np.maximum(at, 1e-300))
-    return np.stack([np.interp(xa, x, eta[:, i]) for i in range(eta.shape[1])], axis=1)
+    out = np.stack([np.interp(xa, x, eta[:, i]) for i in range(eta.shape[1])], axis=1)
+    below = at < om[0]
+    if np.any(below):
+        H0, C = hysteretic_part(om, d_matrix := np.asarray(K)[order])
+        re = d_matrix[0].real.diagonal()
+        with np.errstate(all="ignore"):
+            low = (np.diag(H0)[None] + at[below, None] * np.diag(C)[None]) / re[None]
+        out[below] = np.where(re[None] > 0, low, np.nan)
+    return out
 
 
 def model_loss(model, at) -> np.ndarray:
@@ -100,8 +136,8 @@ def loss_factors(omega, K, model, dofs, hz=REPORT_HZ) -> dict:
     for f in hz:
         w = 2 * math.pi * f
         below = w < rows[0]
-        points.append({"omega": w, "label": f"{f:g} Hz" + (" (below the lowest row: the "
-                                                           "table's held)" if below else "")})
+        points.append({"omega": w, "label": f"{f:g} Hz" + (" (below the lowest row)"
+                                                           if below else "")})
     at = np.array([p["omega"] for p in points])
     et, em = table_loss(omega, K, at), model_loss(model, at)
     keep = kept_from(omega, K, model)

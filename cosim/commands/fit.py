@@ -111,6 +111,14 @@ def _add_fit(sub):
                    "freely instead of taking them exactly from the table (K(0) from its "
                    "lowest row, or extrapolated to 0; D1 = Im K / Omega at its highest "
                    "frequency; see the report)")
+    p.add_argument("--keep-damping-from", type=float, default=None, metavar="F",
+                   help="vf: hold the table's loss factor Im K / Re K from F [Hz] to its top "
+                   "row (within 10 %%) by relaxation terms spread over that band, passive "
+                   "by construction; causality then makes Re K drift (equal to the table's "
+                   "at F, above it higher, below it lower down to K(0)): the report gives "
+                   "the drift. Default: keep K(0) from the table and give the damping up "
+                   "below the frequency the report names (e.g. 0.01-0.1 for wind and "
+                   "wave loads)")
     p.add_argument("--operating-speed", type=float, default=180.0, metavar="OMEGA",
                    help="the rotor's top speed [rad/s]: the response check reports the peaks "
                    "up to it apart from those over the table's band")
@@ -185,6 +193,7 @@ def cmd_fit(args) -> int:
                   symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,
                   refit=args.refit, enforce_passivity=not args.no_passivity_enforcement,
                   weighting=args.weighting, free_limits=args.free_limits,
+                  keep_damping_from=args.keep_damping_from,
                   operating_speed=args.operating_speed,
                   platform=platform_from_args(args, args.scaling_length),
                   max_error=args.max_error, force=args.force,

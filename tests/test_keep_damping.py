@@ -63,8 +63,10 @@ def test_the_drift_of_re_k_is_what_kramers_kronig_demands():
 
         Re K(w) - K(0) = -(2 w^2 / pi) PV int_0^inf Im K(x) / (x (x^2 - w^2)) dx
 
-    (the sign of exp(+i Omega t): K analytic for Re s > 0), computed here by quadrature; the drift over the band is the constant-Q law's,
-    1 + (2 eta / pi) ln(w / w_F) (Liu et al. 1976), to second order in eta."""
+    (the sign of exp(+i Omega t): K analytic for Re s > 0), computed here by quadrature;
+    over the band Re K follows the constant-Q law K = k' (i w / w_F)^(2 g), tan(pi g) =
+    eta (Kjartansson 1979): Re K(w) / Re K(w_F) = (w / w_F)^(2 g), about
+    1 + (2 eta / pi) ln(w / w_F)."""
     k, eta = 1e8, 0.1
     om = np.geomspace(0.2, 200.0, 30)
     table = ImpedanceTable(om, "omega", {"zz": np.full(len(om), k * (1 + 1j * eta))},

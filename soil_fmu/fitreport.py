@@ -100,6 +100,68 @@ def loss_lines(blk) -> list[str]:
     return lines
 
 
+def family_lines(result: FitResult, pname: str) -> list[str]:
+    """The family check (:mod:`soil_fmu.family`) as report lines: the worst peak inside
+    the band, and per member the peaks of each DOF."""
+    from .family import FACTORS, worst
+
+    rows = result.family_check()
+    if not rows:
+        return []
+    w = worst(rows)
+    lines = ["", f"family check: {pname} with its masses and inertias x "
+             + ", ".join(f"{f:g}" for f in FACTORS) + " (resonances swept across the "
+             "band), steady peaks model against table: "
+             + (f"worst {w['peak_deviation']:+.2%} ({w['dof']}, x{w['factor']:g}, table's "
+                f"peak at {w['omega']:.4g} rad/s)" if w else "no peak inside the band")
+             + "; per member, DOF peak deviation at the table's peak [rad/s] ('top': at "
+             "the band's top, the resonance above the table, not counted):"]
+    for f in FACTORS:
+        mine = [r for r in rows if r["factor"] == f]
+        lines.append(f"  x{f:<5g}" + "; ".join(
+            f"{r['dof']} {r['peak_deviation']:+.2%} at {r['omega']:.4g}"
+            + (" (top)" if r["edge"] else "") for r in mine))
+    return lines
+
+
+def plot_family(result: FitResult, path) -> bool:
+    """The family check's figure: per DOF the peak deviation [%] against the frequency
+    of the table's peak [rad/s] (open markers: at the band's top).  False (nothing
+    written) for a six-DOF model."""
+    rows = result.family_check()
+    if not rows:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    for k, d in enumerate(dict.fromkeys(r["dof"] for r in rows)):
+        mine = [r for r in rows if r["dof"] == d]
+        color = f"C{k}"
+        for edge in (False, True):
+            sel = [r for r in mine if r["edge"] == edge]
+            if sel:
+                ax.plot([r["omega"] for r in sel], [100 * r["peak_deviation"] for r in sel],
+                        "o", color=color, mfc="none" if edge else color,
+                        label=d if not edge else None)
+        for r in mine:
+            ax.annotate(f"x{r['factor']:g}", (r["omega"], 100 * r["peak_deviation"]),
+                        fontsize=6, xytext=(3, 3), textcoords="offset points")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("frequency of the table's peak [rad/s]")
+    ax.set_ylabel("peak, model / table - 1 [%]")
+    ax.set_title("family check: masses and inertias x 1/4 .. 4 (open: at the band's top)",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def band_lines(result: FitResult) -> list[str]:
     """The model's band and what it does above it (:mod:`soil_fmu.band`)."""
     from .band import EXTRAPOLATION_RULE, beyond_band, model_band
@@ -298,6 +360,7 @@ def format_report(result: FitResult) -> str:
     if resp:
         lines.append("")
         lines += resp
+    lines += family_lines(result, pname)
     band = band_lines(result)
     if band:
         lines.append("")
@@ -306,7 +369,9 @@ def format_report(result: FitResult) -> str:
 
 
 def plot_fit(result: FitResult, path, title: str | None = None) -> None:
-    """One panel per entry: data as lines, model as dots (real blue, imaginary red)."""
+    """One panel per entry: the table's rows as dots, the model as lines on a dense grid
+    from 0 to 1.5 times the top row, the range beyond the band shaded (real blue,
+    imaginary red)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -336,23 +401,28 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
             paper_names[(a, c)] = f"{PORT_OF_DOF[a]}_{PORT_OF_DOF[c]}"
     for ax, (b, i, j, name) in zip(axes.ravel(), panels):
         om = b.omega
+        hi = float(om.max())
+        dense = np.concatenate([np.linspace(0.0, hi, 400), np.linspace(hi, 1.5 * hi, 101)[1:]])
         Kd = b.K_data[:, i, j]
-        Km = b.model.frequency_response(om)[:, i, j]
+        Km = b.model.frequency_response(dense)[:, i, j]
         if conv:  # the paper's axes: a0 = Omega d / cs and K / (Es d^n), unscaled entries
             k = (b.dofs[i] in SCALED_ROTATIONS) + (b.dofs[j] in SCALED_ROTATIONS)
             scale = L ** k / (conv["es"] * conv["diameter"] ** (1 + k))
             x, xlabel = om * conv["diameter"] / conv["cs"], "a0 = Omega d / cs"
+            xd, xhi = dense * conv["diameter"] / conv["cs"], hi * conv["diameter"] / conv["cs"]
             ylabel = f"K / (Es d^{1 + k})"
             name = paper_names.get((b.dofs[i], b.dofs[j]), name)
         else:
             scale = 1.0 / unit_val
             x, xlabel = om, "Omega [rad/s]"
+            xd, xhi = dense, hi
             ylabel = f"K / ({unit_name})" if unit_name != "N/m" else "K [N/m]"
         Kd, Km = Kd * scale, Km * scale
-        ax.plot(x, Kd.real, "b-", lw=1.5, label="Re data")
-        ax.plot(x, Kd.imag, "r-", lw=1.5, label="Im data")
-        ax.plot(x, Km.real, "bo", ms=3.5, label=f"Re {b.method}")
-        ax.plot(x, Km.imag, "ro", ms=3.5, label=f"Im {b.method}")
+        ax.plot(x, Kd.real, "bo", ms=3.5, label="Re table")
+        ax.plot(x, Kd.imag, "ro", ms=3.5, label="Im table")
+        ax.plot(xd, Km.real, "b-", lw=1.2, label=f"Re {b.method}")
+        ax.plot(xd, Km.imag, "r-", lw=1.2, label=f"Im {b.method}")
+        ax.axvspan(xhi, xd[-1], color="0.9", zorder=0, label="beyond the band")
         ax.set_title(f"K_{name} (M = {b.order})")
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
@@ -360,7 +430,8 @@ def plot_fit(result: FitResult, path, title: str | None = None) -> None:
     axes.ravel()[0].legend(fontsize=7)
     for ax in axes.ravel()[len(panels):]:
         ax.axis("off")
-    fig.suptitle(title or f"{result.table.source}: data (lines) and fit (dots)", fontsize=10)
+    fig.suptitle(title or f"{result.table.source}: table (dots) and model (lines, from 0 to "
+                 "1.5 x the top row; shaded: beyond the band)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -156,6 +156,21 @@ class FitResult:
     options: FitOptions
     conversion: dict | None = None  # es [Pa], diameter [m], cs [m/s] of a0 tables
     _response: dict | None = field(default=None, repr=False)
+    _family: list | None = field(default=None, repr=False)
+
+    def family_check(self) -> list | None:
+        """The response check over the family of platforms (:mod:`soil_fmu.family`: the
+        platform of the options with its masses and inertias x 1/4 .. 4), per block of a
+        planar model; None for a six-DOF one (its check platform alone).  Computed once."""
+        if self.six_dof:
+            return None
+        if self._family is None:
+            from .family import family_check
+
+            self._family = family_check(
+                [(b.omega, b.K_data, b.model, b.dofs) for b in self.blocks],
+                self.options.response_platform())
+        return self._family
 
     def response_check(self) -> dict:
         """The platform's steady-state unbalance response from the table against the

@@ -168,7 +168,7 @@ def plot_response_check(result, path) -> Path:
 
 
 def cmd_fit(args) -> int:
-    from soil_fmu.fitreport import plot_fit
+    from soil_fmu.fitreport import plot_family, plot_fit
 
     table = api.read_table(args.data, es=args.es, diameter=args.diameter, cs=args.cs,
                            symmetry=args.symmetry)
@@ -209,6 +209,14 @@ def cmd_fit(args) -> int:
         print(f"wrote {args.plot}")
         if set(model.dofs) == {"w", "u", "phiL"} or six:
             print(f"wrote {plot_response_check(fit.result, args.plot)}")
+        else:
+            print(f"not written: {Path(args.plot).stem}_response{Path(args.plot).suffix} "
+                  f"(the response check's figure takes the planar model's three DOFs w, u, "
+                  f"phiL; this one has {', '.join(model.dofs)}: the report gives its peaks)")
+        fam = Path(args.plot).with_name(Path(args.plot).stem + "_family"
+                                        + Path(args.plot).suffix)
+        if plot_family(fit.result, fam):
+            print(f"wrote {fam}")
     return 0
 
 

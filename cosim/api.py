@@ -34,7 +34,7 @@ from soil_fmu.checks import check_matrix_table, check_table
 from soil_fmu.matrix_table import MatrixTable, completed, read_impedance
 from soil_fmu.model import SoilModel
 from soil_fmu.tables import ImpedanceTable
-from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF
+from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF, dof_family
 from ssi_kernel.errors import SSIError
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, run_up
@@ -271,7 +271,9 @@ def fit(source, *, method: str = "vf", order=None, order_vertical=None, order_ho
     es, diameter, cs : float, optional
         Conversion of a dimensionless table (:func:`read_table`).
     hysteretic_damping : float
-        Extra material damping: ``Es* = Es (1 + i zeta)``.
+        Extra material damping as a loss factor ``eta``: ``Es* = Es (1 + i eta)`` (the
+        paper's zeta; ``2 zeta`` in terms of the damping ratio ``zeta`` of the generators,
+        :func:`soil_fmu.cones.cone_table`, whose tables are ``K (1 + 2 i zeta)``).
     symmetrize, deflate, refit, enforce_passivity : bool
         Mean of hr and rh; pade: shift unstable modes, refit C, D0, D1 after; vf: enforce
         passivity (else only check it).
@@ -420,6 +422,30 @@ def passivity_warnings(model, source: str = "the soil model") -> list[str]:
         return []
     return [f"the soil model {source} is NOT passive ({problem}): it can create energy, "
             "and the results may be wrong; refit it with `method=vf`"]
+
+
+#: what a DOF the soil model lacks is called, and the table entry it would come from
+_MISSING = {"w": ("vertical motion (w)", "zz"), "u": ("horizontal motion (u)", "hh"),
+            "phiL": ("rocking (phi)", "rr"), "ux": ("sway along x (ux)", "ux_ux"),
+            "uy": ("sway along y (uy)", "uy_uy"), "uz": ("vertical motion (uz)", "uz_uz"),
+            "rxL": ("rocking about x (rx)", "rx_rx"), "ryL": ("rocking about y (ry)", "ry_ry"),
+            "rzL": ("torsion (rz)", "rz_rz")}
+
+
+def locked_dof_warnings(model, source: str = "the soil model") -> list[str]:
+    """One line naming the platform's DOFs that the soil model lacks (a table without
+    ``rr``, say): the platform is held in them (they are locked), so the rotor's force
+    or moment on them is not applied."""
+    m = load_model(model, allow_unstable=True)
+    family = dof_family(m.dofs) or ()
+    missing = [d for d in family if d not in m.dofs]
+    if not missing:
+        return []
+    what = ", ".join(f"{_MISSING[d][0]} locked: the table had no {_MISSING[d][1]}"
+                     for d in missing)
+    return [f"{what} ({source} has the DOFs {', '.join(m.dofs)}): the platform is held "
+            "in the missing ones and the rotor's load on them is not applied; give the "
+            "table those entries to free them"]
 
 
 def band_warnings(model, speed: float, what: str = "the rotor",
@@ -684,8 +710,8 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
     check_run("this run", nsteps, kind, rows=prof.t_end / output_step, output=output,
               allow=allow_large)
     source = source or (str(model) if isinstance(model, (str, Path)) else "the soil model")
-    warnings = passivity_warnings(m, source) + band_warnings(m, prof.max_speed(),
-                                                             "the rotor", source)
+    warnings = (passivity_warnings(m, source) + locked_dof_warnings(m, source)
+                + band_warnings(m, prof.max_speed(), "the rotor", source))
     definition = {"mode": mode, "step": step, "output_step": output_step,
                   "profile": prof.describe(), "platform": dataclasses.asdict(pl),
                   "model": source, "dofs": list(m.dofs)}

@@ -41,6 +41,33 @@ class CheckReport:
         return out
 
 
+#: a dimensionless table's values K / (Es d^n) above this are those of an SI table (the
+#: built-in dimensionless tables reach 1e4; an SI pile group's stiffness 1e7-1e11 N/m)
+DIMENSIONLESS_LIMIT = 1e6
+#: a dimensionless frequency a0 = Omega d / cs above this is a frequency in rad/s or Hz
+A0_LIMIT = 20.0
+
+
+def _units(rep: CheckReport, table, values) -> None:
+    """Refuse a dimensionless table whose values or frequencies are those of an SI
+    table (a0 tables are converted with Es, d, cs: N/m values there become 1e16 N/m)."""
+    if not table.dimensionless:
+        return
+    big = float(np.max(np.abs(values))) if np.size(values) else 0.0
+    if big > DIMENSIONLESS_LIMIT:
+        rep.errors.append(
+            f"the table is dimensionless (an a0 column) but its values reach {big:.3g}: a "
+            f"dimensionless K / (Es d^n) of a foundation is of order 1-1e4, so these look "
+            f"like SI values (N/m, N m/rad); give the frequency column as omega [rad/s] "
+            f"with SI values, or divide the values by Es d^n")
+    top = float(np.max(table.frequency)) if len(table.frequency) else 0.0
+    if top > A0_LIMIT:
+        rep.errors.append(
+            f"the table is dimensionless but its a0 = Omega d / cs reaches {top:.4g}: a pile "
+            f"group's tables stop near a0 = 1-2, so the column looks like rad/s or Hz; name "
+            f"it omega [rad/s] (SI values) or convert it to a0")
+
+
 def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float = 12.0,
                 max_warnings: int = 8) -> CheckReport:
     """Dissipation, static-limit and smoothness checks (see module docstring).
@@ -64,6 +91,7 @@ def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float 
     f = table.frequency
     unit = "a0" if table.dimensionless else "rad/s"
     c = table.components
+    _units(rep, table, np.array([v for v in c.values()]))
     pos = f > 0
     # --- dissipation
     if "zz" in c:
@@ -172,6 +200,7 @@ def check_matrix_table(table, *, tol: float = 1e-3, jump_factor: float = 12.0,
     rep = CheckReport(table.source)
     f = table.frequency
     unit = "a0" if table.dimensionless else "rad/s"
+    _units(rep, table, table.K)
     pos = f > 0
     j0 = int(np.argmin(f))
     dofs = list(table.dofs)

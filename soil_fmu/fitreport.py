@@ -360,6 +360,12 @@ def format_report(result: FitResult) -> str:
     if resp:
         lines.append("")
         lines += resp
+        missing = [d for d in ("w", "u", "phiL") if d not in result.model.dofs]
+        if not six and missing:
+            lines.append(f"  the model has no {', '.join(missing)} (the table has no "
+                         + ", ".join({"w": "zz", "u": "hh", "phiL": "rr"}[d] for d in missing)
+                         + "): the check holds the platform in "
+                         + ("it" if len(missing) == 1 else "them") + " (locked)")
     lines += family_lines(result, pname)
     band = band_lines(result)
     if band:

@@ -77,8 +77,12 @@ def _add_fit(sub):
                    "(dimensionless tables; built-in datasets carry theirs)")
     p.add_argument("--diameter", type=float, default=None, help="pile diameter d [m]")
     p.add_argument("--cs", type=float, default=None, help="soil shear-wave velocity cs [m/s]")
-    p.add_argument("--hysteretic-damping", type=float, default=0.0, metavar="ZETA",
-                   help="extra hysteretic soil damping, Es* = Es (1 + i zeta)")
+    p.add_argument("--loss-factor", "--hysteretic-damping", dest="loss_factor", type=float,
+                   default=0.0, metavar="ETA",
+                   help="extra hysteretic soil damping as a loss factor: Es* = Es (1 + i ETA) "
+                   "(the paper's zeta; ETA = 2 zeta in terms of the damping ratio zeta of "
+                   "'cosim impedance ... --zeta', whose tables are K (1 + 2 i zeta)); "
+                   "--hysteretic-damping is its former name, same meaning")
     p.add_argument("--no-symmetrize", action="store_true",
                    help="fit hr and rh as given instead of their mean")
     p.add_argument("--no-deflate", action="store_true",
@@ -189,7 +193,7 @@ def cmd_fit(args) -> int:
                   order_horizontal=getattr(args, "order_horizontal", None),
                   tolerance=args.tolerance, response_tolerance=args.response_tolerance,
                   max_order=args.max_order, scaling_length=args.scaling_length,
-                  hysteretic_damping=args.hysteretic_damping,
+                  hysteretic_damping=args.loss_factor,
                   symmetrize=not args.no_symmetrize, deflate=not args.no_deflate,
                   refit=args.refit, enforce_passivity=not args.no_passivity_enforcement,
                   weighting=args.weighting, free_limits=args.free_limits,
@@ -270,7 +274,10 @@ def _add_impedance(sub):
     c.add_argument("--r0", type=float, default=5.0, help="disc radius [m]")
     c.add_argument("--layer-depth", type=float, default=None,
                    help="depth H [m] of a layer on rigid rock (default: half-space)")
-    c.add_argument("--zeta", type=float, default=0.05, help="hysteretic damping ratio [-]")
+    c.add_argument("--zeta", type=float, default=0.05,
+                   help="hysteretic damping ratio zeta [-]: the cone's stiffness times "
+                   "(1 + 2 i zeta), a loss factor 2 zeta ('cosim fit --loss-factor' takes "
+                   "the loss factor)")
     c.add_argument("--no-trapped-mass", action="store_true",
                    help="nu > 1/3: leave out the trapped mass (it is an s^2 inertia; add it "
                    "to the platform instead)")
@@ -293,8 +300,12 @@ def _add_impedance(sub):
     g.add_argument("--Ep-over-Es", type=float, default=1000.0, help="pile / soil modulus [-]")
     g.add_argument("--nu", type=float, default=0.4, help="soil Poisson's ratio [-]")
     g.add_argument("--rho-ratio", type=float, default=0.7, help="rho_s / rho_p [-]")
-    g.add_argument("--zeta", type=float, default=0.05, help="soil hysteretic damping [-]")
-    g.add_argument("--pile-damping", type=float, default=0.01, help="pile damping [-]")
+    g.add_argument("--zeta", type=float, default=0.05,
+                   help="soil hysteretic damping ratio zeta [-]: the soil springs times "
+                   "(1 + 2 i zeta), a loss factor 2 zeta ('cosim fit --loss-factor' takes "
+                   "the loss factor)")
+    g.add_argument("--pile-damping", type=float, default=0.01,
+                   help="pile damping ratio [-]: Ep (1 + 2 i zeta_p)")
     g.add_argument("--rake", type=float, default=0.0,
                    help="rake of the outer rows, outward [deg] (approximation: see docs)")
     g.add_argument("--stratum", type=float, default=None, metavar="H_OVER_D",

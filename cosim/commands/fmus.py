@@ -49,7 +49,7 @@ def add(sub):
 
 def cmd_build_fmus(args) -> int:
     model = api.load_model(args.soil)
-    warn(api.passivity_warnings(model, args.soil))
+    warn(api.passivity_warnings(model, args.soil) + api.locked_dof_warnings(model, args.soil))
     built = api.build_fmus(model, args.output,
                            platform=platform_from_args(args, model.scaling_length),
                            profile=profile_from_args(args), backend=args.backend,

@@ -131,6 +131,7 @@ def cmd_simulate(args) -> int:
         print(f"estimate: {est['steps']:.3g} steps, about {est['seconds']:.0f} s, "
               f"{est['bytes'] / 1e6:.3g} MB of rows", file=sys.stderr)
     early = (api.passivity_warnings(model, args.soil)
+             + api.locked_dof_warnings(model, args.soil)
              + api.band_warnings(model, profile.max_speed(), "the rotor", args.soil))
     warn(early)  # before a long run
     sim = api.simulate(model, platform=platform, profile=profile, mode=args.mode,
@@ -192,6 +193,7 @@ def cmd_modal(args) -> int:
         text = (f"rotor speed {tables[0].speed:g} rad/s (the gyroscopic terms of the "
                 "spinning rotor; --speed sets it)\n\n" + text)
     print(text)
+    warn(api.locked_dof_warnings(model, args.model))
     warn(api.modal_band_warnings(model, tables, args.model))
     if tables and tables[0].speed is not None:
         warn(api.band_warnings(model, tables[0].speed, "the modes' rotor speed", args.model))

@@ -100,6 +100,48 @@ def loss_lines(blk) -> list[str]:
     return lines
 
 
+#: a response check's peak off the table's by more than this ends the report with a warning
+RESPONSE_WARNING = 0.03
+
+
+def response_warnings(result: FitResult, check: dict) -> list[str]:
+    """A closing warning per DOF whose response-check peak is more than
+    :data:`RESPONSE_WARNING` off the table's: the interval between the rows around the
+    peaks and the likely cause (rows that do not resolve it, the fit's error there, or the
+    band's end)."""
+    out = []
+    for d, c in check.items():
+        dev = c["peak_deviation"]
+        if not abs(dev) > RESPONSE_WARNING:
+            continue
+        blk = next((b for b in result.blocks if d in b.dofs), None)
+        if blk is None:
+            continue
+        om = np.sort(blk.omega)
+        w0, w1 = sorted((c["omega_table"], c["omega_model"]))
+        lo = float(om[om <= w0].max()) if np.any(om <= w0) else float(om[0])
+        hi = float(om[om >= w1].min()) if np.any(om >= w1) else float(om[-1])
+        gaps = [g for g in between_rows(blk) if g["omega"][1] > lo and g["omega"][0] < hi]
+        if c["omega_table"] >= om[-1] * (1 - 1e-6) or c["omega_model"] >= om[-1] * (1 - 1e-6):
+            cause = ("a peak at the band's top: the resonance lies at or above the table's "
+                     "last row, where neither the table nor the model is checked")
+        elif gaps:
+            cause = ("the table's rows do not resolve this interval (" + "; ".join(
+                f"{g['entry']} {g['why']} by {g['deviation']:.1%} in {g['omega'][0]:.4g}-"
+                f"{g['omega'][1]:.4g} rad/s" for g in gaps) + "): the table's splines and "
+                "the model disagree between the rows, and rows there would decide which is "
+                "right")
+        else:
+            cause = ("the model's error there (the peak depends on Im K at first order at "
+                     "a resonance): a higher order, or --weighting response for this "
+                     "platform")
+        out.append(f"WARNING: response check: the {d} peak of the model is {dev:+.1%} off the "
+                   f"table's in {lo:.4g}-{hi:.4g} rad/s (table's peak at "
+                   f"{c['omega_table']:.4g}, model's at {c['omega_model']:.4g} rad/s); likely "
+                   f"cause: {cause}")
+    return ([""] + out) if out else []
+
+
 def family_lines(result: FitResult, pname: str) -> list[str]:
     """The family check (:mod:`soil_fmu.family`) as report lines: the worst peak inside
     the band, and per member the peaks of each DOF."""
@@ -371,6 +413,7 @@ def format_report(result: FitResult) -> str:
     if band:
         lines.append("")
         lines += band
+    lines += response_warnings(result, check)
     return "\n".join(lines)
 
 

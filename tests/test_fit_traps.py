@@ -76,3 +76,23 @@ def test_damping_ratio_and_loss_factor_mean_one_thing():
     a = p.parse_args(["fit", "t.csv", "-o", "m.json", "--hysteretic-damping", "0.08"])
     b = p.parse_args(["fit", "t.csv", "-o", "m.json", "--loss-factor", "0.08"])
     assert a.loss_factor == b.loss_factor == 0.08
+
+
+def test_a_response_check_off_the_table_ends_the_report_with_a_warning():
+    """A fit whose response peaks are more than 3 % off the table's (the built-in
+    half-space at order 2) ends its report with one warning per such DOF naming the
+    interval between the rows and the likely cause; an exact fit (the cones) with none."""
+    from soil_fmu import datasets
+
+    ds = datasets.get("halfspace")
+    fit = api.fit("halfspace", order=2, max_error=1.0)
+    check = fit.result.response_check()
+    off = [d for d, c in check.items() if abs(c["peak_deviation"]) > 0.03]
+    assert off, check
+    tail = fit.report().rstrip().splitlines()[-len(off):]
+    for d, line in zip(off, tail):
+        assert line.startswith(f"WARNING: response check: the {d} peak of the model is ")
+        assert "rad/s (table's peak at" in line and "likely cause: " in line
+    assert ds.paper_order  # the dataset is the paper's table
+    exact = cone_table(5e7, 0.3, 2000.0, 2.0, omega=np.linspace(1.0, 150.0, 20))
+    assert "WARNING: response check" not in api.fit(exact).report()

@@ -7,7 +7,7 @@ import numpy as np
 from ssi_kernel.constants import DOF6_ORDER, PORT_OF_DOF, SCALED_ROTATIONS
 
 from .fitting import BETWEEN_FACTOR, BETWEEN_FLOOR, FitResult, between_rows, entry_name
-from .limits import DASHPOT_FACTOR, STATIC_TOLERANCE
+from .limits import DASHPOT_FACTOR
 
 
 def _fmt_c(z) -> str:
@@ -236,12 +236,14 @@ def _fmt_matrix_dev(lim: dict, dofs) -> list[str]:
     the entry's own size; a coupling term: of at least 1 % of sqrt(K_ii K_jj))."""
     lines = []
     tab, mod, dev = (np.asarray(lim[k]) for k in ("table", "model", "deviation"))
+    unc = np.asarray(lim["uncertainty"]) if "uncertainty" in lim else None
     for i, a in enumerate(dofs):
         for j, b in enumerate(dofs):
             if j < i:
                 continue
-            lines.append(f"    {entry_name(a, b):<10} table {tab[i, j]:12.5g}  model "
-                         f"{mod[i, j]:12.5g}  {dev[i, j]:+.3%}")
+            lines.append(f"    {entry_name(a, b):<10} table {tab[i, j]:12.5g}"
+                         + (f" +- {unc[i, j]:.2g}" if unc is not None else "")
+                         + f"  model {mod[i, j]:12.5g}  {dev[i, j]:+.3%}")
     return lines
 
 
@@ -306,7 +308,7 @@ def format_report(result: FitResult) -> str:
                      "(--weighting response)",
                      "uniform": "weighting uniform (each entry by its RMS)"}[opts.weighting]
         weighting = "; " + weighting + (
-            f"; K(0) kept within {STATIC_TOLERANCE:.1%} of the table's per entry, D1 "
+            "; K(0) kept within the uncertainty of the table's per entry, D1 "
             f"within a factor {DASHPOT_FACTOR:g} of its high-frequency damping"
             if opts.limits else "; K(0) and D1 fitted freely (--free-limits)")
     six = result.model.dofs[0] in DOF6_ORDER
@@ -341,7 +343,8 @@ def format_report(result: FitResult) -> str:
         if lim:
             kept = lim["honoured"]
             lines.append("  static stiffness K(0) [N/m, scaled], "
-                         + (f"kept within {STATIC_TOLERANCE:.1%} per entry" if kept else
+                         + ("kept within the table's uncertainty (+-, relative) per entry"
+                            if kept else
                             "not constrained") + f"; the table's from {lim['static']['how']}:")
             lines += _fmt_matrix_dev(lim["static"], b.dofs)
             lines.append("  high-frequency damping D1 [N s/m, scaled], "

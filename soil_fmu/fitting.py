@@ -561,6 +561,9 @@ def _limits_meta(limits, model, omega, Kb) -> dict:
         out[key] = {"table": ref.tolist(), "model": np.asarray(mine).tolist(),
                     "deviation": dev.tolist(), "how": limits[key].how,
                     "worst": float(np.abs(dev).max())}
+        tol = limits[key].tolerance
+        if tol is not None:  # the table's value's uncertainty, relative to the entry
+            out[key]["uncertainty"] = (np.asarray(tol) / np.where(own > 0, own, 1.0)).tolist()
     return out
 
 

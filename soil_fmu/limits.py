@@ -37,19 +37,31 @@ STATIC_TOLERANCE = 0.005
 DASHPOT_FACTOR = 2.0
 #: the bounds sit this fraction inside the stated tolerances (:func:`bounds`)
 INSIDE = 1e-6
+#: the narrowest static bound, relative to the entry: the fit's round-off
+ROUNDOFF = 1e-12
 
 
 @dataclass
 class Limit:
-    """A limit of the table: ``value`` (n, n) and how it was obtained (``how``, a phrase
-    for the report)."""
+    """A limit of the table: ``value`` (n, n), how it was obtained (``how``, a phrase for
+    the report) and, for the static stiffness, the half-width of its uncertainty
+    (``tolerance``, (n, n) [N/m], or None: :data:`STATIC_TOLERANCE` of the value)."""
 
     value: np.ndarray
     how: str
+    tolerance: np.ndarray | None = None
 
 
 def static_limit(omega, K) -> Limit:
-    """``K(0)`` [N/m] of the table (module docstring).
+    """``K(0)`` [N/m] of the table and its uncertainty (module docstring).
+
+    A row at ``Omega = 0`` gives it exactly.  Otherwise the two lowest rows are
+    extrapolated to 0 with ``Re K = K0 + c Omega^2`` (``Re K`` of a real system is even in
+    ``Omega``), and the uncertainty is the distance of that value from the lowest row's
+    ``Re K`` (the whole change the rule puts below the lowest row): a near-static lowest
+    row (at most ``NEAR_STATIC`` of the highest frequency) makes it an equality to a few
+    parts in 1e5, a table that stops short of the static range leaves ``K(0)`` as free
+    as its data.  One row: its ``Re K`` within :data:`STATIC_TOLERANCE`.
 
     Parameters
     ----------
@@ -66,18 +78,21 @@ def static_limit(omega, K) -> Limit:
     order = np.argsort(omega)
     j0 = order[0]
     if omega[j0] == 0.0:
-        return Limit(K[j0].real.copy(), "the table's row at Omega = 0")
-    if omega[j0] <= NEAR_STATIC * omega.max() or len(omega) < 2:
-        return Limit(K[j0].real.copy(),
-                     f"the table's lowest row, Omega = {omega[j0]:.4g} rad/s (near static: "
-                     f"{omega[j0] / omega.max():.2%} of the highest frequency)")
+        return Limit(K[j0].real.copy(), "the table's row at Omega = 0",
+                     np.zeros(K.shape[1:]))
+    if len(omega) < 2:
+        return Limit(K[j0].real.copy(), f"the table's only row, Omega = {omega[j0]:.4g} "
+                     f"rad/s, within {STATIC_TOLERANCE:.1%}")
     j1 = order[1]
     w0, w1 = omega[j0] ** 2, omega[j1] ** 2
     value = (w1 * K[j0].real - w0 * K[j1].real) / (w1 - w0)
-    return Limit(value, f"extrapolated to Omega = 0 from the two lowest rows "
-                 f"({omega[j0]:.4g} and {omega[j1]:.4g} rad/s) with Re K = K0 + c Omega^2: "
-                 f"the lowest row is {omega[j0] / omega.max():.1%} of the highest frequency, "
-                 "not near static")
+    near = omega[j0] <= NEAR_STATIC * omega.max()
+    return Limit(value, f"the two lowest rows ({omega[j0]:.4g} and {omega[j1]:.4g} rad/s) "
+                 f"extrapolated to Omega = 0 with Re K = K0 + c Omega^2, within the distance "
+                 f"to the lowest row's Re K (the lowest row is {omega[j0] / omega.max():.2%} "
+                 "of the highest frequency" + (", near static" if near else
+                                               ", not near static") + ")",
+                 np.abs(value - K[j0].real))
 
 
 def dashpot_limit(omega, K) -> Limit:
@@ -123,10 +138,13 @@ def bounds(static: Limit, dashpot: Limit) -> dict:
     """
     K0 = static.value
     d = np.sqrt(np.abs(np.outer(np.diag(K0), np.diag(K0))))
-    # a millionth inside, so that the realization's round-off (1e-11 of K(0)) cannot put
-    # the model's K(0) outside the stated tolerance
-    half = STATIC_TOLERANCE * (1 - INSIDE) * np.maximum(
-        np.abs(K0), np.where(np.eye(len(K0), dtype=bool), 0.0, 0.01 * d))
+    own = np.maximum(np.abs(K0), np.where(np.eye(len(K0), dtype=bool), 0.0, 0.01 * d))
+    if static.tolerance is None:
+        # a millionth inside, so that the realization's round-off (1e-11 of K(0)) cannot
+        # put the model's K(0) outside the stated tolerance
+        half = STATIC_TOLERANCE * (1 - INSIDE) * own
+    else:  # the value's uncertainty, at least the least squares' round-off
+        half = np.maximum(np.asarray(static.tolerance, float), ROUNDOFF * own)
     c = dashpot.value
     cd = np.diag(c)
     n = len(c)

@@ -43,6 +43,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from .model import SoilModel
 
@@ -367,13 +368,14 @@ def _lstsq(A, b):
     return lstsq(A, b, lapack_driver="gelsy", check_finite=False)[0]
 
 
-def _solve_entry(X, w, f, lower, upper):
+def _solve_entry(X, w, f, lower, upper, free_out: list | None = None):
     """Weighted least squares ``min |w (X c - f)|`` with the last two unknowns (``K0``,
     ``D1``) kept in ``[lower, upper]`` (2,): the free solution, then, while one of them is
     outside its bounds, the most violated one fixed at its bound and the rest re-solved
     (for the convex problem with two bounded unknowns this active set ends at the bounded
     optimum).  Returns ``(c, residual vector)``, the residual weighted and stacked
-    ``[re; im]``."""
+    ``[re; im]``; ``free_out``, if given, receives the indices of the unknowns left free
+    (for :func:`_projected_jacobian`)."""
     ncol = X.shape[1]
     fixed = {}
     for _ in range(3):
@@ -404,6 +406,8 @@ def _solve_entry(X, w, f, lower, upper):
         if which is None:
             break
         fixed[which[0]] = which[1]
+    if free_out is not None:
+        free_out[:] = [j for j in range(ncol) if j not in fixed]
     r = w * (X @ c - f)
     return c, np.concatenate([r.real, r.imag])
 
@@ -497,18 +501,77 @@ def _poles_of(theta, kinds):
 
 def _projected_residual(theta, kinds, prob: _Problem):
     """Weighted residual of the linear least-squares fit for the poles ``theta``."""
+    return _projection(theta, kinds, prob)[0]
+
+
+def _projection(theta, kinds, prob: _Problem, jacobian: bool = False):
+    """The variable-projection residual for the poles ``theta`` and, with ``jacobian``,
+    its Jacobian (Golub & Pereyra, SIAM J. Numer. Anal. 10 (1973) 413-432; Inverse
+    Problems 19 (2003) R1-R26): per entry ``e`` with ``A_e`` its free weighted columns
+    (real and imaginary parts stacked), ``c_e`` the coefficients of its (bounded) least
+    squares, ``r_e`` the residual and ``P_e`` the projector on the range of ``A_e``,
+
+        d r_e / d theta_j = (I - P_e) dA_j c_e - A_e (A_e^T A_e)^-1 dA_j^T r_e,
+
+    ``dA_j = W_e d X / d theta_j`` (the active bounds' columns do not depend on the poles;
+    a rank-deficient ``A_e`` keeps the first term alone, Kaufman's form),
+
+    where only the columns of the pole ``theta_j`` belongs to depend on it:
+    ``phi(s) = 1 / (s - a) - 1 / (0 - a)`` (a real pole, ``a = -exp(theta)``) and the
+    pair's ``1 / (s - a) + 1 / (s - conj a)``, ``i / (s - a) - i / (s - conj a)`` (minus
+    their values at 0; ``a = -exp(theta_1) + i exp(theta_2)``), with
+    ``d / d theta [1 / (s - a)] = (d a / d theta) / (s - a)^2``.  Returns ``(r, J)``
+    (``J`` None without ``jacobian``)."""
     poles = _poles_of(theta, kinds)
+    bad = np.full(2 * prob.F.size, 1e150)
     if not np.all(np.isfinite(poles)) or np.any(poles == 0):
-        return np.full(2 * prob.F.size, 1e150)  # out of range: a step the solver rejects
+        return bad, (np.zeros((bad.size, len(theta))) if jacobian else None)
     X, _ = _basis_static(prob, poles)
     if not np.all(np.isfinite(X)):
-        return np.full(2 * prob.F.size, 1e150)  # a pole on a data point: rejected too
-    out = []
+        return bad, (np.zeros((bad.size, len(theta))) if jacobian else None)
+    s = prob.s
+    dcols = []  # per parameter: (column indices, their derivatives (nf, k))
+    if jacobian:
+        col = 0
+        for a, k in zip(poles, kinds):
+            if k == 0:  # da / dtheta = a
+                dcols.append(([col], (a / (s - a) ** 2 - 1.0 / a)[:, None]))
+                col += 1
+                continue
+            for da in (complex(a.real, 0.0), complex(0.0, a.imag)):  # theta_1, theta_2
+                u = da / (s - a) ** 2 - da / a ** 2
+                v = np.conj(da) / (s - np.conj(a)) ** 2 - np.conj(da) / np.conj(a) ** 2
+                dcols.append(([col, col + 1], np.stack([u + v, 1j * (u - v)], axis=1)))
+            col += 2
+    out, jac = [], []
     for e in range(prob.F.shape[1]):
         lo = None if prob.lower is None else prob.lower[e]
         hi = None if prob.upper is None else prob.upper[e]
-        out.append(_solve_entry(X, prob.Wm[:, e], prob.F[:, e], lo, hi)[1])
-    return np.concatenate(out)
+        free = []
+        c, r = _solve_entry(X, prob.Wm[:, e], prob.F[:, e], lo, hi, free)
+        out.append(r)
+        if not jacobian:
+            continue
+        w = prob.Wm[:, e]
+        Xw = w[:, None] * X[:, free]
+        Xr = np.vstack([Xw.real, Xw.imag])
+        colnorm = np.linalg.norm(Xr, axis=0)
+        colnorm[colnorm == 0] = 1.0
+        Q, R = np.linalg.qr(Xr / colnorm, mode="reduced")
+        dR = np.abs(np.diag(R))
+        full = bool(dR.size and dR.min() > 1e-10 * dR.max())  # else Kaufman's form alone
+        Je = np.empty((2 * len(s), len(theta)))
+        for j, (cols, dX) in enumerate(dcols):
+            dA = w[:, None] * dX
+            dA = np.vstack([dA.real, dA.imag])  # the weighted, stacked d X / d theta_j
+            g = dA @ c[cols]
+            Je[:, j] = g - Q @ (Q.T @ g)
+            if full:  # - A (A^T A)^-1 dA^T r, with A = (Q R) diag(colnorm)
+                v = np.zeros(len(free))
+                v[cols] = (dA.T @ r) / colnorm[cols]  # the pole columns come first, free
+                Je[:, j] -= Q @ solve_triangular(R, v, trans="T")
+        jac.append(Je)
+    return np.concatenate(out), (np.vstack(jac) if jacobian else None)
 
 
 #: allowed pole magnitudes relative to the data band [min Omega > 0, max Omega]: a pole
@@ -553,6 +616,8 @@ def refine_poles(prob: _Problem, poles, band=POLE_BAND, max_nfev: int = 40):
         r0 = _projected_residual(theta0, kinds, prob)
         try:
             sol = least_squares(_projected_residual, theta0, args=(kinds, prob),
+                                jac=lambda th, kinds, prob: _projection(th, kinds, prob,
+                                                                        True)[1],
                                 method="lm", max_nfev=max_nfev)
         except (ValueError, np.linalg.LinAlgError):
             return None

@@ -960,32 +960,33 @@ def fit_table(table: ImpedanceTable, options: FitOptions | None = None, *, es=No
 
 def _fit_with_relaxation(omega, Kb, dofs, opts: FitOptions, unit: float) -> BlockFit:
     """The block with its low-frequency loss factor held from ``opts.keep_damping_from``
-    [Hz] up (:mod:`soil_fmu.relaxation`): the table's elastic part ``K / (1 + i eta)``
-    (``eta`` its frequency-independent loss at the lowest rows,
-    :func:`~soil_fmu.relaxation.block_loss`) fitted as any table, times the causal
-    constant-loss factor ``S(s)`` of relaxation terms spread from F to the top row
-    (:func:`~soil_fmu.relaxation.modulus_factor`, :func:`~soil_fmu.relaxation.times_factor`).
-    The block's data, errors and response check are then against the causal target
-    ``K / (1 + i eta) S(i Omega)``, equal to the table at F; its ``relaxation`` gives the
-    drift of ``Re K`` the held loss demands."""
-    from .relaxation import block_loss, factor_response, modulus_factor, times_factor
+    [Hz] up (:mod:`soil_fmu.relaxation`): the table's elastic part
+    ``K_ij / sqrt((1 + i eta_i)(1 + i eta_j))`` (``eta_i`` each DOF's frequency-independent
+    loss at the lowest rows, :func:`~soil_fmu.relaxation.dof_losses`) fitted as any table,
+    between the causal constant-loss factors ``diag(S(s))`` of relaxation terms spread from F
+    to the top row (:func:`~soil_fmu.relaxation.diagonal_factor`,
+    :func:`~soil_fmu.relaxation.two_sided`).  The block's data, errors and response check
+    are then against the causal target ``S_i K_el,ij S_j``, equal to the table at F; its
+    ``relaxation`` gives the drift of ``Re K`` the held loss demands."""
+    from .relaxation import diagonal_factor, dof_losses, factor_response, two_sided
 
     f = float(opts.keep_damping_from)
     top = float(np.max(omega))
     if not (math.isfinite(f) and 0 < 2 * math.pi * f < top):
         raise FitError(f"keep_damping_from = {f!r} Hz must be positive and below the "
                        f"table's top row ({top / (2 * math.pi):.4g} Hz)")
-    eta = block_loss(omega, Kb)
-    if not eta > 0:
+    etas = dof_losses(omega, Kb)
+    if not np.any(etas > 0):
         raise FitError(f"block {dofs}: the table has no frequency-independent damping at its "
                        "lowest rows (Im K ~ H0 + Omega C through them gives H0 = 0): there "
                        "is no loss to keep; fit without keep_damping_from")
-    w, res, d = modulus_factor(2 * math.pi * f, top, eta)
-    K_el = Kb / (1 + 1j * eta)
+    w, res, d = diagonal_factor(2 * math.pi * f, top, etas)
+    h = np.sqrt(1 + 1j * etas)
+    K_el = Kb / (h[None, :, None] * h[None, None, :])
     blk = _fit_block(omega, K_el, dofs, opts, unit)
-    S = factor_response(omega, w, res, d)
-    T = K_el * S[:, None, None]
-    model = times_factor(blk.model, w, res, d)
+    S = factor_response(omega, w, res, d)  # (nf, n)
+    T = K_el * S[:, :, None] * S[:, None, :]
+    model = two_sided(blk.model, w, res, d)
     blk.model, blk.K_data = model, T
     blk.errors = component_errors(T, model.frequency_response(omega), dofs, unit)
     rep = check_passivity(model, omega)
@@ -996,14 +997,16 @@ def _fit_with_relaxation(omega, Kb, dofs, opts: FitOptions, unit: float) -> Bloc
     drift = {"zero": np.diag(model.static_stiffness()) / re[lo],
              "lowest_row": np.diagonal(T[lo].real) / re[lo],
              "top_row": np.diagonal(T[hi].real) / re[hi]}
-    blk.relaxation = {"omega_f": 2 * math.pi * f, "eta": eta, "dofs": list(dofs),
-                      "relaxation_rad_s": w.tolist(), "states": len(w) * len(dofs),
+    blk.relaxation = {"omega_f": 2 * math.pi * f, "eta": etas.tolist(), "dofs": list(dofs),
+                      "relaxation_rad_s": w.tolist(), "states": 2 * len(w) * len(dofs),
                       "drift": {k: v.tolist() for k, v in drift.items()}}
     blk.notes.insert(0, (
         f"loss factor held from {f:g} Hz ({2 * math.pi * f:.4g} rad/s) to the top row: the "
-        f"table's frequency-independent loss at its lowest rows, eta = {eta:.3f}, by "
-        f"{len(w)} relaxation terms ({len(w) * len(dofs)} states, {w[0]:.3g}-{w[-1]:.3g} "
-        "rad/s) on the fit of its elastic part K / (1 + i eta). Causality then demands a "
+        "table's frequency-independent loss at its lowest rows, "
+        + ", ".join(f"{entry_name(dd, dd)} {e:.3f}" for dd, e in zip(dofs, etas))
+        + f", by {len(w)} relaxation terms per side ({2 * len(w) * len(dofs)} states, "
+        f"{w[0]:.3g}-{w[-1]:.3g} rad/s) around the fit of its elastic part "
+        "K_ij / sqrt((1 + i eta_i)(1 + i eta_j)). Causality then demands a "
         f"drift of Re K (equal to the table's at {f:g} Hz): the model follows the table made "
         "causal, and the errors and the response check are against it"))
     return blk

@@ -9,10 +9,13 @@ the table's band.  Where is a property of each fit, not of the table's spacing:
 the lowest frequency from which the model holds the table's loss factor within
 :data:`KEEP_TOLERANCE` up to the top row.
 
-Between rows the table's ``eta`` is interpolated linearly in ``log Omega``; below its
-lowest row the table's ``Im K`` is split into a hysteretic and a viscous part from its two
-lowest rows, ``Im K ~ H0 + Omega C`` (:func:`hysteretic_part`: the material damping and
-the radiation's low-frequency slope), and ``Re K`` held at the lowest row's.
+Between rows the table's ``Re K`` and ``Im K`` are interpolated linearly in ``Omega`` (the
+radiation's ``Im K`` grows with ``Omega``: across two rows far apart at low frequency, as
+the built-in tables' 0.2 and 5 rad/s, a loss factor interpolated in ``log Omega`` would
+overstate it by a third); below its lowest row the table's ``Im K`` is split into a
+hysteretic and a viscous part from its two lowest rows, ``Im K ~ H0 + Omega C``
+(:func:`hysteretic_part`: the material damping and the radiation's low-frequency slope),
+and ``Re K`` held at the lowest row's.
 Frequencies in rad/s; ``K`` (nf, n, n) [N/m] scaled as the model.
 """
 
@@ -56,7 +59,8 @@ def hysteretic_part(omega, K) -> tuple[np.ndarray, np.ndarray]:
 
 
 def table_loss(omega, K, at) -> np.ndarray:
-    """The table's loss factor of every diagonal entry at the frequencies ``at``.
+    """The table's loss factor of every diagonal entry at the frequencies ``at`` (module
+    docstring).
 
     Parameters
     ----------
@@ -69,28 +73,23 @@ def table_loss(omega, K, at) -> np.ndarray:
     Returns
     -------
     ndarray, shape (m, n)
-        ``Im K_ii / Re K_ii`` interpolated linearly in ``log Omega`` between rows, held
-        above the top one; below the lowest row ``(H0_ii + Omega C_ii) / Re K_ii`` of the
-        lowest row (:func:`hysteretic_part`); NaN where ``Re K_ii <= 0`` at a row.
+        ``Im K_ii / Re K_ii``, both interpolated linearly in ``Omega`` between rows and
+        held above the top one; below the lowest row ``(H0_ii + Omega C_ii) / Re K_ii``
+        of the lowest row (:func:`hysteretic_part`); NaN where ``Re K_ii <= 0``.
     """
     omega = np.asarray(omega, float)
     order = np.argsort(omega)
-    om = omega[order]
-    d = np.diagonal(np.asarray(K)[order], axis1=1, axis2=2)  # (nf, n)
-    with np.errstate(all="ignore"):
-        eta = np.where(d.real > 0, d.imag / d.real, np.nan)
+    om, Ks = omega[order], np.asarray(K)[order]
+    d = np.diagonal(Ks, axis1=1, axis2=2)  # (nf, n)
     at = np.atleast_1d(np.asarray(at, float))
-    x = np.log(np.maximum(om, 1e-300))
-    xa = np.log(np.maximum(at, 1e-300))
-    out = np.stack([np.interp(xa, x, eta[:, i]) for i in range(eta.shape[1])], axis=1)
+    re = np.stack([np.interp(at, om, d[:, i].real) for i in range(d.shape[1])], axis=1)
+    im = np.stack([np.interp(at, om, d[:, i].imag) for i in range(d.shape[1])], axis=1)
     below = at < om[0]
     if np.any(below):
-        H0, C = hysteretic_part(om, d_matrix := np.asarray(K)[order])
-        re = d_matrix[0].real.diagonal()
-        with np.errstate(all="ignore"):
-            low = (np.diag(H0)[None] + at[below, None] * np.diag(C)[None]) / re[None]
-        out[below] = np.where(re[None] > 0, low, np.nan)
-    return out
+        H0, C = hysteretic_part(om, Ks)
+        im[below] = np.diag(H0)[None] + at[below, None] * np.diag(C)[None]
+    with np.errstate(all="ignore"):
+        return np.where(re > 0, im / np.where(re > 0, re, 1.0), np.nan)
 
 
 def model_loss(model, at) -> np.ndarray:

@@ -104,3 +104,19 @@ def test_the_soil_fmu_says_its_band_in_the_model_description_and_its_log(cone_fi
         if backend == "native":  # the C model logs it on instantiation
             with Slave(fmu, "soil", logging=True) as s:
                 assert any("fitted on 1-150 rad/s" in m for m in s.messages), s.messages
+
+
+def test_a_sweep_counts_the_cases_above_the_band(cone_fit):
+    """The paper's run-up to 180 rad/s on a model fitted up to 150 rad/s: the cases whose
+    soil_stiffness lifts the band above 180 rad/s (alpha >= 1.44: the band moves by
+    sqrt(alpha)) are inside it, the others counted in one warning."""
+    base = {"profile": "run-up", "beta0": 1.0, "t_e": None, "t_end": None, "omega0": 180.0,
+            "t_hold": 20.0}
+    (line,) = api._sweep_band_warnings(cone_fit.model, base,
+                                       {"soil_stiffness": [0.5, 1.0, 1.5, 2.0]}, "m.json")
+    assert line.startswith("2 of 4 cases run the rotor above the band of m.json (worst: "
+                           "180 rad/s against a band up to 106.1 rad/s)"), line
+    assert api._sweep_band_warnings(cone_fit.model, base, {"soil_stiffness": [1.5, 2]},
+                                    "m") == []
+    assert api._sweep_band_warnings(cone_fit.model, {**base, "beta0": 0.5},
+                                    {"e_r": [1e-4, 2e-4]}, "m") == []  # to 90 rad/s

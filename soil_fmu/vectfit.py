@@ -527,7 +527,9 @@ def _projection(theta, kinds, prob: _Problem, jacobian: bool = False):
     if not np.all(np.isfinite(poles)) or np.any(poles == 0):
         return bad, (np.zeros((bad.size, len(theta))) if jacobian else None)
     X, _ = _basis_static(prob, poles)
-    if not np.all(np.isfinite(X)):
+    if not np.all(np.isfinite(X)) or X.shape[1] != len(theta) + 2:
+        # a pole on a data point, or a pair whose imaginary part underflowed to 0 (it
+        # would count as one real pole): a step the solver rejects
         return bad, (np.zeros((bad.size, len(theta))) if jacobian else None)
     s = prob.s
     dcols = []  # per parameter: (column indices, their derivatives (nf, k))

@@ -80,7 +80,8 @@ def fit_row(label, res, dt, raw=0, note=""):
     """The printed and tabulated figures of one fit of the whole table."""
     diag = ("zz", "hh", "phiL_phiL")
     worst = max(e["rel_rms"] for b in res.blocks for e in b.errors.values())
-    wdiag = max(e["rel_rms"] for b in res.blocks for k, e in b.errors.items() if k in diag)
+    wdiag = max((e["rel_rms"] for b in res.blocks for k, e in b.errors.items() if k in diag),
+                default=float("nan"))
     local = max(worst_error(b.errors, "local_max") for b in res.blocks)
     local_rms = max(worst_error(b.errors, "local_rms") for b in res.blocks)
     passive = all(check_passivity(b.model, b.omega).passive for b in res.blocks) \

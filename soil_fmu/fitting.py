@@ -144,7 +144,7 @@ class BlockFit:
     uniform_error: float | None = None  # vf: worst error of the uniformly weighted fit
     response_deviation: float | None = None  # vf: largest deviation of the response peaks
     limits: dict | None = None  # K(0) and D1: the table's, the model's, how (fit_limits)
-    relaxation: dict | None = None  # keep_damping_from: soil_fmu.relaxation.causal_target
+    relaxation: dict | None = None  # keep_damping_from: its loss and drift (_fit_with_relaxation)
 
 
 @dataclass

@@ -79,8 +79,9 @@ def row(name: str, keep: float | None, base: float) -> list[str]:
     orders = " / ".join(str(b.order) for b in res.blocks)
     return [name + (f", keep damping from {keep:g} Hz" if keep else ""),
             f"{orders} ({res.model.n_states})",
-            f"{fam['peak_deviation']:+.1%} ({fam['dof']}, x{fam['factor']:g})",
-            f"{anchor['peak_deviation']:+.1%}", ", ".join(loss),
+            f"{fam['peak_deviation']:+.1%} ({fam['dof']}, x{fam['factor']:g})" if fam
+            else "no peak inside the band",
+            f"{anchor['peak_deviation']:+.1%}" if anchor else "-", ", ".join(loss),
             f"{max(k for k, _ in k0):.4%} (+- {max(u for _, u in k0):.1e})", ", ".join(d1),
             f"{seconds:.1f} s ({seconds / base:.0f}x)"]
 

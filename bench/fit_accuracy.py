@@ -308,13 +308,13 @@ def markdown(results, autos, orders, papers=None) -> str:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--case", default="all", choices=["all"] + datasets.names(),
+    ap.add_argument("--case", default="all", choices=["all"] + datasets.names("planar"),
                     help="a built-in table, or all of them")
     ap.add_argument("--orders", type=int, nargs="+", default=list(range(5, 15)))
     ap.add_argument("--markdown", metavar="FILE", default=None,
                     help="also write the worst diagonal errors as one Markdown table")
     args = ap.parse_args()
-    names = datasets.names() if args.case == "all" else [args.case]
+    names = datasets.names("planar") if args.case == "all" else [args.case]
     results, autos, papers = {}, {}, {}
     for name in names:
         results[name] = case_rows(name, args.orders)

@@ -5,7 +5,7 @@ Reproduce:  python bench/fit_six_dof.py            (about 2 minutes on 2 cores)
 Per table and block (the blocks the table couples): the order chosen automatically, the
 states, the worst entry's RMS and maximum local relative error |dK| / sqrt(|K_ii| |K_jj|)
 over the table's frequencies, the largest deviation of K(0) from the table's (kept within
-0.5 % per entry), passivity (Hamiltonian test) and the fit's wall time; then per table
+the table's own uncertainty, soil_fmu.limits.static_limit), passivity (Hamiltonian test) and the fit's wall time; then per table
 the response check's peak deviations per DOF (the check platform,
 ``ssi_kernel.rigid_platform.check_platform``).  Prints Markdown tables
 (docs/fitting.md).

@@ -5,8 +5,9 @@ Reproduce:  python bench/fit_six_dof.py            (about 2 minutes on 2 cores)
 Per table and block (the blocks the table couples): the order chosen automatically, the
 states, the worst entry's RMS and maximum local relative error |dK| / sqrt(|K_ii| |K_jj|)
 over the table's frequencies, the largest deviation of K(0) from the table's (kept within
-the table's own uncertainty, soil_fmu.limits.static_limit), passivity (Hamiltonian test) and the fit's wall time; then per table
-the response check's peak deviations per DOF (the check platform,
+the table's own uncertainty, ``soil_fmu.limits.static_limit``), passivity (Hamiltonian
+test) and the fit's wall time; then per table the response check's peak deviations per
+DOF (the check platform,
 ``ssi_kernel.rigid_platform.check_platform``).  Prints Markdown tables
 (docs/fitting.md).
 """
@@ -25,7 +26,7 @@ from soil_fmu.fitting import fit_table
 def main() -> None:
     print(f"# default fits of the six-DOF built-in tables, {date.today()}\n")
     print("| table | block | order | states | local RMS (worst entry) | local max | "
-          "K(0) deviation | passive | fit time |")
+          "K(0) deviation (table's +-) | passive | fit time |")
     print("|---|---|---|---|---|---|---|---|---|")
     checks = {}
     for name in datasets.names("six-dof"):
@@ -39,9 +40,12 @@ def main() -> None:
             local_max = max(e["local_max"] for e in b.errors.values())
             k0 = (float(np.max(np.abs(np.asarray(b.limits["static"]["deviation"]))))
                   if b.limits else float("nan"))
+            unc = (float(np.max(b.limits["static"]["uncertainty"]))
+                   if b.limits and "uncertainty" in b.limits["static"] else float("nan"))
             print(f"| {name} | {{{', '.join(b.dofs)}}} | {b.order} | {b.model.n_states} | "
                   f"{100 * worst[1]['local_rms']:.1f} % ({worst[0]}) | {100 * local_max:.1f} % "
-                  f"| {100 * k0:.2f} % | {'yes' if b.passivity['passive'] else 'NO'} | "
+                  f"| {100 * k0:.2f} % (+- {100 * unc:.2f} %) | "
+                  f"{'yes' if b.passivity['passive'] else 'NO'} | "
                   f"{dt:.0f} s |", flush=True)
     print("\nresponse check (the check platform: the paper's, its rotor 1 m off the centre, "
           "axis turned 30 degrees), model peak / table peak - 1 over the band:\n")

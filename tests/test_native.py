@@ -37,6 +37,8 @@ needs_cc = pytest.mark.skipif(find_compiler() is None,
                               reason="no C compiler: the Python backend is tested alone")
 HOST_SRC = Path(__file__).parent / "c" / "fmu_host.c"
 SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g")
+STRICT = ("-Werror", "-Wshadow", "-Wconversion", "-Wsign-conversion", "-Wstrict-prototypes",
+          "-Wmissing-prototypes", "-Wdouble-promotion", "-Wcast-qual", "-Wformat=2", "-Wundef")
 
 
 def port_scale(model):
@@ -334,6 +336,17 @@ def test_sanitizers_find_nothing(native, host, tmp_path):
                        env=env)
         assert res.returncode == 0, res.stderr[-3000:]
         assert "runtime error" not in res.stderr and "AddressSanitizer" not in res.stderr
+
+
+@needs_cc
+@pytest.mark.parametrize("kind", sorted(ENGINES))
+def test_the_engines_compile_without_a_warning(kind):
+    """Both engines (the FMI core and each model) compile clean with warnings as errors,
+    the conversion and shadowing warnings included (gcc and clang take these flags)."""
+    try:
+        compile_engine(kind, extra_flags=STRICT, cache=False)
+    except NativeBuildError as exc:
+        pytest.fail(f"{kind} engine: {exc}")
 
 
 # ---------------------------------------------------------------- interface matrix

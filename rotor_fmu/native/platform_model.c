@@ -420,8 +420,9 @@ static int rebuild(Model *m, char *msg)
         m->gv[i] = gvf[m->code[i]];
         m->ga[i] = gaf[m->code[i]];
         for (j = 0; j < n; j++) {
-            J[i * n + j] = full[m->code[i] * nf + m->code[j]];
-            G1[i * n + j] = G1f[m->code[i] * 6 + m->code[j]];
+            const size_t ci = (size_t)m->code[i], cj = (size_t)m->code[j];
+            J[i * n + j] = full[ci * nf + cj];
+            G1[i * n + j] = G1f[ci * 6 + cj];
         }
     }
     if (positive_definite(n, J) != 0) {
@@ -698,7 +699,8 @@ void model_reset(Model *m)
     memset(m->inp, 0, 5 * n * sizeof(double));
     m->t = m->time = 0.0;
     m->end_t = m->start_t = NAN;
-    m->bad_input = m->bad_state = 0;
+    m->bad_input = 0u;
+    m->bad_state = 0;
 }
 
 Model *model_load(const char *dir, char *msg)

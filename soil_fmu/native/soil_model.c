@@ -283,7 +283,8 @@ void model_reset(Model *m)
     memset(m->inp, 0, 4 * m->n * sizeof(double));
     memset(m->eff, 0, 2 * m->n * sizeof(double));
     m->work = m->work_memory = 0.0;
-    m->bad_input = m->bad_state = 0;
+    m->bad_input = 0u;
+    m->bad_state = 0;
     m->out_valid = 0;
 }
 

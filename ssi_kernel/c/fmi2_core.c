@@ -27,7 +27,8 @@
 typedef struct {
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
-    char *name;
+    const char *name; /* given to the logger */
+    char *own_name;   /* the instance's copy of it */
     fmi2Type type;
     fmi2Boolean logging_on;
     ModelPhase phase;
@@ -163,7 +164,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!functions || !functions->logger) return NULL; /* FMI 2.0: the logger is required */
     tmp.logger = functions->logger;
     tmp.env = functions->componentEnvironment;
-    tmp.name = (char *)(instanceName ? instanceName : "");
+    tmp.name = instanceName ? instanceName : "";
     tmp.logging_on = loggingOn;
     if (!instanceName || !*instanceName) {
         logf_(&tmp, fmi2Error, "fmi2Instantiate: the instance name is empty");
@@ -191,18 +192,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     in = (Instance *)calloc(1, sizeof(Instance));
-    if (in) in->name = (char *)malloc(strlen(instanceName) + 1);
+    if (in) in->own_name = (char *)malloc(strlen(instanceName) + 1);
     if (in) in->stash = (double *)malloc((model_state_size(tmp.model) + 1) * sizeof(double));
-    if (!in || !in->name || !in->stash) {
+    if (!in || !in->own_name || !in->stash) {
         logf_(&tmp, fmi2Error, "fmi2Instantiate: out of memory");
         if (in) {
-            free(in->name);
+            free(in->own_name);
             free(in);
         }
         model_free(tmp.model);
         return NULL;
     }
-    strcpy(in->name, instanceName);
+    strcpy(in->own_name, instanceName);
+    in->name = in->own_name;
     in->logger = tmp.logger;
     in->env = tmp.env;
     in->type = fmuType;
@@ -219,7 +221,7 @@ void fmi2FreeInstance(fmi2Component c)
     if (!in) return;
     model_free(in->model);
     free(in->stash);
-    free(in->name);
+    free(in->own_name);
     free(in);
 }
 

@@ -58,14 +58,14 @@ def _units(rep: CheckReport, table, values) -> None:
         rep.errors.append(
             f"the table is dimensionless (an a0 column) but its values reach {big:.3g}: a "
             f"dimensionless K / (Es d^n) of a foundation is of order 1-1e4, so these look "
-            f"like SI values (N/m, N m/rad); give the frequency column as omega [rad/s] "
-            f"with SI values, or divide the values by Es d^n")
+            f"like SI values (N/m, N m/rad): check the units; give the frequency column as "
+            f"omega [rad/s] with SI values, or divide the values by Es d^n")
     top = float(np.max(table.frequency)) if len(table.frequency) else 0.0
     if top > A0_LIMIT:
         rep.errors.append(
             f"the table is dimensionless but its a0 = Omega d / cs reaches {top:.4g}: a pile "
-            f"group's tables stop near a0 = 1-2, so the column looks like rad/s or Hz; name "
-            f"it omega [rad/s] (SI values) or convert it to a0")
+            f"group's tables stop near a0 = 1-2, so the column looks like rad/s or Hz: check "
+            f"the units; name it omega [rad/s] (SI values) or convert it to a0")
 
 
 def check_table(table: ImpedanceTable, *, tol: float = 1e-3, jump_factor: float = 12.0,

@@ -478,21 +478,27 @@ def test_passivity_margin_is_relative_to_the_local_size_of_K():
     assert rep.margin < -1e-3 and (G / np.abs(Kg).max()).min() > -1e-4
 
 
-def _static_row(name):
-    """The static stiffness straight from the built-in table's CSV: the real part of its
-    lowest row (near static in every built-in table), selectively scaled as the model."""
+def _lowest_rows(name):
+    """The built-in table's two lowest rows straight from its CSV, selectively scaled as
+    the model: ``dofs, (Omega_0, Re K_0), (Omega_1, Re K_1)``."""
     ds = datasets.get(name)
     si = ds.load().to_si(**ds.conversion).symmetrized()
     dofs, K = si.scaled_matrix(5.0)
-    return dofs, K[int(np.argmin(si.frequency))].real
+    j0, j1 = np.argsort(si.frequency)[:2]
+    return dofs, (si.frequency[j0], K[j0].real), (si.frequency[j1], K[j1].real)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", datasets.names("planar"))
 def test_default_fits_keep_the_static_stiffness_and_are_passive(default_fits, name):
     """The default fit (``cosim fit``: order auto, relative weighting) of every built-in
-    table: K(0) of the written model (D0 - C A^-1 B) within 0.5 % of the table's lowest
-    row per entry (a coupling term: of at least 1 % of sqrt(K_ii K_jj)); D1 within a
+    table: K(0) of the written model (D0 - C A^-1 B) per entry (a coupling term: relative
+    to at least 1 % of sqrt(K_ii K_jj)) equal to the table's two lowest rows extrapolated
+    to 0 (Re K = K0 + c Omega^2, solved here from the CSV) within the distance of that
+    value from the lowest row (the table's own uncertainty: at most 8.3e-5 on the BEM
+    half-space and stratum, 4.1e-2 on the pile group's half-space, its coupling; the fits
+    sit at that interval's edge, the lowest row's side; until 2026-12-22 they sat at
+    -0.5 % of the lowest row); D1 within a
     factor 2 of Im K / Omega at the table's highest frequency; passive by the Hamiltonian
     test; the model runs through the monolithic solver.  Before (2026-12-17, response
     weighting): zz -15 %, hh -13 %, hr -11 %, rr -17 % on the half-space."""
@@ -502,12 +508,14 @@ def test_default_fits_keep_the_static_stiffness_and_are_passive(default_fits, na
 
     res = default_fits[name]
     model = res.model
-    dofs, K0 = _static_row(name)
+    dofs, (w0, K0), (w1, K1) = _lowest_rows(name)
     assert model.dofs == dofs
     mine = model.static_stiffness()
+    static = (w1 ** 2 * K0 - w0 ** 2 * K1) / (w1 ** 2 - w0 ** 2)
     own = np.maximum(np.abs(K0), 0.01 * np.sqrt(np.outer(np.diag(K0), np.diag(K0)))
                      * (1 - np.eye(len(dofs))))
-    assert np.abs((mine - K0) / own).max() <= 0.005
+    uncertainty = np.abs(static - K0) / own
+    assert np.all(np.abs(mine - static) / own <= uncertainty * (1 + 1e-6) + 1e-9)
     for b in res.blocks:
         d1 = np.diag(b.model.D1) / np.diag(np.asarray(b.limits["dashpot"]["table"]))
         assert np.all((d1 >= 0.5 * (1 - 1e-9)) & (d1 <= 2 * (1 + 1e-9))), d1

@@ -3,10 +3,18 @@
  *
  * The core owns the instance: the callbacks and the instance name, the life-cycle phase,
  * the time, the resource location (file: URIs of every form FMI 2.0 allows, with percent
- * encoding) and the GUID check against the one in the resources.  Misuse (a call in the
- * wrong phase, a value reference out of range, a non-positive step, a non-finite value, a
- * wrong GUID) is logged with status error and answered with fmi2Error; the instance is
- * left as it was and keeps answering every later call.
+ * encoding) and the GUID check against the one in the resources.
+ *
+ * The state machine is the standard's (FMI 2.0.4, sections 3.2.3 and 4.2.4): CALLS below
+ * gives, per fmi2 function, the states of a Model Exchange and of a Co-Simulation
+ * instance in which it may be called, and every function consults it first.  Misuse (a
+ * call in a state that does not allow it, a Model Exchange call on a Co-Simulation
+ * instance or the reverse, a value reference out of range, a non-positive step, a
+ * non-finite value, a wrong GUID) is logged with status error, naming the function and
+ * the state, and answered with fmi2Error.  Where the standard then puts the instance in
+ * its Error state (only fmi2Reset and fmi2FreeInstance are sure to work), these FMUs stay
+ * in the state they were in: a refused call changes nothing, a refused step is rolled
+ * back, and the instance keeps answering every call its state allows.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -31,8 +39,7 @@ typedef struct {
     char *own_name;   /* the instance's copy of it */
     fmi2Type type;
     fmi2Boolean logging_on;
-    ModelPhase phase;
-    fmi2Boolean continuous_time; /* ME: continuous-time mode (else event mode) */
+    unsigned state; /* one of the ST_ bits */
     double time;
     double time_c; /* compensation of the summed steps (Kahan): time is t0 + sum h to an ulp */
     Model *model;
@@ -45,8 +52,7 @@ typedef struct {
     unsigned size; /* doubles of model state */
     double time;
     double time_c; /* the compensation of the summed steps, so a replay is bit-exact */
-    int phase;
-    int continuous_time;
+    unsigned state; /* the instance's ST_ state */
     double data[1];
 } FmuState;
 
@@ -78,24 +84,166 @@ static fmi2Status model_error(Instance *in, const char *fn)
     return fmi2Error;
 }
 
-static int check_phase(Instance *in, const char *fn, int allowed)
+/* ------------------------------------------------------------------ state machine */
+/* The states of FMI 2.0.4 these FMUs reach, one bit each.  Model Exchange: Instantiated,
+ * Initialization Mode, Event Mode, Continuous-Time Mode, Terminated; Co-Simulation:
+ * Instantiated, Initialization Mode, Step Complete, Terminated.  Steps are synchronous
+ * (no Step In Progress or Step Canceled) and a refused step is rolled back (no Step
+ * Failed); no call puts an instance in the Error state (see the top of this file). */
+#define ST_INSTANTIATED 0x01u
+#define ST_INITIALIZATION 0x02u
+#define ST_EVENT 0x04u         /* Model Exchange: Event Mode */
+#define ST_CONTINUOUS 0x08u    /* Model Exchange: Continuous-Time Mode */
+#define ST_STEP_COMPLETE 0x10u /* Co-Simulation: initialized, Step Complete */
+#define ST_TERMINATED 0x20u
+#define ST_ALL_ME (ST_INSTANTIATED | ST_INITIALIZATION | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED)
+#define ST_ALL_CS (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED)
+#define ST_INIT_ON_ME (ST_INITIALIZATION | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED)
+#define ST_INIT_ON_CS (ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED)
+
+typedef enum {
+    F_SetDebugLogging, F_SetupExperiment, F_EnterInitializationMode,
+    F_ExitInitializationMode, F_Terminate, F_Reset,
+    F_GetReal, F_GetInteger, F_GetBoolean, F_GetString,
+    F_SetReal, F_SetInteger, F_SetBoolean, F_SetString,
+    F_GetFMUstate, F_SetFMUstate, F_FreeFMUstate,
+    F_SerializedFMUstateSize, F_SerializeFMUstate, F_DeSerializeFMUstate,
+    F_GetDirectionalDerivative,
+    F_EnterEventMode, F_NewDiscreteStates, F_EnterContinuousTimeMode,
+    F_CompletedIntegratorStep, F_SetTime, F_SetContinuousStates, F_GetDerivatives,
+    F_GetEventIndicators, F_GetContinuousStates, F_GetNominalsOfContinuousStates,
+    F_SetRealInputDerivatives, F_GetRealOutputDerivatives, F_DoStep, F_CancelStep,
+    F_GetStatus, F_GetRealStatus, F_GetIntegerStatus, F_GetBooleanStatus,
+    F_GetStringStatus,
+    F_COUNT
+} Function;
+
+/* Per function: its name and the states in which a Model Exchange (me) and a
+ * Co-Simulation (cs) instance take it (0: not a function of that interface), from the
+ * standard's tables (FMI 2.0.4, 3.2.3 and 4.2.4) restricted to the states above.
+ * fmi2GetTypesPlatform, fmi2GetVersion, fmi2Instantiate and fmi2FreeInstance take no
+ * state (fmi2FreeInstance is allowed in every state an instance can be in). */
+static const struct {
+    const char *name;
+    unsigned me, cs;
+} CALLS[F_COUNT] = {
+    [F_SetDebugLogging] = {"fmi2SetDebugLogging", ST_ALL_ME, ST_ALL_CS},
+    [F_SetupExperiment] = {"fmi2SetupExperiment", ST_INSTANTIATED, ST_INSTANTIATED},
+    [F_EnterInitializationMode] = {"fmi2EnterInitializationMode", ST_INSTANTIATED,
+                                   ST_INSTANTIATED},
+    [F_ExitInitializationMode] = {"fmi2ExitInitializationMode", ST_INITIALIZATION,
+                                  ST_INITIALIZATION},
+    [F_Terminate] = {"fmi2Terminate", ST_EVENT | ST_CONTINUOUS, ST_STEP_COMPLETE},
+    [F_Reset] = {"fmi2Reset", ST_ALL_ME, ST_ALL_CS},
+    [F_GetReal] = {"fmi2GetReal", ST_INIT_ON_ME, ST_INIT_ON_CS},
+    [F_GetInteger] = {"fmi2GetInteger", ST_INIT_ON_ME, ST_INIT_ON_CS},
+    [F_GetBoolean] = {"fmi2GetBoolean", ST_INIT_ON_ME, ST_INIT_ON_CS},
+    [F_GetString] = {"fmi2GetString", ST_INIT_ON_ME, ST_INIT_ON_CS},
+    [F_SetReal] = {"fmi2SetReal", ST_INSTANTIATED | ST_INITIALIZATION | ST_EVENT | ST_CONTINUOUS,
+                   ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE},
+    [F_SetInteger] = {"fmi2SetInteger", ST_INSTANTIATED | ST_INITIALIZATION | ST_EVENT,
+                      ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE},
+    [F_SetBoolean] = {"fmi2SetBoolean", ST_INSTANTIATED | ST_INITIALIZATION | ST_EVENT,
+                      ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE},
+    [F_SetString] = {"fmi2SetString", ST_INSTANTIATED | ST_INITIALIZATION | ST_EVENT,
+                     ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE},
+    [F_GetFMUstate] = {"fmi2GetFMUstate", ST_ALL_ME, ST_ALL_CS},
+    [F_SetFMUstate] = {"fmi2SetFMUstate", ST_ALL_ME, ST_ALL_CS},
+    [F_FreeFMUstate] = {"fmi2FreeFMUstate", ST_ALL_ME, ST_ALL_CS},
+    [F_SerializedFMUstateSize] = {"fmi2SerializedFMUstateSize", ST_ALL_ME, ST_ALL_CS},
+    [F_SerializeFMUstate] = {"fmi2SerializeFMUstate", ST_ALL_ME, ST_ALL_CS},
+    [F_DeSerializeFMUstate] = {"fmi2DeSerializeFMUstate", ST_ALL_ME, ST_ALL_CS},
+    [F_GetDirectionalDerivative] = {"fmi2GetDirectionalDerivative", ST_INIT_ON_ME,
+                                    ST_INIT_ON_CS},
+    [F_EnterEventMode] = {"fmi2EnterEventMode", ST_EVENT | ST_CONTINUOUS, 0},
+    [F_NewDiscreteStates] = {"fmi2NewDiscreteStates", ST_EVENT, 0},
+    [F_EnterContinuousTimeMode] = {"fmi2EnterContinuousTimeMode", ST_EVENT, 0},
+    [F_CompletedIntegratorStep] = {"fmi2CompletedIntegratorStep", ST_CONTINUOUS, 0},
+    [F_SetTime] = {"fmi2SetTime", ST_EVENT | ST_CONTINUOUS, 0},
+    [F_SetContinuousStates] = {"fmi2SetContinuousStates", ST_CONTINUOUS, 0},
+    [F_GetDerivatives] = {"fmi2GetDerivatives", ST_EVENT | ST_CONTINUOUS | ST_TERMINATED, 0},
+    [F_GetEventIndicators] = {"fmi2GetEventIndicators", ST_INIT_ON_ME, 0},
+    [F_GetContinuousStates] = {"fmi2GetContinuousStates", ST_INIT_ON_ME, 0},
+    [F_GetNominalsOfContinuousStates] = {"fmi2GetNominalsOfContinuousStates",
+                                         ST_INSTANTIATED | ST_EVENT | ST_CONTINUOUS |
+                                             ST_TERMINATED, 0},
+    [F_SetRealInputDerivatives] = {"fmi2SetRealInputDerivatives", 0,
+                                   ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE},
+    [F_GetRealOutputDerivatives] = {"fmi2GetRealOutputDerivatives", 0,
+                                    ST_STEP_COMPLETE | ST_TERMINATED},
+    [F_DoStep] = {"fmi2DoStep", 0, ST_STEP_COMPLETE},
+    [F_CancelStep] = {"fmi2CancelStep", 0, 0}, /* only in Step In Progress: never here */
+    [F_GetStatus] = {"fmi2GetStatus", 0, ST_STEP_COMPLETE | ST_TERMINATED},
+    [F_GetRealStatus] = {"fmi2GetRealStatus", 0, ST_STEP_COMPLETE | ST_TERMINATED},
+    [F_GetIntegerStatus] = {"fmi2GetIntegerStatus", 0, ST_STEP_COMPLETE | ST_TERMINATED},
+    [F_GetBooleanStatus] = {"fmi2GetBooleanStatus", 0, ST_STEP_COMPLETE | ST_TERMINATED},
+    [F_GetStringStatus] = {"fmi2GetStringStatus", 0, ST_STEP_COMPLETE | ST_TERMINATED},
+};
+
+static const char *state_name(unsigned st)
 {
-    /* allowed: bit mask of phases */
-    if (!in) return 0;
-    if (allowed & (1 << in->phase)) return 1;
-    logf_(in, fmi2Error, "%s called %s", fn,
-          in->phase == PHASE_INSTANTIATED ? "before initialization (call "
-          "fmi2EnterInitializationMode and fmi2ExitInitializationMode first)" :
-          in->phase == PHASE_INITIALIZATION ? "in initialization mode" :
-          in->phase == PHASE_RUNNING ? "after initialization" : "after fmi2Terminate");
-    return 0;
+    switch (st) {
+    case ST_INSTANTIATED: return "Instantiated";
+    case ST_INITIALIZATION: return "Initialization Mode";
+    case ST_EVENT: return "Event Mode";
+    case ST_CONTINUOUS: return "Continuous-Time Mode";
+    case ST_STEP_COMPLETE: return "Step Complete";
+    case ST_TERMINATED: return "Terminated";
+    default: return "an unknown state";
+    }
 }
 
-#define ANY ((1 << PHASE_INSTANTIATED) | (1 << PHASE_INITIALIZATION) | (1 << PHASE_RUNNING) | \
-             (1 << PHASE_TERMINATED))
-#define BEFORE_RUN ((1 << PHASE_INSTANTIATED) | (1 << PHASE_INITIALIZATION))
-#define RUN (1 << PHASE_RUNNING)
-#define INIT_OR_RUN ((1 << PHASE_INITIALIZATION) | (1 << PHASE_RUNNING))
+static const char *state_hint(unsigned st)
+{
+    switch (st) {
+    case ST_INSTANTIATED: return "before initialization (call fmi2EnterInitializationMode "
+                                 "and fmi2ExitInitializationMode first)";
+    case ST_INITIALIZATION: return "in initialization mode";
+    case ST_TERMINATED: return "after fmi2Terminate (fmi2Reset starts again)";
+    default: return "after initialization";
+    }
+}
+
+/* The model's phase of a core state (what a variable may be set in). */
+static ModelPhase model_phase(const Instance *in)
+{
+    switch (in->state) {
+    case ST_INSTANTIATED: return PHASE_INSTANTIATED;
+    case ST_INITIALIZATION: return PHASE_INITIALIZATION;
+    case ST_TERMINATED: return PHASE_TERMINATED;
+    default: return PHASE_RUNNING;
+    }
+}
+
+/* 1 if the instance takes function f in its state; else 0, with the refusal logged. */
+static int allowed(Instance *in, Function f)
+{
+    const int me = in->type == fmi2ModelExchange;
+    const unsigned mask = me ? CALLS[f].me : CALLS[f].cs;
+    char states[160] = "";
+    unsigned bit;
+    if (mask & in->state) return 1;
+    if (!CALLS[f].me && !CALLS[f].cs) {
+        logf_(in, fmi2Error, "%s: no asynchronous step is ever pending (the steps are "
+              "synchronous)", CALLS[f].name);
+        return 0;
+    }
+    if (!mask) {
+        logf_(in, fmi2Error, "%s is a %s function; the instance was created for %s",
+              CALLS[f].name, me ? "Co-Simulation" : "Model Exchange",
+              me ? "model exchange" : "co-simulation");
+        return 0;
+    }
+    for (bit = 1u; bit <= ST_TERMINATED; bit <<= 1)
+        if (mask & bit) {
+            if (states[0]) strcat(states, ", ");
+            strcat(states, state_name(bit));
+        }
+    logf_(in, fmi2Error, "%s called %s: the instance is in %s, the function is allowed in %s "
+          "(FMI 2.0 %s state machine)", CALLS[f].name, state_hint(in->state),
+          state_name(in->state), states, me ? "Model Exchange" : "Co-Simulation");
+    return 0;
+}
 
 /* ------------------------------------------------------------------ resource URI */
 static int hexval(char c)
@@ -147,7 +295,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 {
     Instance *in = (Instance *)c;
     (void)nCategories; (void)categories;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_SetDebugLogging)) return fmi2Error;
     in->logging_on = loggingOn;
     return fmi2OK;
 }
@@ -209,7 +357,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     in->env = tmp.env;
     in->type = fmuType;
     in->logging_on = loggingOn;
-    in->phase = PHASE_INSTANTIATED;
+    in->state = ST_INSTANTIATED;
     in->model = tmp.model;
     if (model_info(in->model)) logf_(in, fmi2OK, "fmi2Instantiate: %s", model_info(in->model));
     return in;
@@ -231,7 +379,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
 {
     Instance *in = (Instance *)c;
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    if (!check_phase(in, "fmi2SetupExperiment", 1 << PHASE_INSTANTIATED)) return fmi2Error;
+    if (!in || !allowed(in, F_SetupExperiment)) return fmi2Error;
     if (!isfinite(startTime)) {
         logf_(in, fmi2Error, "fmi2SetupExperiment: start time %g is not finite", startTime);
         return fmi2Error;
@@ -245,41 +393,38 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    if (!check_phase(in, "fmi2EnterInitializationMode", 1 << PHASE_INSTANTIATED))
-        return fmi2Error;
-    in->phase = PHASE_INITIALIZATION;
+    if (!in || !allowed(in, F_EnterInitializationMode)) return fmi2Error;
+    in->state = ST_INITIALIZATION;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    if (!check_phase(in, "fmi2ExitInitializationMode", 1 << PHASE_INITIALIZATION))
-        return fmi2Error;
+    if (!in || !allowed(in, F_ExitInitializationMode)) return fmi2Error;
     if (model_exit_initialization(in->model, in->msg))
         return model_error(in, "fmi2ExitInitializationMode");
-    in->phase = PHASE_RUNNING;
-    in->continuous_time = fmi2False; /* ME: event mode */
+    in->state = in->type == fmi2ModelExchange ? ST_EVENT : ST_STEP_COMPLETE;
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    if (!check_phase(in, "fmi2Terminate", INIT_OR_RUN)) return fmi2Error;
-    in->phase = PHASE_TERMINATED;
+    if (!in || !allowed(in, F_Terminate)) return fmi2Error;
+    in->state = ST_TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_Reset)) return fmi2Error;
     model_reset(in->model);
     in->time = 0.0;
     in->time_c = 0.0;
     model_set_time(in->model, 0.0);
-    in->phase = PHASE_INSTANTIATED;
+    in->state = ST_INSTANTIATED;
     return fmi2OK;
 }
 
@@ -308,7 +453,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     Instance *in = (Instance *)c;
     size_t i;
-    if (!in || !check_vrs(in, "fmi2GetReal", vr, nvr, value)) return fmi2Error;
+    if (!in || !allowed(in, F_GetReal) || !check_vrs(in, "fmi2GetReal", vr, nvr, value))
+        return fmi2Error;
     for (i = 0; i < nvr; i++)
         if (model_get_real(in->model, vr[i], &value[i], in->msg)) return model_error(in, "fmi2GetReal");
     return fmi2OK;
@@ -320,19 +466,19 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     Instance *in = (Instance *)c;
     size_t i;
     fmi2Status status = fmi2OK;
-    if (!in || !check_vrs(in, "fmi2SetReal", vr, nvr, value)) return fmi2Error;
-    if (!check_phase(in, "fmi2SetReal", ANY & ~(1 << PHASE_TERMINATED))) return fmi2Error;
+    if (!in || !allowed(in, F_SetReal) || !check_vrs(in, "fmi2SetReal", vr, nvr, value))
+        return fmi2Error;
     for (i = 0; i < nvr; i++) /* every valid value is set; each refusal is logged */
-        if (model_set_real(in->model, vr[i], value[i], in->phase, in->msg))
+        if (model_set_real(in->model, vr[i], value[i], model_phase(in), in->msg))
             status = model_error(in, "fmi2SetReal");
     return status;
 }
 
-static fmi2Status no_variables(Instance *in, const char *fn, size_t nvr)
+static fmi2Status no_variables(Instance *in, Function f, size_t nvr)
 {
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, f)) return fmi2Error;
     if (nvr == 0) return fmi2OK;
-    logf_(in, fmi2Error, "%s: this FMU has no variables of that type", fn);
+    logf_(in, fmi2Error, "%s: this FMU has no variables of that type", CALLS[f].name);
     return fmi2Error;
 }
 
@@ -341,7 +487,9 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     Instance *in = (Instance *)c;
     size_t i;
-    if (!in || !check_vrs(in, "fmi2GetInteger", vr, nvr, value)) return fmi2Error;
+    if (!in || !allowed(in, F_GetInteger) ||
+        !check_vrs(in, "fmi2GetInteger", vr, nvr, value))
+        return fmi2Error;
     for (i = 0; i < nvr; i++) {
         int v = 0;
         if (model_get_integer(in->model, vr[i], &v, in->msg)) return model_error(in, "fmi2GetInteger");
@@ -356,10 +504,11 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     Instance *in = (Instance *)c;
     size_t i;
     fmi2Status status = fmi2OK;
-    if (!in || !check_vrs(in, "fmi2SetInteger", vr, nvr, value)) return fmi2Error;
-    if (!check_phase(in, "fmi2SetInteger", ANY & ~(1 << PHASE_TERMINATED))) return fmi2Error;
+    if (!in || !allowed(in, F_SetInteger) ||
+        !check_vrs(in, "fmi2SetInteger", vr, nvr, value))
+        return fmi2Error;
     for (i = 0; i < nvr; i++)
-        if (model_set_integer(in->model, vr[i], value[i], in->phase, in->msg))
+        if (model_set_integer(in->model, vr[i], value[i], model_phase(in), in->msg))
             status = model_error(in, "fmi2SetInteger");
     return status;
 }
@@ -368,28 +517,28 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
                           fmi2Boolean value[])
 {
     (void)vr; (void)value;
-    return no_variables((Instance *)c, "fmi2GetBoolean", nvr);
+    return no_variables((Instance *)c, F_GetBoolean, nvr);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[])
 {
     (void)vr; (void)value;
-    return no_variables((Instance *)c, "fmi2GetString", nvr);
+    return no_variables((Instance *)c, F_GetString, nvr);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
     (void)vr; (void)value;
-    return no_variables((Instance *)c, "fmi2SetBoolean", nvr);
+    return no_variables((Instance *)c, F_SetBoolean, nvr);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])
 {
     (void)vr; (void)value;
-    return no_variables((Instance *)c, "fmi2SetString", nvr);
+    return no_variables((Instance *)c, F_SetString, nvr);
 }
 
 /* ------------------------------------------------------------------ FMU state */
@@ -408,22 +557,23 @@ static void save_state(Instance *in, FmuState *s)
 {
     s->time = in->time;
     s->time_c = in->time_c;
-    s->phase = (int)in->phase;
-    s->continuous_time = in->continuous_time;
+    s->state = in->state;
     model_state_save(in->model, s->data);
 }
 
 static int state_fits(Instance *in, const FmuState *s)
 {
+    /* one state, and one an instance of this interface can be in */
+    const unsigned states = in->type == fmi2ModelExchange ? ST_ALL_ME : ST_ALL_CS;
     return s && s->magic == STATE_MAGIC && s->size == model_state_size(in->model) &&
-           s->phase >= PHASE_INSTANTIATED && s->phase <= PHASE_TERMINATED;
+           (s->state & states) && !(s->state & (s->state - 1u));
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     Instance *in = (Instance *)c;
     FmuState *s;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_GetFMUstate)) return fmi2Error;
     if (!FMUstate) {
         logf_(in, fmi2Error, "fmi2GetFMUstate: null pointer");
         return fmi2Error;
@@ -445,23 +595,24 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     Instance *in = (Instance *)c;
     const FmuState *s = (const FmuState *)FMUstate;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_SetFMUstate)) return fmi2Error;
     if (!state_fits(in, s)) {
-        logf_(in, fmi2Error, "fmi2SetFMUstate: not a state of this FMU");
+        logf_(in, fmi2Error, "fmi2SetFMUstate: not a state of this FMU (or one of an "
+              "instance of the other interface in a state this one cannot be in)");
         return fmi2Error;
     }
     if (model_state_restore(in->model, s->data, in->msg)) return model_error(in, "fmi2SetFMUstate");
     in->time = s->time;
     in->time_c = s->time_c;
     model_set_time(in->model, s->time);
-    in->phase = (ModelPhase)s->phase;
-    in->continuous_time = s->continuous_time;
+    in->state = s->state;
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    if (!c) return fmi2Error;
+    Instance *in = (Instance *)c;
+    if (!in || !allowed(in, F_FreeFMUstate)) return fmi2Error;
     if (FMUstate && *FMUstate) {
         free(*FMUstate);
         *FMUstate = NULL;
@@ -472,7 +623,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     Instance *in = (Instance *)c;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_SerializedFMUstateSize)) return fmi2Error;
     if (!state_fits(in, (const FmuState *)FMUstate) || !size) {
         logf_(in, fmi2Error, "fmi2SerializedFMUstateSize: not a state of this FMU");
         return fmi2Error;
@@ -486,7 +637,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
 {
     Instance *in = (Instance *)c;
     const size_t need = in ? sizeof(FmuState) + model_state_size(in->model) * sizeof(double) : 0;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_SerializeFMUstate)) return fmi2Error;
     if (!state_fits(in, (const FmuState *)FMUstate) || !bytes || size < need) {
         logf_(in, fmi2Error, "fmi2SerializeFMUstate: not a state of this FMU, or %lu bytes "
               "given for %lu", (unsigned long)size, (unsigned long)need);
@@ -502,7 +653,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     Instance *in = (Instance *)c;
     const size_t need = in ? sizeof(FmuState) + model_state_size(in->model) * sizeof(double) : 0;
     FmuState *s;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_DeSerializeFMUstate)) return fmi2Error;
     if (!bytes || !FMUstate || size != need) {
         logf_(in, fmi2Error, "fmi2DeSerializeFMUstate: %lu bytes, a state of this FMU has %lu",
               (unsigned long)size, (unsigned long)need);
@@ -529,12 +680,11 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real dvUnknown[])
 {
     Instance *in = (Instance *)c;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_GetDirectionalDerivative)) return fmi2Error;
     if ((nUnknown && (!vUnknown_ref || !dvUnknown)) || (nKnown && (!vKnown_ref || !dvKnown))) {
         logf_(in, fmi2Error, "fmi2GetDirectionalDerivative: null array argument");
         return fmi2Error;
     }
-    if (!check_phase(in, "fmi2GetDirectionalDerivative", INIT_OR_RUN)) return fmi2Error;
     if (!check_vrs(in, "fmi2GetDirectionalDerivative", vUnknown_ref, nUnknown, dvUnknown) ||
         !check_vrs(in, "fmi2GetDirectionalDerivative", vKnown_ref, nKnown, dvKnown))
         return fmi2Error;
@@ -552,10 +702,13 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     Instance *in = (Instance *)c;
     size_t i;
     fmi2Status status = fmi2OK;
-    if (!in || !check_vrs(in, "fmi2SetRealInputDerivatives", vr, nvr, value)) return fmi2Error;
-    if (nvr && !order) return fmi2Error;
-    if (!check_phase(in, "fmi2SetRealInputDerivatives", ANY & ~(1 << PHASE_TERMINATED)))
+    if (!in || !allowed(in, F_SetRealInputDerivatives) ||
+        !check_vrs(in, "fmi2SetRealInputDerivatives", vr, nvr, value))
         return fmi2Error;
+    if (nvr && !order) {
+        logf_(in, fmi2Error, "fmi2SetRealInputDerivatives: null array argument");
+        return fmi2Error;
+    }
     for (i = 0; i < nvr; i++)
         if (model_set_input_derivative(in->model, vr[i], order[i], value[i], in->msg))
             status = model_error(in, "fmi2SetRealInputDerivatives");
@@ -567,7 +720,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 {
     Instance *in = (Instance *)c;
     (void)vr; (void)order; (void)value;
-    if (!in) return fmi2Error;
+    if (!in || !allowed(in, F_GetRealOutputDerivatives)) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     logf_(in, fmi2Error, "fmi2GetRealOutputDerivatives: no output derivatives "
           "(maxOutputDerivativeOrder = 0)");
@@ -579,12 +732,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 {
     Instance *in = (Instance *)c;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!in) return fmi2Error;
-    if (in->type != fmi2CoSimulation) {
-        logf_(in, fmi2Error, "fmi2DoStep: the instance was created for model exchange");
-        return fmi2Error;
-    }
-    if (!check_phase(in, "fmi2DoStep", RUN)) return fmi2Error;
+    if (!in || !allowed(in, F_DoStep)) return fmi2Error;
     if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0) ||
         !isfinite(currentCommunicationPoint)) {
         logf_(in, fmi2Error, "fmi2DoStep: communication step %g s must be positive (at t = %g s)",
@@ -622,78 +770,73 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    logf_(in, fmi2Error, "fmi2CancelStep: steps are never asynchronous here");
+    if (in) allowed(in, F_CancelStep); /* never allowed: logs why */
     return fmi2Error;
 }
 
-static fmi2Status no_status(Instance *in, const char *fn)
+static fmi2Status no_status(Instance *in, Function f)
 {
-    logf_(in, fmi2Error, "%s: no asynchronous step is pending", fn);
+    if (!in || !allowed(in, f)) return fmi2Error;
+    logf_(in, fmi2Error, "%s: no asynchronous step is pending (that status is not defined)",
+          CALLS[f].name);
     return fmi2Error;
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     (void)s; (void)value;
-    return no_status((Instance *)c, "fmi2GetStatus");
+    return no_status((Instance *)c, F_GetStatus);
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     Instance *in = (Instance *)c;
-    if (in && s == fmi2LastSuccessfulTime && value) {
+    if (in && s == fmi2LastSuccessfulTime && value && allowed(in, F_GetRealStatus)) {
         *value = in->time;
         return fmi2OK;
     }
-    return no_status(in, "fmi2GetRealStatus");
+    return no_status(in, F_GetRealStatus);
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
     (void)s; (void)value;
-    return no_status((Instance *)c, "fmi2GetIntegerStatus");
+    return no_status((Instance *)c, F_GetIntegerStatus);
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     Instance *in = (Instance *)c;
-    if (in && s == fmi2Terminated && value) {
+    if (in && s == fmi2Terminated && value && allowed(in, F_GetBooleanStatus)) {
         *value = fmi2False;
         return fmi2OK;
     }
-    return no_status(in, "fmi2GetBooleanStatus");
+    return no_status(in, F_GetBooleanStatus);
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
     (void)s; (void)value;
-    return no_status((Instance *)c, "fmi2GetStringStatus");
+    return no_status((Instance *)c, F_GetStringStatus);
 }
 
 /* ------------------------------------------------------------------ model exchange */
-static int me_only(Instance *in, const char *fn)
-{
-    if (!in) return 0;
-    if (in->type == fmi2ModelExchange) return 1;
-    logf_(in, fmi2Error, "%s: the instance was created for co-simulation", fn);
-    return 0;
-}
-
 fmi2Status fmi2EnterEventMode(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    if (!me_only(in, "fmi2EnterEventMode") || !check_phase(in, "fmi2EnterEventMode", RUN))
-        return fmi2Error;
-    in->continuous_time = fmi2False;
+    if (!in || !allowed(in, F_EnterEventMode)) return fmi2Error;
+    in->state = ST_EVENT;
     return fmi2OK;
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
     Instance *in = (Instance *)c;
-    if (!me_only(in, "fmi2NewDiscreteStates") || !check_phase(in, "fmi2NewDiscreteStates", RUN))
+    if (!in || !allowed(in, F_NewDiscreteStates)) return fmi2Error;
+    if (!info) {
+        logf_(in, fmi2Error, "fmi2NewDiscreteStates: null pointer");
         return fmi2Error;
-    if (!info) return fmi2Error;
+    }
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -707,10 +850,8 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
 {
     Instance *in = (Instance *)c;
-    if (!me_only(in, "fmi2EnterContinuousTimeMode") ||
-        !check_phase(in, "fmi2EnterContinuousTimeMode", RUN))
-        return fmi2Error;
-    in->continuous_time = fmi2True;
+    if (!in || !allowed(in, F_EnterContinuousTimeMode)) return fmi2Error;
+    in->state = ST_CONTINUOUS;
     return fmi2OK;
 }
 
@@ -719,10 +860,11 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
 {
     Instance *in = (Instance *)c;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!me_only(in, "fmi2CompletedIntegratorStep") ||
-        !check_phase(in, "fmi2CompletedIntegratorStep", RUN) || !enterEventMode ||
-        !terminateSimulation)
+    if (!in || !allowed(in, F_CompletedIntegratorStep)) return fmi2Error;
+    if (!enterEventMode || !terminateSimulation) {
+        logf_(in, fmi2Error, "fmi2CompletedIntegratorStep: null pointer");
         return fmi2Error;
+    }
     *enterEventMode = fmi2False;
     *terminateSimulation = fmi2False;
     return fmi2OK;
@@ -731,7 +873,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
     Instance *in = (Instance *)c;
-    if (!me_only(in, "fmi2SetTime")) return fmi2Error;
+    if (!in || !allowed(in, F_SetTime)) return fmi2Error;
     if (!isfinite(time)) {
         logf_(in, fmi2Error, "fmi2SetTime: time %g is not finite", time);
         return fmi2Error;
@@ -742,12 +884,12 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
     return fmi2OK;
 }
 
-static int check_states(Instance *in, const char *fn, const void *x, size_t nx)
+static int check_states(Instance *in, Function f, const void *x, size_t nx)
 {
-    if (!me_only(in, fn)) return 0;
+    if (!in || !allowed(in, f)) return 0;
     if (nx != model_num_states(in->model) || (nx && !x)) {
-        logf_(in, fmi2Error, "%s: %lu states given, the FMU has %lu", fn, (unsigned long)nx,
-              (unsigned long)model_num_states(in->model));
+        logf_(in, fmi2Error, "%s: %lu states given, the FMU has %lu", CALLS[f].name,
+              (unsigned long)nx, (unsigned long)model_num_states(in->model));
         return 0;
     }
     return 1;
@@ -756,7 +898,7 @@ static int check_states(Instance *in, const char *fn, const void *x, size_t nx)
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
     Instance *in = (Instance *)c;
-    if (!check_states(in, "fmi2SetContinuousStates", x, nx)) return fmi2Error;
+    if (!check_states(in, F_SetContinuousStates, x, nx)) return fmi2Error;
     if (model_set_states(in->model, x, in->msg)) return model_error(in, "fmi2SetContinuousStates");
     return fmi2OK;
 }
@@ -764,7 +906,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
     Instance *in = (Instance *)c;
-    if (!check_states(in, "fmi2GetDerivatives", derivatives, nx)) return fmi2Error;
+    if (!check_states(in, F_GetDerivatives, derivatives, nx)) return fmi2Error;
     model_get_derivatives(in->model, derivatives);
     return fmi2OK;
 }
@@ -773,7 +915,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
 {
     Instance *in = (Instance *)c;
     (void)eventIndicators;
-    if (!me_only(in, "fmi2GetEventIndicators")) return fmi2Error;
+    if (!in || !allowed(in, F_GetEventIndicators)) return fmi2Error;
     if (ni != 0) {
         logf_(in, fmi2Error, "fmi2GetEventIndicators: %lu indicators asked, the FMU has none",
               (unsigned long)ni);
@@ -785,7 +927,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
     Instance *in = (Instance *)c;
-    if (!check_states(in, "fmi2GetContinuousStates", x, nx)) return fmi2Error;
+    if (!check_states(in, F_GetContinuousStates, x, nx)) return fmi2Error;
     model_get_states(in->model, x);
     return fmi2OK;
 }
@@ -793,7 +935,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
 {
     Instance *in = (Instance *)c;
-    if (!check_states(in, "fmi2GetNominalsOfContinuousStates", x_nominal, nx)) return fmi2Error;
+    if (!check_states(in, F_GetNominalsOfContinuousStates, x_nominal, nx)) return fmi2Error;
     model_get_nominals(in->model, x_nominal);
     return fmi2OK;
 }

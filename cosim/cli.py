@@ -77,8 +77,8 @@ def main(argv=None) -> int:
               "check the units and magnitudes of the table or model", file=sys.stderr)
         return 2
     except OSError as exc:  # a file the system refused (disk full, permissions)
-        print(f"cosim {args.command}: error: {exc.filename or ''}: {exc.strerror or exc}",
-              file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else "(the system named no file) "
+        print(f"cosim {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)

@@ -33,6 +33,7 @@ from xml.etree import ElementTree as ET
 import rotor_fmu
 import soil_fmu
 import ssi_kernel
+from soil_fmu.files import replacing
 from soil_fmu.model import SoilModel
 from ssi_kernel.constants import DOF6_ORDER, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
@@ -110,11 +111,9 @@ def _rewrite_model_description(src: Path, dest: Path, complete) -> None:
     complete(root)
     ET.indent(root)
     items["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    tmp = dest.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+    with replacing(dest) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for name, data in items.items():
             zout.writestr(name, data)
-    tmp.replace(dest)
 
 
 def complete_model_description(root: ET.Element, unit_of, depends_on) -> None:

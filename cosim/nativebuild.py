@@ -32,6 +32,7 @@ import numpy as np
 import rotor_fmu
 import soil_fmu
 import ssi_kernel
+from soil_fmu.files import replacing
 from ssi_kernel import fmu_layout
 from ssi_kernel.constants import DEFAULT_STEP, DOF6_ORDER, DOF_ORDER, PORT_OF_DOF
 from ssi_kernel.errors import SSIError
@@ -368,23 +369,17 @@ def build_description(ident: str, sources, libs) -> bytes:
 def _write_fmu(dest: Path, md: bytes, engines: dict, ident: str, resources: dict,
                sources, libs=()) -> Path:
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", md)
-            for folder, engine in engines.items():
-                z.write(engine, f"binaries/{folder}/{ident}{_shared_suffix(folder)}")
-            for name, text in resources.items():
-                z.writestr(f"resources/{name}", text)
-            for p in sources:
-                z.write(p, f"sources/{p.name}")
-            z.writestr("sources/buildDescription.xml", build_description(ident, sources, libs))
-            for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
-                z.write(fmi_include_dir() / h, f"sources/{h}")
-        tmp.replace(dest)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with replacing(dest) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", md)
+        for folder, engine in engines.items():
+            z.write(engine, f"binaries/{folder}/{ident}{_shared_suffix(folder)}")
+        for name, text in resources.items():
+            z.writestr(f"resources/{name}", text)
+        for p in sources:
+            z.write(p, f"sources/{p.name}")
+        z.writestr("sources/buildDescription.xml", build_description(ident, sources, libs))
+        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+            z.write(fmi_include_dir() / h, f"sources/{h}")
     return dest
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from soil_fmu.files import named
 from ssi_kernel import sigint
 from ssi_kernel.constants import DOF6_ORDER, DOF_ORDER, PORT_OF_DOF, SCALED_ROTATIONS, dof_family
 
@@ -188,26 +189,35 @@ class ResultWriter:
 
     def write(self, t, q, v, f_soil, f_rotor, omega_r, psi) -> None:
         block = np.column_stack([t, q, v, f_soil, f_rotor, omega_r, psi]) * self._factors
-        self._fh.write("\n".join(",".join(f"{x:.10g}" for x in row) for row in block))
-        if len(block):
-            self._fh.write("\n")
-            self.rows += len(block)
-        self._fh.flush()
+        try:
+            self._fh.write("\n".join(",".join(f"{x:.10g}" for x in row) for row in block))
+            if len(block):
+                self._fh.write("\n")
+            self._fh.flush()
+        except OSError as exc:  # a full disk: the error names the file
+            raise named(exc, self.partial) from exc
+        self.rows += len(block)
 
     def __exit__(self, exc_type, *exc):
         self._depth -= 1
         if self._depth > 0:
             return False
+        failed = None
         if self._fh:
-            self._fh.close()
-        if exc_type is None and sigint.requested():  # a swallowed Ctrl-C: not complete
-            exc_type = KeyboardInterrupt
-        if exc_type is None:
+            try:
+                self._fh.close()
+            except OSError as exc:  # the last rows did not reach the disk
+                failed = named(exc, self.partial)
+        if exc_type is None and failed is None and sigint.requested():
+            exc_type = KeyboardInterrupt  # a swallowed Ctrl-C: not complete
+        if exc_type is None and failed is None:
             os.replace(self.partial, self.path)
         elif self.rows:
             self.kept = self.partial
         else:
             self.partial.unlink(missing_ok=True)
+        if failed is not None and exc_type is None:
+            raise failed
         return False
 
 

@@ -23,6 +23,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from soil_fmu.files import replacing
 from ssi_kernel.constants import PORT_OF_DOF
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -128,8 +129,7 @@ def write_ssp(path, soil_fmu, rotor_fmu, dofs, platform_parameters: dict,
                                     "algorithm": "Jacobi, zero-order hold"})
     ET.indent(root)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+    with replacing(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd",
                    ET.tostring(root, encoding="UTF-8", xml_declaration=True))
         z.write(soil_fmu, "resources/SoilImpedance.fmu")

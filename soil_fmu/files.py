@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -32,8 +33,43 @@ def write_text_atomic(path, text: str) -> Path:
             fh.write(text)
         sigint.check()  # a Ctrl-C that a library swallowed: no output after it
         os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise named(exc, path) from exc
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def named(exc: OSError, path) -> OSError:
+    """``exc`` with ``path`` as its file name where it has none or names a temporary
+    file (a zip archive's write on a full disk names no file): the error a user sees
+    says which output it concerns."""
+    name = exc.filename
+    if name is None or Path(str(name)).name.endswith(".tmp"):
+        return type(exc)(exc.errno, exc.strerror or str(exc), str(path))
+    return exc
+
+
+@contextlib.contextmanager
+def replacing(path):
+    """``with replacing(path) as tmp:`` write ``tmp`` (a file name beside ``path``); on
+    leaving the block ``tmp`` replaces ``path`` atomically, or is removed if the block
+    raised, so ``path`` holds either its old content or the complete new one.  An
+    ``OSError`` (disk full, permissions) names ``path``.  Missing folders are created."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        sigint.check()
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise named(exc, path) from exc
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

@@ -62,11 +62,14 @@ class NativeBuildError(SSIError, RuntimeError):
     """No C compiler, or the engine did not compile."""
 
 
-def fmi_include_dir() -> Path:
-    """The FMI 2.0 headers shipped with fmpy (``fmi2Functions.h`` and its two includes)."""
-    import fmpy
+#: the FMI 2.0 standard's headers, shipped with the C sources (ssi_kernel/c/fmi2/README.md)
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
-    return Path(fmpy.__file__).parent / "c-code"
+
+def fmi_include_dir() -> Path:
+    """The FMI 2.0 headers (``fmi2Functions.h`` and its two includes) shipped with the
+    project's C sources (``ssi_kernel/c/fmi2``)."""
+    return CORE_DIR / "fmi2"
 
 
 def find_compiler() -> str | None:
@@ -115,9 +118,7 @@ def _shared_suffix(folder: str | None = None) -> str:
 def engine_version(sources=ENGINES["soil"][0]) -> str:
     """Digest of the engine's sources and the FMI headers (the cache key)."""
     h = hashlib.sha256()
-    for p in [*sources, *(fmi_include_dir() / n for n in ("fmi2Functions.h",
-                                                            "fmi2FunctionTypes.h",
-                                                            "fmi2TypesPlatform.h"))]:
+    for p in [*sources, *(fmi_include_dir() / n for n in FMI_HEADERS)]:
         h.update(p.name.encode())
         h.update(p.read_bytes())
     h.update(" ".join(CFLAGS).encode())
@@ -366,6 +367,52 @@ def build_description(ident: str, sources, libs) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def cmake_lists(ident: str, sources, libs) -> str:
+    """``sources/CMakeLists.txt``: the FMU's shared library rebuilt from ``sources/`` with
+    CMake (as the FMI Reference FMUs ship one), into ``binaries/<platform>/`` beside
+    ``sources/`` — ``cmake -S sources -B build && cmake --build build --config Release``.
+    The same C99 files, include folder and libraries as :func:`build_description`; the
+    internal functions hidden (``C_VISIBILITY_PRESET hidden``), the library named as the
+    model identifier without a ``lib`` prefix."""
+    files = " ".join(p.name for p in sources if p.suffix == ".c")
+    links = " ".join(lib.removeprefix("-l") for lib in libs)
+    return f"""# Rebuild this FMU's binary from its sources (FMI 2.0, C99), e.g.
+#   cmake -S sources -B build && cmake --build build --config Release
+# writes binaries/<platform>/{ident}.<so|dll|dylib> beside sources/.
+cmake_minimum_required(VERSION 3.10)
+project({ident} C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+if(WIN32)
+  if(CMAKE_SIZEOF_VOID_P EQUAL 8)
+    set(FMI_PLATFORM win64)
+  else()
+    set(FMI_PLATFORM win32)
+  endif()
+elseif(APPLE)
+  set(FMI_PLATFORM darwin64)
+elseif(CMAKE_SIZEOF_VOID_P EQUAL 8)
+  set(FMI_PLATFORM linux64)
+else()
+  set(FMI_PLATFORM linux32)
+endif()
+set(FMI_BINARIES "${{CMAKE_CURRENT_SOURCE_DIR}}/../binaries/${{FMI_PLATFORM}}")
+add_library({ident} SHARED {files})
+target_include_directories({ident} PRIVATE "${{CMAKE_CURRENT_SOURCE_DIR}}")
+set_target_properties({ident} PROPERTIES
+  PREFIX ""
+  C_VISIBILITY_PRESET hidden
+  LIBRARY_OUTPUT_DIRECTORY "$<1:${{FMI_BINARIES}}>"
+  RUNTIME_OUTPUT_DIRECTORY "$<1:${{FMI_BINARIES}}>")
+if(NOT WIN32)
+  target_link_libraries({ident} PRIVATE {links})
+endif()
+"""
+
+
 def _write_fmu(dest: Path, md: bytes, engines: dict, ident: str, resources: dict,
                sources, libs=()) -> Path:
     dest = Path(dest)
@@ -378,7 +425,8 @@ def _write_fmu(dest: Path, md: bytes, engines: dict, ident: str, resources: dict
         for p in sources:
             z.write(p, f"sources/{p.name}")
         z.writestr("sources/buildDescription.xml", build_description(ident, sources, libs))
-        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+        z.writestr("sources/CMakeLists.txt", cmake_lists(ident, sources, libs))
+        for h in FMI_HEADERS:
             z.write(fmi_include_dir() / h, f"sources/{h}")
     return dest
 

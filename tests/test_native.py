@@ -551,6 +551,44 @@ def test_sources_rebuild_from_the_build_description_and_load_without_libm(native
             assert "undefined symbol" in res.stdout, res.stdout
 
 
+def _cmake() -> str:
+    found = shutil.which("cmake") or Path(sys.executable).with_name("cmake")
+    if not Path(found).exists():
+        pytest.fail("cmake (pip package 'cmake', a test dependency) is missing")
+    return str(found)
+
+
+@needs_cc
+def test_sources_rebuild_with_their_cmakelists_and_give_the_same_results(native, host,
+                                                                          loader, tmp_path):
+    """Both FMUs rebuilt from ``sources/`` with the ``CMakeLists.txt`` they ship (``cmake
+    -S sources -B build && cmake --build build``), as a Dymola or OpenModelica user
+    rebuilds an FMU: the library lands in ``binaries/linux64/`` under the model
+    identifier, loads without libm in the process, and gives the original's results."""
+    cmake = _cmake()
+    for key, args in (("soil", ("harmonic", 60, 1e-3, 300, 1e-4, 2e-4, 1e-5)),
+                      ("rotor", ("steps", 1e-3, 300, 0, 6000.0, 126, 127, 128))):
+        guid = read_model_description(str(native[key])).guid
+        orig = unzip(native[key], tmp_path / f"{key}_orig")
+        d = unzip(native[key], tmp_path / f"{key}_cmake")
+        shutil.rmtree(d / "binaries")
+        build = tmp_path / f"{key}_build"
+        for cmd in ([cmake, "-S", str(d / "sources"), "-B", str(build)],
+                    [cmake, "--build", str(build), "--config", "Release"]):
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            assert res.returncode == 0, res.stdout + res.stderr
+        lib = binary_of(d)
+        assert lib.name == read_model_description(str(native[key])).coSimulation \
+            .modelIdentifier + ".so"
+        res = subprocess.run([str(loader), str(lib)], capture_output=True, text=True)
+        assert res.stdout.strip() == "loaded", res.stdout
+        want = _numbers(_host_lines(run_host(host["plain"], binary_of(orig), guid,
+                                             "file://" + str(orig / "resources"), *args)))
+        got = _numbers(_host_lines(run_host(host["plain"], lib, guid,
+                                            "file://" + str(d / "resources"), *args)))
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), key
+
+
 @needs_cc
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 binaries")
 def test_fmpy_rebuild_with_libm_passed_to_cmake_gives_the_same_results(native, loader,
@@ -560,8 +598,7 @@ def test_fmpy_rebuild_with_libm_passed_to_cmake_gives_the_same_results(native, l
     (docs/fmus.md) the rebuilt platform loads without libm and gives the same motion."""
     from fmpy.build import build_platform_binary
 
-    if shutil.which("cmake") is None and not Path(sys.executable).with_name("cmake").exists():
-        pytest.fail("cmake (pip package 'cmake', a test dependency) is missing")
+    _cmake()
     d = unzip(native["rotor"], tmp_path / "src")
     shutil.rmtree(d / "binaries")
     (tmp_path / "build").mkdir()

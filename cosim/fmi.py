@@ -61,6 +61,18 @@ class Port:
 FMU_LOADED = False
 
 
+def _binaries_folder() -> str:
+    from fmpy import platform
+
+    return platform
+
+
+def _shared_suffix() -> str:
+    from fmpy import sharedLibraryExtension
+
+    return sharedLibraryExtension
+
+
 class Slave:
     """One instance of a co-simulation FMU."""
 
@@ -108,6 +120,13 @@ class Slave:
             raise FMUError(f"{self.path.name}: instantiation failed ({exc}); log: "
                            f"{' | '.join(self.messages) or 'none'}") from None
         self._c = self.fmu.component
+        if "pythonfmu" in (self.md.generationTool or "").lower():
+            from . import pythonfmu_exit
+
+            binary = Path(self.dir) / "binaries" / _binaries_folder() / (
+                self.md.coSimulation.modelIdentifier + _shared_suffix())
+            if binary.exists():  # its safe exit (cosim/pythonfmu_exit.py)
+                pythonfmu_exit.register(self.fmu.dll, binary)
         fn = self.fmu._functions
         self._set_real = fn["fmi2SetReal"]
         self._get_real = fn["fmi2GetReal"]

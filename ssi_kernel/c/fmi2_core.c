@@ -579,7 +579,9 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
         return fmi2Error;
     }
     s = (FmuState *)*FMUstate;
-    if (!state_fits(in, s)) { /* a new state (a foreign pointer is not ours to free) */
+    /* a block of ours of this size is overwritten (whichever instance or mode made it);
+     * else a new one (a foreign pointer is not ours to free) */
+    if (!(s && s->magic == STATE_MAGIC && s->size == model_state_size(in->model))) {
         s = new_state(in);
         if (!s) {
             logf_(in, fmi2Error, "fmi2GetFMUstate: out of memory");

@@ -552,7 +552,8 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     spinning = getattr(pl, "gyroscopic_inertia", 0.0) > 0
     declared = None if spinning else accurate_step(m, pl, prof)
     h = (declared.h or None) if declared is not None else None
-    soil, rotor, ssp = build_pair(m, pl, prof, out_dir, backend, h, name)
+    soil, rotor, ssp = build_pair(m, pl, prof, out_dir, backend, h, name,
+                                  stable_step=h_c if h_c and np.isfinite(h_c) else None)
     if six:
         notes.append(f"six-DOF model ({', '.join(m.dofs)}): both FMUs' ports are "
                      + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] with their "

@@ -264,13 +264,16 @@ def build_soil_fmu(model: SoilModel, dest, backend: str = "auto", name: str | No
 
 
 def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "auto",
-                    name: str | None = None, default_step: float | None = None) -> Path:
+                    name: str | None = None, default_step: float | None = None,
+                    stable_step: float | None = None) -> Path:
     """``dest`` (``.../RotorPlatform.fmu``) for the DOFs ``dofs`` (w, u, phiL or the ports
     w, u, phi; six DOFs ux .. rzL or ux .. rz); ``parameters`` override
     the start values (m_r, ..., h_f, profile, beta0, t_E, omega0, t_hold, max_substep; six
     DOFs :data:`ssi_kernel.rigid_platform.PLATFORM6_PARAMETERS` instead of m_r .. h_f;
     ``L`` is ignored: the ports are physical).
-    ``backend``, ``name``, ``default_step`` as for :func:`build_soil_fmu`."""
+    ``backend``, ``name``, ``default_step`` as for :func:`build_soil_fmu`; ``stable_step``
+    (native only; with ``default_step``): the largest stable step of plain coupling with
+    the soil FMU built beside it, which the FMU then enforces (docs/fmus.md)."""
     six = any(d in dofs or PORT_OF_DOF[d] in dofs for d in DOF6_ORDER)
     order = DOF6_ORDER if six else DOF_ORDER
     ports = [PORT_OF_DOF[d] for d in order if d in dofs or PORT_OF_DOF[d] in dofs]
@@ -283,7 +286,8 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "
 
         return build_native_rotor_fmu(ports, dest, par, name,
                                       **({} if default_step is None else
-                                         {"default_step": default_step}))
+                                         {"default_step": default_step,
+                                          "stable_step": stable_step}))
     template = ROTOR_DIR / "fmu_resources" / "rotor_slave.py"
     cfg = {"dofs": ports, **par}
 
@@ -297,13 +301,16 @@ def build_rotor_fmu(dofs, dest, parameters: dict | None = None, backend: str = "
 
 
 def build_pair(model: SoilModel, platform, profile, folder, backend: str = "auto",
-               default_step: float | None = None, name: str | None = None):
+               default_step: float | None = None, name: str | None = None,
+               stable_step: float | None = None):
     """Both FMUs of ``model`` on ``platform`` running ``profile`` and the SSP connecting
     them, in ``folder``: ``(SoilImpedance.fmu, RotorPlatform.fmu, system.ssp)`` paths.
 
     ``backend`` (``native``, ``python``; resolved by the caller), ``default_step`` (the
     step written into both FMUs and the SSP, or None) and ``name`` (the soil FMU's
     modelIdentifier, the platform's ``<name>_Platform``) as for :func:`build_soil_fmu`;
+    ``stable_step`` (the largest stable step of plain coupling of the pair) goes into the
+    native platform FMU, which refuses a plain step above it (:func:`build_rotor_fmu`);
     the soil FMU's nominals from the platform's motion (:func:`soil_scales`), the
     platform FMU's start values :func:`cosim.master.platform_parameters`."""
     from .master import platform_parameters
@@ -316,7 +323,7 @@ def build_pair(model: SoilModel, platform, profile, folder, backend: str = "auto
                           scales=soil_scales(model, platform, profile))
     rotor = build_rotor_fmu(model.dofs, d / "RotorPlatform.fmu", par, backend=backend,
                             name=f"{name}_Platform" if name else None,
-                            default_step=default_step)
+                            default_step=default_step, stable_step=stable_step)
     ssp = write_ssp(d / "system.ssp", soil, rotor, model.dofs, par, profile.t_end,
                     step_size=default_step)
     return soil, rotor, ssp

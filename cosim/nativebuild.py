@@ -221,10 +221,15 @@ def model_hash(model) -> str:
 
 
 
-def platform_dat(ports, parameters: dict, guid: str) -> str:
+def platform_dat(ports, parameters: dict, guid: str, steps: dict | None = None) -> str:
     """The platform's start values as ``resources/platform.dat`` (platform_model.c):
-    ``ssi-platform-model 1``, ``guid G``, ``dofs w u phi ;``, ``name value`` lines, ``end``."""
+    ``ssi-platform-model 1``, ``guid G``, ``dofs w u phi ;``, ``name value`` lines, ``end``;
+    with ``steps`` also ``declared_step H`` and ``stable_step H`` [s] (plain coupling with
+    the soil FMU built beside it: above the declared step the FMU warns once, above the
+    stable step it refuses the step)."""
     lines = ["ssi-platform-model 1", f"guid {guid}", "dofs " + " ".join(ports) + " ;"]
+    for k, v in (steps or {}).items():
+        lines.append(f"{k} {float(v)!r}")
     for k, v in parameters.items():
         lines.append(f"{k} {int(v)}" if k in ("profile", "coupling") else f"{k} {float(v)!r}")
     lines.append("end")
@@ -578,7 +583,8 @@ def platform_nominals(variables, ports, parameters: dict) -> None:
 
 def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
                            name: str | None = None, *,
-                           default_step: float = DEFAULT_STEP) -> Path:
+                           default_step: float = DEFAULT_STEP,
+                           stable_step: float | None = None) -> Path:
     """Write the native rotor-platform FMU for the ports ``ports`` (w, u, phi; or six
     DOFs ux, uy, uz, rx, ry, rz).
 
@@ -596,19 +602,26 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
         modelIdentifier; default ``RotorPlatform_<hash of the ports and start values>``.
     default_step : float
         DefaultExperiment stepSize [s].
+    stable_step : float, optional
+        The largest stable step [s] of plain (Jacobi) coupling with the soil FMU built
+        beside it (:func:`cosim.stability.critical_step`): the FMU then refuses a step
+        above it in plain coupling (``coupling = 0``) and warns once above
+        ``default_step`` (docs/fmus.md).
 
     Returns
     -------
     Path
     """
     six = _is_six(ports)
+    steps = ({"declared_step": default_step, "stable_step": stable_step}
+             if stable_step is not None and stable_step >= default_step else None)
     order = [PORT_OF_DOF[d] for d in (DOF6_ORDER if six else DOF_ORDER)]
     ports = [p for p in order if p in ports]
     if not ports:
         raise NativeBuildError("the platform needs at least one port of w, u, phi (or of "
                                "ux .. rz)")
     par = {k: v for k, v in (parameters or {}).items() if k != "L"}
-    digest = hashlib.sha256(repr((ports, sorted(par.items()))).encode()).hexdigest()[:10]
+    digest = hashlib.sha256(repr((ports, sorted(par.items()), steps)).encode()).hexdigest()[:10]
     ident = _identifier(name, f"RotorPlatform_{digest}")
     sources, libs = ENGINES["platform"]
     engine = compile_engine("platform")
@@ -649,4 +662,4 @@ def build_native_rotor_fmu(ports, dest, parameters: dict | None = None,
         "Rigid rotor platform (Cazzani & Ruge 2013, eq. 19-25) with an unbalanced rotor "
         "running up; exact stepping; ports w, u [m], phi [rad]", deps, default_step)
     return _write_fmu(dest, md, engines_for("platform", engine), ident,
-                      {"platform.dat": platform_dat(ports, start, guid)}, sources, libs)
+                      {"platform.dat": platform_dat(ports, start, guid, steps)}, sources, libs)

@@ -282,6 +282,7 @@ EXPECTED_MISUSE = {"doStep before init": 3, "exit init": 0, "h = 0": 3, "h < 0":
                    "vr out of range get": 3, "vr out of range set": 3, "set output": 3,
                    "null array": 3, "get state": 0, "set state": 0, "free state": 0,
                    "huge input": 0, "overflowing step": 3, "input restored": 0,
+                   "get after refusal": 3, "state unchanged by the refusal": 1,
                    "step after refusal": 0, "terminate": 0, "step after terminate": 3}
 
 
@@ -298,8 +299,12 @@ def test_misuse_is_answered_with_fmi2Error_and_the_instance_keeps_answering(nati
         assert int(got[key]) == status, (key, got[key])
     assert int(got["step"]) == 0 and int(got["get"].split()[0]) == 0
     assert float(got["get"].split()[1]) != 0.0  # the force after w = 1 m
-    # the refused step changed nothing: the force is the one before it, bit for bit
-    assert got["get after refusal"] == got["get"]
+    # the refused step changed nothing (its serialized state is the same, bit for bit);
+    # the outputs are refused until a step succeeds, so a host that ignores the error
+    # reads no plausible numbers; the next step's force is a number again
+    assert "the last fmi2DoStep was refused (step refused: the soil state" in res.stderr
+    assert int(got["get after the next step"].split()[0]) == 0
+    assert np.isfinite(float(got["get after the next step"].split()[1]))
     # every fmi2Error came with a logged message (two for the two NaN inputs of one call)
     assert int(got["errors logged"]) == sum(v == 3 for v in EXPECTED_MISUSE.values()) + 1
 

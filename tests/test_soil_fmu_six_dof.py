@@ -110,7 +110,8 @@ def test_bare_c_host_gets_the_six_dof_force_K_Q(six, tmp_path):
     assert res.returncode == 0, res.stderr
     got = dict(ln.rsplit(": ", 1) for ln in res.stdout.splitlines() if ": " in ln)
     assert int(got["set output"]) == 3 and int(got["step after nan"]) == 3
-    assert int(got["step after refusal"]) == 0 and got["get after refusal"] == got["get"]
+    assert int(got["step after refusal"]) == 0 and int(got["get after refusal"]) == 3
+    assert int(got["state unchanged by the refusal"]) == 1
 
 
 @needs_cc

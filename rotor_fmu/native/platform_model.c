@@ -71,6 +71,8 @@
 /* a spinning rotor in a run-up: G held at the step's mid speed rounded to this [rad/s]
  * (GYRO_DOMEGA of ssi_kernel/constants.py, which the Python platform FMU uses) */
 #define GYRO_DOMEGA 0.05
+/* a motion this many times its scale (the unbalance response) is a diverging run */
+#define RUNAWAY 1e6
 
 /* the two layouts differ only in their parameter block; the profile's five parameters
  * (beta0, t_E, omega0, t_hold, max_substep) end it, consecutive, in both */
@@ -123,6 +125,10 @@ struct Model {
     double start_t, *start_F; /* 2n: right limits there */
     unsigned bad_input; /* bit k: input k set non-finite and not since cleared */
     int bad_state;
+    /* plain coupling (coupling 0) with the soil the FMU was built with: the declared step
+     * (peaks within 1 %) and the stable step of Jacobi exchange [s], 0 if not known */
+    double step_declared, step_stable;
+    int warned_declared;
     /* scratch */
     double *X, *y;
     size_t nX;
@@ -769,7 +775,16 @@ Model *model_load(const char *dir, char *msg)
             snprintf(msg, MODEL_MSG, "platform.dat: no value for '%.40s'", t);
             goto fail;
         }
-        if (strcmp(t, "guid") == 0) {
+        if (strcmp(t, "declared_step") == 0 || strcmp(t, "stable_step") == 0) {
+            double v = 0.0;
+            if (res_number(val, &v) != 0 || !(v > 0.0) || !isfinite(v)) {
+                snprintf(msg, MODEL_MSG, "platform.dat: %.40s = '%.40s' must be a positive "
+                         "number [s]", t, val);
+                goto fail;
+            }
+            if (t[0] == 'd') m->step_declared = v;
+            else m->step_stable = v;
+        } else if (strcmp(t, "guid") == 0) {
             if (strlen(val) >= sizeof m->guid) {
                 snprintf(msg, MODEL_MSG, "platform.dat: the guid is longer than %lu "
                          "characters", (unsigned long)sizeof m->guid - 1);
@@ -1025,6 +1040,16 @@ int model_do_step(Model *m, double t, double h, char *msg)
                  "(diverging coupling?)");
         return -1;
     }
+    if (m->coupling == 0 && m->step_stable > 0.0 && h > m->step_stable * (1.0 + 1e-9)) {
+        snprintf(msg, MODEL_MSG, "step refused: h = %g s is above %g s, the largest step at "
+                 "which plain coupling (Jacobi exchange, zero-order hold: coupling = 0) of "
+                 "this platform with the soil FMU it was built with is stable; the motion "
+                 "would grow without bound.  Use h <= %g s (the declared step, %g s, keeps "
+                 "the run-up's peaks within 1 %%), or a master that projects the soil force "
+                 "(coupling = 1, cosim simulate --mode cosim)", h, m->step_stable,
+                 m->step_stable, m->step_declared > 0.0 ? m->step_declared : m->step_stable);
+        return -1;
+    }
     if (m->dirty && rebuild(m, msg) != 0) return -1;
     s = step_map(m, h, gyro_speed(m, t, h));
     if (!s) {
@@ -1089,10 +1114,34 @@ int model_do_step(Model *m, double t, double h, char *msg)
             return -1;
         }
     }
+    {
+        double scale[2 * NFULL_MAX];
+        model_get_nominals(m, scale);
+        for (i = 0; i < n; i++) {
+            if (fabs(m->y[i]) > RUNAWAY * scale[i]) {
+                snprintf(msg, MODEL_MSG, "step refused: the motion of DOF %lu would reach %g, "
+                         "%g times its scale %g (the platform's unbalance response): the "
+                         "coupled run diverges - in plain coupling (coupling = 0) a step above "
+                         "the stable step does so%s", (unsigned long)i, m->y[i],
+                         fabs(m->y[i]) / scale[i], scale[i],
+                         m->step_stable > 0.0 ? "" : " (this FMU was built without the soil, "
+                         "so it does not know that step)");
+                return -1;
+            }
+        }
+    }
     memcpy(m->q, m->y, n * sizeof(double));
     memcpy(m->v, m->y + n, n * sizeof(double));
     memcpy(m->d, m->y + 2 * n, 3 * n * sizeof(double));
     m->t = t1;
+    if (m->coupling == 0 && m->step_declared > 0.0 && h > m->step_declared * (1.0 + 1e-9) &&
+        !m->warned_declared) {
+        m->warned_declared = 1;
+        snprintf(msg, MODEL_MSG, "h = %g s is above the declared step %g s (DefaultExperiment: "
+                 "plain coupling keeps the run-up's peaks within 1 %% up to it); the results "
+                 "lose accuracy (said once)", h, m->step_declared);
+        return 1;
+    }
     return 0;
 }
 

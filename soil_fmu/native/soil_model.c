@@ -47,6 +47,8 @@
 #include "stepmap.h"
 
 #define DEFAULT_STEP 1e-3
+/* a state this many times its nominal (the builder's motion scale) is a diverging run */
+#define RUNAWAY 1e6
 
 typedef struct {
     double *M; /* (nx + 6n) x (nx + 4n): [x(h); mu(f); mu(Cx)] from [x; q; v; a; j] */
@@ -73,6 +75,7 @@ struct Model {
     /* scratch */
     double *out; int out_valid;
     double *z, *y, *end, *nominal;
+    int has_nominal; /* the nominals came from the builder (the platform's motion) */
     /* value-reference layout: off[k] the first of block k (soil_config.h) */
     unsigned off[SOIL_NBLOCKS + 1];
 };
@@ -329,6 +332,7 @@ Model *model_load(const char *dir, char *msg)
     t = res_token(&p); /* optional: the states' nominals (the builder's motion scale) */
     if (t && strcmp(t, "nominal") == 0) {
         if (!(m->nominal = read_numbers(&p, "nominal", nx + 2, msg))) goto fail;
+        m->has_nominal = 1;
         for (i = 0; i < nx + 2; i++) {
             if (!(m->nominal[i] > 0.0)) {
                 snprintf(msg, MODEL_MSG, "model.dat: nominal %lu is %g, must be positive",
@@ -578,6 +582,15 @@ int model_do_step(Model *m, double t, double h, char *msg)
             snprintf(msg, MODEL_MSG, "step refused: the soil state would become non-finite "
                      "(largest input %g)", largest_input(m));
             return -1; /* nothing changed */
+        }
+        if (m->has_nominal && fabs(m->y[i]) > RUNAWAY * m->nominal[i]) {
+            snprintf(msg, MODEL_MSG, "step refused: the soil state x[%lu] would reach %g, %g "
+                     "times its nominal %g (from the platform motion the FMU was built for): "
+                     "the coupled run diverges - a step above the stable step of its coupling "
+                     "(plain coupling of the FMUs built together: see the platform FMU's "
+                     "log), or inputs far beyond that motion", (unsigned long)i, m->y[i],
+                     fabs(m->y[i]) / m->nominal[i], m->nominal[i]);
+            return -1;
         }
     }
     if (!(isfinite(dw) && isfinite(dwm))) {

@@ -40,6 +40,8 @@ typedef struct {
     fmi2Type type;
     fmi2Boolean logging_on;
     unsigned state; /* one of the ST_ bits */
+    int stale; /* the last step was refused: outputs refused until a step succeeds */
+    char refusal[MODEL_MSG]; /* why */
     double time;
     double time_c; /* compensation of the summed steps (Kahan): time is t0 + sum h to an ulp */
     Model *model;
@@ -425,10 +427,22 @@ fmi2Status fmi2Reset(fmi2Component c)
     in->time_c = 0.0;
     model_set_time(in->model, 0.0);
     in->state = ST_INSTANTIATED;
+    in->stale = 0;
     return fmi2OK;
 }
 
 /* ------------------------------------------------------------------ variables */
+/* 1 unless the last step was refused (then the refusal is logged): after a refused step
+ * the outputs are refused until a step succeeds or the state is set or reset */
+static int fresh(Instance *in, const char *fn)
+{
+    if (!in->stale) return 1;
+    logf_(in, fmi2Error, "%s: the last fmi2DoStep was refused (%s), so the values would "
+          "describe a state the FMU did not reach: remove the cause and step again, or go "
+          "back with fmi2SetFMUstate or fmi2Reset", fn, in->refusal);
+    return 0;
+}
+
 static int check_vrs(Instance *in, const char *fn, const fmi2ValueReference vr[], size_t nvr,
                      const void *values)
 {
@@ -453,7 +467,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     Instance *in = (Instance *)c;
     size_t i;
-    if (!in || !allowed(in, F_GetReal) || !check_vrs(in, "fmi2GetReal", vr, nvr, value))
+    if (!in || !allowed(in, F_GetReal) || !fresh(in, "fmi2GetReal") ||
+        !check_vrs(in, "fmi2GetReal", vr, nvr, value))
         return fmi2Error;
     for (i = 0; i < nvr; i++)
         if (model_get_real(in->model, vr[i], &value[i], in->msg)) return model_error(in, "fmi2GetReal");
@@ -487,7 +502,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     Instance *in = (Instance *)c;
     size_t i;
-    if (!in || !allowed(in, F_GetInteger) ||
+    if (!in || !allowed(in, F_GetInteger) || !fresh(in, "fmi2GetInteger") ||
         !check_vrs(in, "fmi2GetInteger", vr, nvr, value))
         return fmi2Error;
     for (i = 0; i < nvr; i++) {
@@ -608,6 +623,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     in->time_c = s->time_c;
     model_set_time(in->model, s->time);
     in->state = s->state;
+    in->stale = 0;
     return fmi2OK;
 }
 
@@ -733,6 +749,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     Instance *in = (Instance *)c;
+    int step;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!in || !allowed(in, F_DoStep)) return fmi2Error;
     if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0) ||
@@ -753,13 +770,21 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         return fmi2Error;
     }
     model_state_save(in->model, in->stash);
-    if (model_do_step(in->model, in->time, communicationStepSize, in->msg)) {
+    in->msg[0] = '\0';
+    step = model_do_step(in->model, in->time, communicationStepSize, in->msg);
+    if (step < 0) {
         char keep[MODEL_MSG];
         memcpy(keep, in->msg, MODEL_MSG);
         if (model_state_restore(in->model, in->stash, in->msg) == 0) memcpy(in->msg, keep, MODEL_MSG);
         model_set_time(in->model, in->time);
+        /* the outputs would now follow new inputs on a state the FMU did not advance: a
+         * host that ignores the error must not read plausible numbers */
+        in->stale = 1;
+        memcpy(in->refusal, keep, MODEL_MSG);
         return model_error(in, "fmi2DoStep");
     }
+    if (step > 0) logf_(in, fmi2Warning, "fmi2DoStep: %s", in->msg); /* taken, with a warning */
+    in->stale = 0;
     {
         const double y = communicationStepSize - in->time_c, t = in->time + y;
         in->time_c = (t - in->time) - y;

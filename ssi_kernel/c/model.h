@@ -59,7 +59,9 @@ SSI_HIDDEN void model_set_time(Model *m, double t);
 /* Check the parameters and prepare the run (fmi2ExitInitializationMode). */
 SSI_HIDDEN int model_exit_initialization(Model *m, char *msg);
 
-/* Co-simulation: advance from t by h > 0 (checked by the core). */
+/* Co-simulation: advance from t by h > 0 (checked by the core).  0: done; > 0: done, with
+ * a warning in msg (the core logs it with fmi2Warning and returns fmi2OK); < 0: refused
+ * (msg), the core restores the state from before. */
 SSI_HIDDEN int model_do_step(Model *m, double t, double h, char *msg);
 /* Model exchange: the continuous states, their derivatives and nominals. */
 SSI_HIDDEN size_t model_num_states(const Model *m);

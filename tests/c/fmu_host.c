@@ -149,7 +149,8 @@ int main(int argc, char **argv)
         LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment)
         LOAD(fmi2EnterInitializationMode) LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep)
         LOAD(fmi2SetReal) LOAD(fmi2GetReal) LOAD(fmi2Terminate) LOAD(fmi2GetFMUstate)
-        LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate)
+        LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate) LOAD(fmi2SerializedFMUstateSize)
+        LOAD(fmi2SerializeFMUstate)
         c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2False);
         if (strcmp(argv[4], "instantiate") == 0) {
             printf("instantiate: %s\n", c ? "ok" : "null");
@@ -254,16 +255,32 @@ int main(int argc, char **argv)
                 const int status = (int)fmi2GetReal(c, &out_vr, 1, &got);
                 printf("get: %d %.17g\n", status, got);
             }
-            {   /* a finite input that overflows the state: refused, nothing changed */
+            {   /* a finite input that overflows the state: refused, nothing changed (the
+                 * serialized state before and after is the same), the outputs refused until
+                 * a step succeeds */
                 const double huge = 1e300;
                 double after = 0.0;
                 int status;
+                fmi2FMUstate s0 = NULL, s1 = NULL;
+                size_t n0 = 0, n1 = 0;
+                static fmi2Byte b0[1 << 16], b1[1 << 16];
+                fmi2GetFMUstate(c, &s0);
+                fmi2SerializedFMUstateSize(c, s0, &n0);
                 printf("huge input: %d\n", (int)fmi2SetReal(c, &vr0, 1, &huge));
                 printf("overflowing step: %d\n", (int)fmi2DoStep(c, 1e-3, 1e-3, fmi2True));
                 printf("input restored: %d\n", (int)fmi2SetReal(c, &vr0, 1, &v));
                 status = (int)fmi2GetReal(c, &out_vr, 1, &after);
-                printf("get after refusal: %d %.17g\n", status, after);
+                printf("get after refusal: %d\n", status);
+                fmi2GetFMUstate(c, &s1);
+                fmi2SerializedFMUstateSize(c, s1, &n1);
+                printf("state unchanged by the refusal: %d\n", n0 == n1 && n0 <= sizeof b0 &&
+                       fmi2SerializeFMUstate(c, s0, b0, n0) == fmi2OK &&
+                       fmi2SerializeFMUstate(c, s1, b1, n1) == fmi2OK && memcmp(b0, b1, n0) == 0);
+                fmi2FreeFMUstate(c, &s0);
+                fmi2FreeFMUstate(c, &s1);
                 printf("step after refusal: %d\n", (int)fmi2DoStep(c, 1e-3, 1e-3, fmi2True));
+                status = (int)fmi2GetReal(c, &out_vr, 1, &after);
+                printf("get after the next step: %d %.17g\n", status, after);
             }
             printf("terminate: %d\n", (int)fmi2Terminate(c));
             printf("step after terminate: %d\n", (int)fmi2DoStep(c, 2e-3, 1e-3, fmi2True));

@@ -681,7 +681,7 @@ def test_build_fmus_writes_the_accurate_importer_step_that_fmpy_runs(native, tmp
     plain Jacobi importer (the largest round step with the peaks within 1 %,
     cosim.accuracy) in the SSP's annotations and both FMUs' default experiment; fmpy's
     simulate_ssp validates the SSP and at that step stays bounded; at 1.25 x the stability
-    limit it diverges until a step is refused."""
+    limit the platform refuses the first step."""
     from fmpy.ssp.simulation import simulate_ssp
 
     from cosim.accuracy import accurate_step
@@ -710,11 +710,14 @@ def test_build_fmus_writes_the_accurate_importer_step_that_fmpy_runs(native, tmp
     res = simulate_ssp(str(ssp), stop_time=1.0, step_size=h)
     u = np.abs(res["platform.u"])
     assert np.all(np.isfinite(u)) and np.max(u[len(u) // 2:]) < 1e3 * np.max(u[: len(u) // 4])
-    # beyond the limit the coupling diverges until an FMU refuses the step that would make
-    # its state non-finite (fmi2Error, logged) rather than returning NaN
+    # beyond the limit the platform FMU refuses the first step before it runs, naming the
+    # stable and the declared step (before 2026-12-25 the coupling diverged until an FMU
+    # refused a step that would make its state non-finite)
     with pytest.raises(Exception, match="fmi2DoStep"):
         simulate_ssp(str(ssp), stop_time=3.0, step_size=1.25 * h_c)
-    assert "would become non-finite" in capsys.readouterr().out
+    log = capsys.readouterr().out
+    assert f"above {h_c:g} s, the largest step at which plain coupling" in log, log
+    assert f"the declared step, {h:g} s" in log and "non-finite" not in log, log
 
 
 @needs_cc

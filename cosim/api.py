@@ -20,6 +20,7 @@ what can be accepted and returns the problems as warnings.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import tempfile
@@ -651,7 +652,7 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
              algorithm: str = DEFAULT_ALGORITHM, fmus=None, backend: str = "auto",
              output=None, deflate_coupled: bool = False, allow_unstable_soil: bool = False,
              allow_large: bool = False, progress: bool = False,
-             source: str | None = None) -> Simulation:
+             source: str | None = None, trace_fmi=None) -> Simulation:
     """Run-up of the rigid rotor platform on the soil model, as ``cosim simulate``.
 
     ``mode="monolithic"`` integrates the coupled linear system exactly (modal or Schur
@@ -689,6 +690,10 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
         Progress bar on stderr.
     source : str, optional
         How the warnings name the model (default: its path, or "the soil model").
+    trace_fmi : path, optional
+        Co-simulation: write every FMI call of both FMUs there, one line each (function,
+        arguments, status; :class:`cosim.fmi.Trace`) — for a host that misbehaves, to
+        compare with.  The loop then goes through fmpy's wrappers (slower).
 
     Returns
     -------
@@ -701,6 +706,8 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
         raise SSIError(f"`mode` {mode!r} must be 'monolithic' or 'cosim'")
     if algorithm not in ALGORITHMS:
         raise SSIError(f"`algorithm` {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+    if trace_fmi is not None and mode != "cosim":
+        raise SSIError("`trace_fmi` traces the FMUs' calls: it needs mode='cosim'")
     m, pl, prof = _case(model, platform, profile, allow_unstable_soil)
     if output_step is None:
         output_step = default_output_step(step)
@@ -741,10 +748,13 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
                 build_soil_fmu(m, soil_path, backend=be)
                 build_rotor_fmu(m.dofs, rotor_path, platform_parameters(pl, prof),
                                 backend=be)
-            with _writing(writer):
+            from .fmi import Trace
+
+            with _writing(writer), (Trace(trace_fmi) if trace_fmi is not None
+                                    else contextlib.nullcontext()) as trace:
                 cres = simulate_cosim(soil_path, rotor_path, pl, prof, step,
                                       algorithm=algorithm, output_step=output_step,
-                                      writer=writer, progress=progress)
+                                      writer=writer, progress=progress, trace=trace)
         run = cres.run
         warnings += list(cres.warnings)
     return Simulation(run, definition, warnings, cres,

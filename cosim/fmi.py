@@ -1,11 +1,18 @@
-"""Low-level access to an FMI 2.0 co-simulation FMU on top of fmpy's ``FMU2Slave``.
+"""Low-level access to an FMI 2.0 co-simulation FMU: the master's one adapter to fmpy.
 
-:class:`Slave` loads an FMU, resolves variable names once and binds *ports* (fixed lists
-of real variables) to preallocated ctypes arrays; set/get of a port and doStep call the
-FMU's C functions directly (fmpy's ``_functions`` table), without fmpy's per-call
-argument conversion, logging hooks and exception wrapping, which dominate the cost of a
-tight co-simulation loop.  A status other than OK raises :class:`FMUError` carrying the
-FMU's last log messages.
+:class:`Slave` loads an FMU with fmpy's public API (``read_model_description``,
+``extract``, ``FMU2Slave`` and its methods), resolves variable names once and binds
+*ports* (fixed lists of real variables) to preallocated ctypes arrays; set/get of a port
+and doStep call the FMU's C functions directly, through prototypes of our own on the
+loaded library (``FMU2Slave.dll``), without fmpy's per-call argument conversion, logging
+hooks and exception wrapping, which dominate the cost of a tight co-simulation loop.  A
+status other than OK raises :class:`FMUError` carrying the FMU's last log messages.
+
+``cosim/master`` reaches fmpy only through this module.  What it relies on of fmpy is
+checked once (:func:`check_fmpy`): an fmpy whose parts moved gets a clear error naming
+what is missing and the tested version (:data:`FMPY_TESTED`), not a traceback deep in a
+run.  With a trace (:class:`Trace`, ``cosim simulate --trace-fmi FILE``) every FMI call
+goes through fmpy's logging wrappers and is written with its arguments and status.
 """
 
 from __future__ import annotations
@@ -19,6 +26,20 @@ import numpy as np
 from ssi_kernel.errors import SSIError
 
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+#: the fmpy release the adapter was tested with, and the range pyproject.toml admits
+FMPY_TESTED = "0.3.32"
+FMPY_RANGE = ">=0.3.20,<0.4"
+#: what the adapter uses of fmpy: module -> names
+FMPY_USES = {"fmpy": ("read_model_description", "extract", "calloc", "free", "platform",
+                      "sharedLibraryExtension"),
+             "fmpy.fmi2": ("FMU2Slave", "fmi2CallbackFunctions", "fmi2CallbackLoggerTYPE",
+                           "fmi2CallbackAllocateMemoryTYPE", "fmi2CallbackFreeMemoryTYPE",
+                           "fmi2FMUstate", "fmi2Real", "fmi2ValueReference")}
+#: the FMU2Slave methods it calls
+FMPY_METHODS = ("instantiate", "setupExperiment", "enterInitializationMode",
+                "exitInitializationMode", "terminate", "freeInstance", "setReal", "getReal",
+                "setInteger", "getFMUstate", "setFMUstate", "freeFMUstate",
+                "serializeFMUstate", "deSerializeFMUstate")
 
 
 class FMUError(SSIError, RuntimeError):
@@ -59,6 +80,63 @@ class Port:
 
 #: set once an FMU binary has been loaded into this process (see cosim.entry)
 FMU_LOADED = False
+_FMPY_CHECKED = False
+
+
+def check_fmpy(modules=None) -> None:
+    """Check that fmpy has what this adapter uses (:data:`FMPY_USES`, the FMU2Slave
+    methods :data:`FMPY_METHODS`); raise :class:`FMUError` naming what is missing, the
+    installed fmpy and the tested range otherwise.  ``modules`` (name -> module) replaces
+    the imported ones (a test's stand-in)."""
+    import importlib
+
+    if modules is None:
+        modules = {name: importlib.import_module(name) for name in FMPY_USES}
+    missing = [f"{mod}.{name}" for mod, names in FMPY_USES.items() for name in names
+               if not hasattr(modules[mod], name)]
+    slave = getattr(modules["fmpy.fmi2"], "FMU2Slave", None)
+    if slave is not None:
+        missing += [f"FMU2Slave.{m}" for m in FMPY_METHODS if not hasattr(slave, m)]
+    if missing:
+        version = getattr(modules["fmpy"], "__version__", "?")
+        raise FMUError(f"fmpy {version} lacks what ssi-cosim's FMU adapter (cosim/fmi.py) "
+                       f"uses: {', '.join(missing)}; the adapter was tested with fmpy "
+                       f"{FMPY_TESTED}: install it (pip install 'fmpy{FMPY_RANGE}')")
+
+
+class Trace:
+    """Every FMI call of the instances given it, one line each, to ``path``: fmpy's own
+    call log (function, arguments, status) for the calls through its wrappers, and the
+    same form for the adapter's direct calls, which then go through fmpy's wrappers too.
+
+    ``with Trace(path) as trace: simulate_cosim(..., trace=trace)``."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.calls = 0
+        self._fh = None
+
+    def __enter__(self):
+        from soil_fmu.files import named
+
+        try:
+            self._fh = open(self.path, "w")
+        except OSError as exc:
+            raise named(exc, self.path) from exc
+        self._fh.write("# FMI calls, one per line: [instance] function(arguments) -> status\n")
+        return self
+
+    def __exit__(self, *exc):
+        if self._fh:
+            self._fh.close()
+        return False
+
+    def logger(self, instance: str):
+        """fmpy's ``fmiCallLogger`` for the instance named ``instance``."""
+        def log(message: str) -> None:
+            self.calls += 1
+            self._fh.write(f"[{instance}] {message}\n")
+        return log
 
 
 def _binaries_folder() -> str:
@@ -73,13 +151,43 @@ def _shared_suffix() -> str:
     return sharedLibraryExtension
 
 
+def _status(wrapper):
+    """fmpy's wrapper of an FMI function, returning the fmi2Status (it raises on an
+    error)."""
+    from fmpy.fmi1 import FMICallException
+
+    def call(*args):
+        try:
+            return wrapper(*args)
+        except FMICallException as exc:
+            return exc.status
+    return call
+
+
+def _prototypes() -> dict:
+    """ctypes prototypes (argument and result types) of the FMI functions the adapter
+    calls directly, from the FMI 2.0 header's signatures."""
+    from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+
+    vec = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
+    return {"fmi2SetReal": vec, "fmi2GetReal": vec,
+            "fmi2DoStep": CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int),
+            "fmi2GetFMUstate": CFUNCTYPE(c_int, c_void_p, POINTER(c_void_p)),
+            "fmi2SetFMUstate": CFUNCTYPE(c_int, c_void_p, c_void_p),
+            "fmi2FreeFMUstate": CFUNCTYPE(c_int, c_void_p, POINTER(c_void_p))}
+
+
 class Slave:
-    """One instance of a co-simulation FMU."""
+    """One instance of a co-simulation FMU (``trace``: every FMI call written,
+    :class:`Trace`)."""
 
     def __init__(self, fmu_path, instance_name: str = "instance", *, unzip_dir=None,
-                 logging: bool = True):
-        global FMU_LOADED
+                 logging: bool = True, trace: Trace | None = None):
+        global FMU_LOADED, _FMPY_CHECKED
         FMU_LOADED = True
+        if not _FMPY_CHECKED:
+            check_fmpy()
+            _FMPY_CHECKED = True
         from fmpy import calloc, extract, free, read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,
@@ -110,9 +218,11 @@ class Slave:
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._callbacks = cb  # keep the ctypes callbacks alive
         self._log = log
+        self.tracing = trace is not None
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=instance_name)
+                             instanceName=instance_name,
+                             fmiCallLogger=trace.logger(instance_name) if trace else None)
         self._vars = {v.name: v for v in self.md.modelVariables}
         try:
             self.fmu.instantiate(loggingOn=logging, callbacks=cb)
@@ -127,15 +237,30 @@ class Slave:
                 self.md.coSimulation.modelIdentifier + _shared_suffix())
             if binary.exists():  # its safe exit (cosim/pythonfmu_exit.py)
                 pythonfmu_exit.register(self.fmu.dll, binary)
-        fn = self.fmu._functions
-        self._set_real = fn["fmi2SetReal"]
-        self._get_real = fn["fmi2GetReal"]
-        self._do_step = fn["fmi2DoStep"]
-        self._get_state = fn["fmi2GetFMUstate"]
-        self._set_state = fn["fmi2SetFMUstate"]
-        self._free_state = fn["fmi2FreeFMUstate"]
+        if self.tracing:  # every call through fmpy's logging wrappers, statuses returned
+            f = self.fmu
+            self._set_real, self._get_real = _status(f.fmi2SetReal), _status(f.fmi2GetReal)
+            self._do_step, self._get_state = _status(f.fmi2DoStep), _status(f.fmi2GetFMUstate)
+            self._set_state = _status(f.fmi2SetFMUstate)
+            self._free_state = _status(f.fmi2FreeFMUstate)
+        else:
+            proto = _prototypes()
+            for attr, name in (("_set_real", "fmi2SetReal"), ("_get_real", "fmi2GetReal"),
+                               ("_do_step", "fmi2DoStep"), ("_get_state", "fmi2GetFMUstate"),
+                               ("_set_state", "fmi2SetFMUstate"),
+                               ("_free_state", "fmi2FreeFMUstate")):
+                setattr(self, attr, proto[name](self.address(name)))
         self._state = fmi2FMUstate()
         self._grid = (0.0, 0.0, 0)  # communication points t0 + k h (no summed round-off)
+
+    def address(self, name: str) -> int:
+        """The address of the FMU's C function ``name`` (``fmi2DoStep``, ...)."""
+        return ctypes.cast(getattr(self.fmu.dll, name), ctypes.c_void_p).value
+
+    @property
+    def component(self) -> int:
+        """The instance's fmi2Component (an address)."""
+        return ctypes.c_void_p(self._c).value
 
     def _raise(self, what: str, status: int):
         log = " | ".join(self.messages[-4:]) or "no log message"

@@ -21,7 +21,10 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-PORTS = ("w", "u", "phi")
+#: the model's DOFs -> the FMUs' ports (planar; six DOFs); the rotations' scaled DOFs
+#: (phiL = phi L, rxL = rx L, ...) are physical angles on the ports
+PORT_OF_DOF = {"w": "w", "u": "u", "phiL": "phi", "ux": "ux", "uy": "uy", "uz": "uz",
+               "rxL": "rx", "ryL": "ry", "rzL": "rz"}
 
 
 def open_slave(path, name):
@@ -47,14 +50,16 @@ def main():
     with zipfile.ZipFile(soil_path) as z:  # the model's DOFs and its scaling length L
         model = json.loads(z.read("resources/model.json"))
     L = model["scaling_length"]
-    ports = [p for p in PORTS if {"w": "w", "u": "u", "phi": "phiL"}[p] in model["dofs"]]
+    ports = [PORT_OF_DOF[d] for d in model["dofs"]]
+    # the results CSV: planar rocking as phiL [m] (phi L), six-DOF rotations in rad
+    column = {p: "phiL" if p == "phi" else p for p in ports}
+    scale = {p: L if p == "phi" else 1.0 for p in ports}
 
     with open(args.results) as f:
         rows = [r for r in csv.reader(f) if r and not r[0].startswith("#")]
     head, data = rows[0], np.array(rows[1:], float)
     t_csv = data[:, head.index("t")]
-    q_csv = np.column_stack([data[:, head.index({"phi": "phiL"}.get(p, p))]
-                             / (L if p == "phi" else 1.0) for p in ports])
+    q_csv = np.column_stack([data[:, head.index(column[p])] / scale[p] for p in ports])
 
     soil, md, vs = open_slave(soil_path, "soil")
     plat, _, vp = open_slave(plat_path, "platform")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import re
 import subprocess
 import sys
@@ -48,9 +49,28 @@ def test_plain_fmpy_loop_at_the_declared_step_is_within_one_percent(case):
     against `cosim simulate`: peaks within 1 % (measured 0.25 %, 0.48 %, 0.21 %)."""
     d, _ = case
     out = run_example("plain_fmpy.py", d / "fmus", d / "exact.csv", cwd=d)
-    assert "import cosim" not in (EXAMPLES / "plain_fmpy.py").read_text()
+    tree = ast.parse((EXAMPLES / "plain_fmpy.py").read_text())  # no import of this project
+    imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
+                for a in n.names} | {n.module.split(".")[0] for n in ast.walk(tree)
+                                     if isinstance(n, ast.ImportFrom) and n.module}
+    assert not imported & {"cosim", "soil_fmu", "rotor_fmu", "ssi_kernel"}, imported
     diff = differences(out)
     assert set(diff) == {"w", "u", "phi"} and max(diff.values()) < 1.0, out
+
+
+def test_plain_fmpy_loop_runs_six_dof_fmus_within_one_percent(tmp_path):
+    """(a') The same loop on six-DOF FMUs (it stopped with a traceback before 2026-12-25):
+    every port's peak within 1 % of `cosim simulate` (measured 0.06-0.28 %)."""
+    from conftest import network_model
+
+    model = tmp_path / "m6.json"
+    network_model(6, 2, seed=3, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])[0].to_json(model)
+    case = ["--profile", "constant", "--omega0", "60", "--t-end", "2"]
+    assert main(["build-fmus", "--soil", str(model), "-o", str(tmp_path / "fmus"), *case]) == 0
+    assert main(["simulate", "--soil", str(model), *case, "-o", str(tmp_path / "exact.csv")]) == 0
+    out = run_example("plain_fmpy.py", tmp_path / "fmus", tmp_path / "exact.csv", cwd=tmp_path)
+    diff = differences(out)
+    assert set(diff) == {"ux", "uy", "uz", "rx", "ry", "rz"} and max(diff.values()) < 1.0, out
 
 
 def test_api_cosim_gives_the_clis_numbers(case):

@@ -47,7 +47,7 @@ def check_outputs(args) -> None:
     command)."""
     inputs = {Path(v).resolve() for a in ("data", "soil", "model", "speed_table")
               if (v := getattr(args, a, None)) and Path(v).exists()}
-    for attr in ("output", "plot", "csv", "markdown", "campbell"):
+    for attr in ("output", "plot", "csv", "markdown", "campbell", "trace_fmi"):
         value = getattr(args, attr, None)
         if not value:
             continue

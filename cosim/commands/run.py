@@ -65,6 +65,10 @@ def _add_simulate(sub):
     p.add_argument("--allow-unstable-soil", action="store_true",
                    help="accept a soil model with unstable poles (for experiments)")
     add_allow_large(p)
+    p.add_argument("--trace-fmi", metavar="FILE", default=None,
+                   help="--mode cosim: write every FMI call of both FMUs to FILE, one line "
+                   "each (the function, its arguments, the status), to compare a host of "
+                   "your own with; the run goes through fmpy's wrappers, slower")
     p.add_argument("-o", "--output", metavar="RESULT.csv", required=True)
     add_platform_args(p)
     add_platform_file_arg(p)
@@ -140,7 +144,7 @@ def cmd_simulate(args) -> int:
                        deflate_coupled=args.deflate_coupled,
                        allow_unstable_soil=args.allow_unstable_soil,
                        allow_large=args.allow_large, progress=sys.stderr.isatty(),
-                       source=args.soil)
+                       source=args.soil, trace_fmi=args.trace_fmi)
     res = sim.run
     if sim.cosim is not None:
         c = sim.cosim
@@ -148,6 +152,8 @@ def cmd_simulate(args) -> int:
               f"({c.seconds / (profile.t_end / args.step) * 1e6:.1f} us per step); interface "
               f"energy residual {c.energy_residual:.4g} J (rotor work {c.rotor_work:.4g} J)")
     warn(w for w in sim.warnings if w not in early)
+    if args.trace_fmi:
+        print(f"wrote {args.trace_fmi} (the FMI calls of both FMUs)")
     print(f"{profile.describe()}; step {args.step:g} s; wrote {args.output} ({len(res.t)} rows)")
     for d in res.dofs:
         name, value, unit = physical(d, res.peaks[d], model.scaling_length)

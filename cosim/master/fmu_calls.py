@@ -1,4 +1,5 @@
-"""The FMI functions of an FMU side as plain C calls on addresses (the chunk loops).
+"""The FMI functions of an FMU side as plain C calls on addresses (the chunk loops), the
+addresses from :class:`cosim.fmi.Slave` (the master's only contact with fmpy).
 
 :class:`cosim.fmi.Port` calls go through fmpy's prototypes, which convert ctypes arrays
 on every call.  The chunk loops of the algorithms (``run_chunk``) call the same
@@ -21,12 +22,11 @@ class Calls:
     instance (:class:`cosim.fmi.Slave`), returning the fmi2Status (0: OK)."""
 
     def __init__(self, slave):
-        dll = slave.fmu.dll
         self.slave = slave
-        self.c = ctypes.c_void_p(slave._c).value
-        self._get = _VEC(ctypes.cast(dll.fmi2GetReal, c_void_p).value)
-        self._set = _VEC(ctypes.cast(dll.fmi2SetReal, c_void_p).value)
-        self._step = _STEP(ctypes.cast(dll.fmi2DoStep, c_void_p).value)
+        self.c = slave.component
+        self._get = _VEC(slave.address("fmi2GetReal"))
+        self._set = _VEC(slave.address("fmi2SetReal"))
+        self._step = _STEP(slave.address("fmi2DoStep"))
         self._keep = []
 
     def refs(self, names) -> tuple[int, int]:

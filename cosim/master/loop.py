@@ -47,7 +47,7 @@ def run_loop(alg, soil, plat, dofs, nsteps: int, h: float, every: int, writer,
     k0 = 0
     # two FMUs and an algorithm with a chunk loop through the C functions: that loop
     fast = getattr(alg, "run_chunk", None) if hasattr(soil, "slave") and hasattr(
-        plat, "slave") else None
+        plat, "slave") and not (soil.slave.tracing or plat.slave.tracing) else None
     try:
         while k0 < nsteps and stop_msg is None:
             m = min(chunk, nsteps - k0)

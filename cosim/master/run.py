@@ -71,7 +71,7 @@ def platform_parameters(platform, profile: SpeedProfile) -> dict:
 def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: float, *,
                    algorithm: str = DEFAULT_ALGORITHM, output_step: float | None = None,
                    writer=None, progress: bool = False,
-                   divergence_ratio: float = 0.5) -> CosimResult:
+                   divergence_ratio: float = 0.5, trace=None) -> CosimResult:
     """Co-simulate the two FMUs over ``profile.t_end`` with the communication step ``step``.
 
     Parameters
@@ -92,6 +92,9 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
         Show a progress bar.
     divergence_ratio : float
         Stop when the interface energy residual exceeds this fraction of the rotor work.
+    trace : cosim.fmi.Trace, optional
+        Write every FMI call of both FMUs (the step loop then goes through fmpy's
+        wrappers: slower, the same results).
 
     Returns
     -------
@@ -111,18 +114,18 @@ def simulate_cosim(soil_fmu: Path, rotor_fmu: Path, platform, profile, step: flo
                          f"{', '.join(ALGORITHMS)}")
     with DeferredInterrupt() as interrupt:  # Ctrl-C between steps, never inside an FMU
         return _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every,
-                    writer, progress, divergence_ratio, interrupt)
+                    writer, progress, divergence_ratio, interrupt, trace)
 
 
 def _run(soil_fmu, rotor_fmu, platform, profile, step, algorithm, nsteps, every, writer,
-         progress, divergence_ratio, interrupt) -> CosimResult:
+         progress, divergence_ratio, interrupt, trace=None) -> CosimResult:
     from ..fmi import Slave
     from ..results import RunResult
 
-    soil = Slave(soil_fmu, "soil")
+    soil = Slave(soil_fmu, "soil", trace=trace)
     plat = None
     try:
-        plat = Slave(rotor_fmu, "platform")
+        plat = Slave(rotor_fmu, "platform", trace=trace)
         order = DOF6_ORDER if any(soil.has(PORT_OF_DOF[d]) for d in DOF6_ORDER) \
             else DOF_ORDER
         sports = [PORT_OF_DOF[d] for d in order if soil.has(PORT_OF_DOF[d])]

@@ -25,13 +25,14 @@ import numpy as np
 
 from ssi_kernel.errors import SSIError
 
+from . import pythonfmu_exit
+
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 #: the fmpy release the adapter was tested with, and the range pyproject.toml admits
 FMPY_TESTED = "0.3.32"
 FMPY_RANGE = ">=0.3.20,<0.4"
 #: what the adapter uses of fmpy: module -> names
-FMPY_USES = {"fmpy": ("read_model_description", "extract", "calloc", "free", "platform",
-                      "sharedLibraryExtension"),
+FMPY_USES = {"fmpy": ("read_model_description", "extract", "calloc", "free"),
              "fmpy.fmi2": ("FMU2Slave", "fmi2CallbackFunctions", "fmi2CallbackLoggerTYPE",
                            "fmi2CallbackAllocateMemoryTYPE", "fmi2CallbackFreeMemoryTYPE",
                            "fmi2FMUstate", "fmi2Real", "fmi2ValueReference")}
@@ -80,6 +81,7 @@ class Port:
 
 #: set once an FMU binary has been loaded into this process (see cosim.entry)
 FMU_LOADED = False
+pythonfmu_exit.install()  # any pythonfmu binary loaded, by whoever: a safe exit
 _FMPY_CHECKED = False
 
 
@@ -137,18 +139,6 @@ class Trace:
             self.calls += 1
             self._fh.write(f"[{instance}] {message}\n")
         return log
-
-
-def _binaries_folder() -> str:
-    from fmpy import platform
-
-    return platform
-
-
-def _shared_suffix() -> str:
-    from fmpy import sharedLibraryExtension
-
-    return sharedLibraryExtension
 
 
 def _status(wrapper):
@@ -230,13 +220,6 @@ class Slave:
             raise FMUError(f"{self.path.name}: instantiation failed ({exc}); log: "
                            f"{' | '.join(self.messages) or 'none'}") from None
         self._c = self.fmu.component
-        if "pythonfmu" in (self.md.generationTool or "").lower():
-            from . import pythonfmu_exit
-
-            binary = Path(self.dir) / "binaries" / _binaries_folder() / (
-                self.md.coSimulation.modelIdentifier + _shared_suffix())
-            if binary.exists():  # its safe exit (cosim/pythonfmu_exit.py)
-                pythonfmu_exit.register(self.fmu.dll, binary)
         if self.tracing:  # every call through fmpy's logging wrappers, statuses returned
             f = self.fmu
             self._set_real, self._get_real = _status(f.fmi2SetReal), _status(f.fmi2GetReal)

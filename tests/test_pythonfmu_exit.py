@@ -3,8 +3,9 @@
 
 Control: the same FMU run by fmpy alone (``fmpy.simulate_fmu``) shows pythonfmu 0.7's
 exit-time read of freed memory in ``finalizePythonInterpreter`` — so the check is real.
-Through ``cosim.fmi.Slave`` (what the master, the API and the tests use) no invalid read
-or write has a frame in the FMU's binary.
+Through ``cosim.fmi.Slave`` (what the master, the API and the tests use), and through
+fmpy alone in a process that imported ``cosim.fmi``, no invalid read or write has a
+frame in the FMU's binary.
 """
 
 from __future__ import annotations
@@ -39,6 +40,13 @@ with Slave(sys.argv[1], "s") as s:
     s.initialize(0.0)
     for _ in range(5):
         s.do_step(1e-3)
+print("done")
+"""
+FMPY_AFTER_COSIM = """
+import sys
+import cosim.fmi  # noqa: F401  (the safe exit, for whoever loads the FMU)
+from fmpy import simulate_fmu
+simulate_fmu(sys.argv[1], stop_time=0.005, step_size=1e-3)
 print("done")
 """
 
@@ -76,6 +84,7 @@ def test_a_python_fmu_process_exits_without_touching_freed_memory(tmp_path):
     if not any(SYMBOL.decode() in b for b in control):
         pytest.skip("this pythonfmu no longer reads freed memory at exit: "
                     "cosim/pythonfmu_exit.py may go")
-    code, blocks = memcheck(OURS, fmu, tmp_path)
-    assert code == 0
-    assert invalid_in_binary(blocks, name) == [], invalid_in_binary(blocks, name)[0]
+    for script in (OURS, FMPY_AFTER_COSIM):  # our adapter; fmpy alone, cosim imported
+        code, blocks = memcheck(script, fmu, tmp_path)
+        assert code == 0
+        assert invalid_in_binary(blocks, name) == [], invalid_in_binary(blocks, name)[0]

@@ -154,7 +154,8 @@ def test_energy_check_sees_a_soil_projected_over_another_step(setup):
 
     orig = cosim.fmi.Slave
     try:
-        cosim.fmi.Slave = lambda path, name: (Stubborn if name == "soil" else orig)(path, name)
+        cosim.fmi.Slave = lambda path, name, **kw: (Stubborn if name == "soil" else orig)(
+            path, name, **kw)
         with pytest.raises(CosimError, match="interface_step is 0.002 s"):
             simulate_cosim(soil, rotor, pl, short, h)
     finally:

@@ -525,6 +525,19 @@ def _rebuild_from_build_description(unzipped: Path, libraries: bool = True) -> P
     return out
 
 
+def _loads_and_matches(loader, host, lib, orig, rebuilt, guid, args, key):
+    """The rebuilt ``lib`` loads in a program without libm, and the C host's run of it
+    (the FMU unzipped in ``rebuilt``) equals the original binary's (in ``orig``) to
+    1e-12."""
+    res = subprocess.run([str(loader), str(lib)], capture_output=True, text=True)
+    assert res.stdout.strip() == "loaded", res.stdout
+    want = _numbers(_host_lines(run_host(host["plain"], binary_of(orig), guid,
+                                         "file://" + str(orig / "resources"), *args)))
+    got = _numbers(_host_lines(run_host(host["plain"], lib, guid,
+                                        "file://" + str(rebuilt / "resources"), *args)))
+    assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), key
+
+
 def _numbers(lines):
     return np.array([[float(x) for x in ln.split()] for ln in lines if ln[0].isdigit()])
 
@@ -543,13 +556,7 @@ def test_sources_rebuild_from_the_build_description_and_load_without_libm(native
         d = unzip(native[key], tmp_path / f"{key}_src")
         shutil.rmtree(d / "binaries")
         lib = _rebuild_from_build_description(d)
-        res = subprocess.run([str(loader), str(lib)], capture_output=True, text=True)
-        assert res.stdout.strip() == "loaded", res.stdout
-        want = _numbers(_host_lines(run_host(host["plain"], binary_of(orig), guid,
-                                             "file://" + str(orig / "resources"), *args)))
-        got = _numbers(_host_lines(run_host(host["plain"], lib, guid,
-                                            "file://" + str(d / "resources"), *args)))
-        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), key
+        _loads_and_matches(loader, host, lib, orig, d, guid, args, key)
         if key == "rotor":
             bare = _rebuild_from_build_description(d, libraries=False)
             res = subprocess.run([str(loader), str(bare)], capture_output=True, text=True)
@@ -585,13 +592,7 @@ def test_sources_rebuild_with_their_cmakelists_and_give_the_same_results(native,
         lib = binary_of(d)
         assert lib.name == read_model_description(str(native[key])).coSimulation \
             .modelIdentifier + ".so"
-        res = subprocess.run([str(loader), str(lib)], capture_output=True, text=True)
-        assert res.stdout.strip() == "loaded", res.stdout
-        want = _numbers(_host_lines(run_host(host["plain"], binary_of(orig), guid,
-                                             "file://" + str(orig / "resources"), *args)))
-        got = _numbers(_host_lines(run_host(host["plain"], lib, guid,
-                                            "file://" + str(d / "resources"), *args)))
-        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), key
+        _loads_and_matches(loader, host, lib, orig, d, guid, args, key)
 
 
 @needs_cc

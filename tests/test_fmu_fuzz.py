@@ -36,10 +36,10 @@ pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(find_compiler() is None or not sys.platform.startswith("linux"),
                                  reason="a C compiler and Linux (dlopen, the sanitizers)")]
 FUZZ_SRC = Path(__file__).parent / "c" / "fmu_fuzz.c"
-SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g")
+SANITIZE = ("-fsanitize=address,undefined,float-cast-overflow", "-fno-omit-frame-pointer", "-g")
 SIX = ["ux", "uy", "uz", "rxL", "ryL", "rzL"]
 #: sequences of 50 calls per FMU (the six-DOF platform's steps cost most)
-SEQUENCES = {"soil": 2000, "soil-6dof": 2000, "platform": 1000, "platform-6dof": 300}
+SEQUENCES = {"soil": 2000, "soil-6dof": 2000, "platform": 2000, "platform-6dof": 1000}
 CALLS = 50
 ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=1",
        "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1", "PATH": "/usr/bin:/bin"}

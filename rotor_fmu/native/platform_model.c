@@ -73,6 +73,8 @@
 #define GYRO_DOMEGA 0.05
 /* a motion this many times its scale (the unbalance response) is a diverging run */
 #define RUNAWAY 1e6
+/* the most substeps of max_substep in one step (their composition costs O(k n^3)) */
+#define MAX_SUBSTEPS 10000
 
 /* the two layouts differ only in their parameter block; the profile's five parameters
  * (beta0, t_E, omega0, t_hold, max_substep) end it, consecutive, in both */
@@ -541,9 +543,12 @@ static const StepMap *step_map(Model *m, double h, double w)
     s = &m->maps[slot];
     if (found) return s;
     free_map(s);
-    k = (size_t)ceil(h / PROF(m, PROF_MAX_SUBSTEP) - 1e-9);
+    {
+        const double ratio = h / PROF(m, PROF_MAX_SUBSTEP); /* checked before the cast */
+        if (!(ratio <= (double)MAX_SUBSTEPS + 1e-9)) return NULL;
+        k = (size_t)ceil(ratio - 1e-9);
+    }
     if (k < 1) k = 1;
-    if (k > 100000) return NULL;
     hs = h / (double)k;
     nb = 2 * n + 4 * k * n; /* columns of base: [q; v; Fs; dFs; Fe; dFe] */
     c0 = nb + 2 * n;
@@ -1051,6 +1056,12 @@ int model_do_step(Model *m, double t, double h, char *msg)
         return -1;
     }
     if (m->dirty && rebuild(m, msg) != 0) return -1;
+    if (!(h / PROF(m, PROF_MAX_SUBSTEP) <= (double)MAX_SUBSTEPS + 1e-9)) {
+        snprintf(msg, MODEL_MSG, "step refused: h = %g s would take %.3g substeps of "
+                 "max_substep = %g s, more than %d: raise max_substep or take shorter steps",
+                 h, h / PROF(m, PROF_MAX_SUBSTEP), PROF(m, PROF_MAX_SUBSTEP), MAX_SUBSTEPS);
+        return -1;
+    }
     s = step_map(m, h, gyro_speed(m, t, h));
     if (!s) {
         snprintf(msg, MODEL_MSG, "the step maps for h = %g s could not be computed", h);

@@ -35,7 +35,10 @@ FMPY_RANGE = ">=0.3.20,<0.4"
 FMPY_USES = {"fmpy": ("read_model_description", "extract", "calloc", "free"),
              "fmpy.fmi2": ("FMU2Slave", "fmi2CallbackFunctions", "fmi2CallbackLoggerTYPE",
                            "fmi2CallbackAllocateMemoryTYPE", "fmi2CallbackFreeMemoryTYPE",
-                           "fmi2FMUstate", "fmi2Real", "fmi2ValueReference")}
+                           "fmi2FMUstate", "fmi2Real", "fmi2ValueReference"),
+             "fmpy.fmi1": ("FMICallException",)}
+#: the attributes of an instantiated FMU2Slave it reads
+FMPY_ATTRIBUTES = ("dll", "component")
 #: the FMU2Slave methods it calls
 FMPY_METHODS = ("instantiate", "setupExperiment", "enterInitializationMode",
                 "exitInitializationMode", "terminate", "freeInstance", "setReal", "getReal",
@@ -100,10 +103,13 @@ def check_fmpy(modules=None) -> None:
     if slave is not None:
         missing += [f"FMU2Slave.{m}" for m in FMPY_METHODS if not hasattr(slave, m)]
     if missing:
-        version = getattr(modules["fmpy"], "__version__", "?")
-        raise FMUError(f"fmpy {version} lacks what ssi-cosim's FMU adapter (cosim/fmi.py) "
-                       f"uses: {', '.join(missing)}; the adapter was tested with fmpy "
-                       f"{FMPY_TESTED}: install it (pip install 'fmpy{FMPY_RANGE}')")
+        _fmpy_moved(getattr(modules["fmpy"], "__version__", "?"), missing)
+
+
+def _fmpy_moved(version: str, missing) -> None:
+    raise FMUError(f"fmpy {version} lacks what ssi-cosim's FMU adapter (cosim/fmi.py) "
+                   f"uses: {', '.join(missing)}; the adapter was tested with fmpy "
+                   f"{FMPY_TESTED}: install it (pip install 'fmpy{FMPY_RANGE}')")
 
 
 class Trace:
@@ -219,6 +225,11 @@ class Slave:
         except Exception as exc:
             raise FMUError(f"{self.path.name}: instantiation failed ({exc}); log: "
                            f"{' | '.join(self.messages) or 'none'}") from None
+        lost = [f"FMU2Slave().{a}" for a in FMPY_ATTRIBUTES if not hasattr(self.fmu, a)]
+        if lost:
+            import fmpy
+
+            _fmpy_moved(getattr(fmpy, "__version__", "?"), lost)
         self._c = self.fmu.component
         if self.tracing:  # every call through fmpy's logging wrappers, statuses returned
             f = self.fmu

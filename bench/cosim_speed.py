@@ -6,7 +6,7 @@ Reproduce:  python bench/cosim_speed.py              (about 6 minutes on 2 cores
 All in one process, the baselines measured in the same run:
 
 1. cost of each FMI call of one step of the default algorithm (``ecp``), native and
-   Python FMUs, through :class:`cosim.fmi.Port` (fmpy's prototypes) and through the
+   Python FMUs, through :class:`cosim.fmi.Port` (the adapter's ctypes prototypes) and through the
    chunk loops' address-based calls (:mod:`cosim.master.fmu_calls`);
 2. the exchange loop of the paper's 250 s run-up at h = 1 ms (250,000 steps, stratum
    vector fit) per algorithm and backend.  The Jacobi-type schemes diverge at 1 ms on this
@@ -197,7 +197,7 @@ def main():
         print(f"1. cost per FMI call of an ecp step [us] (stratum model, {model.n_states} "
               "soil states)")
         costs = {be: call_costs(*fmus[be]) for be in backends}
-        head = "".join(f"{be + ' (fmpy)':>16}{be + ' (addr)':>16}" for be in backends)
+        head = "".join(f"{be + ' (Port)':>16}{be + ' (addr)':>16}" for be in backends)
         print(f"   {'call':<36}{head}")
         for name in costs["native"]:
             cells = "".join(f"{costs[be][name][0]:16.2f}{costs[be][name][1]:16.2f}"

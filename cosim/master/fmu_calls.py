@@ -1,7 +1,7 @@
 """The FMI functions of an FMU side as plain C calls on addresses (the chunk loops), the
 addresses from :class:`cosim.fmi.Slave` (the master's only contact with fmpy).
 
-:class:`cosim.fmi.Port` calls go through fmpy's prototypes, which convert ctypes arrays
+:class:`cosim.fmi.Port` calls go through the adapter's prototypes, which convert ctypes arrays
 on every call.  The chunk loops of the algorithms (``run_chunk``) call the same
 functions through prototypes that take plain addresses, so outputs land straight in the
 rows of a chunk's arrays and inputs are read from there: about 0.55 us per call

@@ -121,7 +121,6 @@ class Trace:
 
     def __init__(self, path):
         self.path = Path(path)
-        self.calls = 0
         self._fh = None
 
     def __enter__(self):
@@ -142,7 +141,6 @@ class Trace:
     def logger(self, instance: str):
         """fmpy's ``fmiCallLogger`` for the instance named ``instance``."""
         def log(message: str) -> None:
-            self.calls += 1
             self._fh.write(f"[{instance}] {message}\n")
         return log
 
@@ -231,19 +229,15 @@ class Slave:
 
             _fmpy_moved(getattr(fmpy, "__version__", "?"), lost)
         self._c = self.fmu.component
-        if self.tracing:  # every call through fmpy's logging wrappers, statuses returned
-            f = self.fmu
-            self._set_real, self._get_real = _status(f.fmi2SetReal), _status(f.fmi2GetReal)
-            self._do_step, self._get_state = _status(f.fmi2DoStep), _status(f.fmi2GetFMUstate)
-            self._set_state = _status(f.fmi2SetFMUstate)
-            self._free_state = _status(f.fmi2FreeFMUstate)
-        else:
-            proto = _prototypes()
-            for attr, name in (("_set_real", "fmi2SetReal"), ("_get_real", "fmi2GetReal"),
-                               ("_do_step", "fmi2DoStep"), ("_get_state", "fmi2GetFMUstate"),
-                               ("_set_state", "fmi2SetFMUstate"),
-                               ("_free_state", "fmi2FreeFMUstate")):
-                setattr(self, attr, proto[name](self.address(name)))
+        # the direct calls: our prototypes on the library, or (tracing) fmpy's logging
+        # wrappers, returning the status as the prototypes do
+        proto = _prototypes()
+        for attr, name in (("_set_real", "fmi2SetReal"), ("_get_real", "fmi2GetReal"),
+                           ("_do_step", "fmi2DoStep"), ("_get_state", "fmi2GetFMUstate"),
+                           ("_set_state", "fmi2SetFMUstate"),
+                           ("_free_state", "fmi2FreeFMUstate")):
+            setattr(self, attr, _status(getattr(self.fmu, name)) if self.tracing
+                    else proto[name](self.address(name)))
         self._state = fmi2FMUstate()
         self._grid = (0.0, 0.0, 0)  # communication points t0 + k h (no summed round-off)
 

@@ -18,30 +18,12 @@ def _umask() -> int:
 
 
 def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file beside it and an atomic rename,
-    so that ``path`` holds either its old content or the complete new one, with the
-    permissions of any other new file (not mkstemp's 0600).  Missing folders are
-    created."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp creates the file 0600; give it the mode of any other new file (0666
-        # less the umask, 0644 under umask 022)
-        os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        sigint.check()  # a Ctrl-C that a library swallowed: no output after it
-        os.replace(tmp, path)
-    except OSError as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise named(exc, path) from exc
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """Write ``text`` to ``path`` through a temporary file beside it and an atomic rename
+    (:func:`replacing`), so that ``path`` holds either its old content or the complete
+    new one, with the permissions of any other new file.  Missing folders are created."""
+    with replacing(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
 
 
 def named(exc: OSError, path) -> OSError:
@@ -62,10 +44,18 @@ def replacing(path):
     ``OSError`` (disk full, permissions) names ``path``.  Missing folders are created."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise named(exc, path) from exc
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        # mkstemp creates the file 0600; give it the mode of any other new file (0666
+        # less the umask, 0644 under umask 022)
+        os.chmod(tmp, 0o666 & ~_umask())
         yield tmp
-        sigint.check()
+        sigint.check()  # a Ctrl-C that a library swallowed: no output after it
         os.replace(tmp, path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)

@@ -543,11 +543,8 @@ static const StepMap *step_map(Model *m, double h, double w)
     s = &m->maps[slot];
     if (found) return s;
     free_map(s);
-    {
-        const double ratio = h / PROF(m, PROF_MAX_SUBSTEP); /* checked before the cast */
-        if (!(ratio <= (double)MAX_SUBSTEPS + 1e-9)) return NULL;
-        k = (size_t)ceil(ratio - 1e-9);
-    }
+    /* at most MAX_SUBSTEPS: model_do_step refuses more before it asks for the map */
+    k = (size_t)ceil(h / PROF(m, PROF_MAX_SUBSTEP) - 1e-9);
     if (k < 1) k = 1;
     hs = h / (double)k;
     nb = 2 * n + 4 * k * n; /* columns of base: [q; v; Fs; dFs; Fe; dFe] */

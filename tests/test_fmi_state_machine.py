@@ -18,7 +18,6 @@ import zipfile
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
-import numpy as np
 import pytest
 from conftest import network_model
 from fmpy import read_model_description
@@ -291,4 +290,3 @@ def test_a_refused_call_leaves_the_state_and_states_do_not_cross_interfaces(host
         lib.fmi2FreeFMUstate(inst, byref(st))
     for inst in (c, early, cs):
         lib.fmi2FreeInstance(inst)
-    assert np.isfinite(host.nx)

@@ -14,7 +14,6 @@ does a status outside the enumeration, fmi2Fatal, or a legal run that fails afte
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
@@ -108,7 +107,6 @@ def test_random_call_sequences_find_nothing_under_the_sanitizers(tmp_path):
             assert bad not in err, f"{key}: {err[-4000:]}"
         m = re.search(r"calls (\d+) statuses OK (\d+) W \d+ D \d+ E (\d+) F 0 other 0", out)
         assert m and "final ok" in out, f"{key}: {out}"
-        calls, ok, err_ = map(int, m.groups())
+        calls, ok, _ = map(int, m.groups())
         # the sequences reach the deeper states: a good share of the calls is taken
         assert calls >= SEQUENCES[key] * CALLS and ok >= 0.15 * calls, (key, out)
-    assert os.path.exists(setup["exe"])

@@ -120,20 +120,16 @@ def test_above_the_declared_step_a_warning_once_and_the_run_goes_on(built):
 
 
 def test_a_motion_a_million_times_its_scale_ends_the_run_naming_the_cause(built):
-    plat = Host(built.rotor, "platform")
-    plat.fmu.setReal([plat.vr["f_w"]], [1e22])  # a soil force no soil gives
-    with pytest.raises(FMICallException):
-        plat.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-5)
-    (msg,) = [m for s, m in plat.log if s == 3 and "step refused" in m]
-    assert "times its scale" in msg and "diverges" in msg, msg
-    plat.close()
-    soil = Host(built.soil, "soil")
-    soil.fmu.setReal([soil.vr["w"]], [1e9])  # a motion a diverging host reaches
-    with pytest.raises(FMICallException):
-        soil.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
-    (msg,) = [m for s, m in soil.log if s == 3 and "step refused" in m]
-    assert "times its nominal" in msg and "diverges" in msg, msg
-    soil.close()
+    # a soil force no soil gives; a motion a diverging host reaches
+    for fmu, var, value, h, said in ((built.rotor, "f_w", 1e22, 1e-5, "times its scale"),
+                                     (built.soil, "w", 1e9, 1e-3, "times its nominal")):
+        side = Host(fmu, var)
+        side.fmu.setReal([side.vr[var]], [value])
+        with pytest.raises(FMICallException):
+            side.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+        (msg,) = [m for s, m in side.log if s == 3 and "step refused" in m]
+        assert said in msg and "diverges" in msg, msg
+        side.close()
 
 
 def test_the_bare_c_host_is_refused_the_unstable_step(built, tmp_path):

@@ -40,8 +40,9 @@ from ssi_kernel.errors import SSIError
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, run_up
 
-from .budget import check_fit, check_run
+from .budget import check_fit, check_run, step_seconds
 from .grid import output_every, step_count
+from .gyroscopic import varying_gyroscopic
 from .master import ALGORITHMS, DEFAULT_ALGORITHM
 
 __all__ = ["Refused", "Table", "read_table", "Fit", "fit", "model_problems", "FMUs",
@@ -630,16 +631,32 @@ def check_fmu_model(soil_fmu_path, model, source: str = "the given model") -> No
 
 
 def estimate_run(step: float, t_end: float, mode: str = "monolithic", backend: str = "auto",
-                 output_step: float | None = None) -> dict:
+                 output_step: float | None = None, model: SoilModel | None = None,
+                 platform=None, profile: SpeedProfile | None = None) -> dict:
     """The estimated cost of a run (cosim.budget): ``steps``, ``seconds`` (wall time on
-    these machines) and ``bytes`` of rows; invalid steps are refused."""
+    these machines) and ``bytes`` of rows; invalid steps are refused.  With ``model``
+    the step's cost is that model's size, with ``platform`` and ``profile`` (a spinning
+    rotor in a run-up) the gyroscopic recursion's; else the paper's planar model's."""
     output_step = default_output_step(step) if output_step is None else output_step
     nsteps = step_count(step, t_end)
     output_every(output_step, step)
     kind = "monolithic" if mode == "monolithic" else ("python" if backend == "python"
                                                       else "native")
-    est = check_run("this run", nsteps, kind, rows=t_end / output_step, allow=True)
+    est = check_run("this run", nsteps, kind, rows=t_end / output_step, allow=True,
+                    per_step=_step_seconds(kind, model, platform, profile))
     return {"steps": nsteps, **est}
+
+
+def _step_seconds(kind: str, model, platform, profile) -> float:
+    """:func:`cosim.budget.step_seconds` of this model (None: the paper's), spinning
+    when the platform's rotor spins through a changing speed."""
+    if model is None:
+        return step_seconds(kind)
+    rotor = getattr(platform, "rotor", None)  # a six-DOF platform, scaled or not
+    spinning = profile is not None and (
+        varying_gyroscopic(profile, platform) or (
+            getattr(rotor, "polar_inertia", 0.0) > 0 and np.ptp(profile.omega) > 0))
+    return step_seconds(kind, model.n_dofs, model.n_states, spinning)
 
 
 def default_output_step(step: float) -> float:
@@ -716,7 +733,7 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
     kind = "monolithic" if mode == "monolithic" else ("python" if backend == "python"
                                                       else "native")
     check_run("this run", nsteps, kind, rows=prof.t_end / output_step, output=output,
-              allow=allow_large)
+              allow=allow_large, per_step=_step_seconds(kind, m, pl, prof))
     source = source or (str(model) if isinstance(model, (str, Path)) else "the soil model")
     warnings = (passivity_warnings(m, source) + locked_dof_warnings(m, source)
                 + band_warnings(m, prof.max_speed(), "the rotor", source))

@@ -5,13 +5,20 @@ cases, a fit of order 60 on 41 frequencies or a 100,000-row table would otherwis
 days or fill the disk with no warning.  Each estimate uses costs measured on the 2-core
 machines here (2026-12-17; a faster machine only makes the estimate pessimistic):
 
-=========================================  ==========================================
-monolithic step (modal; Schur about 2x)     0.7 us (a 250 s run at 0.1 ms: 1.7 s)
-co-simulation step, native FMUs (ecp)       6 us (``bench/cosim_speed.py``)
-co-simulation step, Python FMUs             45 us
+==========================================  ==========================================
+monolithic step, at rest (modal recursion)  0.03 us per coupled state (the paper's
+                                            planar model, 28 states: 0.8 us)
+monolithic step, rotor spinning (J_p > 0)   that plus 0.3 ns per coupled state squared
+                                            (the six-DOF stratum, 86 states: 4.6 us)
+co-simulation step, native FMUs (ecp)       11 us plus 1.2 ns per soil state squared
+                                            (planar 12 us, six DOFs 18 us)
+co-simulation step, Python FMUs             45 us plus the same
 results row (15 columns, ``%.10g``)         250 bytes
 one vector fit of one order and block       0.1 s per 40 frequencies
-=========================================  ==========================================
+==========================================  ==========================================
+
+(2026-12-25: ``python bench/spinning.py``, ``python bench/six_dof_cost.py``.)  Without a
+model the step costs are those of the paper's planar model.
 
 A run is refused when it would take more than :data:`MAX_SECONDS` or write more than
 :data:`MAX_BYTES` (or more than the free space of the output's disk); the message gives
@@ -27,8 +34,14 @@ from pathlib import Path
 
 from ssi_kernel.errors import SSIError
 
-#: per-step and per-row costs (module docstring)
-SECONDS_PER_STEP = {"monolithic": 0.7e-6, "native": 6e-6, "python": 45e-6}
+#: per-step costs (module docstring): a base, per coupled state (monolithic) and per
+#: state squared (monolithic with a spinning rotor: coupled states; co-simulation: the
+#: soil FMU's states)
+SECONDS_PER_STEP = {"monolithic": 0.0, "native": 11e-6, "python": 45e-6}
+SECONDS_PER_STATE = 0.03e-6
+SECONDS_PER_STATE2 = {"monolithic": 0.3e-9, "native": 1.2e-9, "python": 1.2e-9}
+#: the paper's planar model (3 DOFs, 22 states), when no model is given
+DEFAULT_SIZE = (3, 22)
 BYTES_PER_ROW = 250
 SECONDS_PER_FIT = 0.1  # one order of one block, per 40 frequencies
 #: what a command may cost without --allow-large
@@ -67,19 +80,47 @@ def _free_bytes(path) -> float:
         return math.inf
 
 
+def step_seconds(kind: str, n_dofs: int | None = None, n_states: int | None = None,
+                 spinning: bool = False) -> float:
+    """The cost of one step [s] on these machines (module docstring).
+
+    Parameters
+    ----------
+    kind : {"monolithic", "native", "python"}
+        The monolithic solver, or the co-simulation with native or Python FMUs.
+    n_dofs, n_states : int, optional
+        The soil model's DOFs and states (default :data:`DEFAULT_SIZE`).
+    spinning : bool
+        Monolithic: the rotor spins (``J_p > 0``) and the speed changes.
+
+    Returns
+    -------
+    float
+        Seconds per step.
+    """
+    n, nx = DEFAULT_SIZE if n_dofs is None else (n_dofs, n_states)
+    if kind == "monolithic":
+        N = 2 * n + nx
+        return SECONDS_PER_STATE * N + (SECONDS_PER_STATE2["monolithic"] * N * N
+                                        if spinning else 0.0)
+    return SECONDS_PER_STEP[kind] + SECONDS_PER_STATE2[kind] * nx * nx
+
+
 def check_run(what: str, steps: float, kind: str, rows: float = 0.0, output=None,
-              cases: int = 1, workers: int = 1, allow: bool = False) -> dict:
+              cases: int = 1, workers: int = 1, allow: bool = False,
+              per_step: float | None = None) -> dict:
     """The estimate of ``cases`` runs of ``steps`` steps each (``kind``: monolithic,
-    native or python) writing ``rows`` rows to ``output``; raises :class:`TooLarge` if it
-    exceeds the limits and ``allow`` is false.  Returns the estimate (``seconds``,
-    ``bytes``)."""
-    seconds = steps * SECONDS_PER_STEP[kind] * cases / max(workers, 1)
+    native or python; ``per_step`` [s], default :func:`step_seconds` of the paper's
+    model) writing ``rows`` rows to ``output``; raises :class:`TooLarge` if it exceeds
+    the limits and ``allow`` is false.  Returns the estimate (``seconds``, ``bytes``)."""
+    per_step = step_seconds(kind) if per_step is None else per_step
+    seconds = steps * per_step * cases / max(workers, 1)
     size = rows * BYTES_PER_ROW
     free = _free_bytes(output) if output is not None and size else math.inf
     problems = []
     if seconds > MAX_SECONDS:
         problems.append(f"about {_human_time(seconds)} of work ({steps * cases:.3g} steps "
-                        f"at {SECONDS_PER_STEP[kind] * 1e6:.2g} us each"
+                        f"at {per_step * 1e6:.2g} us each"
                         + (f" on {workers} workers" if workers > 1 else "") + ")")
     if size > min(MAX_BYTES, free):
         problems.append(f"{rows:.3g} rows ({_human_bytes(size)}"

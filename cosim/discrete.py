@@ -93,6 +93,45 @@ def hermite_weights(T: np.ndarray, h: float):
     return Phi, W0, W1, W2, W3
 
 
+def hermite_step(Ac: np.ndarray, Bc: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact step of ``z' = Ac z + Bc f(t)`` with cubic Hermite forcing, as two real
+    matrices.
+
+    Parameters
+    ----------
+    Ac : ndarray, shape (N, N)
+        System matrix [1/s].
+    Bc : ndarray, shape (N, n)
+        Input matrix.
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    Phi : ndarray, shape (N, N)
+        ``e^(Ac h)``.
+    H : ndarray, shape (N, 4 n)
+        ``[W0 Bc, W1 Bc, W2 Bc, W3 Bc]`` (:func:`hermite_weights`), so that
+        ``z_(k+1) = Phi z_k + H [f_k; f'_k; f_(k+1); f'_(k+1)]``; from one Van Loan
+        exponential of ``[[Ac h, Bc, 0, 0, 0], [0, 0, I, 0, 0], ..., 0]`` (blocks N, n, n,
+        n, n: the input's size, not the state's, so it costs about one exponential of
+        ``Ac``).
+    """
+    N, n = Bc.shape
+    M = np.zeros((N + 4 * n, N + 4 * n))
+    M[:N, :N] = Ac * h
+    M[:N, N:N + n] = Bc
+    for b in range(3):
+        r = N + b * n
+        M[r:r + n, r + n:r + 2 * n] = np.eye(n)
+    E = linalg.expm(M)
+    Phi = E[:N, :N]
+    J0, J1, J2, J3 = (E[:N, N + b * n:N + (b + 1) * n] for b in range(4))
+    H = np.hstack([h * (J0 - 6 * J2 + 12 * J3), h ** 2 * (J1 - 4 * J2 + 6 * J3),
+                   h * (6 * J2 - 12 * J3), h ** 2 * (-2 * J2 + 6 * J3)])
+    return Phi, H
+
+
 class _Propagator:
     """The recursion in a basis ``z = V p``: ``advance`` maps the stacked forcing of a
     chunk of steps to the states ``p`` at the chunk's step ends; ``outputs`` maps ``p`` to

@@ -15,8 +15,8 @@ at h = 1e-4 s takes about a second.
 A spinning rotor (a six-DOF platform with ``J_p > 0``) adds its gyroscopic matrix
 ``G(omega)`` to the damping; in a run-up ``G`` changes with the speed, and the recursion
 holds it at each block's mid speed over blocks short enough for the speed to change by
-at most :data:`GYRO_DOMEGA` (the state carried
-from one block's system to the next).
+at most :data:`~ssi_kernel.constants.GYRO_DOMEGA`, each block's exact step interpolated
+in the speed (:mod:`cosim.gyroscopic`).
 
 The coupled system must be stable; an unstable one (a non-passive soil model can make a
 stable soil model unstable once coupled) is refused unless ``deflate_coupled=True``
@@ -29,13 +29,13 @@ import numpy as np
 
 from soil_fmu.deflation import deflate
 from soil_fmu.model import SoilModel
-from ssi_kernel.constants import GYRO_DOMEGA
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile
 
 from .coupled import build_coupled
 from .discrete import propagator
 from .grid import SimulationError, output_every, step_count
+from .gyroscopic import GyroscopicRecursion, varying_gyroscopic
 from .results import ResultWriter, RunResult, WindowMax
 
 
@@ -78,45 +78,43 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
     t_end = profile.t_end
     nsteps = step_count(step, t_end)
     every = output_every(output_step, step)
-    varying = _varying_gyroscopic(profile, platform)
+    varying = varying_gyroscopic(profile, platform)
     if varying and deflate_coupled:
         raise SimulationError("`deflate_coupled` shifts the eigenvalues of one coupled "
                               "system; with a spinning rotor in a run-up the system changes "
                               "with the speed: refit a passive soil model instead")
-    block = gyroscopic_block(profile, step)
-    spinning = getattr(platform, "gyroscopic_inertia", 0.0) > 0  # the first block's speed
-    sys = build_coupled(model, platform, float(profile.speed(0.5 * min(block, nsteps) * step))
-                        if spinning else None)
-    Ac = sys.Ac
-    lam = np.linalg.eigvals(Ac)
+    sys = build_coupled(model, platform, float(profile.speed(0.0))
+                        if getattr(platform, "gyroscopic_inertia", 0.0) > 0 else None)
     deflated = []
-    if lam.real.max() >= 0:
-        if not deflate_coupled:
-            bad = lam[lam.real >= 0]
-            worst = bad[np.argmax(bad.real)]
-            raise SimulationError(
-                f"the coupled platform-soil system is unstable: {len(bad)} eigenvalue(s) with "
-                f"Re >= 0 (largest {worst.real:.4g} 1/s at Im {worst.imag:.4g} rad/s); the soil "
-                "model is probably not passive. Refit with `method=vf` (passivity enforced), "
-                "or pass `deflate_coupled` to shift them as the paper did")
-        res = deflate(Ac)
-        Ac = res.A
-        deflated = list(zip(res.original, res.shifted))
-    prop, facts = propagator(Ac, sys.Bc, step)
+    if varying:  # G(omega) at each block's mid speed (cosim.gyroscopic)
+        prop = GyroscopicRecursion(model, platform, profile, step, nsteps)
+        facts = {"coupled_eigenvalues": sys.eigenvalues().tolist(), **prop.facts()}
+    else:
+        Ac = sys.Ac
+        lam = np.linalg.eigvals(Ac)
+        if lam.real.max() >= 0:
+            if not deflate_coupled:
+                bad = lam[lam.real >= 0]
+                worst = bad[np.argmax(bad.real)]
+                raise SimulationError(
+                    f"the coupled platform-soil system is unstable: {len(bad)} eigenvalue(s) "
+                    f"with Re >= 0 (largest {worst.real:.4g} 1/s at Im {worst.imag:.4g} "
+                    "rad/s); the soil model is probably not passive. Refit with `method=vf` "
+                    "(passivity enforced), or pass `deflate_coupled` to shift them as the "
+                    "paper did")
+            res = deflate(Ac)
+            Ac = res.A
+            deflated = list(zip(res.original, res.shifted))
+        prop, facts = propagator(Ac, sys.Bc, step)
     R = sys.output_matrix()
     dofs = sys.dofs
     n = sys.n
 
-    def readout(prop):
-        Rre, Rim = prop.outputs(R)
-        return (Rre, Rim, np.ascontiguousarray(Rre[:n]), np.ascontiguousarray(Rim[:n]),
-                np.ascontiguousarray(Rre[n:2 * n]), np.ascontiguousarray(Rim[n:2 * n]))
-    Rre, Rim, Rq_re, Rq_im, Rv_re, Rv_im = readout(prop)
-    if varying:  # G(omega) frozen over blocks (GYRO_DOMEGA) at each block's mid speed
-        segments = [(k, min(k + block, nsteps)) for k in range(0, nsteps, block)]
-        facts["gyroscopic_blocks"] = {"seconds": block * step, "count": len(segments)}
-    else:
-        segments = [(k, min(k + chunk, nsteps)) for k in range(0, nsteps, chunk)]
+    Rre, Rim = prop.outputs(R)
+    Rq_re, Rv_re = np.ascontiguousarray(Rre[:n]), np.ascontiguousarray(Rre[n:2 * n])
+    Rq_im, Rv_im = ((None, None) if Rim is None else
+                    (np.ascontiguousarray(Rim[:n]), np.ascontiguousarray(Rim[n:2 * n])))
+    segments = [(k, min(k + chunk, nsteps)) for k in range(0, nsteps, chunk)]
     # breakpoints of the speed profile: the end-of-step force uses the left limit of beta
     bp_steps = np.round(profile.breakpoints / step).astype(np.int64)
     t_out, q_out, v_out, f_out, fr_out = [], [], [], [], []
@@ -130,22 +128,9 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
         from tqdm import tqdm
 
         it = tqdm(it, total=len(segments), desc="monolithic",
-                  unit="block" if varying else "chunk", leave=False)
+                  unit="chunk", leave=False)
     with ctx:
         for k0, k1 in it:
-            if varying and k0 > 0:  # the next block's system, from the state reached
-                w_mid = float(profile.speed(0.5 * (k0 + k1) * step))
-                nxt = build_coupled(model, platform, w_mid)
-                z = prop.state()
-                prop, more = propagator(nxt.Ac, nxt.Bc, step, kind=prop.kind)
-                lam = np.asarray(more["coupled_eigenvalues"])
-                if lam.real.max() >= 0:
-                    raise SimulationError(
-                        f"the coupled system is unstable at the rotor speed {w_mid:.4g} "
-                        "rad/s (gyroscopic terms): an eigenvalue with Re >= 0; the soil "
-                        "model is probably not passive")
-                prop.set_state(z)
-                Rre, Rim, Rq_re, Rq_im, Rv_re, Rv_im = readout(prop)
             ks = np.arange(k0, k1 + 1)
             tk = ks * step
             F, dF = platform.forces_and_rates(tk, profile, dofs)
@@ -157,9 +142,8 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
             FsT = np.vstack([F[:-1].T, dF[:-1].T, Fl.T, dFl.T])  # (4n, m)
             P = prop.advance(FsT)
             # peaks of q and v over every step; everything else on the output grid
-            Pv = P.view(float)  # (Nk, 2m): re, im interleaved
-            Yq = (Rq_re @ Pv)[:, 0::2] - (Rq_im @ Pv)[:, 1::2]  # (n, m) at t_(k0+1..k1)
-            Yv = (Rv_re @ Pv)[:, 0::2] - (Rv_im @ Pv)[:, 1::2]
+            Yq = _rows(Rq_re, Rq_im, P)  # (n, m) at t_(k0+1..k1)
+            Yv = _rows(Rv_re, Rv_im, P)
             vpeaks = np.maximum(vpeaks, np.abs(Yv).max(axis=1))
             absq = np.abs(Yq)
             windows.add(tk[1:], absq.T)
@@ -170,7 +154,7 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                     peak_t[d] = tk[1 + imax[d]]
             sel = np.flatnonzero(ks[1:] % every == 0)
             rows_t = tk[1:][sel]
-            Y = (Rre @ P[:, sel].real - Rim @ P[:, sel].imag).T  # (len(sel), 3n)
+            Y = _rows(Rre, Rim, P[:, sel]).T  # (len(sel), 3n)
             Fout = Fl[sel]
             if k0 == 0:  # the initial state (at rest)
                 rows_t = np.concatenate([[0.0], rows_t])
@@ -199,26 +183,15 @@ def simulate_monolithic(model: SoilModel, platform: Platform, profile: SpeedProf
                      envelope=windows.result(profile.speed))
 
 
-#: a spinning rotor in a run-up: the gyroscopic matrix G(omega(t)) is held at each
-#: block's mid speed over blocks in which the speed changes by at most GYRO_DOMEGA
-#: (ssi_kernel.constants; blocks of 50 ms at the paper's 1 rad/s^2, never shorter than the
-#: step nor longer than 0.1 s); the midpoint rule's error falls with the block's square:
-#: at 20 rad/s^2 on the fully coupled test soil, blocks of 0.4 / 0.2 / 0.1 / 0.05 rad/s
-#: leave 1.4e-5, 9.2e-7, 1.6e-7, 4.5e-8 of the peaks against solve_ivp (the Hermite
-#: forcing's floor there 3.4e-8; tests/test_monolithic_six_dof.py)
-
-
-def gyroscopic_block(profile: SpeedProfile, step: float) -> int:
-    """Steps per block of the frozen gyroscopic matrix (:data:`GYRO_DOMEGA`)."""
-    t, w = np.asarray(profile.t, float), np.asarray(profile.omega, float)
-    beta = float(np.abs(np.diff(w) / np.diff(t)).max()) if len(t) > 1 else 0.0
-    seconds = min(0.1, GYRO_DOMEGA / beta) if beta > 0 else 0.1
-    return max(1, int(seconds / step + 1e-9))
-
-
-def _varying_gyroscopic(profile: SpeedProfile, platform) -> bool:
-    return (getattr(platform, "gyroscopic_inertia", 0.0) > 0
-            and np.ptp(np.asarray(profile.omega, float)) > 0)
+def _rows(Rre: np.ndarray, Rim: np.ndarray | None, P: np.ndarray) -> np.ndarray:
+    """``Re(R V p)`` for the propagator's coordinates ``P`` (columns): ``Rre @ P`` for real
+    states (``Rim`` None), else ``Rre @ Re P - Rim @ Im P``."""
+    if Rim is None:
+        return Rre @ P
+    if not P.flags.c_contiguous:
+        return Rre @ P.real - Rim @ P.imag
+    Pv = P.view(float)  # re, im interleaved
+    return (Rre @ Pv)[:, 0::2] - (Rim @ Pv)[:, 1::2]
 
 
 class _Null:

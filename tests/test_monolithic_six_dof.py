@@ -223,19 +223,30 @@ def test_a_spinning_rotor_at_constant_speed_against_solve_ivp():
 
 
 @pytest.mark.slow
-def test_a_spinning_rotor_in_a_run_up_against_solve_ivp():
+@pytest.mark.parametrize("interpolated", [True, False])
+def test_a_spinning_rotor_in_a_run_up_against_solve_ivp(interpolated, monkeypatch):
     """J_p > 0 in a run-up (beta = 20 rad/s^2): the gyroscopic matrix follows the speed
     (held over blocks of 2 ms, 0.04 rad/s, at their mid speed) against solve_ivp of the
     equations with
-    G(omega(t)) and the drive's reaction -J_p beta a; the fully coupled network soil."""
+    G(omega(t)) and the drive's reaction -J_p beta a; the fully coupled network soil.
+    Each block's step from the Chebyshev interpolant in the speed (6 nodes here, 2.5e-16
+    from the exponential between them), or, where none converges, from the exponential
+    (no node counts to try)."""
+    import cosim.gyroscopic as gyroscopic
+
+    if not interpolated:
+        monkeypatch.setattr(gyroscopic, "NODES", ())
     soil, *_ = network_model(6, 2, seed=11, dofs=["ux", "uy", "uz", "rxL", "ryL", "rzL"])
     platform = _block_platform(polar=2.0e4)
     prof = run_up(beta0=20.0, t_e=3.0, t_f=4.0)
     run, q, err = _against_solve_ivp(soil, platform, prof, 4.0)
     assert run.meta["gyroscopic_blocks"]["count"] == 2000
-    # 4.5e-8 here (the Hermite forcing's 3.4e-8 at 60 rad/s and the blocks; 10 ms blocks
-    # would leave 9.2e-7)
-    assert err.max() < 2e-7, err
+    facts = run.meta["gyroscopic_interpolant"]
+    assert (facts["nodes"] == 6 and facts["error"] < 2.5e-15) if interpolated else \
+        facts["nodes"] == 0
+    # 4.5e-8 here, both ways (the Hermite forcing's 3.4e-8 at 60 rad/s and the blocks;
+    # 10 ms blocks would leave 9.2e-7)
+    assert err.max() < 1e-7, err
     still = simulate_monolithic(soil, _block_platform(polar=0.0).scaled(L), prof, 1e-3,
                                 output_step=1e-2)
     assert np.abs(still.q - run.q).max() > 1e-2 * np.abs(run.q).max()  # it matters

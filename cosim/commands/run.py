@@ -130,7 +130,8 @@ def cmd_simulate(args) -> int:
     if output_step is None:
         output_step = api.default_output_step(args.step)
     backend = "auto" if args.fmus or args.mode != "cosim" else backend_from_args(args)
-    est = api.estimate_run(args.step, profile.t_end, args.mode, backend, output_step)
+    est = api.estimate_run(args.step, profile.t_end, args.mode, backend, output_step,
+                           model=model, platform=platform, profile=profile)
     if est["seconds"] > 10:
         print(f"estimate: {est['steps']:.3g} steps, about {est['seconds']:.0f} s, "
               f"{est['bytes'] / 1e6:.3g} MB of rows", file=sys.stderr)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -73,9 +75,21 @@ def test_modal_command_writes_csv_and_markdown(tmp_path, capsys):
     assert "horizontal-rocking" in md.read_text()
 
 
-def test_run_produces_the_report(tmp_path):
-    out = tmp_path / "res"
-    assert main(["run", "-o", str(out)]) == 0
+#: the output folder of a whole ``cosim run`` made before the tests: .ci/run runs it once
+#: (from the wheel, outside the source tree) and names it here, so that the test suite
+#: does not repeat the study's two minutes on every run
+RUN_OUTPUT = "SSI_COSIM_RUN_OUTPUT"
+
+
+@pytest.mark.skipif(not os.environ.get(RUN_OUTPUT),
+                    reason=f"checks the output of a whole `cosim run`, made once in CI: "
+                    f"cosim run -o DIR && {RUN_OUTPUT}=DIR python -m pytest "
+                    "tests/test_cli_study.py")
+def test_run_produces_the_report():
+    """The report and summaries of ``cosim run`` (all defaults): the paper's two cases by
+    both fits, their run-ups against the tables' steady state, the six-DOF study, its
+    co-simulation against the converged reference."""
+    out = Path(os.environ[RUN_OUTPUT])
     page = (out / "report.html").read_text()
     assert "half-space against stratum" in page.lower() and "data:image/png;base64" in page
     assert "<h2>Conclusions" in page and "<h2>Inputs" in page and "Against the paper" in page

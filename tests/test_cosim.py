@@ -70,6 +70,7 @@ def accuracy_cases(tmp_path_factory, paper_vf):
 ECP_BOUNDS = {"halfspace": (3e-6, 3e-4), "stratum": (3e-6, 6e-4), "coupled": (3e-6, 5e-6)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["halfspace", "stratum", "coupled"])
 def test_default_algorithm_against_a_converged_reference(accuracy_cases, case):
     """ecp against the monolithic solution at h_ref << h (converged: its own error

@@ -110,6 +110,7 @@ def test_the_planar_platforms_parameters_on_a_six_dof_model_are_refused(tmp_path
     assert not list((tmp_path / "sweep").glob("*"))  # the checked output folder, empty
 
 
+@pytest.mark.slow
 def test_the_six_dof_response_check_against_the_closed_form_platform_on_the_networks(
         omega_grid):
     """The six-DOF response check of the exactly rational soil: the model's peaks per DOF
@@ -161,6 +162,7 @@ def test_the_six_dof_response_check_against_the_closed_form_platform_on_the_netw
         assert abs(c["peak_model"] / peak - 1) < 1e-14, (d, c["peak_model"], peak)
 
 
+@pytest.mark.slow
 def test_cosim_fit_takes_a_platform_file_for_a_six_dof_table(tmp_path, capsys):
     """``--platform FILE`` is the response check's platform of a six-DOF fit; beside the
     planar flags, or on a planar table, it is refused naming both; nothing is written."""

@@ -249,6 +249,7 @@ def test_two_instances_and_two_models_are_independent(fmus):
 
 
 # ---------------------------------------------------------------- importers
+@pytest.mark.slow
 def test_fmpy_ssp_and_libcosim_give_the_same_results(fmus, models):
     """The SSP (plain Jacobi coupling at a stable step) in fmpy's simulate_ssp and in
     libcosimpy, two independent FMI importers, agree with each other to round-off, and

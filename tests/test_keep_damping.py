@@ -98,6 +98,7 @@ def test_the_drift_of_re_k_is_what_kramers_kronig_demands():
     assert K0 < k and blk.relaxation["drift"]["top_row"][0] > 1.4  # 3.5 decades
 
 
+@pytest.mark.slow
 def test_the_soil_fmu_keeps_the_loss_factor_at_0_3_hz(cone_fits, tmp_path):
     """The kept model's soil FMU (native if a C compiler is there) driven harmonically at
     0.3 Hz in co-simulation: the loss factor of its force against the closed form's

@@ -430,18 +430,22 @@ def test_model_exchange_cvode_platform_closed_form(native):
 
 # ---------------------------------------------------------------- the two backends agree
 @needs_cc
-def test_native_and_python_fmus_agree_over_the_paper_run_up(native, tmp_path):
-    """The master on native and on Python FMUs (ecp, h = 1 ms, the paper's 250 s run-up on
-    the stratum fit): the same histories to 1e-12 of their peaks."""
-    model, pl, prof = native["model"], native["platform"], native["profile"]
+def test_native_and_python_fmus_agree_over_a_run_up_through_the_resonances(native, tmp_path):
+    """The master on native and on Python FMUs (ecp, h = 1 ms, the stratum fit, a run-up
+    at 5 rad/s^2 to the paper's 180 rad/s: its resonances in 40 s, not 250): the same
+    histories to 1e-12 of their peaks."""
+    model, pl = native["model"], native["platform"]
+    prof = run_up(beta0=5.0, t_e=36.0, t_f=40.0)
     py_soil = build_soil_fmu(model, tmp_path / "py" / "S.fmu", backend="python")
     py_rotor = build_rotor_fmu(model.dofs, tmp_path / "py" / "R.fmu",
                                platform_parameters(pl, prof), backend="python")
-    a = simulate_cosim(native["soil"], native["rotor"], pl, prof, 1e-3, output_step=0.01).run
+    rotor = build_rotor_fmu(model.dofs, tmp_path / "c" / "R.fmu",
+                            platform_parameters(pl, prof), backend="native")
+    a = simulate_cosim(native["soil"], rotor, pl, prof, 1e-3, output_step=0.01).run
     b = simulate_cosim(py_soil, py_rotor, pl, prof, 1e-3, output_step=0.01).run
     for j, d in enumerate(model.dofs):
         err = np.abs(a.q[:, j] - b.q[:, j]).max() / np.abs(b.q[:, j]).max()
-        assert err < 1e-12, (d, err)  # measured <= 1.4e-14 (2026-12-16)
+        assert err < 1e-13, (d, err)  # measured <= 1.05e-14 (2026-12-25)
         assert a.peaks[d] == pytest.approx(b.peaks[d], rel=1e-12)
 
 

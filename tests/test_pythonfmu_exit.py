@@ -3,9 +3,9 @@
 
 Control: the same FMU run by fmpy alone (``fmpy.simulate_fmu``) shows pythonfmu 0.7's
 exit-time read of freed memory in ``finalizePythonInterpreter`` — so the check is real.
-Through ``cosim.fmi.Slave`` (what the master, the API and the tests use), and through
-fmpy alone in a process that imported ``cosim.fmi``, no invalid read or write has a
-frame in the FMU's binary.
+In a process that ran the FMU through ``cosim.fmi.Slave`` (what the master, the API and
+the tests use) and then through fmpy alone, no invalid read or write has a frame in the
+FMU's binary.
 """
 
 from __future__ import annotations
@@ -40,11 +40,7 @@ with Slave(sys.argv[1], "s") as s:
     s.initialize(0.0)
     for _ in range(5):
         s.do_step(1e-3)
-print("done")
-"""
-FMPY_AFTER_COSIM = """
-import sys
-import cosim.fmi  # noqa: F401  (the safe exit, for whoever loads the FMU)
+# and fmpy alone on the same FMU (its own copy of the binary), cosim.fmi imported
 from fmpy import simulate_fmu
 simulate_fmu(sys.argv[1], stop_time=0.005, step_size=1e-3)
 print("done")
@@ -55,7 +51,10 @@ def memcheck(script: str, fmu, tmp_path) -> tuple[int, list[str]]:
     """Run ``script`` on ``fmu`` under memcheck: (exit code, the error blocks)."""
     path = tmp_path / "script.py"
     path.write_text(script)
-    res = subprocess.run(["valgrind", "--error-limit=no", sys.executable, str(path), str(fmu)],
+    # only invalid accesses are looked for: without tracking undefined values memcheck
+    # runs about twice as fast
+    res = subprocess.run(["valgrind", "--error-limit=no", "--undef-value-errors=no",
+                          sys.executable, str(path), str(fmu)],
                          capture_output=True, text=True, timeout=600,
                          env={"PYTHONMALLOC": "malloc", "PATH": "/usr/bin:/bin"})
     assert "done" in res.stdout, res.stdout + res.stderr[-3000:]
@@ -84,7 +83,8 @@ def test_a_python_fmu_process_exits_without_touching_freed_memory(tmp_path):
     if not any(SYMBOL.decode() in b for b in control):
         pytest.skip("this pythonfmu no longer reads freed memory at exit: "
                     "cosim/pythonfmu_exit.py may go")
-    for script in (OURS, FMPY_AFTER_COSIM):  # our adapter; fmpy alone, cosim imported
-        code, blocks = memcheck(script, fmu, tmp_path)
-        assert code == 0
-        assert invalid_in_binary(blocks, name) == [], invalid_in_binary(blocks, name)[0]
+    # our adapter, then fmpy alone in the same process (cosim.fmi imported): two copies
+    # of the binary loaded, both finalized safely at exit
+    code, blocks = memcheck(OURS, fmu, tmp_path)
+    assert code == 0
+    assert invalid_in_binary(blocks, name) == [], invalid_in_binary(blocks, name)[0]

@@ -179,7 +179,14 @@ def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: 
 
     scheme_amp = np.array([scheme(w) for w in grid])
     ex, om, sc = [], [], []
+    largest = float(exact_amp.max(initial=0.0))
     for i in range(n):
+        if exact_amp[:, i].max() <= 1e-12 * largest:  # a DOF the rotor leaves at rest:
+            k = int(np.argmax(exact_amp[:, i]))  # its error counts 0 (PeakErrors.error),
+            ex.append(exact_amp[k, i])  # and its round-off wiggles are not refined
+            om.append(grid[k])
+            sc.append(scheme_amp[:, i].max())
+            continue
         pe, we = refined_peak(lambda w, i=i: steady_state_from_model(
             model, platform, np.array([w]))[0, i], grid, exact_amp[:, i], REFINE_FLOOR)
         ps, _ = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i],

@@ -44,6 +44,7 @@ from .budget import check_fit, check_run, step_seconds
 from .grid import output_every, step_count
 from .gyroscopic import varying_gyroscopic
 from .master import ALGORITHMS, DEFAULT_ALGORITHM
+from .phases import phase
 
 __all__ = ["Refused", "Table", "read_table", "Fit", "fit", "model_problems", "FMUs",
            "build_fmus", "Simulation", "simulate", "reference", "modal", "stability",
@@ -550,12 +551,15 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
     m, pl, prof = _case(m, platform, profile)
     backend, note = _backend(backend, name)
     notes = [note] if note else []
-    h_c = critical_step(m, pl, "jacobi-importer")
+    with phase("the plain importers' stable step"):
+        h_c = critical_step(m, pl, "jacobi-importer")
     spinning = getattr(pl, "gyroscopic_inertia", 0.0) > 0
-    declared = None if spinning else accurate_step(m, pl, prof)
+    with phase("accuracy analysis (the declared step)"):
+        declared = None if spinning else accurate_step(m, pl, prof)
     h = (declared.h or None) if declared is not None else None
-    soil, rotor, ssp = build_pair(m, pl, prof, out_dir, backend, h, name,
-                                  stable_step=h_c if h_c and np.isfinite(h_c) else None)
+    with phase(f"{backend} FMUs and the SSP"):
+        soil, rotor, ssp = build_pair(m, pl, prof, out_dir, backend, h, name,
+                                      stable_step=h_c if h_c and np.isfinite(h_c) else None)
     if six:
         notes.append(f"six-DOF model ({', '.join(m.dofs)}): both FMUs' ports are "
                      + ", ".join(PORT_OF_DOF[d] for d in m.dofs) + " [m, rad] with their "
@@ -565,8 +569,9 @@ def build_fmus(model, out_dir, *, platform: Platform | None = None,
                      "accuracy analysis sweeps the speed, and the gyroscopic terms change "
                      "with it); choose the step with `cosim simulate --mode cosim` against "
                      "the monolithic run")
-    return FMUs(soil, rotor, ssp, backend, declared, h_c,
-                {p: validate(p) for p in (soil, rotor)}, notes)
+    with phase("fmpy validation"):
+        problems = {p: validate(p) for p in (soil, rotor)}
+    return FMUs(soil, rotor, ssp, backend, declared, h_c, problems, notes)
 
 
 def _backend(backend: str, name: str | None):
@@ -1058,7 +1063,12 @@ def study(out_dir="results", *, step: float = 1e-3, output_step: float = 5e-3,
                                  backend=be, platform=platform, source=platform_source,
                                  log=log)
         if report:
-            extra.append(six_dof_section(res.six_dof, out))
+            with phase("six-DOF report section (figures, tables)"):
+                extra.append(six_dof_section(res.six_dof, out))
         write_text_atomic(out / "summary_6dof.json",
                           json.dumps(summary6(res.six_dof), indent=1, default=str))
-    return res, (write_report(res, out, extra_sections=extra) if report else None)
+    if not report:
+        return res, None
+    with phase("report (figures, spectra, tables, HTML)"):
+        page = write_report(res, out, extra_sections=extra)
+    return res, page

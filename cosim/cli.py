@@ -19,6 +19,7 @@ from ssi_kernel.errors import SSIError
 from .commands import GROUPS
 from .commands.common import check_outputs, user_message
 from .interrupt import Interrupted
+from .phases import reporting
 
 __all__ = ["main", "build_parser", "user_message"]
 
@@ -60,7 +61,8 @@ def main(argv=None) -> int:
         return 0
     try:
         check_outputs(args)
-        return int(args.func(args) or 0)
+        with reporting(sys.stderr):  # the phases' feedback (cosim.phases)
+            return int(args.func(args) or 0)
     except Interrupted as exc:  # Ctrl-C in a co-simulation, handled between steps
         kept = getattr(exc, "kept", None)
         print(f"cosim {args.command}: {exc}" + (

@@ -330,7 +330,39 @@ def build_pair(model: SoilModel, platform, profile, folder, backend: str = "auto
 
 
 def validate(path) -> list[str]:
-    """Problems ``fmpy.validate_fmu`` finds (empty list: valid)."""
+    """Problems ``fmpy.validation.validate_fmu`` finds (empty list: valid).
+
+    Its check of the variable names (fmpy's grammar of structured names: 1.4 s for the
+    330 names of a planar pair) depends on the names alone, so a list of names that
+    passed it once (a digest in the cache, :func:`cosim.nativebuild.cache_dir`, with
+    fmpy's version) is not parsed again: the FMU then gets every other check of
+    ``validate_fmu`` (the schema, the model structure, start values, causality and
+    variability, units, the file paths)."""
+    import fmpy
+    from fmpy.model_description import ValidationError, read_model_description
     from fmpy.validation import validate_fmu
 
-    return list(validate_fmu(str(path)))
+    from .nativebuild import cache_dir
+
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+        paths = [f.orig_filename for f in z.filelist]
+    names = "\n".join(v.get("name", "") for v in root.iter("ScalarVariable"))
+    key = hashlib.sha256(f"fmpy {fmpy.__version__}\n{names}".encode()).hexdigest()
+    mark = cache_dir() / "validated-names" / key
+    if not mark.exists():
+        problems = list(validate_fmu(str(path)))
+        if not problems:
+            with contextlib.suppress(OSError):  # a read-only cache only costs time
+                mark.parent.mkdir(parents=True, exist_ok=True)
+                mark.touch()
+        return problems
+    problems = [f'The file path "{p}" contains a backslash.' for p in paths if "\\" in p]
+    try:
+        read_model_description(str(path), validate=True, validate_variable_names=False,
+                               validate_model_structure=True)
+    except ValidationError as exc:
+        problems += list(exc.problems)
+    except Exception as exc:  # as validate_fmu: anything that stops the reading
+        problems.append(str(exc))
+    return problems

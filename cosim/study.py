@@ -26,6 +26,7 @@ from ssi_kernel.speed import SpeedProfile, run_up
 
 from .modal import ModalTable, modal_tables
 from .monolithic import simulate_monolithic
+from .phases import phase
 from .results import ResultWriter, RunResult
 from .spectra import steady_state_from_model, steady_state_from_table
 from .stability import stability_map
@@ -39,6 +40,15 @@ PAPER_NOTES = {
     "halfspace": "w: resonance near 163 rad/s (nu 8.7 %, M = 8); u: near 151 rad/s (nu 13 %)",
     "stratum": "w: no resonance; u: near 152 and 164 rad/s",
 }
+#: the names of the phases that are the study's simulations (cosim.phases; the rest is
+#: fitting, analysis and reporting: bench/run_cost.py)
+RUN_UP = "monolithic run-up"
+COSIMULATION = "co-simulation"
+#: the rotor force's representation error of the studies' converged references
+#: (cosim.reference): their estimated errors are then 1.3e-10 of the peaks (the half-space,
+#: 2026-12-25), 1e-4 of the co-simulation's at 1 ms, at a third of the cost of the default
+#: 1e-10 (3e-12)
+REFERENCE_TOL = 1e-8
 #: the vector fits of the study are weighted by the study platform's response sensitivity
 STUDY_WEIGHTING = "response"
 METHOD_LABELS = {
@@ -114,19 +124,23 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
                               refit_after_deflation=(method == "pade"), platform=platform,
                               weighting=STUDY_WEIGHTING,
                               operating_speed=float(profile.max_speed()))
-            fit = fit_table(table, opts, **ds.conversion)
+            with phase(f"{case} {method}: fit"):
+                fit = fit_table(table, opts, **ds.conversion)
             t1 = time.perf_counter()
-            tables = modal_tables(fit.model, platform)
+            with phase(f"{case} {method}: modal tables"):
+                tables = modal_tables(fit.model, platform)
             t2 = time.perf_counter()
             writer = None
             if outdir is not None:
                 writer = ResultWriter(Path(outdir) / f"{case}_{method}_monolithic.csv",
                                       fit.model.dofs)
-            run = simulate_monolithic(fit.model, platform, profile, step,
-                                      output_step=output_step, writer=writer)
+            with phase(f"{case} {method}: {RUN_UP}"):
+                run = simulate_monolithic(fit.model, platform, profile, step,
+                                          output_step=output_step, writer=writer)
             t3 = time.perf_counter()
-            steady = steady_state_from_model(fit.model, platform, om)
-            check = fit.response_check()
+            with phase(f"{case} {method}: steady state and response check"):
+                steady = steady_state_from_model(fit.model, platform, om)
+                check = fit.response_check()
             res.methods[method] = CaseMethod(case, method, fit, tables, run, steady,
                                              {"fit": t1 - t0, "modal": t2 - t1,
                                               "monolithic": t3 - t2}, check)
@@ -141,7 +155,8 @@ def run_study(outdir: Path | None = None, *, step: float = 1e-3, output_step: fl
         for case, res in out.items():
             _cosimulate(res.methods[cosim], platform, profile, step, output_step,
                         Path(outdir), log, backend)
-            study.stability[case] = stability_map(res.methods[cosim].fit.model, platform)
+            with phase(f"{case}: stability map"):
+                study.stability[case] = stability_map(res.methods[cosim].fit.model, platform)
     study.seconds = time.perf_counter() - t_start
     return study
 
@@ -158,13 +173,16 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
     model = cm.fit.model
     d = outdir / "fmus" / cm.case
     backend, _ = resolve_backend(backend)
-    h_plain = accurate_step(model, platform, profile).h or None
-    soil, rotor, _ = build_pair(model, platform, profile, d, backend, h_plain)
-    with ResultWriter(outdir / f"{cm.case}_{cm.method}_cosim.csv", model.dofs) as w:
+    with phase(f"{cm.case}: FMUs (accuracy analysis, build)"):
+        h_plain = accurate_step(model, platform, profile).h or None
+        soil, rotor, _ = build_pair(model, platform, profile, d, backend, h_plain)
+    with phase(f"{cm.case}: {COSIMULATION}"), \
+            ResultWriter(outdir / f"{cm.case}_{cm.method}_cosim.csv", model.dofs) as w:
         r = simulate_cosim(soil, rotor, platform, profile, step, output_step=output_step,
                            writer=w)
     # against the converged reference on the co-simulation's grid (cosim.reference)
-    ref = converged_reference(model, platform, profile, step).run
+    with phase(f"{cm.case}: converged reference"):
+        ref = converged_reference(model, platform, profile, step, tol=REFERENCE_TOL).run
     every = round(output_step / step)
     errors, hist = {}, {}
     for i, d_ in enumerate(model.dofs):

@@ -33,7 +33,9 @@ from ssi_kernel.speed import SpeedProfile, run_up
 from .campbell import Campbell, campbell
 from .modal import ModalTable, modal_tables, write_tables_csv
 from .monolithic import simulate_monolithic
+from .phases import phase
 from .results import ResultWriter, RunResult, physical
+from .study import COSIMULATION, REFERENCE_TOL, RUN_UP
 
 #: the six-DOF cases (built-in datasets)
 CASES6 = ("halfspace-6dof", "stratum-6dof")
@@ -111,23 +113,27 @@ def run_study6(outdir: Path | None = None, *, step: float = 1e-3, output_step: f
         ds = datasets.get(case)
         t0 = time.perf_counter()
         opts = FitOptions(platform=platform, operating_speed=float(profile.max_speed()))
-        fit = fit_table(ds.load(), opts, **ds.conversion)
+        with phase(f"{case}: fit"):
+            fit = fit_table(ds.load(), opts, **ds.conversion)
         t1 = time.perf_counter()
         model = fit.model
         L = model.scaling_length
         sp = platform.scaled(L)
-        tables = modal_tables(model, sp)
-        cb = campbell(model, spinning.scaled(L), np.linspace(0.0, 200.0, 201))
+        with phase(f"{case}: modal tables and Campbell diagram"):
+            tables = modal_tables(model, sp)
+            cb = campbell(model, spinning.scaled(L), np.linspace(0.0, 200.0, 201))
         t2 = time.perf_counter()
         writer = (ResultWriter(Path(outdir) / f"{case}_monolithic.csv", model.dofs,
                                scaling_length=L) if outdir is not None else None)
-        run = simulate_monolithic(model, sp, profile, step, output_step=output_step,
-                                  writer=writer)  # the solver enters the writer
+        with phase(f"{case}: {RUN_UP}"):
+            run = simulate_monolithic(model, sp, profile, step, output_step=output_step,
+                                      writer=writer)  # the solver enters the writer
         t3 = time.perf_counter()
         c = Case6(case, ds.description, fit, tables, cb, run, physical_peaks(run, L),
                   {"fit": t1 - t0, "modes": t2 - t1, "monolithic": t3 - t2})
         out[case] = c
-        check = fit.response_check()
+        with phase(f"{case}: response check"):
+            check = fit.response_check()
         log(f"  {case:<15} fit {t1 - t0:5.1f} s, run-up {t3 - t2:5.2f} s: "
             + ", ".join(f"{d} {v:.3e}" for d, v in c.peaks.items())
             + "; response check " + " ".join(f"{d} {v['peak_deviation']:+.1%}"
@@ -154,10 +160,13 @@ def _cosimulate6(c: Case6, platform, profile, outdir: Path, log, backend: str) -
     h = COSIM_STEP6
     d = outdir / "fmus" / c.case
     backend, _ = resolve_backend(backend)
-    soil, rotor, _ = build_pair(model, sp, profile, d, backend)
-    with ResultWriter(outdir / f"{c.case}_cosim.csv", model.dofs, scaling_length=L) as w:
+    with phase(f"{c.case}: FMUs"):
+        soil, rotor, _ = build_pair(model, sp, profile, d, backend)
+    with phase(f"{c.case}: {COSIMULATION}"), \
+            ResultWriter(outdir / f"{c.case}_cosim.csv", model.dofs, scaling_length=L) as w:
         r = simulate_cosim(soil, rotor, sp, profile, h, output_step=h, writer=w)
-    ref = converged_reference(model, sp, profile, h)
+    with phase(f"{c.case}: converged reference"):
+        ref = converged_reference(model, sp, profile, h, tol=REFERENCE_TOL)
     errors = history_errors(r.run, ref.run)
     c.cosim = {"algorithm": DEFAULT_ALGORITHM, "step": h, "seconds": r.seconds,
                "us_per_step": r.seconds / round(profile.t_end / h) * 1e6,

@@ -13,7 +13,8 @@ All in one process, the baselines measured in the same run:
    soil, so they are timed like for like on a platform FMU with zero unbalance (the state
    stays zero, the FMUs do the same arithmetic); ``ecp`` also on the real run-up;
 3. the whole commands ``cosim simulate --mode cosim`` and ``--mode monolithic`` (fresh
-   processes, the same model and step, the FMUs built by the command);
+   processes, the same model and step, the FMUs built by the command; best of three,
+   interleaved);
 4. plain importers on the native FMUs of both paper cases at the step the SSP recommends
    (Jacobi with zero-order hold: fmpy's ``simulate_ssp`` and libcosimpy, the full 250 s),
    their wall time and their error against the converged monolithic reference.
@@ -111,14 +112,17 @@ def loop_times(model, backend, tmp, algorithms):
     return soil, rotor, rows
 
 
-def command_times(model_json, tmp):
-    out = {}
-    for mode in ("monolithic", "cosim"):
-        t0 = time.perf_counter()
-        subprocess.run([COSIM, "simulate", "--soil", str(model_json), "--mode", mode,
-                        "--step", str(H), "-o", str(Path(tmp) / f"{mode}.csv")],
-                       check=True, capture_output=True)
-        out[mode] = time.perf_counter() - t0
+def command_times(model_json, tmp, repeat: int = 3):
+    """The shortest wall time of each command over ``repeat`` interleaved runs (the
+    machines here are shared: single runs vary by 30 %)."""
+    out = {"monolithic": float("inf"), "cosim": float("inf")}
+    for _ in range(repeat):
+        for mode in out:
+            t0 = time.perf_counter()
+            subprocess.run([COSIM, "simulate", "--soil", str(model_json), "--mode", mode,
+                            "--step", str(H), "-o", str(Path(tmp) / f"{mode}.csv")],
+                           check=True, capture_output=True)
+            out[mode] = min(out[mode], time.perf_counter() - t0)
     return out
 
 

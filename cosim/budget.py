@@ -10,8 +10,8 @@ monolithic step, at rest (modal recursion)  0.03 us per coupled state (the paper
                                             planar model, 28 states: 0.8 us)
 monolithic step, rotor spinning (J_p > 0)   that plus 0.3 ns per coupled state squared
                                             (the six-DOF stratum, 86 states: 4.6 us)
-co-simulation step, native FMUs (ecp)       11 us plus 1.2 ns per soil state squared
-                                            (planar 12 us, six DOFs 18 us)
+co-simulation step, native FMUs (ecp)       6 us plus 1.8 ns per soil state squared
+                                            (planar 7 us, six DOFs 16 us)
 co-simulation step, Python FMUs             45 us plus the same
 results row (15 columns, ``%.10g``)         250 bytes
 one vector fit of one order and block       0.1 s per 40 frequencies
@@ -37,9 +37,9 @@ from ssi_kernel.errors import SSIError
 #: per-step costs (module docstring): a base, per coupled state (monolithic) and per
 #: state squared (monolithic with a spinning rotor: coupled states; co-simulation: the
 #: soil FMU's states)
-SECONDS_PER_STEP = {"monolithic": 0.0, "native": 11e-6, "python": 45e-6}
+SECONDS_PER_STEP = {"monolithic": 0.0, "native": 6e-6, "python": 45e-6}
 SECONDS_PER_STATE = 0.03e-6
-SECONDS_PER_STATE2 = {"monolithic": 0.3e-9, "native": 1.2e-9, "python": 1.2e-9}
+SECONDS_PER_STATE2 = {"monolithic": 0.3e-9, "native": 1.8e-9, "python": 1.8e-9}
 #: the paper's planar model (3 DOFs, 22 states), when no model is given
 DEFAULT_SIZE = (3, 22)
 BYTES_PER_ROW = 250

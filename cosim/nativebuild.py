@@ -45,6 +45,7 @@ DEFAULT_OMEGA = 100.0
 CORE_DIR = Path(ssi_kernel.__file__).parent / "c"
 SOIL_NATIVE_DIR = Path(soil_fmu.__file__).parent / "native"
 ROTOR_NATIVE_DIR = Path(rotor_fmu.__file__).parent / "native"
+MASTER_C_DIR = Path(__file__).parent / "master" / "c"
 CORE_SOURCES = (CORE_DIR / "fmi2_core.c", CORE_DIR / "linalg.c", CORE_DIR / "resource.c",
                 CORE_DIR / "stepmap.c", CORE_DIR / "linalg.h", CORE_DIR / "model.h",
                 CORE_DIR / "resource.h", CORE_DIR / "stepmap.h")
@@ -53,7 +54,9 @@ ENGINES = {"soil": (CORE_SOURCES + (SOIL_NATIVE_DIR / "soil_model.c",
                                      SOIL_NATIVE_DIR / "soil_config.h"), ("-lm",)),
            "platform": (CORE_SOURCES + (ROTOR_NATIVE_DIR / "platform_model.c",
                                         ROTOR_NATIVE_DIR / "platform_config.h",
-                                        ROTOR_NATIVE_DIR / "platform6_config.h"), ("-lm",))}
+                                        ROTOR_NATIVE_DIR / "platform6_config.h"), ("-lm",)),
+           # not an FMU: the master's exchange loop of the default algorithm
+           "ecp-loop": ((MASTER_C_DIR / "ecp_loop.c",), ())}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-fPIC", "-shared",
           "-fvisibility=hidden")
 
@@ -137,7 +140,7 @@ def compile_engine(kind: str = "soil", *, compiler: str | None = None,
     Parameters
     ----------
     kind : str
-        ``soil`` or ``platform`` (:data:`ENGINES`).
+        ``soil``, ``platform`` or ``ecp-loop`` (:data:`ENGINES`).
     compiler : str, optional
         Path of the C compiler (default :func:`find_compiler`).
     extra_flags : sequence of str

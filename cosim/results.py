@@ -189,8 +189,9 @@ class ResultWriter:
 
     def write(self, t, q, v, f_soil, f_rotor, omega_r, psi) -> None:
         block = np.column_stack([t, q, v, f_soil, f_rotor, omega_r, psi]) * self._factors
+        row = ",".join(["%.10g"] * block.shape[1])  # one % per row: twice as fast
         try:
-            self._fh.write("\n".join(",".join(f"{x:.10g}" for x in row) for row in block))
+            self._fh.write("\n".join([row % r for r in map(tuple, block.tolist())]))
             if len(block):
                 self._fh.write("\n")
             self._fh.flush()

@@ -24,9 +24,13 @@ class Calls:
     def __init__(self, slave):
         self.slave = slave
         self.c = slave.component
-        self._get = _VEC(slave.address("fmi2GetReal"))
-        self._set = _VEC(slave.address("fmi2SetReal"))
-        self._step = _STEP(slave.address("fmi2DoStep"))
+        #: the functions' addresses (for a loop in C: cosim/master/c/ecp_loop.c)
+        self.addr = {k: slave.address(f) for k, f in (("get", "fmi2GetReal"),
+                                                      ("set", "fmi2SetReal"),
+                                                      ("step", "fmi2DoStep"))}
+        self._get = _VEC(self.addr["get"])
+        self._set = _VEC(self.addr["set"])
+        self._step = _STEP(self.addr["step"])
         self._keep = []
 
     def refs(self, names) -> tuple[int, int]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 
 from ..fmu_calls import Calls, ChunkCalls
@@ -72,6 +74,41 @@ class ECP(Algorithm):
         return fast.run(self, m, P, R)
 
 
+#: what stopped the C loop (its ``failed``), in the Python loop's words
+C_LOOP_FAILURES = {1: "the soil's fmi2GetReal failed", 2: "the platform refused the step",
+                   3: "the soil refused the step"}
+#: run the exchange loop in C when a compiler is there (False: the Python loop always)
+USE_C_LOOP = True
+_C_LOOP = []  # the loaded library (or None: not available), once per process
+
+
+def c_loop():
+    """The compiled exchange loop (``ecp_loop`` of ``cosim/master/c/ecp_loop.c``, built
+    once and cached by :func:`cosim.nativebuild.compile_engine`), or None without a C
+    compiler (or with :data:`USE_C_LOOP` false): then the Python loop runs, the same
+    calls at about twice the cost per step."""
+    if not USE_C_LOOP:
+        return None
+    if not _C_LOOP:
+        from ...nativebuild import NativeBuildError, compile_engine
+
+        try:
+            lib = ctypes.CDLL(str(compile_engine("ecp-loop")))
+        except (NativeBuildError, OSError):
+            lib = None
+        if lib is not None:
+            f = lib.ecp_loop
+            f.restype = ctypes.c_int
+            f.argtypes = ([ctypes.c_void_p] * 8 + [ctypes.c_void_p, ctypes.c_size_t,
+                                                   ctypes.c_void_p, ctypes.c_void_p,
+                                                   ctypes.c_size_t, ctypes.c_void_p,
+                                                   ctypes.c_size_t]
+                          + [ctypes.c_void_p] * 4 + [ctypes.c_double, ctypes.c_int,
+                                                     ctypes.c_void_p])
+        _C_LOOP.append(lib)
+    return _C_LOOP[0]
+
+
 class _EcpFast(ChunkCalls):
     """The calls and buffers of :meth:`ECP.run_chunk` for two FMU sides.
 
@@ -96,8 +133,6 @@ class _EcpFast(ChunkCalls):
         self.B = np.zeros(4 * n)  # [q_n, d]
 
     def run(self, alg, m, P, R):
-        import ctypes
-
         n, h, L = self.n, alg.h, alg.lay
         sc, pc = self.s.c, self.p.c
         s_get, s_set, s_step = self.s._get, self.s._set, self.s._step
@@ -116,7 +151,21 @@ class _EcpFast(ChunkCalls):
         times = self.s.slave.step_times(h, m)
         self.p.slave.step_times(h, m)
         done, err = m, None
-        for i in range(m):
+        lib = c_loop()
+        if lib is not None:  # the same calls in C (cosim/master/c/ecp_loop.c)
+            T = np.ascontiguousarray(times, dtype=float)
+            failed = ctypes.c_int(0)
+            done = lib.ecp_loop(self.s.addr["get"], self.s.addr["set"], self.s.addr["step"],
+                                sc, self.p.addr["set"], self.p.addr["step"],
+                                self.p.addr["get"], pc, s_vr, s_n, proj_vr, p_vr, p_n,
+                                in_vr, n, s0, q0, b0, T.ctypes.data, h, m,
+                                ctypes.byref(failed))
+            if done < m:
+                err = C_LOOP_FAILURES[failed.value]
+            m_py = 0
+        else:
+            m_py = m
+        for i in range(m_py):
             t = times[i]
             srow, qrow = s0 + i * s_row, q0 + i * q_row
             if s_get(sc, s_vr, s_n, srow):

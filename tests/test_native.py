@@ -652,9 +652,10 @@ def test_without_a_compiler_the_python_backend_is_used_with_a_note(monkeypatch, 
 
     with pytest.raises(FMUBuildError, match="needs a C compiler"):
         build_soil_fmu(model, tmp_path / "n.fmu", backend="native")
-    with pytest.raises(NativeBuildError, match="no C compiler"):
-        compile_engine("soil", cache=False)
-    assert set(ENGINES) == {"soil", "platform"}
+    for kind in ENGINES:  # the FMUs' engines and the master's exchange loop
+        with pytest.raises(NativeBuildError, match="no C compiler"):
+            compile_engine(kind, cache=False)
+    assert set(ENGINES) == {"soil", "platform", "ecp-loop"}
 
 
 @needs_cc

@@ -40,7 +40,7 @@ from ssi_kernel.errors import SSIError
 from ssi_kernel.platform import Platform
 from ssi_kernel.speed import SpeedProfile, run_up
 
-from .budget import check_fit, check_run, step_seconds
+from .budget import check_fit, check_run, setup_seconds, step_seconds
 from .grid import output_every, step_count
 from .gyroscopic import varying_gyroscopic
 from .master import ALGORITHMS, DEFAULT_ALGORITHM
@@ -647,21 +647,24 @@ def estimate_run(step: float, t_end: float, mode: str = "monolithic", backend: s
     output_every(output_step, step)
     kind = "monolithic" if mode == "monolithic" else ("python" if backend == "python"
                                                       else "native")
+    per_step, setup = _run_costs(kind, model, platform, profile)
     est = check_run("this run", nsteps, kind, rows=t_end / output_step, allow=True,
-                    per_step=_step_seconds(kind, model, platform, profile))
+                    per_step=per_step, setup=setup)
     return {"steps": nsteps, **est}
 
 
-def _step_seconds(kind: str, model, platform, profile) -> float:
-    """:func:`cosim.budget.step_seconds` of this model (None: the paper's), spinning
-    when the platform's rotor spins through a changing speed."""
+def _run_costs(kind: str, model, platform, profile) -> tuple[float, float]:
+    """:func:`cosim.budget.step_seconds` and :func:`cosim.budget.setup_seconds` of this
+    model (None: the paper's), spinning when the platform's rotor spins through a
+    changing speed."""
     if model is None:
-        return step_seconds(kind)
+        return step_seconds(kind), 0.0
     rotor = getattr(platform, "rotor", None)  # a six-DOF platform, scaled or not
     spinning = profile is not None and (
         varying_gyroscopic(profile, platform) or (
             getattr(rotor, "polar_inertia", 0.0) > 0 and np.ptp(profile.omega) > 0))
-    return step_seconds(kind, model.n_dofs, model.n_states, spinning)
+    return (step_seconds(kind, model.n_dofs, model.n_states, spinning),
+            setup_seconds(kind, model.n_dofs, model.n_states, spinning))
 
 
 def default_output_step(step: float) -> float:
@@ -737,8 +740,9 @@ def simulate(model, *, platform: Platform | None = None, profile: SpeedProfile |
     output_every(output_step, step)
     kind = "monolithic" if mode == "monolithic" else ("python" if backend == "python"
                                                       else "native")
+    per_step, setup = _run_costs(kind, m, pl, prof)
     check_run("this run", nsteps, kind, rows=prof.t_end / output_step, output=output,
-              allow=allow_large, per_step=_step_seconds(kind, m, pl, prof))
+              allow=allow_large, per_step=per_step, setup=setup)
     source = source or (str(model) if isinstance(model, (str, Path)) else "the soil model")
     warnings = (passivity_warnings(m, source) + locked_dof_warnings(m, source)
                 + band_warnings(m, prof.max_speed(), "the rotor", source))

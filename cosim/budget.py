@@ -9,7 +9,9 @@ machines here (2026-12-17; a faster machine only makes the estimate pessimistic)
 monolithic step, at rest (modal recursion)  0.03 us per coupled state (the paper's
                                             planar model, 28 states: 0.8 us)
 monolithic step, rotor spinning (J_p > 0)   that plus 0.3 ns per coupled state squared
-                                            (the six-DOF stratum, 86 states: 4.6 us)
+                                            (the six-DOF stratum, 86 states: 4.6 us), and
+                                            once per run 50 us per coupled state squared
+                                            (the interpolant in the speed: 0.37 s there)
 co-simulation step, native FMUs (ecp)       6 us plus 1.8 ns per soil state squared
                                             (planar 7 us, six DOFs 16 us)
 co-simulation step, Python FMUs             45 us plus the same
@@ -40,6 +42,8 @@ from ssi_kernel.errors import SSIError
 SECONDS_PER_STEP = {"monolithic": 0.0, "native": 6e-6, "python": 45e-6}
 SECONDS_PER_STATE = 0.03e-6
 SECONDS_PER_STATE2 = {"monolithic": 0.3e-9, "native": 1.8e-9, "python": 1.8e-9}
+#: once per monolithic run with a spinning rotor, per coupled state squared
+SPIN_SECONDS_PER_STATE2 = 50e-6
 #: the paper's planar model (3 DOFs, 22 states), when no model is given
 DEFAULT_SIZE = (3, 22)
 BYTES_PER_ROW = 250
@@ -106,15 +110,23 @@ def step_seconds(kind: str, n_dofs: int | None = None, n_states: int | None = No
     return SECONDS_PER_STEP[kind] + SECONDS_PER_STATE2[kind] * nx * nx
 
 
+def setup_seconds(kind: str, n_dofs: int, n_states: int, spinning: bool = False) -> float:
+    """The cost [s] of a run before its first step beyond the usual (module docstring):
+    a monolithic run with a spinning rotor builds its interpolant in the speed."""
+    N = 2 * n_dofs + n_states
+    return SPIN_SECONDS_PER_STATE2 * N * N if kind == "monolithic" and spinning else 0.0
+
+
 def check_run(what: str, steps: float, kind: str, rows: float = 0.0, output=None,
               cases: int = 1, workers: int = 1, allow: bool = False,
-              per_step: float | None = None) -> dict:
+              per_step: float | None = None, setup: float = 0.0) -> dict:
     """The estimate of ``cases`` runs of ``steps`` steps each (``kind``: monolithic,
     native or python; ``per_step`` [s], default :func:`step_seconds` of the paper's
-    model) writing ``rows`` rows to ``output``; raises :class:`TooLarge` if it exceeds
-    the limits and ``allow`` is false.  Returns the estimate (``seconds``, ``bytes``)."""
+    model; ``setup`` [s] once per run, :func:`setup_seconds`) writing ``rows`` rows to
+    ``output``; raises :class:`TooLarge` if it exceeds the limits and ``allow`` is false.
+    Returns the estimate (``seconds``, ``bytes``)."""
     per_step = step_seconds(kind) if per_step is None else per_step
-    seconds = steps * per_step * cases / max(workers, 1)
+    seconds = (steps * per_step + setup) * cases / max(workers, 1)
     size = rows * BYTES_PER_ROW
     free = _free_bytes(output) if output is not None and size else math.inf
     problems = []

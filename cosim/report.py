@@ -209,7 +209,8 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
          "<p>The soil FMU and the rotor-platform FMU (under <code>fmus/</code>, with their SSP) "
          "coupled by the fmpy master with fixed steps, default algorithm (energy-conserving "
          "projection), against a converged reference on the same communication points: "
-         "the monolithic solution at a step of about 40 us, which shares nothing with the "
+         "the monolithic solution at a step of 50 us (against the same at 100 us its own "
+         "error is about 1e-10 of the peaks), which shares nothing with the "
          "co-simulation's discretization (<code>cosim.reference</code>).  "
          + _fmu_note(study) + "</p>",
          "<table><tr><th>case</th><th>algorithm</th><th>h [ms]</th><th>peak w</th>"

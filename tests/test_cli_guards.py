@@ -223,3 +223,14 @@ def test_no_progress_bar_in_redirected_stderr(models, tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "\r" not in res.stderr and "it/s" not in res.stderr and "step/s" not in res.stderr
+
+
+def test_every_help_page_prints_its_percent_signs_once():
+    """argparse %-formats the options' help but not a description: a description's '%%'
+    reached the user as '%%' (build-fmus, modal)."""
+    from cosim.cli import build_parser
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if a.choices and isinstance(a.choices, dict)]
+    for name, p in sub.choices.items():
+        assert "%%" not in p.format_help(), name

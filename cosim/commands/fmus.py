@@ -32,7 +32,7 @@ def add(sub):
         "moment f_phi [N m]; they carry their C sources and build description. The default "
         "experiment's step and the SSP's step annotations are the largest round step at "
         "which a plain importer (Jacobi, zero-order hold: fmpy simulate_ssp, libcosim, "
-        "OMSimulator) keeps the run-up's peaks within 1 %% of the exact ones; the largest "
+        "OMSimulator) keeps the run-up's peaks within 1 % of the exact ones; the largest "
         "stable step is printed as well. Pass the step and the stop time to fmpy and "
         "OMSimulator: neither reads them from the SSP.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)

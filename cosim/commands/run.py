@@ -79,7 +79,7 @@ def _add_modal(sub):
     p = sub.add_parser(
         "modal", help="modal table of the coupled system (like the paper's Tables 1-4)",
         description="Eigenvalues alpha + i beta, |lambda|, damping nu = -alpha/|lambda| and the "
-        "significant left-eigenvector components (>= 10 %% of the largest, 1-based, decreasing; "
+        "significant left-eigenvector components (>= 10 % of the largest, 1-based, decreasing; "
         "states [w, v_z, z...] vertical, [v_x, omega_y L, u, phiL, z...] horizontal-rocking) of "
         "the platform on MODEL.json.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)

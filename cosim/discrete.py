@@ -32,6 +32,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg, signal
 
+from ssi_kernel.lti import polynomial_input_maps
+
 #: the largest eigenvector condition number for which the modal propagator is used: its
 #: round-off grows like cond(X) eps; measured 2026-12-17 on the 250 s run-up at 0.1 ms, the
 #: modal and the Schur recursion differ by 6.5e-12 of the peak at cond 2.9e6 (the
@@ -112,23 +114,18 @@ def hermite_step(Ac: np.ndarray, Bc: np.ndarray, h: float) -> tuple[np.ndarray, 
         ``e^(Ac h)``.
     H : ndarray, shape (N, 4 n)
         ``[W0 Bc, W1 Bc, W2 Bc, W3 Bc]`` (:func:`hermite_weights`), so that
-        ``z_(k+1) = Phi z_k + H [f_k; f'_k; f_(k+1); f'_(k+1)]``; from one Van Loan
-        exponential of ``[[Ac h, Bc, 0, 0, 0], [0, 0, I, 0, 0], ..., 0]`` (blocks N, n, n,
-        n, n: the input's size, not the state's, so it costs about one exponential of
-        ``Ac``).
+        ``z_(k+1) = Phi z_k + H [f_k; f'_k; f_(k+1); f'_(k+1)]``: with the polynomial
+        input maps ``G_k = int_0^h e^(Ac (h - tau)) Bc tau^k / k! d tau``
+        (:func:`ssi_kernel.lti.polynomial_input_maps`, one balanced exponential of the
+        size of the state plus four inputs) and the Hermite cubic's Taylor coefficients
+        ``c2 = 6 (f1 - f0) / h^2 - (4 f'0 + 2 f'1) / h``,
+        ``c3 = 12 (f0 - f1) / h^3 + 6 (f'0 + f'1) / h^2``.
     """
-    N, n = Bc.shape
-    M = np.zeros((N + 4 * n, N + 4 * n))
-    M[:N, :N] = Ac * h
-    M[:N, N:N + n] = Bc
-    for b in range(3):
-        r = N + b * n
-        M[r:r + n, r + n:r + 2 * n] = np.eye(n)
-    E = linalg.expm(M)
-    Phi = E[:N, :N]
-    J0, J1, J2, J3 = (E[:N, N + b * n:N + (b + 1) * n] for b in range(4))
-    H = np.hstack([h * (J0 - 6 * J2 + 12 * J3), h ** 2 * (J1 - 4 * J2 + 6 * J3),
-                   h * (6 * J2 - 12 * J3), h ** 2 * (-2 * J2 + 6 * J3)])
+    Phi, (G0, G1, G2, G3) = polynomial_input_maps(Ac, Bc, h, degree=3)
+    H = np.hstack([G0 - 6 / h ** 2 * G2 + 12 / h ** 3 * G3,
+                   G1 - 4 / h * G2 + 6 / h ** 2 * G3,
+                   6 / h ** 2 * G2 - 12 / h ** 3 * G3,
+                   -2 / h * G2 + 6 / h ** 2 * G3])
     return Phi, H
 
 

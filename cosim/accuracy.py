@@ -51,6 +51,9 @@ from .stability import one_step_matrix, plain_importer_step
 PEAK_TOL = 0.01
 #: points of the speed grid (plus the coupled modes' frequencies), refined at the peaks
 GRID = 400
+#: the largest condition number of the one-step map's eigenvectors for which the steady
+#: response is taken in them (:func:`peak_errors`)
+EIGEN_CONDITION = 1e8
 #: the round steps tried (times powers of ten), as for the stability-based step
 MANTISSAS = (1.0, 2.0, 2.5, 4.0, 5.0)
 
@@ -160,41 +163,85 @@ def speed_range(profile: SpeedProfile) -> tuple[float, float]:
 REFINE_FLOOR = 0.5
 
 
-def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
-                algorithm: str = "jacobi-importer") -> PeakErrors:
-    """The scheme's steady peaks against the exact ones over the profile's speeds
-    (:func:`speed_range`), refined at every local maximum of at least
-    :data:`REFINE_FLOOR` of the largest (module docstring)."""
+@dataclass
+class ExactPeaks:
+    """The continuous system's steady peaks over a profile's speeds, which every step and
+    scheme is held against (:func:`exact_peaks`): the speed ``grid`` [rad/s], the
+    amplitudes on it ``amp`` (len(grid), n) [m], and per DOF the refined ``peak`` [m] at
+    ``omega`` [rad/s]."""
+
+    grid: np.ndarray
+    amp: np.ndarray
+    peak: np.ndarray
+    omega: np.ndarray
+
+
+def exact_peaks(model: SoilModel, platform: Platform, profile: SpeedProfile) -> ExactPeaks:
+    """:class:`ExactPeaks` over :func:`speed_range` (:data:`GRID` points and the model's
+    resonances, every local maximum of at least :data:`REFINE_FLOOR` of the largest
+    refined; a DOF the rotor leaves at rest is not refined)."""
     lo, hi = speed_range(profile)
     hints = [w for w in model_resonances(model, platform) if lo <= w <= hi]
     grid = np.unique(np.concatenate([np.linspace(lo, hi, GRID), hints]))
-    exact_amp = steady_state_from_model(model, platform, grid)
+    amp = steady_state_from_model(model, platform, grid)
+    largest = float(amp.max(initial=0.0))
+    pk, om = [], []
+    for i in range(model.n_dofs):
+        if amp[:, i].max() <= 1e-12 * largest:  # at rest: its error counts 0
+            k = int(np.argmax(amp[:, i]))
+            pk.append(amp[k, i])
+            om.append(grid[k])
+            continue
+        pe, we = refined_peak(lambda w, i=i: steady_state_from_model(
+            model, platform, np.array([w]))[0, i], grid, amp[:, i], REFINE_FLOOR)
+        pk.append(pe)
+        om.append(we)
+    return ExactPeaks(grid, amp, np.array(pk), np.array(om))
+
+
+def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
+                algorithm: str = "jacobi-importer", exact: ExactPeaks | None = None
+                ) -> PeakErrors:
+    """The scheme's steady peaks against the exact ones over the profile's speeds
+    (:func:`speed_range`), refined at every local maximum of at least
+    :data:`REFINE_FLOOR` of the largest (module docstring); ``exact`` (from
+    :func:`exact_peaks` of the same model, platform and profile) saves computing them
+    again for another step or scheme."""
+    exact = exact_peaks(model, platform, profile) if exact is None else exact
+    grid = exact.grid
     T = one_step_matrix(model, platform, algorithm, h)
     N, n = T.shape[0], model.n_dofs
     forcing = _Forcing(model, platform, algorithm, h)
 
+    # (e^(i w h) I - T)^-1 g in T's eigenvectors, O(N^2) per speed, while they are well
+    # conditioned (their round-off cond(V) eps stays below 1e-7 of the 1 % the peaks are
+    # held to); else a solve per speed
+    lam, V = np.linalg.eig(T)
+    with np.errstate(all="ignore"):
+        cond = float(np.linalg.cond(V))
+    if np.isfinite(cond) and cond <= EIGEN_CONDITION:
+        Vq, Vinv = V[:n], np.linalg.inv(V)
+
+        def response(w, g):
+            return Vq @ ((Vinv @ g) / (np.exp(1j * w * h) - lam))
+    else:
+        def response(w, g):
+            return np.linalg.solve(np.exp(1j * w * h) * np.eye(N) - T, g)[:n]
+
     def scheme(w):
-        g = forcing.vector(float(w))
-        return np.abs(np.linalg.solve(np.exp(1j * w * h) * np.eye(N) - T, g)[:n])
+        return np.abs(response(w, forcing.vector(float(w))))
 
     scheme_amp = np.array([scheme(w) for w in grid])
-    ex, om, sc = [], [], []
-    largest = float(exact_amp.max(initial=0.0))
+    sc = []
+    largest = float(exact.amp.max(initial=0.0))
     for i in range(n):
-        if exact_amp[:, i].max() <= 1e-12 * largest:  # a DOF the rotor leaves at rest:
-            k = int(np.argmax(exact_amp[:, i]))  # its error counts 0 (PeakErrors.error),
-            ex.append(exact_amp[k, i])  # and its round-off wiggles are not refined
-            om.append(grid[k])
-            sc.append(scheme_amp[:, i].max())
-            continue
-        pe, we = refined_peak(lambda w, i=i: steady_state_from_model(
-            model, platform, np.array([w]))[0, i], grid, exact_amp[:, i], REFINE_FLOOR)
+        if exact.amp[:, i].max() <= 1e-12 * largest:  # a DOF the rotor leaves at rest:
+            sc.append(scheme_amp[:, i].max())  # its error counts 0 (PeakErrors.error),
+            continue  # and its round-off wiggles are not refined
         ps, _ = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i],
                              REFINE_FLOOR)
-        ex.append(pe)
-        om.append(we)
         sc.append(ps)
-    return PeakErrors(h, list(model.dofs), np.array(ex), np.array(om), np.array(sc))
+    return PeakErrors(h, list(model.dofs), exact.peak, exact.omega, np.array(sc))
 
 
 def round_steps(below: float, above: float = 1e-6) -> list[float]:
@@ -229,9 +276,10 @@ PLAIN_SCHEMES = ("jacobi-importer", "jacobi")
 
 
 def worst_peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
-                      algorithms=PLAIN_SCHEMES) -> PeakErrors:
+                      algorithms=PLAIN_SCHEMES, exact: ExactPeaks | None = None) -> PeakErrors:
     """:func:`peak_errors` of each scheme, the worst per DOF (``scheme`` its peak)."""
-    per = [peak_errors(model, platform, profile, h, a) for a in algorithms]
+    exact = exact_peaks(model, platform, profile) if exact is None else exact
+    per = [peak_errors(model, platform, profile, h, a, exact) for a in algorithms]
     worst = np.argmax(np.array([p.error for p in per]), axis=0)
     first = per[0]
     return PeakErrors(h, first.dofs, first.exact, first.omega,
@@ -250,10 +298,12 @@ def accurate_step(model: SoilModel, platform: Platform, profile: SpeedProfile,
         return DeclaredStep(0.0, 0.0, None, tol)
     steps = round_steps(h_stable, h_min)
     known = {}
+    exact = exact_peaks(model, platform, profile)  # the same for every step and scheme
 
     def errors(i):
         if i not in known:
-            known[i] = worst_peak_errors(model, platform, profile, steps[i], algorithms)
+            known[i] = worst_peak_errors(model, platform, profile, steps[i], algorithms,
+                                         exact)
         return known[i]
 
     # the scheme is first order (error ~ h): start at the step that predicts, then walk

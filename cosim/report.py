@@ -204,14 +204,19 @@ def _cosim_section(study: StudyResult, outdir: Path) -> str:
     figure_cosim(study, fig)
     stab = outdir / "stability_map.png"
     plot_stability(study.stability, stab)
+    refs = [res.methods[study.cosim_method].cosim for res in study.cases.values()]
+    refs = [c for c in refs if c]
+    h_ref = max((c["reference_step"] for c in refs), default=0.0)
+    e_ref = max((c["reference_error"] for c in refs), default=0.0)
     h = [f"<h2>Co-simulation of the FMUs ({html.escape(METHOD_LABELS[study.cosim_method])} "
          "soil models)</h2>",
          "<p>The soil FMU and the rotor-platform FMU (under <code>fmus/</code>, with their SSP) "
          "coupled by the fmpy master with fixed steps, default algorithm (energy-conserving "
          "projection), against a converged reference on the same communication points: "
-         "the monolithic solution at a step of 50 us (against the same at 100 us its own "
-         "error is about 1e-10 of the peaks), which shares nothing with the "
-         "co-simulation's discretization (<code>cosim.reference</code>).  "
+         f"the monolithic solution at a step of {h_ref * 1e3:.3g} ms (against the same at "
+         f"{2 * h_ref * 1e3:.3g} ms its own error is at most {e_ref:.1e} of the peaks), which "
+         "shares nothing with the co-simulation's discretization "
+         "(<code>cosim.reference</code>).  "
          + _fmu_note(study) + "</p>",
          "<table><tr><th>case</th><th>algorithm</th><th>h [ms]</th><th>peak w</th>"
          "<th>peak u</th><th>peak phi L</th><th>rel. peak error w / u / phi L</th>"

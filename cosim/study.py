@@ -182,7 +182,8 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
                            writer=w)
     # against the converged reference on the co-simulation's grid (cosim.reference)
     with phase(f"{cm.case}: converged reference"):
-        ref = converged_reference(model, platform, profile, step, tol=REFERENCE_TOL).run
+        reference = converged_reference(model, platform, profile, step, tol=REFERENCE_TOL)
+    ref = reference.run
     every = round(output_step / step)
     errors, hist = {}, {}
     for i, d_ in enumerate(model.dofs):
@@ -196,6 +197,8 @@ def _cosimulate(cm: CaseMethod, platform, profile, step, output_step, outdir: Pa
                 "seconds": r.seconds, "us_per_step": r.seconds / round(profile.t_end / step)
                 * 1e6, "energy_residual_J": r.energy_residual, "rotor_work_J": r.rotor_work,
                 "fmus": str(d), "backend": backend, "plain_importer_step": h_plain,
+                "reference_step": reference.step,
+                "reference_error": max(reference.error.values()),
                 "reference_q": ref.q[::every], "reference_peaks":
                 {d_: float(np.abs(ref.q[:, i]).max()) for i, d_ in enumerate(model.dofs)}}
     log(f"  {cm.case:<10} co-simulation ({DEFAULT_ALGORITHM}, h = {step:g} s) "

@@ -111,19 +111,30 @@ def forcing_vector(model: SoilModel, platform: Platform, algorithm: str, h: floa
     return _Forcing(model, platform, algorithm, h).vector(omega)
 
 
+def _steady_response(T: np.ndarray, h: float, n: int):
+    """``(w, g) -> S[:n]``, ``S = (e^(i w h) I - T)^-1 g`` (module docstring): in ``T``'s
+    eigenvectors, O(N^2) per speed, while they are well conditioned
+    (:data:`EIGEN_CONDITION`: their round-off cond(V) eps stays below 1e-7 of the 1 % the
+    peaks are held to); else a solve per speed."""
+    lam, V = np.linalg.eig(T)
+    with np.errstate(all="ignore"):
+        cond = float(np.linalg.cond(V))
+    if np.isfinite(cond) and cond <= EIGEN_CONDITION:
+        Vq, Vinv = V[:n], np.linalg.inv(V)
+        return lambda w, g: Vq @ ((Vinv @ g) / (np.exp(1j * w * h) - lam))
+    eye = np.eye(T.shape[0])
+    return lambda w, g: np.linalg.solve(np.exp(1j * w * h) * eye - T, g)[:n]
+
+
 def scheme_amplitudes(model: SoilModel, platform: Platform, algorithm: str, h: float,
                       omega) -> np.ndarray:
     """Complex steady amplitudes ``S_q`` [m] of the platform's DOFs at the communication
     points, for the rotor speeds ``omega`` [rad/s], shape (len(omega), n)."""
-    T = one_step_matrix(model, platform, algorithm, h)
-    n, N = model.n_dofs, T.shape[0]
+    response = _steady_response(one_step_matrix(model, platform, algorithm, h), h,
+                                model.n_dofs)
     forcing = _Forcing(model, platform, algorithm, h)
-    out = []
-    for w in np.atleast_1d(np.asarray(omega, float)):
-        g = forcing.vector(float(w))
-        S = np.linalg.solve(np.exp(1j * w * h) * np.eye(N) - T, g)
-        out.append(S[:n])
-    return np.array(out)
+    return np.array([response(w, forcing.vector(float(w)))
+                     for w in np.atleast_1d(np.asarray(omega, float))])
 
 
 @dataclass
@@ -175,6 +186,13 @@ class ExactPeaks:
     peak: np.ndarray
     omega: np.ndarray
 
+    @property
+    def at_rest(self) -> np.ndarray:
+        """Per DOF: the rotor leaves it at rest (its amplitude below 1e-12 of the largest;
+        its error counts 0, :attr:`PeakErrors.error`), so its round-off wiggles are not
+        refined."""
+        return self.amp.max(axis=0) <= 1e-12 * float(self.amp.max(initial=0.0))
+
 
 def exact_peaks(model: SoilModel, platform: Platform, profile: SpeedProfile) -> ExactPeaks:
     """:class:`ExactPeaks` over :func:`speed_range` (:data:`GRID` points and the model's
@@ -184,19 +202,11 @@ def exact_peaks(model: SoilModel, platform: Platform, profile: SpeedProfile) -> 
     hints = [w for w in model_resonances(model, platform) if lo <= w <= hi]
     grid = np.unique(np.concatenate([np.linspace(lo, hi, GRID), hints]))
     amp = steady_state_from_model(model, platform, grid)
-    largest = float(amp.max(initial=0.0))
-    pk, om = [], []
-    for i in range(model.n_dofs):
-        if amp[:, i].max() <= 1e-12 * largest:  # at rest: its error counts 0
-            k = int(np.argmax(amp[:, i]))
-            pk.append(amp[k, i])
-            om.append(grid[k])
-            continue
-        pe, we = refined_peak(lambda w, i=i: steady_state_from_model(
+    out = ExactPeaks(grid, amp, amp.max(axis=0), grid[np.argmax(amp, axis=0)])
+    for i in np.flatnonzero(~out.at_rest):
+        out.peak[i], out.omega[i] = refined_peak(lambda w, i=i: steady_state_from_model(
             model, platform, np.array([w]))[0, i], grid, amp[:, i], REFINE_FLOOR)
-        pk.append(pe)
-        om.append(we)
-    return ExactPeaks(grid, amp, np.array(pk), np.array(om))
+    return out
 
 
 def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: float,
@@ -209,39 +219,19 @@ def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: 
     again for another step or scheme."""
     exact = exact_peaks(model, platform, profile) if exact is None else exact
     grid = exact.grid
-    T = one_step_matrix(model, platform, algorithm, h)
-    N, n = T.shape[0], model.n_dofs
+    n = model.n_dofs
+    response = _steady_response(one_step_matrix(model, platform, algorithm, h), h, n)
     forcing = _Forcing(model, platform, algorithm, h)
-
-    # (e^(i w h) I - T)^-1 g in T's eigenvectors, O(N^2) per speed, while they are well
-    # conditioned (their round-off cond(V) eps stays below 1e-7 of the 1 % the peaks are
-    # held to); else a solve per speed
-    lam, V = np.linalg.eig(T)
-    with np.errstate(all="ignore"):
-        cond = float(np.linalg.cond(V))
-    if np.isfinite(cond) and cond <= EIGEN_CONDITION:
-        Vq, Vinv = V[:n], np.linalg.inv(V)
-
-        def response(w, g):
-            return Vq @ ((Vinv @ g) / (np.exp(1j * w * h) - lam))
-    else:
-        def response(w, g):
-            return np.linalg.solve(np.exp(1j * w * h) * np.eye(N) - T, g)[:n]
 
     def scheme(w):
         return np.abs(response(w, forcing.vector(float(w))))
 
     scheme_amp = np.array([scheme(w) for w in grid])
-    sc = []
-    largest = float(exact.amp.max(initial=0.0))
-    for i in range(n):
-        if exact.amp[:, i].max() <= 1e-12 * largest:  # a DOF the rotor leaves at rest:
-            sc.append(scheme_amp[:, i].max())  # its error counts 0 (PeakErrors.error),
-            continue  # and its round-off wiggles are not refined
-        ps, _ = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i],
-                             REFINE_FLOOR)
-        sc.append(ps)
-    return PeakErrors(h, list(model.dofs), exact.peak, exact.omega, np.array(sc))
+    sc = scheme_amp.max(axis=0)
+    for i in np.flatnonzero(~exact.at_rest):
+        sc[i] = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i],
+                             REFINE_FLOOR)[0]
+    return PeakErrors(h, list(model.dofs), exact.peak, exact.omega, sc)
 
 
 def round_steps(below: float, above: float = 1e-6) -> list[float]:

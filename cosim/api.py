@@ -659,10 +659,7 @@ def _run_costs(kind: str, model, platform, profile) -> tuple[float, float]:
     changing speed."""
     if model is None:
         return step_seconds(kind), 0.0
-    rotor = getattr(platform, "rotor", None)  # a six-DOF platform, scaled or not
-    spinning = profile is not None and (
-        varying_gyroscopic(profile, platform) or (
-            getattr(rotor, "polar_inertia", 0.0) > 0 and np.ptp(profile.omega) > 0))
+    spinning = profile is not None and varying_gyroscopic(profile, platform)
     return (step_seconds(kind, model.n_dofs, model.n_states, spinning),
             setup_seconds(kind, model.n_dofs, model.n_states, spinning))
 

@@ -65,9 +65,12 @@ def gyroscopic_block(profile: SpeedProfile, step: float) -> int:
 
 def varying_gyroscopic(profile: SpeedProfile, platform) -> bool:
     """True when the gyroscopic matrix changes during the run (``J_p > 0`` and the speed
-    not constant)."""
-    return (getattr(platform, "gyroscopic_inertia", 0.0) > 0
-            and np.ptp(np.asarray(profile.omega, float)) > 0)
+    not constant); ``platform`` scaled (``gyroscopic_inertia``) or not (``rotor``), planar
+    (never)."""
+    jp = getattr(platform, "gyroscopic_inertia", None)
+    if jp is None:
+        jp = getattr(getattr(platform, "rotor", None), "polar_inertia", 0.0)
+    return jp > 0 and np.ptp(np.asarray(profile.omega, float)) > 0
 
 
 class SpeedInterpolant:

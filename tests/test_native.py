@@ -546,6 +546,12 @@ def _numbers(lines):
     return np.array([[float(x) for x in ln.split()] for ln in lines if ln[0].isdigit()])
 
 
+#: the bare host's runs of a rebuilt FMU against the original: the soil driven
+#: harmonically, the platform stepped
+REBUILD_RUNS = (("soil", ("harmonic", 60, 1e-3, 300, 1e-4, 2e-4, 1e-5)),
+                ("rotor", ("steps", 1e-3, 300, 0, 6000.0, 126, 127, 128)))
+
+
 @needs_cc
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 binaries")
 def test_sources_rebuild_from_the_build_description_and_load_without_libm(native, host,
@@ -553,8 +559,7 @@ def test_sources_rebuild_from_the_build_description_and_load_without_libm(native
     """Both FMUs rebuilt from ``sources/`` alone, as ``buildDescription.xml`` declares,
     load in a C program that has not loaded libm and give the original's results (a
     rebuild that leaves out the declared library does not load: the check is real)."""
-    for key, args in (("soil", ("harmonic", 60, 1e-3, 300, 1e-4, 2e-4, 1e-5)),
-                      ("rotor", ("steps", 1e-3, 300, 0, 6000.0, 126, 127, 128))):
+    for key, args in REBUILD_RUNS:
         guid = read_model_description(str(native[key])).guid
         orig = unzip(native[key], tmp_path / f"{key}_orig")
         d = unzip(native[key], tmp_path / f"{key}_src")
@@ -582,8 +587,7 @@ def test_sources_rebuild_with_their_cmakelists_and_give_the_same_results(native,
     rebuilds an FMU: the library lands in ``binaries/linux64/`` under the model
     identifier, loads without libm in the process, and gives the original's results."""
     cmake = _cmake()
-    for key, args in (("soil", ("harmonic", 60, 1e-3, 300, 1e-4, 2e-4, 1e-5)),
-                      ("rotor", ("steps", 1e-3, 300, 0, 6000.0, 126, 127, 128))):
+    for key, args in REBUILD_RUNS:
         guid = read_model_description(str(native[key])).guid
         orig = unzip(native[key], tmp_path / f"{key}_orig")
         d = unzip(native[key], tmp_path / f"{key}_cmake")

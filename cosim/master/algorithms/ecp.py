@@ -74,9 +74,9 @@ class ECP(Algorithm):
         return fast.run(self, m, P, R)
 
 
-#: what stopped the C loop (its ``failed``), in the Python loop's words
-C_LOOP_FAILURES = {1: "the soil's fmi2GetReal failed", 2: "the platform refused the step",
-                   3: "the soil refused the step"}
+#: what stopped a chunk's steps (the C loop's ``failed``, the Python loop's the same)
+FAILURES = {1: "the soil's fmi2GetReal failed", 2: "the platform refused the step",
+            3: "the soil refused the step"}
 #: run the exchange loop in C when a compiler is there (False: the Python loop always)
 USE_C_LOOP = True
 _C_LOOP = []  # the loaded library (or None: not available), once per process
@@ -134,56 +134,59 @@ class _EcpFast(ChunkCalls):
 
     def run(self, alg, m, P, R):
         n, h, L = self.n, alg.h, alg.lay
+        S = np.empty((m, self.s_n))
+        Q = np.empty((m, self.p_n))
+        self.B[:n] = P[0][L.q]
+        times = self.s.slave.step_times(h, m)
+        self.p.slave.step_times(h, m)
+        lib = c_loop()
+        if lib is not None:
+            done, failed = self._steps_in_c(lib, h, m, S, Q, times)
+        else:
+            done, failed = self._steps_in_python(h, m, S, Q, times)
+        err = self.rewind(m, done, times, FAILURES[failed]) if failed else None
+        P[1:done + 1] = Q[:done, self.perm]
+        R[:done, :n] = S[:done, L.f]
+        R[:done, n:] = S[:done, L.pf] + Q[:done, :3 * n] @ alg.SJ.T
+        return done, err
+
+    def _steps_in_c(self, lib, h, m, S, Q, times) -> tuple[int, int]:
+        """The steps in C (cosim/master/c/ecp_loop.c): ``(steps done, FAILURES key or
+        0)``."""
+        T = np.ascontiguousarray(times, dtype=float)
+        failed = ctypes.c_int(0)
+        done = lib.ecp_loop(self.s.addr["get"], self.s.addr["set"], self.s.addr["step"],
+                            self.s.c, self.p.addr["set"], self.p.addr["step"],
+                            self.p.addr["get"], self.p.c, self.s_vr, self.s_n, self.proj_vr,
+                            self.p_vr, self.p_n, self.in_vr, self.n, S.ctypes.data,
+                            Q.ctypes.data, self.B.ctypes.data, T.ctypes.data, h, m,
+                            ctypes.byref(failed))
+        return done, failed.value
+
+    def _steps_in_python(self, h, m, S, Q, times) -> tuple[int, int]:
+        """The same calls from Python, for a machine without a C compiler."""
+        n = self.n
         sc, pc = self.s.c, self.p.c
         s_get, s_set, s_step = self.s._get, self.s._set, self.s._step
         p_get, p_set, p_step = self.p._get, self.p._set, self.p._step
         s_vr, s_n, p_vr, p_n = self.s_vr, self.s_n, self.p_vr, self.p_n
         proj_vr, in_vr, n3, n4 = self.proj_vr, self.in_vr, 3 * n, 4 * n
         move = ctypes.memmove
-        S = np.empty((m, s_n))
-        Q = np.empty((m, p_n))
-        B = self.B
-        B[:n] = P[0][L.q]
-        b0 = B.ctypes.data
+        b0 = self.B.ctypes.data
         b_d, d_bytes, q_bytes = b0 + n * 8, n3 * 8, n * 8
         s0, s_row, pf_off = S.ctypes.data, s_n * 8, n3 * 8
         q0, q_row, q_off = Q.ctypes.data, p_n * 8, n3 * 8
-        times = self.s.slave.step_times(h, m)
-        self.p.slave.step_times(h, m)
-        done, err = m, None
-        lib = c_loop()
-        if lib is not None:  # the same calls in C (cosim/master/c/ecp_loop.c)
-            T = np.ascontiguousarray(times, dtype=float)
-            failed = ctypes.c_int(0)
-            done = lib.ecp_loop(self.s.addr["get"], self.s.addr["set"], self.s.addr["step"],
-                                sc, self.p.addr["set"], self.p.addr["step"],
-                                self.p.addr["get"], pc, s_vr, s_n, proj_vr, p_vr, p_n,
-                                in_vr, n, s0, q0, b0, T.ctypes.data, h, m,
-                                ctypes.byref(failed))
-            if done < m:
-                err = C_LOOP_FAILURES[failed.value]
-            m_py = 0
-        else:
-            m_py = m
-        for i in range(m_py):
+        for i in range(m):
             t = times[i]
             srow, qrow = s0 + i * s_row, q0 + i * q_row
             if s_get(sc, s_vr, s_n, srow):
-                done, err = i, "the soil's fmi2GetReal failed"
-                break
+                return i, 1
             if (p_set(pc, proj_vr, n3, srow + pf_off) or p_step(pc, t, h, 1)
                     or p_get(pc, p_vr, p_n, qrow)):
-                done, err = i, "the platform refused the step"
-                break
+                return i, 2
             move(b_d, qrow, d_bytes)
             if s_set(sc, in_vr, n4, b0) or s_step(sc, t, h, 1):
-                done, err = i, "the soil refused the step"
-                break
+                return i, 3
             move(b0, qrow + q_off, q_bytes)
-        if err is not None:
-            err = self.rewind(m, done, times, err)
-        P[1:done + 1] = Q[:done, self.perm]
-        R[:done, :n] = S[:done, L.f]
-        R[:done, n:] = S[:done, L.pf] + Q[:done, :n3] @ alg.SJ.T
-        return done, err
+        return m, 0
 

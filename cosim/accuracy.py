@@ -42,6 +42,7 @@ from ssi_kernel.platform_stepper import PlatformStepper
 from ssi_kernel.soil_stepper import SoilStepper
 from ssi_kernel.speed import SpeedProfile, constant
 
+from .grid import round_steps
 from .master import make_algorithm
 from .master.stepper_sides import StepperPlatform, StepperSoil
 from .spectra import steady_state_from_model
@@ -54,8 +55,6 @@ GRID = 400
 #: the largest condition number of the one-step map's eigenvectors for which the steady
 #: response is taken in them (:func:`peak_errors`)
 EIGEN_CONDITION = 1e8
-#: the round steps tried (times powers of ten), as for the stability-based step
-MANTISSAS = (1.0, 2.0, 2.5, 4.0, 5.0)
 
 
 def _forced_sides(model: SoilModel, platform: Platform, algorithm: str, h: float,
@@ -232,17 +231,6 @@ def peak_errors(model: SoilModel, platform: Platform, profile: SpeedProfile, h: 
         sc[i] = refined_peak(lambda w, i=i: scheme(w)[i], grid, scheme_amp[:, i],
                              REFINE_FLOOR)[0]
     return PeakErrors(h, list(model.dofs), exact.peak, exact.omega, sc)
-
-
-def round_steps(below: float, above: float = 1e-6) -> list[float]:
-    """The round steps ``{1, 2, 2.5, 4, 5} x 10^k`` in ``[above, below]``, largest first."""
-    out = []
-    for e in range(int(math.floor(math.log10(above))) - 1, int(math.ceil(math.log10(below))) + 1):
-        for m in MANTISSAS:
-            h = m * 10.0 ** e
-            if above <= h <= below * (1 + 1e-12):
-                out.append(h)
-    return sorted(set(out), reverse=True)
 
 
 @dataclass

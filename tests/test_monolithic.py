@@ -93,6 +93,19 @@ def test_bad_profile_and_step():
             simulate_monolithic(model, Platform(), run_up(1.0, 5.0, 10.0), step)
 
 
+@pytest.mark.parametrize("step, t_end, suggested", [(0.0007, 250.0, 0.0005), (0.3, 10.0, 0.25),
+                                                    (3e-4, 2.0, 2.5e-4)])
+def test_a_step_that_does_not_divide_the_run_gets_a_round_one_that_does(step, t_end,
+                                                                        suggested):
+    """The message names the largest round step below the given one that divides the run
+    (it named t_end / round(t_end / h) with 6 digits: 0.0007 s for 0.0007 s)."""
+    from cosim.grid import step_count
+
+    with pytest.raises(SimulationError, match=rf"choose e\.g\. h = {suggested:g} s$"):
+        step_count(step, t_end)
+    assert step_count(suggested, t_end) == round(t_end / suggested)
+
+
 def test_scaling_length_mismatch_is_refused():
     model = spring_dashpot(1e8, 1e5)
     with pytest.raises(ModelError, match="scaling"):
